@@ -1,0 +1,8 @@
+//! `stokes mesh` (not implemented yet).
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`stokes mesh` is not implemented yet")
+}

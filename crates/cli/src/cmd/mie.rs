@@ -1,0 +1,8 @@
+//! `stokes mie` (not implemented yet).
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`stokes mie` is not implemented yet")
+}

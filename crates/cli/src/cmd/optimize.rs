@@ -1,0 +1,8 @@
+//! `stokes optimize` (not implemented yet).
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`stokes optimize` is not implemented yet")
+}

@@ -1,0 +1,8 @@
+//! `stokes trace` (not implemented yet).
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`stokes trace` is not implemented yet")
+}

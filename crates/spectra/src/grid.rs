@@ -1,0 +1,158 @@
+//! The common wavelength grid (SPEC §2.1).
+
+use serde::{Deserialize, Serialize};
+
+use crate::SpectraError;
+
+/// A strictly increasing list of bin centres in nanometres.
+///
+/// Bin i spans `[edge(i), edge(i+1)]` where the inner edges are midpoints
+/// between neighbouring centres and the outer edges are the first and last
+/// centre: Δλ_i = (λ_{i+1} − λ_{i−1})/2, half-widths at the ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WavelengthGrid {
+    centers_nm: Vec<f64>,
+}
+
+impl WavelengthGrid {
+    /// A uniform grid `min_nm, min_nm + step_nm, …, max_nm`.
+    /// `max_nm - min_nm` must be a whole number of steps (to 1e-9 of a step).
+    pub fn uniform(min_nm: f64, max_nm: f64, step_nm: f64) -> Result<Self, SpectraError> {
+        if !(min_nm.is_finite() && max_nm.is_finite() && step_nm.is_finite()) {
+            return Err(SpectraError::InvalidGrid(format!(
+                "min_nm, max_nm and step_nm must be finite numbers (got {min_nm}, {max_nm}, {step_nm})"
+            )));
+        }
+        if min_nm >= max_nm {
+            return Err(SpectraError::InvalidGrid(format!(
+                "min_nm ({min_nm}) must be smaller than max_nm ({max_nm})"
+            )));
+        }
+        if step_nm <= 0.0 {
+            return Err(SpectraError::InvalidGrid(format!("step_nm must be positive (got {step_nm})")));
+        }
+        if min_nm <= 0.0 {
+            return Err(SpectraError::InvalidGrid(format!("min_nm must be positive (got {min_nm})")));
+        }
+        let steps = (max_nm - min_nm) / step_nm;
+        let n = steps.round();
+        if (steps - n).abs() > 1e-9 * steps.max(1.0) {
+            return Err(SpectraError::InvalidGrid(format!(
+                "max_nm - min_nm = {} is not a whole number of step_nm = {step_nm}; choose max_nm = {}",
+                max_nm - min_nm,
+                min_nm + n * step_nm
+            )));
+        }
+        let n = n as usize;
+        let centers_nm = (0..=n).map(|i| min_nm + i as f64 * step_nm).collect();
+        Ok(Self { centers_nm })
+    }
+
+    /// A grid from explicit bin centres (at least two, strictly increasing, positive, finite).
+    pub fn from_centers(centers_nm: Vec<f64>) -> Result<Self, SpectraError> {
+        if centers_nm.len() < 2 {
+            return Err(SpectraError::InvalidGrid(format!(
+                "a grid needs at least two wavelengths (got {})",
+                centers_nm.len()
+            )));
+        }
+        for (i, w) in centers_nm.windows(2).enumerate() {
+            if !(w[0].is_finite() && w[1].is_finite()) || w[0] <= 0.0 {
+                return Err(SpectraError::InvalidGrid(format!(
+                    "wavelength {} at position {i} is not a finite positive number",
+                    w[0]
+                )));
+            }
+            if w[1] <= w[0] {
+                return Err(SpectraError::InvalidGrid(format!(
+                    "wavelengths must strictly increase: {} at position {} follows {}",
+                    w[1],
+                    i + 1,
+                    w[0]
+                )));
+            }
+        }
+        Ok(Self { centers_nm })
+    }
+
+    /// Number of bins.
+    pub fn len(&self) -> usize {
+        self.centers_nm.len()
+    }
+
+    /// Always false: a grid has at least two bins.
+    pub fn is_empty(&self) -> bool {
+        self.centers_nm.is_empty()
+    }
+
+    /// Bin centres λ_i in nm.
+    pub fn centers_nm(&self) -> &[f64] {
+        &self.centers_nm
+    }
+
+    pub fn min_nm(&self) -> f64 {
+        self.centers_nm[0]
+    }
+
+    pub fn max_nm(&self) -> f64 {
+        *self.centers_nm.last().unwrap()
+    }
+
+    /// Bin edges (len + 1 values): λ_0, midpoints, λ_{n−1}.
+    pub fn edges_nm(&self) -> Vec<f64> {
+        let c = &self.centers_nm;
+        let mut e = Vec::with_capacity(c.len() + 1);
+        e.push(c[0]);
+        for w in c.windows(2) {
+            e.push(0.5 * (w[0] + w[1]));
+        }
+        e.push(c[c.len() - 1]);
+        e
+    }
+
+    /// Δλ_i = (λ_{i+1} − λ_{i−1})/2 with half-widths at the ends, in nm.
+    pub fn bin_widths_nm(&self) -> Vec<f64> {
+        let e = self.edges_nm();
+        e.windows(2).map(|w| w[1] - w[0]).collect()
+    }
+
+    /// Index of the bin containing `lambda_nm`, or None outside [λ_0, λ_{n−1}].
+    pub fn bin_of(&self, lambda_nm: f64) -> Option<usize> {
+        let e = self.edges_nm();
+        if !(lambda_nm >= e[0] && lambda_nm <= e[e.len() - 1]) {
+            return None;
+        }
+        // partition_point: first edge > λ; the bin is one before it.
+        let p = e.partition_point(|&x| x <= lambda_nm);
+        Some(p.saturating_sub(1).min(self.len() - 1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uniform_grid_has_half_end_bins() {
+        let g = WavelengthGrid::uniform(380.0, 780.0, 5.0).unwrap();
+        assert_eq!(g.len(), 81);
+        let w = g.bin_widths_nm();
+        assert_eq!(w[0], 2.5);
+        assert_eq!(w[40], 5.0);
+        assert_eq!(w[80], 2.5);
+        assert!((w.iter().sum::<f64>() - 400.0).abs() < 1e-9);
+        assert_eq!(g.bin_of(450.0), Some(14));
+        assert_eq!(g.bin_of(452.4), Some(14));
+        assert_eq!(g.bin_of(452.6), Some(15));
+        assert_eq!(g.bin_of(379.0), None);
+    }
+
+    #[test]
+    fn bad_grids_are_refused() {
+        assert!(WavelengthGrid::uniform(780.0, 380.0, 5.0).is_err());
+        assert!(WavelengthGrid::uniform(380.0, 380.0, 5.0).is_err());
+        assert!(WavelengthGrid::uniform(380.0, 781.0, 5.0).is_err());
+        assert!(WavelengthGrid::uniform(380.0, 780.0, -5.0).is_err());
+        assert!(WavelengthGrid::from_centers(vec![400.0, 400.0]).is_err());
+    }
+}

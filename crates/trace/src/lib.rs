@@ -1,0 +1,45 @@
+//! # trace — spectral Monte Carlo photon transport and the tally format
+//!
+//! Two transport modes over the same physics (SPEC §2.3): `poly`, packets that
+//! carry a whole spectrum (the paper's method), and `mono`, analog photons of
+//! one wavelength. Photons are traced in batches; each batch has its own
+//! random stream derived from (seed, batch index) and accumulates a
+//! [`tally::BatchTally`]; batches are added into a [`tally::Tally`] in fixed
+//! point, so the result is bitwise identical whatever the thread count,
+//! sharding or interruptions.
+//!
+//! Architecture invariant: `analyze` may use [`tally`] (the format) but not the
+//! transport modules.
+
+pub mod rng;
+pub mod tally;
+
+/// Transport mode (SPEC §2.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Polychromatic packets (the paper's method).
+    Poly,
+    /// Single-wavelength analog photons.
+    Mono,
+}
+
+impl Mode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Poly => "poly",
+            Mode::Mono => "mono",
+        }
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "poly" => Ok(Mode::Poly),
+            "mono" => Ok(Mode::Mono),
+            other => Err(format!("unknown mode `{other}`: use `poly` or `mono`")),
+        }
+    }
+}

@@ -1,0 +1,373 @@
+//! Tallies: what a trace accumulates, per batch (f64) and in total (fixed point).
+//!
+//! # Layout
+//! All spectral arrays are indexed by grid bin k (0 … n_bins−1) and hold
+//! **photon numbers** (the source launches photons of weight 1; a poly packet
+//! contributes weight × its normalised spectrum). Analysis divides by the
+//! number of launched photons to get "photons per launched photon".
+//! - `face_spectra[f][k]`: f = 0 top, 1 side, 2 bottom (the cap face the photon
+//!   last left before escaping for good).
+//! - `center_spectrum[k]`: photons leaving the top face inside the central zone
+//!   (`central_zone_mm` = full widths [x, y], centred on the axis).
+//! - `image[(iy · pixels + ix) · n_bins + k]`: top-face exits on a
+//!   pixels × pixels grid over [−hx, hx] × [−hy, hy] (`image_half_extent_mm`),
+//!   ix along +x, iy along +y (row 0 at y = −hy).
+//! - `angular[a · n_bins + k]`: every escaping photon by the polar angle θ of
+//!   its direction against +z, `angle_bins` uniform bins over [0°, 180°].
+//! - `buckets[b]`: count of photons ending in bucket b (see [`Bucket`]).
+//! - `events[e]`: scatter, fluoresce, interface (see [`EventKind`]).
+//!
+//! In the [`Tally`] totals the spectral arrays are u64 fixed point with scale
+//! 2^32 (value = stored / 2^32): integer addition is associative, so the sum
+//! of batches is bitwise the same in any order or grouping.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Where a photon's story ends (SPEC §2.6). The order is the file order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Bucket {
+    ExitTop = 0,
+    ExitSide = 1,
+    ExitBottom = 2,
+    AbsorbedDie = 3,
+    AbsorbedSubstrate = 4,
+    AbsorbedMedium = 5,
+    Truncated = 6,
+}
+
+pub const N_BUCKETS: usize = 7;
+
+impl Bucket {
+    pub const ALL: [Bucket; N_BUCKETS] = [
+        Bucket::ExitTop,
+        Bucket::ExitSide,
+        Bucket::ExitBottom,
+        Bucket::AbsorbedDie,
+        Bucket::AbsorbedSubstrate,
+        Bucket::AbsorbedMedium,
+        Bucket::Truncated,
+    ];
+
+    /// The `metrics.json` key of the bucket (SPEC §4).
+    pub fn key(self) -> &'static str {
+        match self {
+            Bucket::ExitTop => "exit.top",
+            Bucket::ExitSide => "exit.side",
+            Bucket::ExitBottom => "exit.bottom",
+            Bucket::AbsorbedDie => "absorbed.die",
+            Bucket::AbsorbedSubstrate => "absorbed.substrate",
+            Bucket::AbsorbedMedium => "absorbed.medium",
+            Bucket::Truncated => "truncated",
+        }
+    }
+}
+
+/// The cap face a photon last left.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum ExitFace {
+    Top = 0,
+    Side = 1,
+    Bottom = 2,
+}
+
+impl ExitFace {
+    pub fn bucket(self) -> Bucket {
+        match self {
+            ExitFace::Top => Bucket::ExitTop,
+            ExitFace::Side => Bucket::ExitSide,
+            ExitFace::Bottom => Bucket::ExitBottom,
+        }
+    }
+}
+
+/// Counted transport events.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum EventKind {
+    Scatter = 0,
+    Fluoresce = 1,
+    Interface = 2,
+}
+
+pub const N_EVENTS: usize = 3;
+
+/// Shape of a tally (fixed for a scene).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TallyLayout {
+    pub n_bins: usize,
+    pub pixels: usize,
+    pub angle_bins: usize,
+    /// Full widths of the central zone on the top face, mm.
+    pub central_zone_mm: [f64; 2],
+    /// Half extents of the top-face image, mm.
+    pub image_half_extent_mm: [f64; 2],
+}
+
+/// The spectral content a photon carries when it is tallied.
+#[derive(Debug, Clone, Copy)]
+pub enum Carried<'a> {
+    /// A mono photon: `weight` photons in bin `bin`.
+    Bin { bin: usize, weight: f64 },
+    /// A poly packet: `weight` × `spectrum[k]` photons in bin k.
+    Spectrum { spectrum: &'a [f64], weight: f64 },
+}
+
+/// What one batch accumulated (one thread, sequential, f64).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatchTally {
+    pub layout: TallyLayout,
+    pub photons: u64,
+    pub buckets: [u64; N_BUCKETS],
+    pub events: [u64; N_EVENTS],
+    pub face_spectra: [Vec<f64>; 3],
+    pub center_spectrum: Vec<f64>,
+    pub image: Vec<f64>,
+    pub angular: Vec<f64>,
+}
+
+impl BatchTally {
+    pub fn new(layout: TallyLayout) -> Self {
+        let n = layout.n_bins;
+        Self {
+            photons: 0,
+            buckets: [0; N_BUCKETS],
+            events: [0; N_EVENTS],
+            face_spectra: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            center_spectrum: vec![0.0; n],
+            image: vec![0.0; layout.pixels * layout.pixels * n],
+            angular: vec![0.0; layout.angle_bins * n],
+            layout,
+        }
+    }
+
+    /// Zero everything, keeping the allocation.
+    pub fn clear(&mut self) {
+        self.photons = 0;
+        self.buckets = [0; N_BUCKETS];
+        self.events = [0; N_EVENTS];
+        for f in &mut self.face_spectra {
+            f.fill(0.0);
+        }
+        self.center_spectrum.fill(0.0);
+        self.image.fill(0.0);
+        self.angular.fill(0.0);
+    }
+
+    #[inline]
+    pub fn count_event(&mut self, kind: EventKind) {
+        self.events[kind as usize] += 1;
+    }
+
+    /// A photon ended in a bucket that is not an escape (absorbed, truncated).
+    #[inline]
+    pub fn record_end(&mut self, bucket: Bucket) {
+        self.buckets[bucket as usize] += 1;
+    }
+
+    /// A photon escaped for good. `face` is the cap face it last left,
+    /// `top_exit_point` where it left the top face (only for `ExitFace::Top`),
+    /// `direction` its final unit direction.
+    pub fn record_escape(&mut self, face: ExitFace, top_exit_point: DVec3, direction: DVec3, carried: Carried<'_>) {
+        self.buckets[face.bucket() as usize] += 1;
+        let n = self.layout.n_bins;
+        let angle_bin = {
+            let theta = direction.z.clamp(-1.0, 1.0).acos();
+            let a = (theta / std::f64::consts::PI * self.layout.angle_bins as f64) as usize;
+            a.min(self.layout.angle_bins - 1)
+        };
+        let pixel = if face == ExitFace::Top { self.pixel_of(top_exit_point) } else { None };
+        let in_center = face == ExitFace::Top
+            && top_exit_point.x.abs() <= 0.5 * self.layout.central_zone_mm[0]
+            && top_exit_point.y.abs() <= 0.5 * self.layout.central_zone_mm[1];
+        let f = face as usize;
+        match carried {
+            Carried::Bin { bin, weight } => {
+                self.face_spectra[f][bin] += weight;
+                self.angular[angle_bin * n + bin] += weight;
+                if let Some(p) = pixel {
+                    self.image[p * n + bin] += weight;
+                }
+                if in_center {
+                    self.center_spectrum[bin] += weight;
+                }
+            }
+            Carried::Spectrum { spectrum, weight } => {
+                debug_assert_eq!(spectrum.len(), n);
+                add_scaled(&mut self.face_spectra[f], spectrum, weight);
+                add_scaled(&mut self.angular[angle_bin * n..(angle_bin + 1) * n], spectrum, weight);
+                if let Some(p) = pixel {
+                    add_scaled(&mut self.image[p * n..(p + 1) * n], spectrum, weight);
+                }
+                if in_center {
+                    add_scaled(&mut self.center_spectrum, spectrum, weight);
+                }
+            }
+        }
+    }
+
+    /// Pixel index (iy · pixels + ix) of a top-face point, None outside the image.
+    pub fn pixel_of(&self, p: DVec3) -> Option<usize> {
+        let [hx, hy] = self.layout.image_half_extent_mm;
+        let px = self.layout.pixels as f64;
+        let u = (p.x + hx) / (2.0 * hx) * px;
+        let v = (p.y + hy) / (2.0 * hy) * px;
+        if !(u >= 0.0 && v >= 0.0 && u < px && v < px) {
+            return None;
+        }
+        Some(v as usize * self.layout.pixels + u as usize)
+    }
+}
+
+#[inline]
+fn add_scaled(dst: &mut [f64], src: &[f64], w: f64) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d += w * s;
+    }
+}
+
+/// Fixed-point scale of [`Tally`] totals: stored = round(value × 2^32).
+pub const FIXED_SCALE: f64 = 4_294_967_296.0;
+
+#[inline]
+pub fn to_fixed(x: f64) -> u64 {
+    debug_assert!(x >= 0.0 && x.is_finite());
+    (x * FIXED_SCALE).round() as u64
+}
+
+#[inline]
+pub fn from_fixed(v: u64) -> f64 {
+    v as f64 / FIXED_SCALE
+}
+
+/// The per-batch record kept in a tally for standard errors by batch means.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatchSummary {
+    pub batch_index: u64,
+    pub photons: u64,
+    pub buckets: [u64; N_BUCKETS],
+    pub events: [u64; N_EVENTS],
+    /// f = 0 top, 1 side, 2 bottom; photon numbers per bin.
+    pub face_spectra: [Vec<f64>; 3],
+    pub center_spectrum: Vec<f64>,
+}
+
+/// Totals of all batches added so far, in fixed point (see module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TallyTotals {
+    pub photons: u64,
+    pub buckets: [u64; N_BUCKETS],
+    pub events: [u64; N_EVENTS],
+    pub face_spectra: [Vec<u64>; 3],
+    pub center_spectrum: Vec<u64>,
+    pub image: Vec<u64>,
+    pub angular: Vec<u64>,
+}
+
+impl TallyTotals {
+    pub fn new(layout: &TallyLayout) -> Self {
+        let n = layout.n_bins;
+        Self {
+            photons: 0,
+            buckets: [0; N_BUCKETS],
+            events: [0; N_EVENTS],
+            face_spectra: [vec![0; n], vec![0; n], vec![0; n]],
+            center_spectrum: vec![0; n],
+            image: vec![0; layout.pixels * layout.pixels * n],
+            angular: vec![0; layout.angle_bins * n],
+        }
+    }
+
+    /// Adds one batch (exact integer arithmetic).
+    pub fn add_batch(&mut self, b: &BatchTally) {
+        self.photons += b.photons;
+        for i in 0..N_BUCKETS {
+            self.buckets[i] += b.buckets[i];
+        }
+        for i in 0..N_EVENTS {
+            self.events[i] += b.events[i];
+        }
+        for f in 0..3 {
+            add_fixed(&mut self.face_spectra[f], &b.face_spectra[f]);
+        }
+        add_fixed(&mut self.center_spectrum, &b.center_spectrum);
+        add_fixed(&mut self.image, &b.image);
+        add_fixed(&mut self.angular, &b.angular);
+    }
+
+    /// Adds another total (for `merge`).
+    pub fn add_totals(&mut self, o: &TallyTotals) {
+        self.photons += o.photons;
+        for i in 0..N_BUCKETS {
+            self.buckets[i] += o.buckets[i];
+        }
+        for i in 0..N_EVENTS {
+            self.events[i] += o.events[i];
+        }
+        for f in 0..3 {
+            add_u64(&mut self.face_spectra[f], &o.face_spectra[f]);
+        }
+        add_u64(&mut self.center_spectrum, &o.center_spectrum);
+        add_u64(&mut self.image, &o.image);
+        add_u64(&mut self.angular, &o.angular);
+    }
+}
+
+fn add_fixed(dst: &mut [u64], src: &[f64]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d += to_fixed(*s);
+    }
+}
+
+fn add_u64(dst: &mut [u64], src: &[u64]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d += *s;
+    }
+}
+
+impl BatchSummary {
+    pub fn of(batch_index: u64, b: &BatchTally) -> Self {
+        Self {
+            batch_index,
+            photons: b.photons,
+            buckets: b.buckets,
+            events: b.events,
+            face_spectra: b.face_spectra.clone(),
+            center_spectrum: b.center_spectrum.clone(),
+        }
+    }
+}
+
+/// Everything a tally file holds besides the arrays: enough for `analyze` to
+/// work from the tally alone (SPEC §4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TallyHeader {
+    /// Hash of the resolved scene and optical data (SHA-256).
+    pub scene_hash: [u8; 32],
+    pub scene_name: String,
+    pub seed: u64,
+    pub mode: crate::Mode,
+    /// Photons per batch (the last batch of a run may hold fewer).
+    pub batch_photons: u64,
+    /// Grid bin centres, nm.
+    pub grid_nm: Vec<f64>,
+    pub layout: TallyLayout,
+    /// Optical power of the source, W.
+    pub power_in_w: f64,
+    /// Source photon-number distribution over the bins (sums to 1).
+    pub source_photon_pdf: Vec<f64>,
+    /// Parameter values a sweep varies, for reports (e.g. volume fraction).
+    pub volume_fraction: Option<f64>,
+    /// `stokes` version that wrote the file.
+    pub producer: String,
+}
+
+/// A whole tally: header, fixed-point totals and per-batch summaries in batch order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Tally {
+    pub header: TallyHeader,
+    pub totals: TallyTotals,
+    pub batches: Vec<BatchSummary>,
+}
