@@ -55,3 +55,24 @@ pub enum GeometryError {
     #[error("invalid mesh: {0}")]
     InvalidMesh(String),
 }
+
+/// A closed body the transport moves photons in and out of. Owned by the
+/// geometry work; this stub fixes the API trace uses.
+#[derive(Debug, Clone)]
+pub struct Body {
+    _private: (),
+}
+
+impl Body {
+    /// Nearest intersection with t in (0, t_max], or None.
+    pub fn intersect(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
+        let _ = (ray, t_max);
+        unimplemented!("geometry not written yet")
+    }
+
+    /// Whether a point is inside the body.
+    pub fn contains(&self, p: DVec3) -> bool {
+        let _ = p;
+        unimplemented!("geometry not written yet")
+    }
+}

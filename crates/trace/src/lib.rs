@@ -12,7 +12,16 @@
 //! transport modules.
 
 pub mod rng;
+pub mod setup;
 pub mod tally;
+pub mod transport;
+
+/// Errors of the trace crate.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceError {
+    #[error("invalid trace setup: {0}")]
+    InvalidSetup(String),
+}
 
 /// Transport mode (SPEC §2.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
