@@ -2,7 +2,45 @@
 //!
 //! Colour metrics of the light leaving the cap (linear sRGB, CIE xy, CCT,
 //! Duv, the paper's deviation from white d) with standard errors by batch
-//! means, spectral images, concentration curves and optima.
+//! means, spectral images, the spot shape, concentration curves, optima and a
+//! noise-aware one-dimensional search.
+//!
+//! - [`metrics`]: a [`trace::tally::Tally`] → [`metrics::Analysis`] (every
+//!   `metrics.json` key of SPEC §4 plus images, spectra and the angular table);
+//! - [`stats`]: batch means, the delta method, binomial errors;
+//! - [`image`]: the top-face images and the spot-shape measures (finding 2);
+//! - [`fit`]: the optimum of d(concentration) from a weighted parabola;
+//! - [`search`]: golden-section search with common random numbers;
+//! - [`output`]: the **only** module that touches files (metrics.json, CSV,
+//!   OpenEXR, PNG, SVG; all written atomically).
 //!
 //! Architecture invariant: uses `trace::tally` (the format) only, never the
 //! transport.
+
+mod cie;
+pub mod fit;
+pub mod image;
+pub mod metrics;
+pub mod output;
+pub mod search;
+pub mod stats;
+pub mod synthetic;
+
+pub use metrics::{analyze, Analysis};
+
+/// Errors of the analyze crate.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalyzeError {
+    /// The tally is internally inconsistent (array lengths, zero photons, …).
+    #[error("tally is not usable: {0}")]
+    BadTally(String),
+    /// A colorimetric computation failed (e.g. CCT far from the locus).
+    #[error("colorimetry: {0}")]
+    Color(String),
+    /// Not enough data for a fit or statistic.
+    #[error("{0}")]
+    Insufficient(String),
+    /// Reading or writing a file (only in [`output`]).
+    #[error("{path}: {msg}")]
+    Io { path: String, msg: String },
+}

@@ -13,6 +13,17 @@
 
 pub use glam::DVec3;
 
+pub mod bvh;
+pub mod mesh;
+pub mod ply;
+pub mod shape;
+
+use std::sync::Arc;
+
+pub use mesh::{mesh_cap, mesh_die, MeshResolution, TaggedMesh};
+pub use ply::{read_scene_meshes, write_scene_meshes, PlyEncoding, SceneMeshes};
+pub use shape::{Cap, CapShape, Die};
+
 /// Which surface of the scene a face (or a hit) belongs to. The numeric value
 /// is the per-face `tag` property in our PLY files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -27,6 +38,64 @@ pub enum SurfaceTag {
     Substrate = 6,
     /// A user mesh without tags: one surface.
     Surface = 7,
+}
+
+impl SurfaceTag {
+    /// Every tag, in numeric order.
+    pub const ALL: [SurfaceTag; 8] = [
+        SurfaceTag::CapTop,
+        SurfaceTag::CapSide,
+        SurfaceTag::CapBottom,
+        SurfaceTag::DieTop,
+        SurfaceTag::DieSide,
+        SurfaceTag::DieBottom,
+        SurfaceTag::Substrate,
+        SurfaceTag::Surface,
+    ];
+
+    /// The numeric value (the PLY `tag` property).
+    pub fn value(self) -> u8 {
+        self as u8
+    }
+
+    pub fn from_value(v: u8) -> Option<SurfaceTag> {
+        Self::ALL.get(v as usize).copied()
+    }
+
+    /// The snake_case name used in PLY headers (`comment tag 0 cap_top`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SurfaceTag::CapTop => "cap_top",
+            SurfaceTag::CapSide => "cap_side",
+            SurfaceTag::CapBottom => "cap_bottom",
+            SurfaceTag::DieTop => "die_top",
+            SurfaceTag::DieSide => "die_side",
+            SurfaceTag::DieBottom => "die_bottom",
+            SurfaceTag::Substrate => "substrate",
+            SurfaceTag::Surface => "surface",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<SurfaceTag> {
+        Self::ALL.into_iter().find(|t| t.name() == s)
+    }
+
+    /// Whether the tag belongs to the cap body (`Surface` counts: a user's
+    /// untagged cap mesh).
+    pub fn is_cap(self) -> bool {
+        matches!(
+            self,
+            SurfaceTag::CapTop | SurfaceTag::CapSide | SurfaceTag::CapBottom | SurfaceTag::Surface
+        )
+    }
+
+    /// Whether the tag belongs to the die body.
+    pub fn is_die(self) -> bool {
+        matches!(
+            self,
+            SurfaceTag::DieTop | SurfaceTag::DieSide | SurfaceTag::DieBottom
+        )
+    }
 }
 
 /// A ray `origin + t · dir`, `dir` of unit length.
@@ -54,25 +123,227 @@ pub enum GeometryError {
     InvalidShape(String),
     #[error("invalid mesh: {0}")]
     InvalidMesh(String),
+    /// A PLY file that cannot be read: `source` names the file.
+    #[error("{source_name}: {message}")]
+    Ply {
+        source_name: String,
+        message: String,
+    },
 }
 
-/// A closed body the transport moves photons in and out of. Owned by the
-/// geometry work; this stub fixes the API trace uses.
+/// Relative part of the error bound [`offset_ray_origin`] moves a point by.
+///
+/// pbrt-v4 (§6.8) carries a per-point rounding-error box and offsets by it. We
+/// do not carry one; instead every hit point is first put back onto its
+/// surface (analytic: projected onto the plane / cylinder / sphere; mesh: the
+/// barycentric combination of the triangle's vertices, error ≲ 7 ε |p|,
+/// Woop et al. 2013), and the offset uses a bound far above that:
+/// δ_i = OFFSET_REL · |p_i| + OFFSET_ABS_MM per axis, projected on |n|. With
+/// f64 (ε ≈ 1.1e-16) this leaves a margin of about 10⁵ over the rounding of the
+/// intersection code, while 1e-10 relative of a 1 mm part (0.1 pm) is far
+/// below every physical length of the scene (the 5 µm gap, the wavelength).
+pub const OFFSET_REL: f64 = 1e-10;
+/// Absolute part of the offset bound, mm (for points near the origin).
+pub const OFFSET_ABS_MM: f64 = 1e-12;
+
+/// Relative part of the exit tolerance τ (see [`Body::intersect`]): a face
+/// the ray leaves through at t ∈ [−τ, 0] counts as an exit at t = 0.
+/// τ = EXIT_TOL_REL · max|o_i| + EXIT_TOL_ABS_MM, a thousandth of the offset.
+pub const EXIT_TOL_REL: f64 = 1e-13;
+/// Absolute part of the exit tolerance, mm.
+pub const EXIT_TOL_ABS_MM: f64 = 1e-15;
+
+/// τ for a ray origin.
+pub fn exit_tolerance(origin: DVec3) -> f64 {
+    EXIT_TOL_REL * origin.abs().max_element() + EXIT_TOL_ABS_MM
+}
+
+/// Moves a surface point `p` with unit normal `n` (either orientation) off
+/// the surface, to the side that `dir` goes (pbrt-v4 `OffsetRayOrigin`): by the
+/// error bound δ = Σ_i |n_i| (OFFSET_REL |p_i| + OFFSET_ABS_MM) along ±n, then
+/// each coordinate one ulp further away. A ray from the returned origin in
+/// `dir` does not hit the surface it left (for a convex body; for a user mesh,
+/// not the face it left) and [`Body::intersect`] needs no t_min.
+pub fn offset_ray_origin(p: DVec3, n: DVec3, dir: DVec3) -> DVec3 {
+    let err = p.abs() * OFFSET_REL + DVec3::splat(OFFSET_ABS_MM);
+    let d = n.abs().dot(err);
+    let mut offset = n * d;
+    if dir.dot(n) < 0.0 {
+        offset = -offset;
+    }
+    let mut po = p + offset;
+    for i in 0..3 {
+        if offset[i] > 0.0 {
+            po[i] = po[i].next_up();
+        } else if offset[i] < 0.0 {
+            po[i] = po[i].next_down();
+        }
+    }
+    po
+}
+
+#[derive(Debug, Clone)]
+enum BodyKind {
+    Analytic(Cap),
+    Mesh(Arc<MeshBody>),
+}
+
+#[derive(Debug)]
+struct MeshBody {
+    bvh: bvh::Bvh,
+    top_half_extent_mm: [f64; 2],
+}
+
+/// Direction of the ray [`Body::contains`] casts for a mesh (not parallel to
+/// any face of our meshes).
+const CONTAINS_DIR: DVec3 = DVec3::new(
+    0.267_261_241_912_424_4,
+    0.534_522_483_824_848_8,
+    0.801_783_725_737_273_2,
+);
+
+/// A closed body the transport moves photons in and out of: the cap, either
+/// an exact analytic shape or a closed triangle mesh in a BVH.
+///
+/// `intersect` returns the nearest boundary crossing in either direction
+/// (entering or leaving: compare `ray.dir` with `hit.normal`, which always
+/// points out of the body). Start rays that leave a surface from
+/// [`offset_ray_origin`]; there is no t_min.
 #[derive(Debug, Clone)]
 pub struct Body {
-    _private: (),
+    kind: BodyKind,
 }
 
 impl Body {
-    /// Nearest intersection with t in (0, t_max], or None.
-    pub fn intersect(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
-        let _ = (ray, t_max);
-        unimplemented!("geometry not written yet")
+    /// The exact analytic cap.
+    pub fn analytic(cap: Cap) -> Result<Body, GeometryError> {
+        let cap = Cap::new(cap.shape, cap.gap_mm)?;
+        Ok(Body {
+            kind: BodyKind::Analytic(cap),
+        })
     }
 
-    /// Whether a point is inside the body.
+    /// The cap as a closed triangle mesh in a BVH. The mesh must pass
+    /// [`TaggedMesh::check_closed_oriented`] and hold cap faces only (tags
+    /// `CapTop`, `CapSide`, `CapBottom` or `Surface`).
+    pub fn from_mesh(mesh: &TaggedMesh) -> Result<Body, GeometryError> {
+        mesh.check_closed_oriented()?;
+        if let Some(t) = mesh.tags.iter().find(|t| !t.is_cap()) {
+            return Err(GeometryError::InvalidMesh(format!(
+                "a cap body holds cap faces only, found a face tagged `{}`",
+                t.name()
+            )));
+        }
+        let top: Vec<DVec3> = mesh
+            .triangles
+            .iter()
+            .zip(&mesh.tags)
+            .filter(|(_, t)| **t == SurfaceTag::CapTop)
+            .flat_map(|(tri, _)| tri.map(|i| mesh.vertices[i as usize]))
+            .collect();
+        let pts: &[DVec3] = if top.is_empty() { &mesh.vertices } else { &top };
+        let ext = pts.iter().fold([0.0f64; 2], |e, p| {
+            [e[0].max(p.x.abs()), e[1].max(p.y.abs())]
+        });
+        let bvh = bvh::Bvh::build(&mesh.vertices, &mesh.triangles, &mesh.tags);
+        Ok(Body {
+            kind: BodyKind::Mesh(Arc::new(MeshBody {
+                bvh,
+                top_half_extent_mm: ext,
+            })),
+        })
+    }
+
+    /// The analytic cap, if this body is one.
+    pub fn as_analytic(&self) -> Option<&Cap> {
+        match &self.kind {
+            BodyKind::Analytic(c) => Some(c),
+            BodyKind::Mesh(_) => None,
+        }
+    }
+
+    /// Number of triangles (0 for an analytic body).
+    pub fn triangle_count(&self) -> usize {
+        match &self.kind {
+            BodyKind::Analytic(_) => 0,
+            BodyKind::Mesh(m) => m.bvh.triangle_count(),
+        }
+    }
+
+    /// Nearest intersection with t in (0, t_max], or None.
+    ///
+    /// One exception keeps photons from slipping out at edges: when the
+    /// origin lies on the boundary (within the rounding tolerance
+    /// τ = [`exit_tolerance`], ~1e-13 relative) and the ray *leaves* the body
+    /// through it, that exit is returned with t = 0. This happens after
+    /// [`offset_ray_origin`] moved a point off one face at an edge and left it
+    /// on the plane of the neighbouring face. Entries are never returned at
+    /// t ≤ 0, so a ray started outside by `offset_ray_origin` never re-hits
+    /// the face it left. A transport must always restart from
+    /// `offset_ray_origin` (or an interior point), never from `hit.point`.
+    pub fn intersect(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
+        match &self.kind {
+            BodyKind::Analytic(cap) => {
+                let iv = cap.interval(ray.origin, ray.dir)?;
+                let (t, tag, face) = if iv.t_in > 0.0 {
+                    (iv.t_in, iv.tag_in, iv.face_in)
+                } else if iv.t_out >= -exit_tolerance(ray.origin) {
+                    (iv.t_out.max(0.0), iv.tag_out, iv.face_out)
+                } else {
+                    return None;
+                };
+                if !(t <= t_max) || !t.is_finite() {
+                    return None;
+                }
+                let (point, normal) = cap.surface_point(ray.origin + ray.dir * t, face);
+                Some(Hit {
+                    t,
+                    point,
+                    normal,
+                    tag,
+                })
+            }
+            BodyKind::Mesh(m) => {
+                let h = m
+                    .bvh
+                    .intersect(ray.origin, ray.dir, t_max, exit_tolerance(ray.origin))?;
+                Some(Hit {
+                    t: h.t,
+                    point: h.point,
+                    normal: h.normal,
+                    tag: h.tag,
+                })
+            }
+        }
+    }
+
+    /// Whether a point is inside the body (boundary included).
     pub fn contains(&self, p: DVec3) -> bool {
-        let _ = p;
-        unimplemented!("geometry not written yet")
+        match &self.kind {
+            BodyKind::Analytic(cap) => cap.contains(p),
+            // Closed, outward mesh: inside iff the nearest face along a fixed
+            // ray is seen from its back.
+            BodyKind::Mesh(m) => m
+                .bvh
+                .intersect(p, CONTAINS_DIR, f64::INFINITY, 0.0)
+                .is_some_and(|h| h.normal.dot(CONTAINS_DIR) > 0.0),
+        }
+    }
+
+    /// Axis-aligned bounds (min, max), mm.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        match &self.kind {
+            BodyKind::Analytic(cap) => cap.bounds(),
+            BodyKind::Mesh(m) => m.bvh.bounds(),
+        }
+    }
+
+    /// Half extents in x and y of the cap's top face (centred on the axis),
+    /// mm: the image tally's field.
+    pub fn top_half_extent_mm(&self) -> [f64; 2] {
+        match &self.kind {
+            BodyKind::Analytic(cap) => cap.top_half_extent_mm(),
+            BodyKind::Mesh(m) => m.top_half_extent_mm,
+        }
     }
 }

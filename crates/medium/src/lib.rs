@@ -6,11 +6,27 @@
 //! description of a scene on its wavelength grid that the `spectra` stage
 //! writes and the `trace` stage reads (SPEC §2.5).
 //!
+//! Module map:
+//! - [`mie`]: Mie coefficients, efficiencies, amplitudes (Wiscombe 1979);
+//! - [`size`]: monodisperse, lognormal and histogram size distributions;
+//! - [`dense`]: the Percus–Yevick hard-sphere structure factor;
+//! - [`phase`]: phase functions, adaptive Mie tables, exact inverse-CDF sampling;
+//! - [`component`]: `particles` and `bulk` components → [`ComponentOptics`];
+//! - [`fluorescence`]: Kasha emission and EEM tables → [`Fluorescence`];
+//! - [`optics`]: the contract types and the `.spectra` byte format.
+//!
 //! Architecture invariant: physics only — values in, values out, no paths.
+//! Parsers take text plus the name of its file (for messages), never a path.
 //! Encoding [`OpticalData`] to and from bytes lives in [`optics`].
 
+pub mod complex;
+pub mod component;
+pub mod dense;
+pub mod fluorescence;
+pub mod mie;
 pub mod optics;
 pub mod phase;
+pub mod size;
 
 pub use optics::{ComponentOptics, Extinction, Fluorescence, OpticalData};
 pub use phase::PhaseFunction;
@@ -22,4 +38,10 @@ pub enum MediumError {
     Invalid(String),
     #[error(transparent)]
     Spectra(#[from] spectra::SpectraError),
+    /// A value in a data file (EEM, size histogram): file, 1-based line, what and the fix.
+    #[error("{file}:{line}: {message}")]
+    Data { file: String, line: usize, message: String },
+    /// A scene key with a bad value: the dotted key, what and the fix.
+    #[error("{key}: {message}")]
+    Key { key: String, message: String },
 }

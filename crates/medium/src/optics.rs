@@ -1,13 +1,32 @@
 //! [`OpticalData`]: every optical quantity of a scene on its grid — what the
-//! `.spectra` file holds (SPEC §4) and what `trace` consumes.
+//! `.spectra` file holds (SPEC §4) and what `trace` consumes — and the
+//! `.spectra` byte format ([`encode`], [`decode`]).
 //!
 //! The medium helper owns this module: the types below are the contract with
 //! `trace` and may grow, but their meaning must not change.
+//!
+//! # Format
+//! A `.spectra` file (format version [`FORMAT_VERSION`]) is, in order:
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `STOKESSP` (ASCII) |
+//! | 4 | format version, u32 little-endian |
+//! | 8 | body length L in bytes, u64 little-endian |
+//! | 32 | SHA-256 of the body |
+//! | L | body: [postcard 1.x](https://postcard.jamesmunns.com/wire-format) encoding of [`SpectraFile`] |
+//!
+//! [`SpectraFile`] = [`Provenance`] (producer name and version, scene name,
+//! the resolved scene as JSON) followed by the [`OpticalData`]. Nothing may
+//! follow the body. A reader checks magic, version, length and checksum
+//! before decoding, so a foreign, truncated or corrupt file is refused with
+//! a [`FormatError`], never misread.
 
 use serde::{Deserialize, Serialize};
 use spectra::WavelengthGrid;
 
 use crate::phase::PhaseFunction;
+use crate::MediumError;
 
 /// The resolved optical data of one scene on its common grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,6 +70,11 @@ pub enum Extinction {
         sigma_abs_mm2: Vec<f64>,
         mean_particle_volume_mm3: f64,
         volume_fraction: f64,
+        /// Some(f0) when the cross-sections include the Percus–Yevick
+        /// structure factor computed at volume fraction f0: they are then
+        /// valid only at f0 (see [`ComponentOptics::set_volume_fraction`]).
+        #[serde(default)]
+        structure_factor_volume_fraction: Option<f64>,
     },
     /// Given coefficients (1/mm).
     Bulk {
@@ -92,4 +116,129 @@ impl Extinction {
             Extinction::Bulk { mu_a_per_mm, .. } => mu_a_per_mm.clone(),
         }
     }
+}
+
+impl ComponentOptics {
+    /// Sets the volume fraction f of a `particles` component: N = f / V̄ is
+    /// rescaled, the per-particle cross-sections stay. Refused for `bulk`
+    /// components and when the cross-sections include the Percus–Yevick
+    /// structure factor computed at another fraction (S(q) depends on f).
+    pub fn set_volume_fraction(&mut self, f: f64) -> Result<(), MediumError> {
+        if !(f.is_finite() && (0.0..1.0).contains(&f)) {
+            return Err(MediumError::Invalid(format!(
+                "{}: volume fraction {f} must be in [0, 1) (0.12 = 12 %)",
+                self.label
+            )));
+        }
+        match &mut self.extinction {
+            Extinction::Particles { volume_fraction, structure_factor_volume_fraction, .. } => {
+                if let Some(f0) = *structure_factor_volume_fraction {
+                    if (f - f0).abs() > 1e-9 {
+                        return Err(MediumError::Invalid(format!(
+                            "{}: its scattering includes the Percus–Yevick structure factor computed at volume \
+                             fraction {f0}, which is not valid at {f}; re-run `stokes spectra SCENE --concentration {f}` \
+                             to compute the optical data at that concentration",
+                            self.label
+                        )));
+                    }
+                }
+                *volume_fraction = f;
+                Ok(())
+            }
+            Extinction::Bulk { .. } => Err(MediumError::Invalid(format!(
+                "{}: a bulk component has given coefficients and no volume fraction",
+                self.label
+            ))),
+        }
+    }
+}
+
+/// Magic bytes at the start of a `.spectra` file.
+pub const MAGIC: &[u8; 8] = b"STOKESSP";
+/// Version of the `.spectra` layout written by [`encode`].
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER_LEN: usize = 8 + 4 + 8 + 32;
+
+/// Where a `.spectra` file came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// e.g. "stokes 0.1.0".
+    pub producer: String,
+    pub scene_name: String,
+    /// The scene after `--set`/`--concentration`, as JSON.
+    pub scene_json: String,
+}
+
+/// The body of a `.spectra` file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpectraFile {
+    pub provenance: Provenance,
+    pub optics: OpticalData,
+}
+
+/// Why bytes are not a readable `.spectra` file.
+#[derive(Debug, thiserror::Error)]
+pub enum FormatError {
+    #[error("not a stokes .spectra file (it does not start with `STOKESSP`)")]
+    BadMagic,
+    #[error("written in .spectra format version {found}, this stokes reads version {FORMAT_VERSION}; re-run `stokes spectra` with this version")]
+    UnsupportedVersion { found: u32 },
+    #[error("truncated: {got} bytes where the header promises {expected}; the file was cut short, re-run `stokes spectra`")]
+    Truncated { expected: u64, got: u64 },
+    #[error("{extra} unexpected bytes after the body; the file is corrupt, re-run `stokes spectra`")]
+    TrailingBytes { extra: u64 },
+    #[error("checksum mismatch: the file is corrupt, re-run `stokes spectra`")]
+    Checksum,
+    #[error("the body does not decode ({0}); the file is corrupt or from an incompatible build, re-run `stokes spectra`")]
+    Body(String),
+}
+
+fn sha256(bytes: &[u8]) -> [u8; 32] {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).into()
+}
+
+/// Encodes a `.spectra` file (see the module's `# Format`).
+pub fn encode(file: &SpectraFile) -> Vec<u8> {
+    let body = postcard::to_stdvec(file).expect("postcard encoding of plain data cannot fail");
+    let mut out = Vec::with_capacity(HEADER_LEN + body.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(&sha256(&body));
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Decodes a `.spectra` file, checking magic, version, length and checksum.
+pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
+    if bytes.len() < 8 || &bytes[..8] != MAGIC {
+        return Err(FormatError::BadMagic);
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(FormatError::Truncated { expected: HEADER_LEN as u64, got: bytes.len() as u64 });
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    if version != FORMAT_VERSION {
+        return Err(FormatError::UnsupportedVersion { found: version });
+    }
+    let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
+    let expected = HEADER_LEN as u64 + len;
+    let got = bytes.len() as u64;
+    if got < expected {
+        return Err(FormatError::Truncated { expected, got });
+    }
+    if got > expected {
+        return Err(FormatError::TrailingBytes { extra: got - expected });
+    }
+    let body = &bytes[HEADER_LEN..];
+    if sha256(body) != bytes[20..52] {
+        return Err(FormatError::Checksum);
+    }
+    postcard::from_bytes(body).map_err(|e| FormatError::Body(e.to_string()))
+}
+
+/// Decodes a `.spectra` file and returns only its optical data.
+pub fn decode_optics(bytes: &[u8]) -> Result<OpticalData, FormatError> {
+    decode(bytes).map(|f| f.optics)
 }

@@ -29,10 +29,14 @@ impl WavelengthGrid {
             )));
         }
         if step_nm <= 0.0 {
-            return Err(SpectraError::InvalidGrid(format!("step_nm must be positive (got {step_nm})")));
+            return Err(SpectraError::InvalidGrid(format!(
+                "step_nm must be positive (got {step_nm})"
+            )));
         }
         if min_nm <= 0.0 {
-            return Err(SpectraError::InvalidGrid(format!("min_nm must be positive (got {min_nm})")));
+            return Err(SpectraError::InvalidGrid(format!(
+                "min_nm must be positive (got {min_nm})"
+            )));
         }
         let steps = (max_nm - min_nm) / step_nm;
         let n = steps.round();

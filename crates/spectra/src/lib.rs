@@ -9,16 +9,36 @@
 //! [λ_0, λ_{n−1}].
 //!
 //! Resampling integrates a spectral density over each bin (a box filter), so
-//! a narrow LED line keeps its power on a coarse grid.
+//! a narrow LED line keeps its power on a coarse grid: [`Tabulated`] holds a
+//! piecewise-linear spectrum and integrates it exactly; [`analytic`] holds
+//! Gaussian lines (exact through erf) and blackbodies. A scene's spectrum
+//! ([`SpectrumSpec`]) is turned into bin averages by
+//! [`SpectrumSpec::resolve`] under [`ValueRules`].
+//!
+//! [`color`] holds the CIE colorimetry (XYZ, chromaticity, CCT/Duv, CRI,
+//! luminous efficacy, sRGB, the deviation from white d), built on CIE tables
+//! embedded in the binary.
 //!
 //! Architecture invariant: this crate does no I/O except in [`io`], which
 //! reads spectrum CSV files and names the file and line in every error.
 
+use std::path::PathBuf;
+
+pub mod analytic;
+pub mod color;
 pub mod grid;
+pub mod io;
 pub mod spec;
+pub mod special;
+pub mod tabulated;
+pub mod units;
 
 pub use grid::WavelengthGrid;
-pub use spec::SpectrumSpec;
+pub use spec::{Coverage, Resolved, SpectrumSpec, ValueRules};
+pub use tabulated::Tabulated;
+pub use units::{
+    density_to_per_bin, per_bin_to_density, photon_energy_j, photons_to_power, power_to_photons,
+};
 
 /// Errors of the spectra crate. Each names the thing that was wrong and, where
 /// there is one, the file and line.
@@ -28,4 +48,51 @@ pub enum SpectraError {
     InvalidGrid(String),
     #[error("invalid spectrum: {0}")]
     InvalidSpectrum(String),
+    /// A spectrum CSV could not be read.
+    #[error("cannot read {}: {error}", file.display())]
+    Io {
+        file: PathBuf,
+        error: std::io::Error,
+    },
+    /// A spectrum CSV is malformed at a line (1-based).
+    #[error("{}:{line}: {message}", file.display())]
+    Csv {
+        file: PathBuf,
+        line: usize,
+        message: String,
+    },
+    /// A tabulated spectrum does not span the grid.
+    #[error(
+        "{}: the data cover {data_min_nm}–{data_max_nm} nm but the grid needs {grid_min_nm}–{grid_max_nm} nm \
+         (missing: {missing}); refused, nothing was extrapolated. Fix: extend the file to cover the grid, \
+         or narrow [grid] min_nm/max_nm",
+        file.display()
+    )]
+    Coverage {
+        file: PathBuf,
+        data_min_nm: f64,
+        data_max_nm: f64,
+        grid_min_nm: f64,
+        grid_max_nm: f64,
+        missing: String,
+    },
+    /// An error in the spectrum of one scene key (e.g. `cap.components[0].k`).
+    #[error("{key}: {inner}")]
+    Key {
+        key: String,
+        inner: Box<SpectraError>,
+    },
+    /// A colorimetric computation is outside its domain.
+    #[error("colorimetry: {0}")]
+    Color(String),
+}
+
+impl SpectraError {
+    /// Wrap this error with the scene key it belongs to.
+    pub fn with_key(self, key: &str) -> Self {
+        SpectraError::Key {
+            key: key.to_string(),
+            inner: Box::new(self),
+        }
+    }
 }

@@ -15,6 +15,14 @@ pub mod rng;
 pub mod setup;
 pub mod tally;
 pub mod transport;
+pub mod tally_file;
+pub mod runner;
+pub mod scene_hash;
+pub mod cap;
+pub mod fresnel;
+pub mod kernels;
+pub mod source;
+pub mod bench;
 
 /// Errors of the trace crate.
 #[derive(Debug, thiserror::Error)]

@@ -5,6 +5,7 @@
 use geometry::Body;
 use medium::OpticalData;
 
+use crate::cap::CapGeometry;
 use crate::tally::TallyLayout;
 
 /// Shape of the emitting area on the die top (z = 0, centred on the axis).
@@ -47,4 +48,32 @@ pub struct TraceScene {
     pub tally_layout: TallyLayout,
     /// Last-resort path limit; paths cut by it land in `truncated`.
     pub max_events: u64,
+}
+
+/// What [`crate::transport::Transport`] is built from: a [`TraceScene`] with
+/// the cap as a [`CapGeometry`], so validation scenes and benchmarks can use
+/// the transport's own exact analytic shapes (an infinite slab, unbounded
+/// medium) where a scene file would give a mesh or analytic [`Body`].
+#[derive(Debug, Clone)]
+pub struct TransportSetup {
+    pub optics: OpticalData,
+    pub source: SourceModel,
+    pub cap: CapGeometry,
+    pub die: Option<DieModel>,
+    pub tally_layout: TallyLayout,
+    /// Last-resort path limit; paths cut by it land in `truncated`.
+    pub max_events: u64,
+}
+
+impl From<TraceScene> for TransportSetup {
+    fn from(s: TraceScene) -> Self {
+        Self {
+            optics: s.optics,
+            source: s.source,
+            cap: CapGeometry::Body(s.cap),
+            die: s.die,
+            tally_layout: s.tally_layout,
+            max_events: s.max_events,
+        }
+    }
 }

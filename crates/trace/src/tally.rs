@@ -371,3 +371,139 @@ pub struct Tally {
     pub totals: TallyTotals,
     pub batches: Vec<BatchSummary>,
 }
+
+/// Why a batch or a tally cannot be added to a [`Tally`].
+#[derive(Debug, thiserror::Error)]
+pub enum TallyError {
+    #[error("batch {0} is already in the tally")]
+    DuplicateBatch(u64),
+    #[error("batch {batch}: {what}")]
+    BadBatch { batch: u64, what: String },
+    #[error("the tallies differ in {0}")]
+    HeaderMismatch(String),
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl TallyHeader {
+    /// The scene hash as lowercase hex.
+    pub fn scene_hash_hex(&self) -> String {
+        hex(&self.scene_hash)
+    }
+
+    /// The first field in which two headers differ, named with both values,
+    /// or None if they describe the same run (same scene, seed, mode, batch
+    /// size, grid, layout, source and producer).
+    pub fn mismatch(&self, other: &TallyHeader) -> Option<String> {
+        let short = |h: &[u8; 32]| hex(&h[..8]);
+        if self.scene_hash != other.scene_hash {
+            return Some(format!(
+                "scene hash ({}… vs {}…: another scene, other overrides or other .spectra/.ply data)",
+                short(&self.scene_hash),
+                short(&other.scene_hash)
+            ));
+        }
+        if self.seed != other.seed {
+            return Some(format!("seed ({} vs {})", self.seed, other.seed));
+        }
+        if self.mode != other.mode {
+            return Some(format!("mode ({} vs {})", self.mode.as_str(), other.mode.as_str()));
+        }
+        if self.batch_photons != other.batch_photons {
+            return Some(format!("photons per batch ({} vs {})", self.batch_photons, other.batch_photons));
+        }
+        if self.producer != other.producer {
+            return Some(format!("producer ({} vs {})", self.producer, other.producer));
+        }
+        if self.layout != other.layout || self.grid_nm != other.grid_nm {
+            return Some("grid or tally layout".into());
+        }
+        if self.scene_name != other.scene_name
+            || self.power_in_w.to_bits() != other.power_in_w.to_bits()
+            || self.source_photon_pdf != other.source_photon_pdf
+            || self.volume_fraction.map(f64::to_bits) != other.volume_fraction.map(f64::to_bits)
+        {
+            return Some("scene name, source or volume fraction".into());
+        }
+        None
+    }
+}
+
+fn check_values(batch: u64, name: &str, v: &[f64]) -> Result<(), TallyError> {
+    // Fixed point holds values up to 2^32 per entry and batch.
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(**x >= 0.0 && **x < 4.0e9)) {
+        return Err(TallyError::BadBatch { batch, what: format!("{name}[{i}] = {x} (must be finite, ≥ 0)") });
+    }
+    Ok(())
+}
+
+impl Tally {
+    /// An empty tally (no batches yet).
+    pub fn new(header: TallyHeader) -> Self {
+        let totals = TallyTotals::new(&header.layout);
+        Self { header, totals, batches: Vec::new() }
+    }
+
+    /// Photons in the tally.
+    pub fn photons(&self) -> u64 {
+        self.totals.photons
+    }
+
+    /// Whether batch `b` is in the tally.
+    pub fn has_batch(&self, b: u64) -> bool {
+        self.batches.binary_search_by_key(&b, |s| s.batch_index).is_ok()
+    }
+
+    /// Batch indices held, increasing.
+    pub fn batch_indices(&self) -> Vec<u64> {
+        self.batches.iter().map(|s| s.batch_index).collect()
+    }
+
+    /// Adds batch `index` after checking it: the layout matches, every value
+    /// is finite and non-negative, and its photons all ended in one bucket
+    /// each (SPEC §2.6). Totals are exact integer sums, so the result does
+    /// not depend on the order batches are added in.
+    pub fn add_batch(&mut self, index: u64, b: &BatchTally) -> Result<(), TallyError> {
+        let pos = match self.batches.binary_search_by_key(&index, |s| s.batch_index) {
+            Ok(_) => return Err(TallyError::DuplicateBatch(index)),
+            Err(pos) => pos,
+        };
+        if b.layout != self.header.layout {
+            return Err(TallyError::BadBatch { batch: index, what: "its layout is not the tally's".into() });
+        }
+        let ended: u64 = b.buckets.iter().sum();
+        if ended != b.photons {
+            return Err(TallyError::BadBatch {
+                batch: index,
+                what: format!("{} photons launched but {ended} counted in the buckets", b.photons),
+            });
+        }
+        for (f, s) in b.face_spectra.iter().enumerate() {
+            check_values(index, ["face_spectra.top", "face_spectra.side", "face_spectra.bottom"][f], s)?;
+        }
+        check_values(index, "center_spectrum", &b.center_spectrum)?;
+        check_values(index, "image", &b.image)?;
+        check_values(index, "angular", &b.angular)?;
+        self.totals.add_batch(b);
+        self.batches.insert(pos, BatchSummary::of(index, b));
+        Ok(())
+    }
+
+    /// Adds the batches of another tally of the same run (same header,
+    /// disjoint batches). The result is the tally a single run over the union
+    /// of batches would have written, bit for bit.
+    pub fn merge(&mut self, other: &Tally) -> Result<(), TallyError> {
+        if let Some(what) = self.header.mismatch(&other.header) {
+            return Err(TallyError::HeaderMismatch(what));
+        }
+        if let Some(b) = other.batches.iter().find(|b| self.has_batch(b.batch_index)) {
+            return Err(TallyError::DuplicateBatch(b.batch_index));
+        }
+        self.totals.add_totals(&other.totals);
+        self.batches.extend(other.batches.iter().cloned());
+        self.batches.sort_by_key(|b| b.batch_index);
+        Ok(())
+    }
+}

@@ -1,30 +1,917 @@
-//! Photon transport (poly and mono). Owned by the transport work; this stub
-//! fixes the signature the runner calls.
+//! Photon transport, poly and mono (SPEC §2.2–2.6): the engine that moves
+//! photons from the source through the air gap, the cap's interfaces and its
+//! fluorescent scattering medium until each ends in exactly one bucket.
+//!
+//! # Regions and surfaces
+//! A photon is either in the **cap** (binder of index n(λ) holding the
+//! components) or in **air** (n = 1). The die top is the rectangle
+//! |x| ≤ w/2, |y| ≤ d/2 of the plane z = 0: a Lambertian reflector of
+//! reflectance R_die(λ), the rest absorbed (`absorbed.die`). Outside the die,
+//! z = 0 is the optional substrate (Lambertian, R_sub(λ), the rest
+//! `absorbed.substrate`); with no substrate nothing is there, and a photon
+//! crossing z = 0 outside the die is lost downward. A photon that leaves the
+//! cap and meets nothing more escapes and is tallied by the cap face it last
+//! left (`exit.top/side/bottom`; a photon that never entered the cap counts
+//! as `exit.bottom`). Every cap boundary is a smooth dielectric interface
+//! ([`crate::fresnel`]), reflect-or-refract chosen with probability R.
+//!
+//! # Medium
+//! μ_t(k) = Σ_c (μ_s,c(k) + μ_a,c(k)) + μ_a,binder(k). Scattering picks
+//! component c ∝ μ_s,c(k) and deflects by its phase function p_c,k.
+//! Absorption by a fluorescing component re-emits with probability QY_c(k)
+//! into bin m ~ E_c(m|k), isotropically; binder absorption, absorption by a
+//! non-fluorescing component and the 1 − QY share are `absorbed.medium`.
+//!
+//! # mono
+//! The analog photon of one bin k drawn from the source photon pdf: free
+//! path −ln ξ / μ_t(k), event chosen ∝ its coefficient, every quantity of
+//! bin k, the bin changing only at a re-emission.
+//!
+//! # poly (SPEC §2.3)
+//! A packet carries an unnormalised spectrum w_k (photon numbers) whose sum
+//! S is kept with it; the packet's photon number is exactly 1 throughout, so
+//! at an escape it carries w_k / S photons in bin k. Per bin, with a
+//! majorant μ̄ = max_k μ_t(k), the transport keeps t_k = μ_t(k)/μ̄,
+//! s_k = μ_s(k)/μ̄ and f_k = Σ_c μ_a,c(k) QY_c(k)/μ̄ (fluorescing components),
+//! and with the spectrum the sums T = Σ w t, A = Σ w s, B = Σ w f.
+//! 1. **Spectral tracking** (Kutz et al. 2017, "Spectral and decomposition
+//!    tracking for rendering heterogeneous volumes", SIGGRAPH): a tentative
+//!    flight −ln ξ / μ̄; the collision is real with the spectrum-averaged
+//!    probability P = T/S, and the bins are reweighted w_k ← w_k t_k (real)
+//!    or w_k ← w_k (1 − t_k) (null) — the normalisations /P and /(1 − P) are
+//!    carried by S.
+//! 2. **Losses by roulette**: the packet survives a real collision with the
+//!    spectrum-averaged survival probability (A + B)/T (the scattered plus
+//!    re-emitted share of the collided power); otherwise it ends in
+//!    `absorbed.medium`. Its weight is never reduced.
+//! 3. **Direction** from the mixture p̄(s′) = [Σ_k w_k s_k p_k(s′) + B/4π] /
+//!    (A + B): the fluorescence lobe with probability B/(A + B) (isotropic),
+//!    else a scattering bin k ∝ w_k s_k (and component ∝ μ_s,c(k)) and its
+//!    phase function.
+//! 4. **Spectrum** from the full fluorescent BSDF at s′ with the one-row
+//!    estimator: draw kk ∝ w_k f_k (and its component c), then
+//!    w′_m = w_m Σ_c s_c,m p_c,m(s′) + B · E_c(m|kk) / 4π.
+//! 5. **Normalisation** (the paper's eq. 4): Σ_m w′_m = (A + B) p̄(s′)
+//!    exactly, so the estimator P′/(p̄ · survival) has photon number 1: the
+//!    weight stays 1 and S′ = Σ w′ is the spectrum's normaliser.
+//! Every update of w is a single fused pass over the bins that also
+//! produces S, T, A and B for the next event. The die and substrate reflect a
+//! packet with survival Σ w R / S by roulette (w ← w R). At a **dispersive**
+//! interface (n(λ) not constant) the packet collapses to one bin drawn
+//! ∝ w_k and continues as a one-bin packet until a re-emission spreads it.
+//!
+//! # Accounting
+//! Every photon ends in exactly one bucket. Events counted: `Scatter`
+//! (elastic scattering; in poly a real collision whose direction came from a
+//! scattering lobe), `Fluoresce` (a re-emission; in poly the fluorescence
+//! lobe), `Interface` (a Fresnel interface, or a bounce off the die or the
+//! substrate). A path whose event count passes `max_events` ends in
+//! `truncated`, as does a photon flying forever in an unbounded clear medium.
 
+use geometry::{DVec3, Hit, SurfaceTag};
+use medium::{OpticalData, PhaseFunction};
+
+use crate::cap::CapGeometry;
+use crate::fresnel::{self, Interaction};
+use crate::kernels::{cosine_hemisphere_up, deflect, isotropic_direction, PhaseBank};
 use crate::rng::Rng;
-use crate::setup::TraceScene;
-use crate::tally::BatchTally;
+use crate::setup::{DieModel, SourceModel, TraceScene, TransportSetup};
+use crate::source::{self, SourceSampler};
+use crate::tally::{BatchTally, Bucket, Carried, EventKind, ExitFace, TallyLayout};
 use crate::{Mode, TraceError};
 
-/// A scene prepared for tracing (per-bin coefficients flattened, majorants…).
+const INV_4PI: f64 = 1.0 / (4.0 * std::f64::consts::PI);
+/// Spectrum sums outside [1/RESCALE, RESCALE] are renormalised (exactly
+/// compensated: only the ratio w/S matters).
+const RESCALE: f64 = 1e100;
+
+/// The fluorescence of one component, per bin.
+#[derive(Debug, Clone)]
+struct FluorBins {
+    /// QY(k).
+    qy: Vec<f64>,
+    /// E(m|k), row-major n × n, rows normalised to 1 where used.
+    emission_pdf: Vec<f64>,
+    /// Row-wise cumulative E, last of each used row exactly 1.
+    emission_cdf: Vec<f64>,
+}
+
+/// A scene prepared for tracing: per-bin coefficients flattened into
+/// contiguous arrays, phase-function banks and the poly majorant.
 pub struct Transport {
-    scene: TraceScene,
+    n: usize,
+    n_comp: usize,
+    optics: OpticalData,
+    layout: TallyLayout,
+    source_model: SourceModel,
+    source: SourceSampler,
+    cap: CapGeometry,
+    die: Option<DieModel>,
+    max_events: u64,
+    /// μ_t(k), 1/mm.
+    mu_t: Vec<f64>,
+    /// mono event choice: row k holds the cumulative probabilities of
+    /// (scatter c = 0…C−1, absorb c = 0…C−1, binder), stride 2C + 1.
+    mono_cdf: Vec<f64>,
+    /// Phase functions, `phases[c * n + k]`.
+    phases: Vec<PhaseFunction>,
+    banks: Vec<PhaseBank>,
+    fluor: Vec<Option<FluorBins>>,
+    // poly
+    mu_bar: f64,
+    t_k: Vec<f64>,
+    s_k: Vec<f64>,
+    f_k: Vec<f64>,
+    /// μ_s,c(k)/μ̄, `s_ck[c * n + k]`.
+    s_ck: Vec<f64>,
+    /// μ_a,c(k) QY_c(k)/μ̄, `f_ck[c * n + k]` (0 for non-fluorescing c).
+    f_ck: Vec<f64>,
+    // surfaces
+    cap_index: Vec<f64>,
+    dispersive: bool,
+    die_refl: Vec<f64>,
+    die_uniform: Option<f64>,
+    substrate: Option<Vec<f64>>,
+    substrate_uniform: Option<f64>,
+    /// 1 in every bin (drawing a bin ∝ w).
+    ones: Vec<f64>,
+    /// 0 in every bin (no re-emission term).
+    zeros: Vec<f64>,
+    /// 1 − t_k (the null-collision reweight).
+    one_minus_t: Vec<f64>,
+    /// (S, T, A, B) of the source spectrum.
+    source_sums: (f64, f64, f64, f64),
+}
+
+/// Scratch space of one batch (allocated once per `trace_batch` call).
+struct Packet {
+    w: Vec<f64>,
+    lobe: Vec<f64>,
+    tmp: Vec<f64>,
+    s: f64,
+    t: f64,
+    a: f64,
+    b: f64,
+    /// The only non-empty bin after a dispersive collapse.
+    one_hot: Option<usize>,
+}
+
+/// Where a photon is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Region {
+    Cap,
+    Air,
+}
+
+fn check_bins(name: &str, v: &[f64], n: usize, max: Option<f64>) -> Result<(), TraceError> {
+    if v.len() != n {
+        return Err(TraceError::InvalidSetup(format!(
+            "{name} has {} values but the wavelength grid has {n} bins; re-run `stokes spectra` for this scene",
+            v.len()
+        )));
+    }
+    for (k, x) in v.iter().enumerate() {
+        if !x.is_finite() || *x < 0.0 || max.is_some_and(|m| *x > m) {
+            let range = match max {
+                Some(m) => format!("finite and in [0, {m}]"),
+                None => "finite and non-negative".to_string(),
+            };
+            return Err(TraceError::InvalidSetup(format!("{name}[{k}] = {x} must be {range}")));
+        }
+    }
+    Ok(())
+}
+
+fn uniform_value(v: &[f64]) -> Option<f64> {
+    let first = *v.first()?;
+    v.iter().all(|&x| x == first).then_some(first)
 }
 
 impl Transport {
+    /// Prepares a scene whose cap is a [`geometry::Body`].
     pub fn new(scene: TraceScene) -> Result<Self, TraceError> {
-        Ok(Self { scene })
+        Self::from_setup(scene.into())
     }
 
-    pub fn scene(&self) -> &TraceScene {
-        &self.scene
+    /// Validates the setup (lengths match the grid, values finite and
+    /// non-negative, reflectances and yields ≤ 1, emission rows summing to 1)
+    /// and flattens it for tracing.
+    pub fn from_setup(setup: TransportSetup) -> Result<Self, TraceError> {
+        let TransportSetup { optics, source: source_model, cap, die, tally_layout: layout, max_events } = setup;
+        let n = optics.grid.len();
+        let bad = |m: String| Err(TraceError::InvalidSetup(m));
+        if layout.n_bins != n {
+            return bad(format!("tally layout has {} bins but the grid has {n}", layout.n_bins));
+        }
+        if layout.pixels == 0 || layout.angle_bins == 0 {
+            return bad("tally pixels and angle_bins must be at least 1".into());
+        }
+        if !layout.image_half_extent_mm.iter().all(|h| h.is_finite() && *h > 0.0) {
+            return bad(format!("tally image half extents must be positive (got {:?})", layout.image_half_extent_mm));
+        }
+        if max_events == 0 {
+            return bad("max_events must be at least 1".into());
+        }
+        source::validate_model(&source_model).map_err(TraceError::InvalidSetup)?;
+        cap.validate().map_err(TraceError::InvalidSetup)?;
+        if let Some(d) = &die {
+            if !d.size_mm.iter().all(|s| s.is_finite() && *s > 0.0) {
+                return bad(format!("die size_mm must be positive (got {:?})", d.size_mm));
+            }
+        }
+        check_bins("source_photon_pdf", &optics.source_photon_pdf, n, None)?;
+        if optics.source_photon_pdf.iter().sum::<f64>() <= 0.0 {
+            return bad("the source spectrum has no photons on the grid: move the grid or the source spectrum".into());
+        }
+        check_bins("die_reflectance", &optics.die_reflectance, n, Some(1.0))?;
+        if let Some(s) = &optics.substrate_reflectance {
+            check_bins("substrate_reflectance", s, n, Some(1.0))?;
+        }
+        check_bins("cap_index", &optics.cap_index, n, None)?;
+        if optics.cap_index.iter().any(|&x| x < 1e-3) {
+            return bad("cap_index must be positive in every bin".into());
+        }
+        check_bins("cap_absorption_per_mm", &optics.cap_absorption_per_mm, n, None)?;
+
+        let n_comp = optics.components.len();
+        let mut mu_s_c = Vec::with_capacity(n_comp);
+        let mut mu_a_c = Vec::with_capacity(n_comp);
+        let mut phases = Vec::with_capacity(n_comp * n);
+        let mut banks = Vec::with_capacity(n_comp);
+        let mut fluor = Vec::with_capacity(n_comp);
+        for comp in &optics.components {
+            let l = &comp.label;
+            let mu_s = comp.extinction.mu_s_per_mm();
+            let mu_a = comp.extinction.mu_a_per_mm();
+            check_bins(&format!("{l}: scattering coefficient"), &mu_s, n, None)?;
+            check_bins(&format!("{l}: absorption coefficient"), &mu_a, n, None)?;
+            if comp.phase.len() != n {
+                return bad(format!("{l}: {} phase functions for {n} bins", comp.phase.len()));
+            }
+            for (k, p) in comp.phase.iter().enumerate() {
+                match p {
+                    PhaseFunction::HenyeyGreenstein { g } if !(g.is_finite() && g.abs() < 1.0) => {
+                        return bad(format!("{l}: Henyey–Greenstein g = {g} in bin {k} must be in (−1, 1)"));
+                    }
+                    PhaseFunction::Tabulated(t)
+                        if t.cos_theta.len() < 2
+                            || t.pdf.len() != t.cos_theta.len()
+                            || t.cdf.len() != t.cos_theta.len()
+                            || t.pdf.iter().any(|x| !x.is_finite() || *x < 0.0) =>
+                    {
+                        return bad(format!("{l}: malformed phase table in bin {k}"));
+                    }
+                    _ => {}
+                }
+            }
+            phases.extend(comp.phase.iter().cloned());
+            banks.push(PhaseBank::new(&comp.phase));
+            let fb = match &comp.fluorescence {
+                None => None,
+                Some(f) => {
+                    check_bins(&format!("{l}: quantum_yield"), &f.quantum_yield, n, Some(1.0))?;
+                    check_bins(&format!("{l}: emission_pdf"), &f.emission_pdf, n * n, None)
+                        .map_err(|_| TraceError::InvalidSetup(format!(
+                            "{l}: emission_pdf must hold {n} × {n} finite non-negative values (got {})",
+                            f.emission_pdf.len()
+                        )))?;
+                    let mut pdf = f.emission_pdf.clone();
+                    let mut cdf = vec![0.0; n * n];
+                    for k in 0..n {
+                        let row = &mut pdf[k * n..(k + 1) * n];
+                        let sum: f64 = row.iter().sum();
+                        let used = f.quantum_yield[k] > 0.0 && mu_a[k] > 0.0;
+                        if used && !((sum - 1.0).abs() < 1e-6) {
+                            return bad(format!(
+                                "{l}: emission row of excitation bin {k} ({} nm) sums to {sum}, not 1",
+                                optics.grid.centers_nm()[k]
+                            ));
+                        }
+                        if sum > 0.0 {
+                            row.iter_mut().for_each(|x| *x /= sum);
+                            let mut acc = 0.0;
+                            for (c, x) in cdf[k * n..(k + 1) * n].iter_mut().zip(row.iter()) {
+                                acc += x;
+                                *c = acc;
+                            }
+                            // The last non-empty bin closes the row at exactly 1.
+                            let last = row.iter().rposition(|&x| x > 0.0).unwrap_or(n - 1);
+                            cdf[k * n + last..(k + 1) * n].fill(1.0);
+                        }
+                    }
+                    Some(FluorBins { qy: f.quantum_yield.clone(), emission_pdf: pdf, emission_cdf: cdf })
+                }
+            };
+            fluor.push(fb);
+            mu_s_c.push(mu_s);
+            mu_a_c.push(mu_a);
+        }
+
+        let binder = &optics.cap_absorption_per_mm;
+        let mut mu_t = binder.clone();
+        for c in 0..n_comp {
+            for k in 0..n {
+                mu_t[k] += mu_s_c[c][k] + mu_a_c[c][k];
+            }
+        }
+        let stride = 2 * n_comp + 1;
+        let mut mono_cdf = vec![1.0; n * stride];
+        for k in 0..n {
+            if mu_t[k] <= 0.0 {
+                continue;
+            }
+            let mut acc = 0.0;
+            for c in 0..n_comp {
+                acc += mu_s_c[c][k];
+                mono_cdf[k * stride + c] = acc / mu_t[k];
+            }
+            for c in 0..n_comp {
+                acc += mu_a_c[c][k];
+                mono_cdf[k * stride + n_comp + c] = acc / mu_t[k];
+            }
+            mono_cdf[k * stride + 2 * n_comp] = 1.0;
+        }
+
+        let mu_bar = mu_t.iter().cloned().fold(0.0, f64::max);
+        let inv = if mu_bar > 0.0 { 1.0 / mu_bar } else { 0.0 };
+        let t_k: Vec<f64> = mu_t.iter().map(|m| (m * inv).min(1.0)).collect();
+        let mut s_ck = vec![0.0; n_comp * n];
+        let mut f_ck = vec![0.0; n_comp * n];
+        for c in 0..n_comp {
+            for k in 0..n {
+                s_ck[c * n + k] = mu_s_c[c][k] * inv;
+                if let Some(fb) = &fluor[c] {
+                    f_ck[c * n + k] = mu_a_c[c][k] * fb.qy[k] * inv;
+                }
+            }
+        }
+        let s_k: Vec<f64> = (0..n).map(|k| (0..n_comp).map(|c| s_ck[c * n + k]).sum()).collect();
+        let f_k: Vec<f64> = (0..n).map(|k| (0..n_comp).map(|c| f_ck[c * n + k]).sum()).collect();
+
+        let cap_index = optics.cap_index.clone();
+        let dispersive = uniform_value(&cap_index).is_none();
+        let die_refl = optics.die_reflectance.clone();
+        let die_uniform = uniform_value(&die_refl);
+        let substrate = optics.substrate_reflectance.clone();
+        let substrate_uniform = substrate.as_deref().and_then(uniform_value);
+        let source = SourceSampler::new(&source_model, &optics.source_photon_pdf);
+        let one_minus_t: Vec<f64> = t_k.iter().map(|t| 1.0 - t).collect();
+        let sp = source.photon_pdf();
+        let dotp = |x: &[f64]| sp.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+        let source_sums = (sp.iter().sum::<f64>(), dotp(&t_k), dotp(&s_k), dotp(&f_k));
+
+        Ok(Self {
+            n,
+            n_comp,
+            layout,
+            source_model,
+            source,
+            cap,
+            die,
+            max_events,
+            mu_t,
+            mono_cdf,
+            phases,
+            banks,
+            fluor,
+            mu_bar,
+            t_k,
+            s_k,
+            f_k,
+            s_ck,
+            f_ck,
+            cap_index,
+            dispersive,
+            die_refl,
+            die_uniform,
+            substrate,
+            substrate_uniform,
+            ones: vec![1.0; n],
+            zeros: vec![0.0; n],
+            one_minus_t,
+            source_sums,
+            optics,
+        })
+    }
+
+    /// The optical data the transport was built from.
+    pub fn optics(&self) -> &OpticalData {
+        &self.optics
+    }
+
+    /// The tally shape this transport records into.
+    pub fn tally_layout(&self) -> &TallyLayout {
+        &self.layout
+    }
+
+    pub fn source_model(&self) -> &SourceModel {
+        &self.source_model
+    }
+
+    pub fn max_events(&self) -> u64 {
+        self.max_events
+    }
+
+    /// The poly majorant μ̄ = max_k μ_t(k), 1/mm.
+    pub fn majorant_per_mm(&self) -> f64 {
+        self.mu_bar
+    }
+
+    /// Whether the binder index varies with wavelength (poly packets then
+    /// collapse to one wavelength at interfaces).
+    pub fn is_dispersive(&self) -> bool {
+        self.dispersive
     }
 
     /// Traces `photons` photons of `mode` with `rng` into `out` (which the
     /// caller cleared). Deterministic given the rng state.
     pub fn trace_batch(&self, mode: Mode, rng: &mut Rng, photons: u64, out: &mut BatchTally) {
-        let _ = (mode, rng);
+        debug_assert_eq!(out.layout.n_bins, self.n);
+        match mode {
+            Mode::Mono => {
+                for _ in 0..photons {
+                    self.trace_mono(rng, out);
+                }
+            }
+            Mode::Poly => {
+                let mut p = Packet {
+                    w: vec![0.0; self.n],
+                    lobe: vec![0.0; self.n],
+                    tmp: vec![0.0; self.n],
+                    s: 0.0,
+                    t: 0.0,
+                    a: 0.0,
+                    b: 0.0,
+                    one_hot: None,
+                };
+                for _ in 0..photons {
+                    self.trace_poly(rng, out, &mut p);
+                }
+            }
+        }
         out.photons += photons;
-        unimplemented!("transport not written yet")
+    }
+
+    #[inline]
+    fn in_die(&self, p: DVec3) -> bool {
+        match &self.die {
+            Some(d) => p.x.abs() <= 0.5 * d.size_mm[0] && p.y.abs() <= 0.5 * d.size_mm[1],
+            None => false,
+        }
+    }
+
+    #[inline]
+    fn face_of(hit: &Hit) -> ExitFace {
+        match hit.tag {
+            SurfaceTag::CapTop => ExitFace::Top,
+            SurfaceTag::CapSide => ExitFace::Side,
+            SurfaceTag::CapBottom => ExitFace::Bottom,
+            _ => {
+                if hit.normal.z > 0.5 {
+                    ExitFace::Top
+                } else if hit.normal.z < -0.5 {
+                    ExitFace::Bottom
+                } else {
+                    ExitFace::Side
+                }
+            }
+        }
+    }
+
+    /// Samples the new bin of a mono re-emission after absorption in bin k.
+    #[inline]
+    fn sample_emission(fb: &FluorBins, n: usize, k: usize, u: f64) -> usize {
+        let row = &fb.emission_cdf[k * n..(k + 1) * n];
+        row.partition_point(|&c| c <= u).min(n - 1)
+    }
+
+    /// One analog single-wavelength photon from the source to its bucket.
+    fn trace_mono(&self, rng: &mut Rng, out: &mut BatchTally) {
+        let n = self.n;
+        let stride = 2 * self.n_comp + 1;
+        let mut pos = self.source.sample_position(rng);
+        let mut dir = self.source.sample_direction(rng);
+        let mut bin = self.source.sample_bin(rng);
+        let mut region = if self.cap.is_unbounded() { Region::Cap } else { Region::Air };
+        let mut last_face = ExitFace::Bottom;
+        let mut top_exit = DVec3::ZERO;
+        let mut events: u64 = 0;
+        loop {
+            if events > self.max_events {
+                out.record_end(Bucket::Truncated);
+                return;
+            }
+            match region {
+                Region::Cap => {
+                    let mu_t = self.mu_t[bin];
+                    let dist = if mu_t > 0.0 { -rng.uniform_open0().ln() / mu_t } else { f64::INFINITY };
+                    if let Some(hit) = self.cap.exit(pos, dir, dist) {
+                        events += 1;
+                        out.count_event(EventKind::Interface);
+                        match fresnel::interact(dir, hit.normal, self.cap_index[bin], 1.0, rng.uniform()) {
+                            Interaction::Reflected(d) => dir = d,
+                            Interaction::Refracted(d) => {
+                                dir = d;
+                                region = Region::Air;
+                                last_face = Self::face_of(&hit);
+                                if last_face == ExitFace::Top {
+                                    top_exit = hit.point;
+                                }
+                            }
+                        }
+                        pos = self.cap.restart_origin(hit.point, hit.normal, dir);
+                        continue;
+                    }
+                    if !dist.is_finite() {
+                        out.record_end(Bucket::Truncated);
+                        return;
+                    }
+                    pos += dist * dir;
+                    events += 1;
+                    let row = &self.mono_cdf[bin * stride..(bin + 1) * stride];
+                    let u = rng.uniform();
+                    let j = row.iter().position(|&c| u < c).unwrap_or(stride - 1);
+                    if j < self.n_comp {
+                        let cos = self.phases[j * n + bin].sample_cos_theta(rng.uniform());
+                        dir = deflect(dir, cos, rng);
+                        out.count_event(EventKind::Scatter);
+                    } else if j < 2 * self.n_comp {
+                        let c = j - self.n_comp;
+                        match &self.fluor[c] {
+                            Some(fb) if rng.uniform() < fb.qy[bin] => {
+                                bin = Self::sample_emission(fb, n, bin, rng.uniform());
+                                dir = isotropic_direction(rng);
+                                out.count_event(EventKind::Fluoresce);
+                            }
+                            _ => {
+                                out.record_end(Bucket::AbsorbedMedium);
+                                return;
+                            }
+                        }
+                    } else {
+                        out.record_end(Bucket::AbsorbedMedium);
+                        return;
+                    }
+                }
+                Region::Air => {
+                    let t_plane = if dir.z < 0.0 { -pos.z / dir.z } else { f64::INFINITY };
+                    if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
+                        if hit.normal.dot(dir) > 0.0 {
+                            // Leaving without having entered: the photon started
+                            // inside (a cap touching the die, gap 0).
+                            region = Region::Cap;
+                            continue;
+                        }
+                        events += 1;
+                        out.count_event(EventKind::Interface);
+                        match fresnel::interact(dir, hit.normal, 1.0, self.cap_index[bin], rng.uniform()) {
+                            Interaction::Reflected(d) => dir = d,
+                            Interaction::Refracted(d) => {
+                                dir = d;
+                                region = Region::Cap;
+                            }
+                        }
+                        pos = self.cap.restart_origin(hit.point, hit.normal, dir);
+                        continue;
+                    }
+                    if !t_plane.is_finite() {
+                        out.record_escape(last_face, top_exit, dir, Carried::Bin { bin, weight: 1.0 });
+                        return;
+                    }
+                    let p = DVec3::new(pos.x + t_plane * dir.x, pos.y + t_plane * dir.y, 0.0);
+                    let (refl, absorbed) = if self.in_die(p) {
+                        (self.die_refl[bin], Bucket::AbsorbedDie)
+                    } else if let Some(sub) = &self.substrate {
+                        (sub[bin], Bucket::AbsorbedSubstrate)
+                    } else {
+                        // Nothing at z = 0 here: lost downward.
+                        out.record_escape(last_face, top_exit, dir, Carried::Bin { bin, weight: 1.0 });
+                        return;
+                    };
+                    events += 1;
+                    out.count_event(EventKind::Interface);
+                    if rng.uniform() < refl {
+                        pos = p;
+                        dir = cosine_hemisphere_up(rng);
+                    } else {
+                        out.record_end(absorbed);
+                        return;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Resets a packet to the source spectrum.
+    #[inline]
+    fn start_packet(&self, p: &mut Packet) {
+        p.w.copy_from_slice(self.source.photon_pdf());
+        p.one_hot = None;
+        (p.s, p.t, p.a, p.b) = self.source_sums;
+    }
+
+    /// The one pass of every spectral update:
+    /// w_m ← w_m · g_m · scale + c · e_m, returning S = Σ w, T = Σ w t,
+    /// A = Σ w s, B = Σ w f of the new spectrum (four lanes of partial sums,
+    /// a fixed order: deterministic), and rescaling w if S left
+    /// [1/RESCALE, RESCALE].
+    #[inline]
+    fn fused_update(&self, p: &mut Packet, g: &[f64], scale: f64, e: &[f64], c: f64) {
+        let n = self.n;
+        let (w, g, e) = (&mut p.w[..n], &g[..n], &e[..n]);
+        let (tk, sk, fk) = (&self.t_k[..n], &self.s_k[..n], &self.f_k[..n]);
+        let (mut s4, mut t4, mut a4, mut b4) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+        let n4 = n / 4 * 4;
+        let mut i = 0;
+        while i < n4 {
+            for l in 0..4 {
+                let m = i + l;
+                let x = w[m] * g[m] * scale + c * e[m];
+                w[m] = x;
+                s4[l] += x;
+                t4[l] += x * tk[m];
+                a4[l] += x * sk[m];
+                b4[l] += x * fk[m];
+            }
+            i += 4;
+        }
+        for m in n4..n {
+            let x = w[m] * g[m] * scale + c * e[m];
+            w[m] = x;
+            s4[0] += x;
+            t4[0] += x * tk[m];
+            a4[0] += x * sk[m];
+            b4[0] += x * fk[m];
+        }
+        let sum4 = |v: [f64; 4]| (v[0] + v[1]) + (v[2] + v[3]);
+        p.s = sum4(s4);
+        p.t = sum4(t4);
+        p.a = sum4(a4);
+        p.b = sum4(b4);
+        if !(p.s > 1.0 / RESCALE && p.s < RESCALE) && p.s > 0.0 {
+            let r = 1.0 / p.s;
+            p.w.iter_mut().for_each(|x| *x *= r);
+            p.s = 1.0;
+            p.t *= r;
+            p.a *= r;
+            p.b *= r;
+        }
+    }
+
+    /// Draws bin k ∝ w_k · x_k where Σ_k w_k x_k = total.
+    #[inline]
+    fn pick_bin(w: &[f64], x: &[f64], total: f64, u: f64) -> usize {
+        let target = u * total;
+        let mut acc = 0.0;
+        let mut last = 0;
+        for k in 0..w.len() {
+            let v = w[k] * x[k];
+            if v > 0.0 {
+                acc += v;
+                last = k;
+                if acc > target {
+                    return k;
+                }
+            }
+        }
+        last
+    }
+
+    /// Draws component c ∝ x[c * n + k] among the components.
+    #[inline]
+    fn pick_component(&self, x: &[f64], k: usize, u: f64) -> usize {
+        if self.n_comp == 1 {
+            return 0;
+        }
+        let n = self.n;
+        let total: f64 = (0..self.n_comp).map(|c| x[c * n + k]).sum();
+        let target = u * total;
+        let mut acc = 0.0;
+        let mut last = 0;
+        for c in 0..self.n_comp {
+            let v = x[c * n + k];
+            if v > 0.0 {
+                acc += v;
+                last = c;
+                if acc > target {
+                    return c;
+                }
+            }
+        }
+        last
+    }
+
+    /// The binder index the packet sees; at a dispersive interface the packet
+    /// first collapses to one bin drawn ∝ w.
+    #[inline]
+    fn poly_index(&self, p: &mut Packet, rng: &mut Rng) -> f64 {
+        if !self.dispersive {
+            return self.cap_index[0];
+        }
+        let j = match p.one_hot {
+            Some(j) => j,
+            None => {
+                let j = Self::pick_bin(&p.w, &self.ones, p.s, rng.uniform());
+                p.w.fill(0.0);
+                p.w[j] = 1.0;
+                p.one_hot = Some(j);
+                (p.s, p.t, p.a, p.b) = (1.0, self.t_k[j], self.s_k[j], self.f_k[j]);
+                j
+            }
+        };
+        self.cap_index[j]
+    }
+
+    /// Real collision of a poly packet at a tentative collision already
+    /// accepted as real: roulette, direction, new spectrum (SPEC §2.3 2–5).
+    /// Returns the new direction, or None if the packet was absorbed.
+    #[inline]
+    fn poly_real_collision(&self, p: &mut Packet, dir: DVec3, rng: &mut Rng, out: &mut BatchTally) -> Option<DVec3> {
+        let n = self.n;
+        let (a, b) = (p.a, p.b);
+        // 2. survival (A + B)/T by roulette.
+        if rng.uniform() * p.t >= a + b {
+            return None;
+        }
+        // 4 (draw first). The excitation row kk ∝ w_k f_k and its component.
+        let (fc, kk) = if b > 0.0 {
+            let kk = Self::pick_bin(&p.w, &self.f_k, b, rng.uniform());
+            (self.pick_component(&self.f_ck, kk, rng.uniform()), kk)
+        } else {
+            (0, 0)
+        };
+        // 3. direction from the mixture of lobes.
+        let new_dir = if rng.uniform() * (a + b) < b {
+            out.count_event(EventKind::Fluoresce);
+            isotropic_direction(rng)
+        } else {
+            out.count_event(EventKind::Scatter);
+            let k = Self::pick_bin(&p.w, &self.s_k, a, rng.uniform());
+            let c = self.pick_component(&self.s_ck, k, rng.uniform());
+            let cos = self.phases[c * n + k].sample_cos_theta(rng.uniform());
+            deflect(dir, cos, rng)
+        };
+        let cos = dir.dot(new_dir).clamp(-1.0, 1.0);
+        // 4. w'_m = w_m Σ_c s_cm p_cm(cos) + B E(m|kk)/4π, fused with the sums.
+        let bq = b * INV_4PI;
+        let shared = if self.n_comp == 1 { self.banks[0].shared_value(cos) } else { None };
+        let e: &[f64] = if b > 0.0 {
+            p.one_hot = None;
+            &self.fluor[fc].as_ref().expect("f > 0 only for fluorescing components").emission_pdf
+                [kk * n..(kk + 1) * n]
+        } else {
+            &self.zeros
+        };
+        match shared {
+            // One phase value for all bins: lobe_m = s_m · p.
+            Some(pv) => self.fused_update(p, &self.s_k, pv, e, bq),
+            None => {
+                let mut lobe = std::mem::take(&mut p.lobe);
+                lobe.fill(0.0);
+                for c in 0..self.n_comp {
+                    self.banks[c].eval_all(cos, &mut p.tmp);
+                    let s_c = &self.s_ck[c * n..(c + 1) * n];
+                    for m in 0..n {
+                        lobe[m] += s_c[m] * p.tmp[m];
+                    }
+                }
+                self.fused_update(p, &lobe, 1.0, e, bq);
+                p.lobe = lobe;
+            }
+        }
+        if !(p.s > 0.0) {
+            // Every bin's lobe vanished at s' (a phase table with exact zeros):
+            // the sampled direction has density zero, which happens with
+            // probability zero; count it as a loss rather than divide by 0.
+            return None;
+        }
+        Some(new_dir)
+    }
+
+    /// A poly packet hits a Lambertian reflector of per-bin reflectance
+    /// `refl` (uniform value `uniform`): survives with Σ w R / S by roulette.
+    #[inline]
+    fn poly_reflector(&self, p: &mut Packet, refl: &[f64], uniform: Option<f64>, rng: &mut Rng) -> bool {
+        match uniform {
+            Some(r) => rng.uniform() < r,
+            None => {
+                let s0 = p.s;
+                self.fused_update(p, refl, 1.0, &self.zeros, 0.0);
+                rng.uniform() * s0 < p.s
+            }
+        }
+    }
+
+    /// One polychromatic packet from the source to its bucket.
+    fn trace_poly(&self, rng: &mut Rng, out: &mut BatchTally, p: &mut Packet) {
+        let mut pos = self.source.sample_position(rng);
+        let mut dir = self.source.sample_direction(rng);
+        self.start_packet(p);
+        let mut region = if self.cap.is_unbounded() { Region::Cap } else { Region::Air };
+        let mut last_face = ExitFace::Bottom;
+        let mut top_exit = DVec3::ZERO;
+        let mut events: u64 = 0;
+        let escape = |out: &mut BatchTally, p: &Packet, face: ExitFace, top: DVec3, d: DVec3| {
+            out.record_escape(face, top, d, Carried::Spectrum { spectrum: &p.w, weight: 1.0 / p.s });
+        };
+        loop {
+            if events > self.max_events {
+                out.record_end(Bucket::Truncated);
+                return;
+            }
+            match region {
+                Region::Cap => {
+                    let dist =
+                        if self.mu_bar > 0.0 { -rng.uniform_open0().ln() / self.mu_bar } else { f64::INFINITY };
+                    if let Some(hit) = self.cap.exit(pos, dir, dist) {
+                        events += 1;
+                        out.count_event(EventKind::Interface);
+                        let n1 = self.poly_index(p, rng);
+                        match fresnel::interact(dir, hit.normal, n1, 1.0, rng.uniform()) {
+                            Interaction::Reflected(d) => dir = d,
+                            Interaction::Refracted(d) => {
+                                dir = d;
+                                region = Region::Air;
+                                last_face = Self::face_of(&hit);
+                                if last_face == ExitFace::Top {
+                                    top_exit = hit.point;
+                                }
+                            }
+                        }
+                        pos = self.cap.restart_origin(hit.point, hit.normal, dir);
+                        continue;
+                    }
+                    if !dist.is_finite() {
+                        out.record_end(Bucket::Truncated);
+                        return;
+                    }
+                    pos += dist * dir;
+                    // 1. real with probability T/S, else null (reweight).
+                    if rng.uniform() * p.s < p.t {
+                        events += 1;
+                        match self.poly_real_collision(p, dir, rng, out) {
+                            Some(d) => dir = d,
+                            None => {
+                                out.record_end(Bucket::AbsorbedMedium);
+                                return;
+                            }
+                        }
+                    } else {
+                        self.fused_update(p, &self.one_minus_t, 1.0, &self.zeros, 0.0);
+                    }
+                }
+                Region::Air => {
+                    let t_plane = if dir.z < 0.0 { -pos.z / dir.z } else { f64::INFINITY };
+                    if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
+                        if hit.normal.dot(dir) > 0.0 {
+                            // Leaving without having entered: the photon started
+                            // inside (a cap touching the die, gap 0).
+                            region = Region::Cap;
+                            continue;
+                        }
+                        events += 1;
+                        out.count_event(EventKind::Interface);
+                        let n2 = self.poly_index(p, rng);
+                        match fresnel::interact(dir, hit.normal, 1.0, n2, rng.uniform()) {
+                            Interaction::Reflected(d) => dir = d,
+                            Interaction::Refracted(d) => {
+                                dir = d;
+                                region = Region::Cap;
+                            }
+                        }
+                        pos = self.cap.restart_origin(hit.point, hit.normal, dir);
+                        continue;
+                    }
+                    if !t_plane.is_finite() {
+                        escape(out, p, last_face, top_exit, dir);
+                        return;
+                    }
+                    let q = DVec3::new(pos.x + t_plane * dir.x, pos.y + t_plane * dir.y, 0.0);
+                    let survived = if self.in_die(q) {
+                        let ok = self.poly_reflector(p, &self.die_refl, self.die_uniform, rng);
+                        if !ok {
+                            out.record_end(Bucket::AbsorbedDie);
+                        }
+                        ok
+                    } else if let Some(sub) = &self.substrate {
+                        let ok = self.poly_reflector(p, sub, self.substrate_uniform, rng);
+                        if !ok {
+                            out.record_end(Bucket::AbsorbedSubstrate);
+                        }
+                        ok
+                    } else {
+                        escape(out, p, last_face, top_exit, dir);
+                        return;
+                    };
+                    events += 1;
+                    out.count_event(EventKind::Interface);
+                    if !survived {
+                        return;
+                    }
+                    pos = q;
+                    dir = cosine_hemisphere_up(rng);
+                }
+            }
+        }
     }
 }

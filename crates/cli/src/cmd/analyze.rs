@@ -1,8 +1,143 @@
-//! `stokes analyze` (not implemented yet).
+//! `stokes analyze TALLY -o DIR`: a tally → `metrics.json`, `spectra.csv`,
+//! `angular.csv`, `image.exr`, `image.png` (formats: `analyze::output`), and
+//! a short summary table on stdout.
 
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+const LONG_HELP: &str = "\
+Outputs (all written atomically; metrics.json last):
+  metrics.json  every number of SPEC section 4, each headline value with a _stderr
+                (batch means over >= 20 groups of batches, delta method)
+  spectra.csv   wavelength_nm,top,side,bottom: photons per nm per launched photon
+  angular.csv   colour over polar angle: power_w, x, y, u', v', CCT, Duv, delta u'v'
+  image.exr     the top face: OpenEXR spectral layout (S0.<lambda>nm channels,
+                per-nm spectral radiance W.m^-2.sr^-1.nm^-1) + linear sRGB R,G,B + X,Y,Z
+  image.png     sRGB rendering, normalised to its own maximum
+elapsed_s is read from the sidecar <TALLY>.run.json when it exists.";
+
+/// Analyze a tally (see LONG_HELP).
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(after_long_help = LONG_HELP)]
+pub struct Args {
+    /// The tally written by `stokes trace` (or `stokes merge`).
+    pub tally: PathBuf,
+    /// Output directory [default: the tally's directory].
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// No summary table.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Testing aid: write a synthetic toy-LED tally (known answers) to TALLY
+    /// instead of analysing it.
+    #[arg(long, hide = true)]
+    pub write_synthetic_tally: bool,
+    /// With --write-synthetic-tally: photons.
+    #[arg(long, hide = true, default_value_t = 200_000)]
+    pub synthetic_photons: u64,
+    /// With --write-synthetic-tally: image pixels.
+    #[arg(long, hide = true, default_value_t = 32)]
+    pub synthetic_pixels: usize,
+    /// With --write-synthetic-tally: fraction of blue among escaping photons.
+    #[arg(long, hide = true, default_value_t = 0.3)]
+    pub synthetic_blue_fraction: f64,
+    /// With --write-synthetic-tally: the volume fraction put in the header.
+    #[arg(long, hide = true, default_value_t = 0.12)]
+    pub synthetic_volume_fraction: f64,
+    /// With --write-synthetic-tally: weight of the square part of the spot.
+    #[arg(long, hide = true, default_value_t = 0.8)]
+    pub synthetic_square_weight: f64,
+    /// With --write-synthetic-tally: seed.
+    #[arg(long, hide = true, default_value_t = 1)]
+    pub synthetic_seed: u64,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`stokes analyze` is not implemented yet")
+pub fn run(args: Args) -> Result<()> {
+    if args.write_synthetic_tally {
+        let led = analyze::synthetic::SyntheticLed {
+            photons: args.synthetic_photons,
+            pixels: args.synthetic_pixels,
+            blue_fraction: args.synthetic_blue_fraction,
+            volume_fraction: Some(args.synthetic_volume_fraction),
+            square_weight: args.synthetic_square_weight,
+            seed: args.synthetic_seed,
+            ..Default::default()
+        };
+        let bytes = trace::tally_file::write_tally_bytes(&led.tally());
+        return analyze::output::atomic_write(&args.tally, &bytes).map_err(Into::into);
+    }
+    let out = args.output.clone().unwrap_or_else(|| match args.tally.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    });
+    let analysis = analyze_file(&args.tally)?;
+    analyze::output::write_analysis(&analysis, &out)
+        .with_context(|| format!("cannot write the analysis of {} into {}", args.tally.display(), out.display()))?;
+    if !args.quiet {
+        print!("{}", summary_table(&analysis.metrics));
+        println!("wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png}}", out.display());
+    }
+    Ok(())
+}
+
+/// Reads and analyses one tally file (with its sidecar's elapsed time).
+pub fn analyze_file(tally: &Path) -> Result<analyze::Analysis> {
+    let t = trace::tally_file::read_tally_file(tally)
+        .with_context(|| format!("cannot analyze {}", tally.display()))?;
+    let elapsed = analyze::output::sidecar_elapsed_s(tally);
+    analyze::analyze(&t, elapsed).with_context(|| format!("cannot analyze {}", tally.display()))
+}
+
+fn pm(v: f64, e: f64, digits: usize) -> String {
+    if e.is_finite() {
+        format!("{v:.digits$} ± {e:.digits$}")
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
+/// The human summary printed by `stokes analyze`.
+pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
+    let mut s = String::new();
+    let vf = m.volume_fraction.map(|f| format!("{:.2} %", 100.0 * f)).unwrap_or_else(|| "-".into());
+    s += &format!("{} ({} mode, {} photons, volume fraction {vf})\n", m.scene, m.mode, m.photons);
+    let b = &m.buckets;
+    s += &format!(
+        "  buckets   top {:.4}  side {:.4}  bottom {:.4}  die {:.4}  substrate {:.4}  medium {:.4}  truncated {:.4}  (sum {:.6})\n",
+        b.exit_top, b.exit_side, b.exit_bottom, b.absorbed_die, b.absorbed_substrate, b.absorbed_medium, b.truncated, b.sum
+    );
+    let c = &m.center;
+    s += &format!(
+        "  center    R {}  G {}  B {}  d {}\n",
+        pm(c.R, c.R_stderr, 4),
+        pm(c.G, c.G_stderr, 4),
+        pm(c.B, c.B_stderr, 4),
+        pm(c.d, c.d_stderr, 4)
+    );
+    let t = &m.top;
+    s += &format!(
+        "  top       x {}  y {}  CCT {} K  Duv {}  {} lm  {} W\n",
+        pm(t.x, t.x_stderr, 4),
+        pm(t.y, t.y_stderr, 4),
+        pm(t.cct_k, t.cct_k_stderr, 0),
+        pm(t.duv, t.duv_stderr, 4),
+        pm(t.luminous_lm, t.luminous_lm_stderr, 2),
+        pm(t.radiant_w, t.radiant_w_stderr, 4)
+    );
+    let p = &m.power;
+    s += &format!(
+        "  power     in {:.4} W  out {:.4} W  Stokes loss {:.4} W  efficiency {:.4}\n",
+        p.in_w, p.out_w, p.stokes_loss_w, p.efficiency
+    );
+    s += &format!(
+        "  spot      {} (squareness {:.2}, half-max area {:.3} mm², rms radius {:.3} mm)\n",
+        m.spot.shape, m.spot.squareness, m.spot.half_max_area_mm2, m.spot.rms_radius_mm
+    );
+    s += &format!("  events    {} per photon", format_args!("{:.2}", m.events.per_photon));
+    if let Some(e) = m.elapsed_s {
+        s += &format!("   traced in {e:.1} s");
+    }
+    s.push('\n');
+    s
 }

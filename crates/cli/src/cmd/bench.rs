@@ -1,8 +1,161 @@
-//! `stokes bench` (not implemented yet).
+//! `stokes bench`: single-thread speed of the transport and the poly/mono
+//! efficiency on the central-zone d (issue 5). Prints photons/s and
+//! collision events/s for (a) the bare random walk — the speed limit —,
+//! (b) the transport kernel in an unbounded medium, (c) a reference scene in
+//! both modes, each as a fraction of (a), and the efficiency 1/(Var(d) × time)
+//! of d for poly and mono with their ratio. The reference scene is a built-in
+//! equivalent of `white-led.toml` (bulk HG g = 0.87, μ_s = 25/mm, absorption
+//! band and Gaussian-shift EEM), or a scene file with its `.spectra`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use spectra::color::Colorimetry;
+use trace::bench::{self, Throughput};
+use trace::transport::Transport;
+use trace::Mode;
+
+use crate::scene::{self, SceneArgs};
+use crate::trace_setup::{self, GeometryChoice, TraceInputs};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Scene to use as the reference scene [default: the built-in white-LED-like scene].
+    #[arg(value_name = "SCENE")]
+    pub scene: Option<PathBuf>,
+    /// Optical data of SCENE [default: SCENE with extension .spectra].
+    #[arg(long, value_name = "FILE.spectra")]
+    pub spectra: Option<PathBuf>,
+    /// Override a scene key of SCENE (dotted path), repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Volume fraction of the first particle component of SCENE.
+    #[arg(long, value_name = "F")]
+    pub concentration: Option<f64>,
+    /// Photons per mode on the reference scene (split into --batches batches).
+    #[arg(long, value_name = "N", default_value_t = 100_000)]
+    pub photons: u64,
+    /// Batches per mode (for Var(d) by batch means; at least 20).
+    #[arg(long, value_name = "B", default_value_t = 20)]
+    pub batches: u64,
+    /// Turns of the bare random walk.
+    #[arg(long, value_name = "N", default_value_t = 20_000_000)]
+    pub walk_events: u64,
+    /// Photons of the unbounded-medium walk (≈ 100 collisions each).
+    #[arg(long, value_name = "N", default_value_t = 100_000)]
+    pub infinite_photons: u64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`stokes bench` is not implemented yet")
+fn line(name: &str, t: &Throughput, limit: f64) -> String {
+    format!(
+        "{name:<34} {:>12.0} {:>14.0} {:>8.3}",
+        t.photons_per_s(),
+        t.events_per_s(),
+        t.events_per_s() / limit
+    )
+}
+
+pub fn run(args: Args) -> Result<()> {
+    if args.batches < 20 {
+        anyhow::bail!("--batches must be at least 20 (Var(d) by batch means), got {}", args.batches);
+    }
+    if args.photons < args.batches {
+        anyhow::bail!("--photons ({}) must be at least --batches ({})", args.photons, args.batches);
+    }
+    let reference = match &args.scene {
+        None => Transport::from_setup(bench::reference_like_setup(0.12)).context("built-in reference scene")?,
+        Some(path) => {
+            let loaded = scene::load_scene(&SceneArgs {
+                scene: path.clone(),
+                set: args.set.clone(),
+                concentration: args.concentration,
+            })?;
+            let spectra_path = args.spectra.clone().unwrap_or_else(|| trace_setup::with_extension(path, "spectra"));
+            let mesh_path = trace_setup::with_extension(path, "ply");
+            let prepared = trace_setup::prepare(&TraceInputs {
+                loaded: &loaded,
+                spectra_path: &spectra_path,
+                mesh_path: &mesh_path,
+                geometry: GeometryChoice::Analytic,
+            })?;
+            Transport::new(prepared.scene).context("cannot set up the transport")?
+        }
+    };
+    let infinite = Transport::from_setup(bench::infinite_medium_setup()).context("unbounded-medium scene")?;
+
+    // (a) the speed limit.
+    let (walk, _) = bench::bare_random_walk(args.walk_events, 1);
+    let limit = walk.events_per_s();
+    // (b) the kernel in an unbounded medium.
+    let ib = 20u64;
+    let ip = args.infinite_photons.div_ceil(ib);
+    let (inf_mono, _) = bench::timed_batches(&infinite, Mode::Mono, 2, ib, ip);
+    let (inf_poly, _) = bench::timed_batches(&infinite, Mode::Poly, 3, ib, ip);
+    // (c) the reference scene, both modes, same photons.
+    let per_batch = args.photons / args.batches;
+    let cmf = Colorimetry::new(&reference.optics().grid);
+    let (ref_mono, bm) = bench::timed_batches(&reference, Mode::Mono, 4, args.batches, per_batch);
+    let (ref_poly, bp) = bench::timed_batches(&reference, Mode::Poly, 5, args.batches, per_batch);
+    let (d_mono, var_mono) = bench::center_d_with_variance(&cmf, &bm);
+    let (d_poly, var_poly) = bench::center_d_with_variance(&cmf, &bp);
+    let eff_mono = 1.0 / (var_mono * ref_mono.seconds);
+    let eff_poly = 1.0 / (var_poly * ref_poly.seconds);
+    let ratio = eff_poly / eff_mono;
+    let favoured = if ratio > 1.0 { "poly" } else { "mono" };
+    let scene_name = match &args.scene {
+        Some(p) => p.display().to_string(),
+        None => "built-in white-LED-like (12 %)".to_string(),
+    };
+
+    if args.json {
+        let t = |t: &Throughput| {
+            serde_json::json!({
+                "photons": t.photons, "events": t.events, "seconds": t.seconds,
+                "photons_per_s": t.photons_per_s(), "events_per_s": t.events_per_s(),
+                "fraction_of_limit": t.events_per_s() / limit,
+            })
+        };
+        let v = serde_json::json!({
+            "threads": 1,
+            "reference_scene": scene_name,
+            "bare_walk": t(&walk),
+            "infinite_mono": t(&inf_mono),
+            "infinite_poly": t(&inf_poly),
+            "reference_mono": t(&ref_mono),
+            "reference_poly": t(&ref_poly),
+            "d": { "mono": d_mono, "poly": d_poly,
+                   "var_mono": var_mono, "var_poly": var_poly,
+                   "efficiency_mono": eff_mono, "efficiency_poly": eff_poly,
+                   "efficiency_ratio_poly_over_mono": ratio, "more_efficient": favoured },
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("stokes bench — one thread; reference scene: {scene_name}");
+    println!("{:<34} {:>12} {:>14} {:>8}", "", "photons/s", "events/s", "÷ limit");
+    println!("{:<34} {:>12} {:>14.0} {:>8.3}", "(a) bare random walk (limit)", "-", limit, 1.0);
+    println!("{}", line("(b) unbounded medium, mono", &inf_mono, limit));
+    println!("{}", line("(b) unbounded medium, poly", &inf_poly, limit));
+    println!("{}", line("(c) reference scene, mono", &ref_mono, limit));
+    println!("{}", line("(c) reference scene, poly", &ref_poly, limit));
+    println!(
+        "central-zone d, {} photons per mode in {} batches:",
+        per_batch * args.batches,
+        args.batches
+    );
+    println!(
+        "  mono d = {d_mono:.4} ± {:.4}, {:.2} s, efficiency 1/(Var·t) = {eff_mono:.4e}",
+        var_mono.sqrt(),
+        ref_mono.seconds
+    );
+    println!(
+        "  poly d = {d_poly:.4} ± {:.4}, {:.2} s, efficiency 1/(Var·t) = {eff_poly:.4e}",
+        var_poly.sqrt(),
+        ref_poly.seconds
+    );
+    println!("  efficiency poly/mono = {ratio:.3} → {favoured} is more efficient for d");
+    Ok(())
 }

@@ -1,8 +1,238 @@
-//! `stokes mesh` (not implemented yet).
+//! `stokes mesh SCENE -o FILE.ply` — the mesh stage (SPEC §4): meshes the cap
+//! (`cap.shape` cylinder | dome | box, or validates and copies the user's
+//! `cap.file` for `mesh`) and the die into one PLY file (format: the
+//! `geometry::ply` module doc), written atomically, and prints a summary.
+//!
+//! Scene keys used: `cap.shape`, `cap.radius_mm`, `cap.height_mm`,
+//! `cap.size_mm`, `cap.file`, `cap.gap_mm`, `cap.segments` (default 256),
+//! `cap.rings` (default 16; 64 for a dome), `die.size_mm`, `die.thickness_mm` (default 0.1).
+//! `--segments` / `--rings` override the scene's resolution.
+//!
+//! Other stages load the file with [`load_scene_ply`].
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use geometry::{
+    mesh_cap, mesh_die, Cap, CapShape, Die, MeshResolution, PlyEncoding, SceneMeshes, TaggedMesh,
+};
+
+use crate::scene::{load_scene, CapShapeSpec, CapSpec, DieSpec, LoadedScene, SceneArgs};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Output PLY file (cap + die, tagged faces).
+    #[arg(short = 'o', long = "output", value_name = "FILE.ply")]
+    pub output: PathBuf,
+    /// Write ASCII PLY instead of binary little-endian.
+    #[arg(long)]
+    pub ascii: bool,
+    /// Angular segments around the axis (overrides `cap.segments`).
+    #[arg(long, value_name = "N")]
+    pub segments: Option<u32>,
+    /// Rings (overrides `cap.rings`).
+    #[arg(long, value_name = "N")]
+    pub rings: Option<u32>,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`stokes mesh` is not implemented yet")
+/// The analytic cap of a scene (None for `shape = "mesh"`), validated; errors
+/// name the scene file and the key.
+pub fn cap_from_spec(cap: &CapSpec, scene_path: &Path) -> Result<Option<Cap>> {
+    let need = |v: Option<f64>, key: &str| {
+        v.with_context(|| {
+            format!(
+                "{}: cap.shape = {:?} needs `cap.{key}`",
+                scene_path.display(),
+                cap.shape
+            )
+        })
+    };
+    let shape = match cap.shape {
+        CapShapeSpec::Cylinder => CapShape::Cylinder {
+            radius_mm: need(cap.radius_mm, "radius_mm")?,
+            height_mm: need(cap.height_mm, "height_mm")?,
+        },
+        CapShapeSpec::Dome => CapShape::Dome {
+            radius_mm: need(cap.radius_mm, "radius_mm")?,
+            height_mm: need(cap.height_mm, "height_mm")?,
+        },
+        CapShapeSpec::Box => CapShape::Box {
+            size_mm: cap.size_mm.with_context(|| {
+                format!(
+                    "{}: cap.shape = \"box\" needs `cap.size_mm = [x, y, z]`",
+                    scene_path.display()
+                )
+            })?,
+        },
+        CapShapeSpec::Mesh => return Ok(None),
+    };
+    let cap = Cap::new(shape, cap.gap_mm)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
+    Ok(Some(cap))
+}
+
+/// The die of a scene, validated.
+pub fn die_from_spec(die: &DieSpec, scene_path: &Path) -> Result<Die> {
+    Die::new(die.size_mm, die.thickness_mm)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))
+}
+
+/// Reads and validates a scene PLY (ours, the trimesh mesher's or a user's):
+/// closed, outward meshes of the cap and, if present, the die. Warnings are
+/// printed to stderr. Build the cap body with `geometry::Body::from_mesh(&m.cap)`.
+pub fn load_scene_ply(path: &Path) -> Result<SceneMeshes> {
+    let bytes =
+        std::fs::read(path).with_context(|| format!("cannot read mesh file {}", path.display()))?;
+    let m = geometry::read_scene_meshes(&bytes, &path.display().to_string())?;
+    for w in &m.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(m)
+}
+
+/// Meshes the scene's cap and die (see the module doc).
+pub fn build_meshes(
+    scene: &LoadedScene,
+    segments: Option<u32>,
+    rings: Option<u32>,
+) -> Result<(SceneMeshes, Option<Cap>)> {
+    let spec = &scene.spec;
+    let path = &scene.path;
+    let analytic = cap_from_spec(&spec.cap, path)?;
+    let def = analytic
+        .map(|c| MeshResolution::default_for(&c.shape))
+        .unwrap_or_default();
+    let res = MeshResolution::new(
+        segments.or(spec.cap.segments).unwrap_or(def.segments),
+        rings.or(spec.cap.rings).unwrap_or(def.rings),
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e} (or the --segments / --rings flag)", path.display()))?;
+    let mut warnings = Vec::new();
+    let cap_mesh = match &analytic {
+        Some(cap) => mesh_cap(cap, res).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
+        None => {
+            let file = spec.cap.file.as_deref().with_context(|| {
+                format!(
+                    "{}: cap.shape = \"mesh\" needs `cap.file = \"cap.ply\"`",
+                    path.display()
+                )
+            })?;
+            let file_path = scene.resolve_path(file);
+            let user = load_scene_ply(&file_path)
+                .with_context(|| format!("cap.file in {}", path.display()))?;
+            if user.die.is_some() {
+                warnings.push(format!(
+                    "{}: the die faces in this file are ignored; the die comes from [die] in the scene",
+                    file_path.display()
+                ));
+            }
+            let (lo, _) = user.cap.bounds();
+            if spec.die.is_some() && lo.z < 0.0 {
+                warnings.push(format!(
+                    "{}: the cap mesh reaches z = {} mm, below the die top (z = 0)",
+                    file_path.display(),
+                    lo.z
+                ));
+            }
+            user.cap
+        }
+    };
+    let die_mesh = match &spec.die {
+        Some(d) => Some(mesh_die(&die_from_spec(d, path)?)),
+        None => None,
+    };
+    Ok((
+        SceneMeshes {
+            cap: cap_mesh,
+            die: die_mesh,
+            warnings,
+        },
+        analytic,
+    ))
+}
+
+/// Writes `bytes` to `path` atomically (temp file in the same directory,
+/// then rename).
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .with_context(|| format!("{} is not a file name", path.display()))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        anyhow::anyhow!("cannot move {} to {}: {e}", tmp.display(), path.display())
+    })
+}
+
+fn summary(name: &str, m: &TaggedMesh, exact_volume: Option<f64>) -> String {
+    let mut s = format!(
+        "{name}: {} triangles, {} vertices, volume {:.9} mm³",
+        m.triangles.len(),
+        m.vertices.len(),
+        m.volume()
+    );
+    if let Some(v) = exact_volume {
+        s += &format!(
+            " (exact {v:.9}, faceting {:+.3e} relative)",
+            m.volume() / v - 1.0
+        );
+    }
+    for (tag, a) in m.area_by_tag() {
+        s += &format!("\n  {:<11} {a:.9} mm²", tag.name());
+    }
+    s
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let (meshes, analytic) = build_meshes(&scene, args.segments, args.rings)?;
+    for w in &meshes.warnings {
+        eprintln!("warning: {w}");
+    }
+    meshes.cap.check_closed_oriented().context("the cap mesh")?;
+    if let Some(d) = &meshes.die {
+        d.check_closed_oriented().context("the die mesh")?;
+    }
+    if args.output.extension().and_then(|e| e.to_str()) != Some("ply") {
+        bail!(
+            "{}: the output of `stokes mesh` is a PLY file; name it *.ply",
+            args.output.display()
+        );
+    }
+    let enc = if args.ascii {
+        PlyEncoding::Ascii
+    } else {
+        PlyEncoding::BinaryLittleEndian
+    };
+    let generator = format!(
+        "stokes {} mesh {}",
+        env!("CARGO_PKG_VERSION"),
+        scene.path.display()
+    );
+    let bytes = geometry::write_scene_meshes(&meshes.cap, meshes.die.as_ref(), enc, &generator);
+    // Read back what we wrote: the file must pass the same checks as a user's.
+    geometry::read_scene_meshes(&bytes, &args.output.display().to_string())
+        .context("internal error: the written mesh does not read back")?;
+    write_atomic(&args.output, &bytes)?;
+    let mut text = format!("wrote {} ({} bytes)\n", args.output.display(), bytes.len());
+    text += &summary("cap", &meshes.cap, analytic.map(|c| c.volume_mm3()));
+    if let Some(d) = &meshes.die {
+        text += "\n";
+        text += &summary("die", d, None);
+    }
+    // A closed pipe (`| head`) is not an error of the mesh stage.
+    let _ = writeln!(std::io::stdout().lock(), "{text}");
+    Ok(())
 }

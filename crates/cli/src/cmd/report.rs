@@ -1,8 +1,58 @@
-//! `stokes report` (not implemented yet).
+//! `stokes report DIR… -o OUT`: gather the analyses of a sweep (the
+//! directories `stokes analyze` wrote) into `sweep.csv`, plots (SVG + PNG),
+//! a montage and the optimum concentration (`analyze::output::report`).
 
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+
+const LONG_HELP: &str = "\
+Each DIR is a directory written by `stokes analyze` (metrics.json, spectra.csv,
+angular.csv, image.exr), or a metrics.json inside one. Outputs in OUT:
+  sweep.csv                     one row per run, sorted by the parameter
+  optimum.json                  the minimum of d from a weighted parabola through the
+                                5 runs around the smallest d, with its standard error
+                                (delta method) and a parametric bootstrap (fixed seed)
+  rgbd, spectra, angular,       plots, each as .svg and .png
+  chromaticity
+  montage.png                   top-face images: normalised per image, and on one scale";
+
+/// Gather a sweep's analyses (see LONG_HELP).
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(after_long_help = LONG_HELP)]
+pub struct Args {
+    /// Run directories (or their metrics.json files).
+    #[arg(required = true, value_name = "DIR")]
+    pub runs: Vec<PathBuf>,
+    /// Output directory.
+    #[arg(short = 'o', long = "output", value_name = "OUT", default_value = "report")]
+    pub output: PathBuf,
+    /// The swept parameter: a metrics.json key path (default: the volume fraction).
+    #[arg(long, value_name = "KEY", default_value = "volume_fraction")]
+    pub param: String,
+    /// No table on stdout.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`stokes report` is not implemented yet")
+pub fn run(args: Args) -> Result<()> {
+    let mut runs = Vec::new();
+    for d in &args.runs {
+        runs.push(analyze::output::report::read_run(d, &args.param).with_context(|| format!("cannot report on {}", d.display()))?);
+    }
+    if let Some(r) = runs.iter().find(|r| !r.x.is_finite()) {
+        bail!(
+            "{}: metrics.json has no number at `{}`; pass the swept parameter's metrics.json key with --param",
+            r.dir.display(),
+            args.param
+        );
+    }
+    let (label, scale) = if args.param == "volume_fraction" { ("volume fraction (%)", 100.0) } else { (args.param.as_str(), 1.0) };
+    let rep = analyze::output::report::write_report(&mut runs, &args.param, &args.output, label, scale)
+        .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
+    if !args.quiet {
+        print!("{}", rep.table);
+        println!("wrote {} files into {}", rep.written.len(), args.output.display());
+    }
+    Ok(())
 }

@@ -1,8 +1,301 @@
-//! `stokes trace` (not implemented yet).
+//! `stokes trace SCENE`: trace photons into a `.tally` file — resumable,
+//! shardable, interruptible, and bitwise reproducible (see `trace::runner`).
 
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use anyhow::{bail, Context, Result};
+use trace::runner::{self, Progress, RunObserver, RunOptions, Shard};
+use trace::tally::{Tally, TallyHeader};
+use trace::tally_file::{self, RunInfo};
+use trace::transport::Transport;
+use trace::Mode;
+
+use crate::scene::{self, SceneArgs};
+use crate::trace_setup::{self, GeometryChoice, TraceInputs};
+
+const LONG_HELP: &str = "\
+Photons run in batches of --batch-photons; batch b always uses the random
+stream of (seed, b), so the same seed and photon count give the same tally
+bytes whatever --threads, --shard or interruptions. --photons is rounded up
+to whole batches.
+
+Re-running on an existing tally of the same run (same scene and overrides,
+.spectra, .ply, seed, mode) continues it: after Ctrl-C, or to a larger
+--photons. A tally of anything else is refused. Ctrl-C finishes the batches
+in flight, saves, and exits with status 130; the tally is also saved every
+--checkpoint-s seconds, so even a kill -9 keeps the last checkpoint.
+
+Next to the tally, <tally>.run.json records wall-clock time, threads, host
+and photons/s (kept out of the tally so that it stays reproducible).";
+
+/// Trace photons through a scene into a tally (see LONG_HELP).
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(after_long_help = LONG_HELP)]
+pub struct Args {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Output tally [default: <scene stem>.tally in the current directory].
+    #[arg(short = 'o', long = "output", value_name = "FILE.tally")]
+    pub output: Option<PathBuf>,
+    /// Optical data from `stokes spectra` [default: the output path with
+    /// extension .spectra].
+    #[arg(long, value_name = "FILE.spectra")]
+    pub spectra: Option<PathBuf>,
+    /// Meshes from `stokes mesh` [default: the output path with extension
+    /// .ply]; unused with --geometry analytic.
+    #[arg(long, value_name = "FILE.ply")]
+    pub mesh: Option<PathBuf>,
+    /// Cap geometry to trace in.
+    #[arg(long, value_enum, default_value_t = GeometryChoice::Mesh)]
+    pub geometry: GeometryChoice,
+    /// Photons in the finished tally [default: run.photons of the scene].
+    #[arg(long, value_name = "N")]
+    pub photons: Option<u64>,
+    /// Seed of the random streams [default: run.seed of the scene].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Transport mode, poly or mono [default: run.mode of the scene, else poly].
+    #[arg(long, value_name = "MODE")]
+    pub mode: Option<Mode>,
+    /// Worker threads [default: 0 = all cores].
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub threads: usize,
+    /// Trace only shard I of N: the batches b with b mod N = I; merge the
+    /// shards with `stokes merge`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<Shard>,
+    /// Photons per batch, fixed for a tally [default: the existing tally's,
+    /// else 10000, or photons/10 for runs under 100000 photons].
+    #[arg(long, value_name = "N")]
+    pub batch_photons: Option<u64>,
+    /// Seconds between checkpoints (atomic rewrites of the tally).
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0)]
+    pub checkpoint_s: f64,
+    /// No progress bar or summary line.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`stokes trace` is not implemented yet")
+/// Set by Ctrl-C (and SIGTERM); a second Ctrl-C exits at once.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn install_ctrlc() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let r = ctrlc::set_handler(|| {
+            if STOP.swap(true, Ordering::SeqCst) {
+                eprintln!("\nstokes: second interrupt, exiting now (the last checkpoint is intact)");
+                std::process::exit(130);
+            }
+            eprintln!("\nstokes: interrupted; finishing the batches in flight and saving (Ctrl-C again to quit now)");
+        });
+        if let Err(e) = r {
+            eprintln!("warning: cannot catch Ctrl-C ({e}); an interrupt loses work since the last checkpoint");
+        }
+    });
+}
+
+fn producer() -> String {
+    format!("stokes {}", env!("CARGO_PKG_VERSION"))
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .ok()
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn default_output(scene: &Path) -> PathBuf {
+    let stem = scene.file_stem().map(|s| s.to_os_string()).unwrap_or_else(|| "scene".into());
+    PathBuf::from(stem).with_extension("tally")
+}
+
+/// Writes checkpoints and draws progress.
+struct CliObserver<'a> {
+    path: &'a Path,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl RunObserver for CliObserver<'_> {
+    fn progress(&mut self, p: &Progress) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(p.photons_done);
+        }
+    }
+    fn checkpoint(&mut self, tally: &Tally) -> Result<(), String> {
+        tally_file::write_tally_file(self.path, tally).map_err(|e| e.to_string())
+    }
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let loaded = scene::load_scene(&args.scene)?;
+    let spec = &loaded.spec;
+    let out_path = args.output.clone().unwrap_or_else(|| default_output(&args.scene.scene));
+    let spectra_path = args.spectra.clone().unwrap_or_else(|| trace_setup::with_extension(&out_path, "spectra"));
+    let mesh_path = args.mesh.clone().unwrap_or_else(|| trace_setup::with_extension(&out_path, "ply"));
+    let photons = args.photons.unwrap_or(spec.run.photons);
+    if photons == 0 {
+        bail!("--photons must be ≥ 1");
+    }
+    let seed = args.seed.unwrap_or(spec.run.seed);
+    let mode = match (args.mode, spec.run.mode.as_deref()) {
+        (Some(m), _) => m,
+        (None, Some(s)) => s
+            .parse::<Mode>()
+            .map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?,
+        // TODO: the default is the mode the efficiency benchmark favours (SPEC §2.3).
+        (None, None) => Mode::Poly,
+    };
+    let shard = args.shard.unwrap_or(Shard::ALL);
+    if !(args.checkpoint_s.is_finite() && args.checkpoint_s >= 0.0) {
+        bail!("--checkpoint-s must be a non-negative number of seconds, got {}", args.checkpoint_s);
+    }
+
+    let prepared = trace_setup::prepare(&TraceInputs {
+        loaded: &loaded,
+        spectra_path: &spectra_path,
+        mesh_path: &mesh_path,
+        geometry: args.geometry,
+    })?;
+
+    let existing = if out_path.exists() {
+        let t = tally_file::read_tally_file(&out_path).map_err(|e| {
+            anyhow::anyhow!("{e}\n(the output exists but cannot be continued: delete it or choose another -o)")
+        })?;
+        Some(t)
+    } else {
+        None
+    };
+    let batch_photons = match (args.batch_photons, &existing) {
+        (Some(0), _) => bail!("--batch-photons must be ≥ 1"),
+        (Some(b), _) => b,
+        (None, Some(t)) => t.header.batch_photons,
+        (None, None) => runner::default_batch_photons(photons),
+    };
+    let optics = &prepared.scene.optics;
+    let header = TallyHeader {
+        scene_hash: prepared.scene_hash,
+        scene_name: spec.name.clone(),
+        seed,
+        mode,
+        batch_photons,
+        grid_nm: optics.grid.centers_nm().to_vec(),
+        layout: prepared.scene.tally_layout.clone(),
+        power_in_w: prepared.scene.source.power_w,
+        source_photon_pdf: optics.source_photon_pdf.clone(),
+        volume_fraction: prepared.volume_fraction,
+        producer: producer(),
+    };
+    let resumed = existing.is_some();
+    let tally = match existing {
+        Some(t) => {
+            if let Some(what) = t.header.mismatch(&header) {
+                bail!(
+                    "{} is a tally of another run: it differs in {what}.\n\
+                     Delete it to start over, or choose another -o.",
+                    out_path.display()
+                );
+            }
+            t
+        }
+        None => Tally::new(header),
+    };
+
+    let nb = runner::n_batches(photons, batch_photons);
+    let todo = runner::missing_batches(&tally, nb, shard);
+    let shard_note = if shard == Shard::ALL { String::new() } else { format!(" (shard {shard})") };
+    if nb * batch_photons != photons && !args.quiet {
+        eprintln!(
+            "note: --photons {photons} rounded up to {} batches of {batch_photons} = {} photons",
+            nb,
+            nb * batch_photons
+        );
+    }
+    if todo.is_empty() {
+        if !resumed {
+            tally_file::write_tally_file(&out_path, &tally)?;
+        }
+        if !args.quiet {
+            eprintln!(
+                "{}: already holds {} photons{shard_note}, nothing to trace",
+                out_path.display(),
+                tally.photons()
+            );
+        }
+        return Ok(());
+    }
+
+    let transport = Transport::new(prepared.scene).context("cannot set up the transport")?;
+    install_ctrlc();
+    let todo_photons = todo.len() as u64 * batch_photons;
+    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(todo_photons);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} photons  {per_sec}  ETA {eta}",
+            )
+            .expect("valid template"),
+        );
+        bar
+    });
+    let mut observer = CliObserver { path: &out_path, bar };
+    let opts = RunOptions { threads: args.threads, checkpoint_interval: Duration::from_secs_f64(args.checkpoint_s) };
+    let before = tally.photons();
+    let outcome = runner::run_batches(
+        tally,
+        &todo,
+        |rng, n, out| transport.trace_batch(mode, rng, n, out),
+        &opts,
+        &STOP,
+        &mut observer,
+    )
+    .with_context(|| format!("tracing {}", out_path.display()))?;
+    if let Some(bar) = &observer.bar {
+        bar.finish_and_clear();
+    }
+    tally_file::write_tally_file(&out_path, &outcome.tally)?;
+
+    let elapsed = outcome.elapsed.as_secs_f64();
+    let previous_s = if resumed { tally_file::read_run_sidecar(&out_path).map_or(0.0, |i| i.elapsed_s) } else { 0.0 };
+    let rate = outcome.photons_traced as f64 / elapsed.max(1e-9);
+    let info = RunInfo {
+        elapsed_s: previous_s + elapsed,
+        elapsed_s_last_run: elapsed,
+        photons_last_run: outcome.photons_traced,
+        photons_per_s: rate,
+        photons_total: outcome.tally.photons(),
+        threads: outcome.threads,
+        host: host_name(),
+        producer: producer(),
+    };
+    tally_file::write_run_sidecar(&out_path, &info)?;
+    if !args.quiet {
+        eprintln!(
+            "{}: traced {} photons{shard_note} in {:.2} s ({:.0} photons/s, {} threads, {} mode); the tally holds {} photons{}",
+            out_path.display(),
+            outcome.photons_traced,
+            elapsed,
+            rate,
+            outcome.threads,
+            mode.as_str(),
+            outcome.tally.photons(),
+            if before > 0 { format!(" ({before} before)") } else { String::new() }
+        );
+    }
+    if outcome.interrupted {
+        return Err(crate::cmd::Interrupted(format!(
+            "{} saved with {} photons; run the same command again to continue",
+            out_path.display(),
+            outcome.tally.photons()
+        ))
+        .into());
+    }
+    Ok(())
 }

@@ -1,0 +1,134 @@
+//! The analyze crate's one I/O module: every file `stokes analyze` and
+//! `stokes report` write (and the few they read back), each written to a
+//! temporary file in the target directory and renamed, so no reader (or
+//! make) ever sees half a file.
+//!
+//! # Format
+//! - `metrics.json`: [`crate::metrics::Metrics`] as pretty JSON (NaN → null).
+//! - `spectra.csv`: header `wavelength_nm,top,side,bottom`, one row per grid
+//!   bin; values are photons per nm per launched photon leaving each face.
+//! - `angular.csv`: header `theta_min_deg,theta_max_deg,power_w,x,y,u_prime,
+//!   v_prime,cct_k,duv,delta_uv_prime`, one row per polar-angle bin of the
+//!   escaping light (θ against +z, 0–180°); power-weighted colour per bin;
+//!   `duv` is the signed distance to the Planckian locus (CIE 1960 uv),
+//!   `delta_uv_prime` the Δu′v′ from the chromaticity of all light into
+//!   θ < 90° (the LM-79 colour-over-angle spread). Empty fields where a bin
+//!   has no light.
+//! - `image.exr`: see [`exr`]. `image.png`: see [`png`].
+
+pub mod exr;
+pub mod plot;
+pub mod png;
+pub mod report;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::metrics::Analysis;
+use crate::AnalyzeError;
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> AnalyzeError {
+    AnalyzeError::Io { path: path.display().to_string(), msg: e.to_string() }
+}
+
+/// Writes `bytes` to `path` atomically: a temp file in the same directory,
+/// fsync, rename.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), AnalyzeError> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| io_err(path, "not a file path"))?;
+    let mut tmp = PathBuf::from(dir);
+    tmp.push(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    let r = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(path, format!("cannot write: {e}")));
+    }
+    Ok(())
+}
+
+/// A float for CSV: empty when not finite.
+fn csv_f(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.9e}")
+    } else {
+        String::new()
+    }
+}
+
+/// `spectra.csv` text.
+pub fn spectra_csv(a: &Analysis) -> String {
+    let mut s = String::from("wavelength_nm,top,side,bottom\n");
+    for (k, l) in a.wavelengths_nm.iter().enumerate() {
+        s += &format!(
+            "{l},{},{},{}\n",
+            csv_f(a.face_spectra_per_nm[0][k]),
+            csv_f(a.face_spectra_per_nm[1][k]),
+            csv_f(a.face_spectra_per_nm[2][k])
+        );
+    }
+    s
+}
+
+/// `angular.csv` text.
+pub fn angular_csv(a: &Analysis) -> String {
+    let mut s = String::from("theta_min_deg,theta_max_deg,power_w,x,y,u_prime,v_prime,cct_k,duv,delta_uv_prime\n");
+    for r in &a.angular {
+        let lit = r.power_w > 0.0;
+        let c = |v: f64| if lit { csv_f(v) } else { String::new() };
+        s += &format!(
+            "{},{},{},{},{},{},{},{},{},{}\n",
+            r.theta_min_deg,
+            r.theta_max_deg,
+            csv_f(r.power_w),
+            c(r.x),
+            c(r.y),
+            c(r.u_prime),
+            c(r.v_prime),
+            c(r.cct_k),
+            c(r.duv),
+            c(r.delta_uv_prime)
+        );
+    }
+    s
+}
+
+/// `metrics.json` text.
+pub fn metrics_json(a: &Analysis) -> String {
+    let mut s = serde_json::to_string_pretty(&a.metrics).expect("metrics serialise");
+    s.push('\n');
+    s
+}
+
+/// Writes every `stokes analyze` output into `dir` (created if needed).
+/// Returns the paths written.
+pub fn write_analysis(a: &Analysis, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
+    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, format!("cannot create the output directory: {e}")))?;
+    let mut written = Vec::new();
+    let mut put = |name: &str, bytes: Vec<u8>| -> Result<(), AnalyzeError> {
+        let p = dir.join(name);
+        atomic_write(&p, &bytes)?;
+        written.push(p);
+        Ok(())
+    };
+    put("spectra.csv", spectra_csv(a).into_bytes())?;
+    put("angular.csv", angular_csv(a).into_bytes())?;
+    put("image.exr", exr::spectral_exr_bytes(&a.image).map_err(|e| io_err(&dir.join("image.exr"), e))?)?;
+    put("image.png", png::png_bytes(&png::srgb8_normalised(&a.image.rgb, a.image.pixels, None), a.image.pixels, a.image.pixels)?)?;
+    // metrics.json last: its presence means the directory is complete.
+    put("metrics.json", metrics_json(a).into_bytes())?;
+    Ok(written)
+}
+
+/// `elapsed_s` from a tally's sidecar `<tally>.run.json`, when present.
+pub fn sidecar_elapsed_s(tally_path: &Path) -> Option<f64> {
+    let mut s = tally_path.as_os_str().to_owned();
+    s.push(".run.json");
+    let text = std::fs::read_to_string(PathBuf::from(s)).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v.get("elapsed_s")?.as_f64()
+}

@@ -1,0 +1,378 @@
+//! `stokes report`: the analyses of a sweep (one directory per run, each
+//! with `metrics.json`, `spectra.csv`, `angular.csv`, `image.exr`) → a table,
+//! plots, montages and the optimum.
+//!
+//! # Format
+//! - `sweep.csv`: one row per run, sorted by the swept parameter, header
+//!   `run,<param>,R,R_stderr,G,G_stderr,B,B_stderr,d,d_stderr,x,y,cct_k,duv,
+//!   luminous_lm,efficiency,photons` (`<param>` = `volume_fraction` unless
+//!   `--param` says otherwise; R, G, B in the units of `metrics.json`'s
+//!   `center.unit`; efficiency = power out / power in).
+//! - `optimum.json`: `{ "param", "objective": "center.d", "fit": Optimum }`
+//!   (see [`crate::fit::Optimum`]), or `"fit": null` and `"error"` when no
+//!   minimum could be fitted.
+//! - plots, each as `.svg` and `.png`: `rgbd` (R, G, B and d against the
+//!   parameter with ±1 SE error bars, the fitted parabola and the optimum),
+//!   `spectra` (top-face spectra of all runs), `angular` (CCT over polar
+//!   angle), `chromaticity` (the runs on the CIE 1976 u′v′ diagram with the
+//!   spectral and Planckian loci).
+//! - `montage.png`: the top-face images side by side, row 1 each normalised
+//!   to its own maximum, row 2 on one absolute scale (the brightest pixel of
+//!   all runs), so the fall of brightness with concentration shows.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::plot::{palette, Canvas, Plot, Series, Style};
+use super::{atomic_write, io_err};
+use crate::cie;
+use crate::fit::{fit_minimum, Optimum, Point};
+use crate::AnalyzeError;
+
+/// What one run directory provides.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    pub dir: PathBuf,
+    pub name: String,
+    pub metrics: serde_json::Value,
+    /// The swept parameter's value.
+    pub x: f64,
+    /// (wavelength_nm, top photons per nm per launched photon).
+    pub spectrum: Vec<(f64, f64)>,
+    /// (θ centre in degrees, cct_k, power_w).
+    pub angular: Vec<(f64, f64, f64)>,
+    /// Top image (pixels, linear sRGB, tally row order) if readable.
+    pub image: Option<(usize, Vec<[f64; 3]>)>,
+}
+
+/// A number at a dotted path of a JSON document (`center.d`; bucket keys
+/// with dots are found by trying the longest key first).
+pub fn json_number(v: &serde_json::Value, path: &str) -> Option<f64> {
+    if path.is_empty() {
+        return v.as_f64();
+    }
+    let obj = v.as_object()?;
+    let parts: Vec<&str> = path.split('.').collect();
+    for i in (1..=parts.len()).rev() {
+        let key = parts[..i].join(".");
+        if let Some(child) = obj.get(&key) {
+            if let Some(x) = json_number(child, &parts[i..].join(".")) {
+                return Some(x);
+            }
+        }
+    }
+    None
+}
+
+fn read_csv(path: &Path) -> Result<Vec<Vec<f64>>, AnalyzeError> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
+    Ok(text.lines().skip(1).filter(|l| !l.trim().is_empty()).map(|l| l.split(',').map(|f| f.trim().parse().unwrap_or(f64::NAN)).collect()).collect())
+}
+
+/// Reads one run directory (or a `metrics.json` path inside one). `param` is
+/// the metrics.json path of the swept parameter.
+pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
+    let dir = if path.is_dir() { path.to_path_buf() } else { path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(".")) };
+    let mpath = dir.join("metrics.json");
+    let text = std::fs::read_to_string(&mpath).map_err(|e| io_err(&mpath, format!("cannot read ({e}); run `stokes analyze TALLY -o {}` first", dir.display())))?;
+    let metrics: serde_json::Value = serde_json::from_str(&text).map_err(|e| io_err(&mpath, format!("not a metrics.json: {e}")))?;
+    if json_number(&metrics, "center.d").is_none() && metrics.pointer("/center/d").is_none() {
+        return Err(io_err(&mpath, "has no center.d: not written by `stokes analyze`"));
+    }
+    let x = json_number(&metrics, param).unwrap_or(f64::NAN);
+    let spectrum = read_csv(&dir.join("spectra.csv")).map(|rows| rows.iter().filter(|r| r.len() >= 2).map(|r| (r[0], r[1])).collect()).unwrap_or_default();
+    let angular = read_csv(&dir.join("angular.csv"))
+        .map(|rows| rows.iter().filter(|r| r.len() >= 8).map(|r| (0.5 * (r[0] + r[1]), r[7], r[2])).collect())
+        .unwrap_or_default();
+    let image = super::exr::read_rgb(&dir.join("image.exr")).ok();
+    let name = dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| dir.display().to_string());
+    Ok(RunData { dir, name, metrics, x, spectrum, angular, image })
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct OptimumDoc<'a> {
+    param: &'a str,
+    objective: &'static str,
+    fit: Option<Optimum>,
+    error: Option<String>,
+}
+
+/// The report's outcome: the table rows and the optimum.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub table: String,
+    pub optimum: Result<Optimum, String>,
+    pub written: Vec<PathBuf>,
+}
+
+const ROW_KEYS: [&str; 15] = [
+    "center.R",
+    "center.R_stderr",
+    "center.G",
+    "center.G_stderr",
+    "center.B",
+    "center.B_stderr",
+    "center.d",
+    "center.d_stderr",
+    "top.x",
+    "top.y",
+    "top.cct_k",
+    "top.duv",
+    "top.luminous_lm",
+    "power.efficiency",
+    "photons",
+];
+
+/// Builds every report output into `out`. `x_scale` multiplies the
+/// parameter for the plots' axis (100 for a volume fraction shown in %).
+pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str, x_scale: f64) -> Result<Report, AnalyzeError> {
+    std::fs::create_dir_all(out).map_err(|e| io_err(out, format!("cannot create the output directory: {e}")))?;
+    runs.sort_by(|a, b| a.x.total_cmp(&b.x));
+    let mut written = Vec::new();
+    let put = |name: &str, bytes: Vec<u8>, written: &mut Vec<PathBuf>| -> Result<(), AnalyzeError> {
+        let p = out.join(name);
+        atomic_write(&p, &bytes)?;
+        written.push(p);
+        Ok(())
+    };
+    let num = |r: &RunData, k: &str| json_number(&r.metrics, k).unwrap_or(f64::NAN);
+    let fmt = |v: f64| if v.is_finite() { format!("{v}") } else { String::new() };
+
+    // sweep.csv
+    let mut csv = format!("run,{param},{}\n", ROW_KEYS.iter().map(|k| k.rsplit('.').next().unwrap()).collect::<Vec<_>>().join(","));
+    for r in runs.iter() {
+        csv += &format!("{},{}", r.name.replace(',', "_"), fmt(r.x));
+        for k in ROW_KEYS {
+            csv += &format!(",{}", fmt(num(r, k)));
+        }
+        csv.push('\n');
+    }
+    put("sweep.csv", csv.into_bytes(), &mut written)?;
+
+    // optimum
+    let pts: Vec<Point> = runs.iter().map(|r| Point { x: r.x, y: num(r, "center.d"), sigma: num(r, "center.d_stderr") }).collect();
+    let optimum = fit_minimum(&pts, 2, 2000, 20261214).map_err(|e| e.to_string());
+    let doc = OptimumDoc { param, objective: "center.d", fit: optimum.clone().ok(), error: optimum.clone().err() };
+    put("optimum.json", (serde_json::to_string_pretty(&doc).expect("serialise") + "\n").into_bytes(), &mut written)?;
+
+    // rgbd plot
+    let series_of = |key: &str, name: &str, color: [u8; 3], scale: f64| Series {
+        name: name.into(),
+        color,
+        style: Style::LineMarkers,
+        points: runs.iter().map(|r| (r.x * x_scale, num(r, key) * scale, Some(num(r, &format!("{key}_stderr")) * scale))).collect(),
+    };
+    let mut plots: Vec<(&str, Plot)> = Vec::new();
+    let wmax = runs.iter().map(|r| num(r, "center.W")).filter(|v| v.is_finite()).fold(0.0, f64::max);
+    let rgb_scale = if wmax > 0.0 { 1.0 / wmax } else { 1.0 };
+    let mut rgbd = Plot {
+        title: "central zone: R, G, B (relative to max W) and d".into(),
+        x_label: x_label.into(),
+        y_label: "R, G, B / max W;  d".into(),
+        series: vec![
+            series_of("center.R", "R", [220, 30, 30], rgb_scale),
+            series_of("center.G", "G", [30, 160, 30], rgb_scale),
+            series_of("center.B", "B", [30, 60, 220], rgb_scale),
+            series_of("center.d", "d", [0, 0, 0], 1.0),
+        ],
+        x_range: None,
+        y_range: None,
+        equal_aspect: false,
+    };
+    if let Ok(o) = &optimum {
+        let (lo, hi) = (o.fit_x[0], o.fit_x[o.fit_x.len() - 1]);
+        let c = o.coefficients;
+        rgbd.series.push(Series {
+            name: "parabola fit".into(),
+            color: [140, 140, 140],
+            style: Style::Line,
+            points: (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|x| (x * x_scale, c[0] + c[1] * x + c[2] * x * x, None)).collect(),
+        });
+        rgbd.series.push(Series {
+            name: format!("optimum {:.2} ± {:.2}", o.x_opt * x_scale, o.x_opt_stderr * x_scale),
+            color: [230, 120, 0],
+            style: Style::Markers,
+            points: vec![(o.x_opt * x_scale, o.y_opt, Some(o.y_opt_stderr))],
+        });
+    }
+    plots.push(("rgbd", rgbd));
+
+    let n = runs.len();
+    let label = |r: &RunData| if r.x.is_finite() { format!("{}", fmt_short(r.x * x_scale)) } else { r.name.clone() };
+    plots.push((
+        "spectra",
+        Plot {
+            title: "top-face spectra".into(),
+            x_label: "wavelength (nm)".into(),
+            y_label: "photons / nm / launched photon".into(),
+            series: runs.iter().enumerate().map(|(i, r)| Series { name: label(r), color: palette(i, n), style: Style::Line, points: r.spectrum.iter().map(|&(l, v)| (l, v, None)).collect() }).collect(),
+            x_range: None,
+            y_range: None,
+            equal_aspect: false,
+        },
+    ));
+    plots.push((
+        "angular",
+        Plot {
+            title: "colour over angle (escaping light, theta < 90 deg)".into(),
+            x_label: "polar angle theta (deg)".into(),
+            y_label: "CCT (K)".into(),
+            series: runs
+                .iter()
+                .enumerate()
+                .map(|(i, r)| Series {
+                    name: label(r),
+                    color: palette(i, n),
+                    style: Style::LineMarkers,
+                    points: r.angular.iter().filter(|a| a.0 < 90.0 && a.2 > 0.0).map(|&(t, c, _)| (t, c, None)).collect(),
+                })
+                .collect(),
+            x_range: Some((0.0, 90.0)),
+            y_range: None,
+            equal_aspect: false,
+        },
+    ));
+    plots.push(("chromaticity", chromaticity_plot(runs, &label)));
+    for (name, p) in &plots {
+        put(&format!("{name}.svg"), p.to_svg().into_bytes(), &mut written)?;
+        put(&format!("{name}.png"), super::png::png_bytes(&p.to_rgb8(), super::plot::WIDTH, super::plot::HEIGHT)?, &mut written)?;
+    }
+
+    // montage
+    if let Some((w, h, px)) = montage(runs, &label) {
+        put("montage.png", super::png::png_bytes(&px, w, h)?, &mut written)?;
+    }
+
+    // table
+    let mut table = format!("{:>10} {:>8} {:>8} {:>8} {:>17} {:>8} {:>9} {:>10}\n", param_short(param), "R", "G", "B", "d", "CCT K", "Duv", "lm");
+    for r in runs.iter() {
+        table += &format!(
+            "{:>10} {:>8.4} {:>8.4} {:>8.4} {:>8.4} ± {:<6.4} {:>8.0} {:>9.5} {:>10.3}\n",
+            label(r),
+            num(r, "center.R"),
+            num(r, "center.G"),
+            num(r, "center.B"),
+            num(r, "center.d"),
+            num(r, "center.d_stderr"),
+            num(r, "top.cct_k"),
+            num(r, "top.duv"),
+            num(r, "top.luminous_lm")
+        );
+    }
+    match &optimum {
+        Ok(o) => {
+            table += &format!(
+                "optimum of d: {param} = {} ± {} (bootstrap 16–84 %: {} … {}), d = {:.4} ± {:.4}{}\n",
+                fmt_short(o.x_opt),
+                fmt_short(o.x_opt_stderr),
+                fmt_short(o.x_opt_p16),
+                fmt_short(o.x_opt_p84),
+                o.y_opt,
+                o.y_opt_stderr,
+                if o.inside { "" } else { "  (outside the fitted points: extend the sweep)" }
+            )
+        }
+        Err(e) => table += &format!("no optimum: {e}\n"),
+    }
+    Ok(Report { table, optimum, written })
+}
+
+fn fmt_short(v: f64) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s.is_empty() || s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
+fn param_short(p: &str) -> &str {
+    if p == "volume_fraction" {
+        "vol.frac"
+    } else {
+        p.rsplit('.').next().unwrap_or(p)
+    }
+}
+
+fn chromaticity_plot(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Plot {
+    let grid = spectra::WavelengthGrid::uniform(380.0, 780.0, 1.0).expect("static grid");
+    let col = cie::Colorimetry::new(&grid);
+    let mut e = vec![0.0; grid.len()];
+    let mut locus = Vec::new();
+    for i in 0..grid.len() {
+        e[i] = 1.0;
+        let (u, v) = col.xyz(&e).uv_prime();
+        e[i] = 0.0;
+        if u.is_finite() && v.is_finite() {
+            locus.push((u, v, None));
+        }
+    }
+    if let Some(&first) = locus.first() {
+        locus.push(first); // the line of purples
+    }
+    let planck: Vec<_> = (0..=60).map(|i| 1000.0 * (20.0f64).powf(i as f64 / 60.0)).map(|t| {
+        let (u, v) = cie::planck_uv_prime(t);
+        (u, v, None)
+    }).collect();
+    let n = runs.len();
+    let mut series = vec![
+        Series { name: "spectral locus".into(), color: [90, 90, 90], style: Style::Line, points: locus },
+        Series { name: "Planckian locus".into(), color: [200, 120, 0], style: Style::Line, points: planck },
+    ];
+    for (i, r) in runs.iter().enumerate() {
+        let u = json_number(&r.metrics, "top.u_prime").unwrap_or(f64::NAN);
+        let v = json_number(&r.metrics, "top.v_prime").unwrap_or(f64::NAN);
+        series.push(Series { name: label(r), color: palette(i, n), style: Style::Markers, points: vec![(u, v, None)] });
+    }
+    Plot {
+        title: "top-face chromaticity, CIE 1976 u'v'".into(),
+        x_label: "u'".into(),
+        y_label: "v'".into(),
+        series,
+        x_range: Some((0.0, 0.65)),
+        y_range: Some((0.0, 0.6)),
+        equal_aspect: true,
+    }
+}
+
+/// Two rows of tiles: per-image normalised, then one absolute scale.
+fn montage(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Option<(usize, usize, Vec<u8>)> {
+    let imgs: Vec<(&RunData, usize, &Vec<[f64; 3]>)> = runs.iter().filter_map(|r| r.image.as_ref().map(|(p, px)| (r, *p, px))).collect();
+    if imgs.is_empty() {
+        return None;
+    }
+    let tile = 128usize;
+    let gap = 8usize;
+    let head = 22usize;
+    let w = imgs.len() * (tile + gap) + gap;
+    let h = 2 * (tile + head) + gap + 14;
+    let mut c = Canvas::new(w, h);
+    c.fill_rect(0, 0, w, h, [32, 32, 32]);
+    let global = imgs.iter().flat_map(|(_, _, px)| px.iter().flat_map(|c| c.iter().cloned())).fold(0.0, f64::max);
+    c.text(gap as f64, 4.0, "each normalised to its own maximum", [230, 230, 230], 1, super::plot::Anchor::Start);
+    c.text(gap as f64, (tile + head + 4) as f64 + 4.0, "one absolute scale", [230, 230, 230], 1, super::plot::Anchor::Start);
+    for (i, (r, p, px)) in imgs.iter().enumerate() {
+        for (row, scale) in [(0usize, None), (1usize, Some(global))] {
+            let rgb8 = super::png::srgb8_normalised(px, *p, scale);
+            let x0 = gap + i * (tile + gap);
+            let y0 = row * (tile + head + 4) + head;
+            for ty in 0..tile {
+                for tx in 0..tile {
+                    let (sx, sy) = (tx * p / tile, ty * p / tile);
+                    let si = (sy * p + sx) * 3;
+                    let di = ((y0 + ty) * w + x0 + tx) * 3;
+                    c.pixels[di..di + 3].copy_from_slice(&rgb8[si..si + 3]);
+                }
+            }
+            if row == 1 {
+                c.text((x0 + tile / 2) as f64, (y0 + tile + 4) as f64, &label(r), [230, 230, 230], 1, super::plot::Anchor::Middle);
+            }
+        }
+    }
+    Some((w, h, c.pixels))
+}

@@ -1,0 +1,584 @@
+//! Analytic shapes of SPEC §5: the cap (`cylinder`, `dome`, `box`) placed with
+//! its base at z = gap on the z axis, the die (a box whose top face is z = 0),
+//! and exact ray intersection of the cap shapes.
+//!
+//! Every cap shape is **convex**: the intersection of a few convex sets
+//! (cylinder = infinite circular cylinder ∩ slab g ≤ z ≤ g + h; dome = ball ∩
+//! half-space z ≥ g; box = three slabs). A line meets a convex body in one
+//! interval [t_in, t_out]; [`Cap::interval`] computes it as the intersection of
+//! the intervals of the constituent sets (Kay–Kajiya slabs; quadratics solved
+//! in the cancellation-free form of Haines et al., *Ray Tracing Gems* ch. 7,
+//! with the root pair q/a, c/q of Press et al., *Numerical Recipes* §5.6). No
+//! epsilon is involved: edges and corners are where two intervals meet, so a
+//! ray aimed at an edge returns one of the two faces, never neither.
+//!
+//! # Dome
+//! A spherical cap given by its base radius a and apex height h: sphere
+//! radius R = (a² + h²) / (2h), centre z_c = g + h − R. h = a is a
+//! hemisphere; h < a a flatter cap; h > a (more than a hemisphere) is
+//! supported too: the body is still ball ∩ half-space, so still convex, and
+//! its widest radius is then R > a. The curved surface is tagged `CapTop`
+//! (a dome has no side), its flat base `CapBottom`.
+
+use glam::DVec3;
+
+use crate::{GeometryError, SurfaceTag};
+
+/// The cap's shape, centred on the z axis (SPEC §5 `cap.shape`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CapShape {
+    /// Circular cylinder of radius r and height h.
+    Cylinder { radius_mm: f64, height_mm: f64 },
+    /// Spherical cap of base radius a and apex height h (see the module doc).
+    Dome { radius_mm: f64, height_mm: f64 },
+    /// Rectangular box of size [x, y, z].
+    Box { size_mm: [f64; 3] },
+}
+
+/// A placed cap: `shape` with its base at z = `gap_mm`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cap {
+    pub shape: CapShape,
+    pub gap_mm: f64,
+}
+
+fn check_len(name: &str, v: f64) -> Result<(), GeometryError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(GeometryError::InvalidShape(format!(
+            "{name} must be a positive finite length in mm, got {v}"
+        )))
+    }
+}
+
+impl Cap {
+    /// Validates sizes (positive, finite) and the gap (finite, ≥ 0).
+    pub fn new(shape: CapShape, gap_mm: f64) -> Result<Cap, GeometryError> {
+        match shape {
+            CapShape::Cylinder {
+                radius_mm,
+                height_mm,
+            } => {
+                check_len("cap.radius_mm", radius_mm)?;
+                check_len("cap.height_mm", height_mm)?;
+            }
+            CapShape::Dome {
+                radius_mm,
+                height_mm,
+            } => {
+                check_len("cap.radius_mm", radius_mm)?;
+                check_len("cap.height_mm", height_mm)?;
+            }
+            CapShape::Box { size_mm } => {
+                for (i, v) in size_mm.iter().enumerate() {
+                    check_len(&format!("cap.size_mm[{i}]"), *v)?;
+                }
+            }
+        }
+        if !(gap_mm.is_finite() && gap_mm >= 0.0) {
+            return Err(GeometryError::InvalidShape(format!(
+                "cap.gap_mm must be a finite length ≥ 0 mm, got {gap_mm}"
+            )));
+        }
+        Ok(Cap { shape, gap_mm })
+    }
+
+    /// For a dome: (sphere radius R, centre z). None for other shapes.
+    pub fn dome_sphere(&self) -> Option<(f64, f64)> {
+        match self.shape {
+            CapShape::Dome {
+                radius_mm: a,
+                height_mm: h,
+            } => {
+                let r = (a * a + h * h) / (2.0 * h);
+                Some((r, self.gap_mm + h - r))
+            }
+            _ => None,
+        }
+    }
+
+    /// Exact volume, mm³: π r² h; π h² (3R − h) / 3 = π h (3a² + h²) / 6; xyz.
+    pub fn volume_mm3(&self) -> f64 {
+        use std::f64::consts::PI;
+        match self.shape {
+            CapShape::Cylinder {
+                radius_mm: r,
+                height_mm: h,
+            } => PI * r * r * h,
+            CapShape::Dome {
+                radius_mm: a,
+                height_mm: h,
+            } => PI * h * (3.0 * a * a + h * h) / 6.0,
+            CapShape::Box { size_mm: s } => s[0] * s[1] * s[2],
+        }
+    }
+
+    /// Axis-aligned bounds (min, max), mm.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        let g = self.gap_mm;
+        match self.shape {
+            CapShape::Cylinder {
+                radius_mm: r,
+                height_mm: h,
+            } => (DVec3::new(-r, -r, g), DVec3::new(r, r, g + h)),
+            CapShape::Dome { height_mm: h, .. } => {
+                let e = self.top_half_extent_mm()[0];
+                (DVec3::new(-e, -e, g), DVec3::new(e, e, g + h))
+            }
+            CapShape::Box { size_mm: s } => (
+                DVec3::new(-s[0] / 2.0, -s[1] / 2.0, g),
+                DVec3::new(s[0] / 2.0, s[1] / 2.0, g + s[2]),
+            ),
+        }
+    }
+
+    /// Half extents in x, y of the face tagged `CapTop` (for a dome, of its
+    /// curved surface: a, or R when h > a).
+    pub fn top_half_extent_mm(&self) -> [f64; 2] {
+        match self.shape {
+            CapShape::Cylinder { radius_mm: r, .. } => [r, r],
+            CapShape::Dome {
+                radius_mm: a,
+                height_mm: h,
+            } => {
+                let e = if h > a {
+                    (a * a + h * h) / (2.0 * h)
+                } else {
+                    a
+                };
+                [e, e]
+            }
+            CapShape::Box { size_mm: s } => [s[0] / 2.0, s[1] / 2.0],
+        }
+    }
+
+    /// Whether p is in the closed body.
+    pub fn contains(&self, p: DVec3) -> bool {
+        let g = self.gap_mm;
+        match self.shape {
+            CapShape::Cylinder {
+                radius_mm: r,
+                height_mm: h,
+            } => p.z >= g && p.z <= g + h && p.x * p.x + p.y * p.y <= r * r,
+            CapShape::Dome { .. } => {
+                let (r, zc) = self.dome_sphere().unwrap_or((0.0, 0.0));
+                p.z >= g && (p - DVec3::new(0.0, 0.0, zc)).length_squared() <= r * r
+            }
+            CapShape::Box { size_mm: s } => {
+                p.x.abs() <= s[0] / 2.0 && p.y.abs() <= s[1] / 2.0 && p.z >= g && p.z <= g + s[2]
+            }
+        }
+    }
+
+    /// The interval in which the line `o + t d` is inside the body, with the
+    /// surface at each end, or None if the line misses the body.
+    pub fn interval(&self, o: DVec3, d: DVec3) -> Option<Interval> {
+        let g = self.gap_mm;
+        let mut iv = Interval::all();
+        match self.shape {
+            CapShape::Cylinder {
+                radius_mm: r,
+                height_mm: h,
+            } => {
+                iv.slab(
+                    o.z,
+                    d.z,
+                    g,
+                    g + h,
+                    SurfaceTag::CapBottom,
+                    SurfaceTag::CapTop,
+                    Face::ZLo,
+                    Face::ZHi,
+                )?;
+                let (t0, t1) = circle_roots(o.x, o.y, d.x, d.y, r)?;
+                iv.clip(t0, t1, SurfaceTag::CapSide, Face::Radial)?;
+            }
+            CapShape::Dome { .. } => {
+                let (r, zc) = self.dome_sphere()?;
+                iv.half_space_z_ge(o.z, d.z, g)?;
+                let (t0, t1) = sphere_roots(o - DVec3::new(0.0, 0.0, zc), d, r)?;
+                iv.clip(t0, t1, SurfaceTag::CapTop, Face::Sphere)?;
+            }
+            CapShape::Box { size_mm: s } => {
+                let (hx, hy) = (s[0] / 2.0, s[1] / 2.0);
+                iv.slab(
+                    o.x,
+                    d.x,
+                    -hx,
+                    hx,
+                    SurfaceTag::CapSide,
+                    SurfaceTag::CapSide,
+                    Face::XLo,
+                    Face::XHi,
+                )?;
+                iv.slab(
+                    o.y,
+                    d.y,
+                    -hy,
+                    hy,
+                    SurfaceTag::CapSide,
+                    SurfaceTag::CapSide,
+                    Face::YLo,
+                    Face::YHi,
+                )?;
+                iv.slab(
+                    o.z,
+                    d.z,
+                    g,
+                    g + s[2],
+                    SurfaceTag::CapBottom,
+                    SurfaceTag::CapTop,
+                    Face::ZLo,
+                    Face::ZHi,
+                )?;
+            }
+        }
+        if iv.t_in > iv.t_out {
+            return None;
+        }
+        Some(iv)
+    }
+
+    /// Moves a point computed as o + t d onto the surface `face` exactly (to
+    /// rounding) and returns it with the outward unit normal there.
+    pub fn surface_point(&self, p: DVec3, face: Face) -> (DVec3, DVec3) {
+        let g = self.gap_mm;
+        let (lo, hi) = self.bounds();
+        let mut q = p;
+        let n = match face {
+            Face::XLo => {
+                q.x = lo.x;
+                DVec3::NEG_X
+            }
+            Face::XHi => {
+                q.x = hi.x;
+                DVec3::X
+            }
+            Face::YLo => {
+                q.y = lo.y;
+                DVec3::NEG_Y
+            }
+            Face::YHi => {
+                q.y = hi.y;
+                DVec3::Y
+            }
+            Face::ZLo => {
+                q.z = g;
+                DVec3::NEG_Z
+            }
+            Face::ZHi => {
+                q.z = hi.z;
+                DVec3::Z
+            }
+            Face::Radial => {
+                let r = match self.shape {
+                    CapShape::Cylinder { radius_mm, .. } => radius_mm,
+                    _ => hi.x,
+                };
+                let rho = (q.x * q.x + q.y * q.y).sqrt();
+                if rho > 0.0 {
+                    q.x *= r / rho;
+                    q.y *= r / rho;
+                }
+                q.z = q.z.clamp(lo.z, hi.z);
+                DVec3::new(q.x, q.y, 0.0).normalize_or(DVec3::X)
+            }
+            Face::Sphere => {
+                let (r, zc) = self.dome_sphere().unwrap_or((1.0, 0.0));
+                let c = DVec3::new(0.0, 0.0, zc);
+                let v = q - c;
+                let len = v.length();
+                if len > 0.0 {
+                    q = c + v * (r / len);
+                }
+                if q.z < g {
+                    q.z = g;
+                }
+                (q - c).normalize_or(DVec3::Z)
+            }
+        };
+        // Keep the other coordinates inside the bounds (they can stray by an
+        // ulp at an edge).
+        if !matches!(face, Face::Sphere | Face::Radial) {
+            q = q.clamp(lo, hi);
+        }
+        (q, n)
+    }
+}
+
+/// Which analytic surface bounds an interval end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Face {
+    XLo,
+    XHi,
+    YLo,
+    YHi,
+    ZLo,
+    ZHi,
+    /// The curved side of a cylinder.
+    Radial,
+    /// The curved surface of a dome.
+    Sphere,
+}
+
+/// Where a line is inside a convex body: t_in ≤ t ≤ t_out, with the surface
+/// (tag, face) at each end; ±∞ where no surface bounds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    pub t_in: f64,
+    pub tag_in: SurfaceTag,
+    pub face_in: Face,
+    pub t_out: f64,
+    pub tag_out: SurfaceTag,
+    pub face_out: Face,
+}
+
+impl Interval {
+    fn all() -> Self {
+        Interval {
+            t_in: f64::NEG_INFINITY,
+            tag_in: SurfaceTag::Surface,
+            face_in: Face::ZLo,
+            t_out: f64::INFINITY,
+            tag_out: SurfaceTag::Surface,
+            face_out: Face::ZHi,
+        }
+    }
+
+    fn clip(&mut self, t0: f64, t1: f64, tag: SurfaceTag, face: Face) -> Option<()> {
+        self.clip2(t0, t1, tag, tag, face, face)
+    }
+
+    fn clip2(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        tag0: SurfaceTag,
+        tag1: SurfaceTag,
+        f0: Face,
+        f1: Face,
+    ) -> Option<()> {
+        if t0 > self.t_in {
+            self.t_in = t0;
+            self.tag_in = tag0;
+            self.face_in = f0;
+        }
+        if t1 < self.t_out {
+            self.t_out = t1;
+            self.tag_out = tag1;
+            self.face_out = f1;
+        }
+        (self.t_in <= self.t_out).then_some(())
+    }
+
+    /// lo ≤ o + t d ≤ hi along one axis.
+    #[allow(clippy::too_many_arguments)]
+    fn slab(
+        &mut self,
+        o: f64,
+        d: f64,
+        lo: f64,
+        hi: f64,
+        tag_lo: SurfaceTag,
+        tag_hi: SurfaceTag,
+        f_lo: Face,
+        f_hi: Face,
+    ) -> Option<()> {
+        if d == 0.0 {
+            return (o >= lo && o <= hi).then_some(());
+        }
+        let ta = (lo - o) / d;
+        let tb = (hi - o) / d;
+        if d > 0.0 {
+            self.clip2(ta, tb, tag_lo, tag_hi, f_lo, f_hi)
+        } else {
+            self.clip2(tb, ta, tag_hi, tag_lo, f_hi, f_lo)
+        }
+    }
+
+    /// z ≥ lo (the dome's base plane).
+    fn half_space_z_ge(&mut self, oz: f64, dz: f64, lo: f64) -> Option<()> {
+        if dz == 0.0 {
+            return (oz >= lo).then_some(());
+        }
+        let t = (lo - oz) / dz;
+        if dz > 0.0 {
+            self.clip2(
+                t,
+                f64::INFINITY,
+                SurfaceTag::CapBottom,
+                SurfaceTag::CapBottom,
+                Face::ZLo,
+                Face::ZLo,
+            )
+        } else {
+            self.clip2(
+                f64::NEG_INFINITY,
+                t,
+                SurfaceTag::CapBottom,
+                SurfaceTag::CapBottom,
+                Face::ZLo,
+                Face::ZLo,
+            )
+        }
+    }
+}
+
+/// Roots of a t² + 2 b t + c = 0 given a > 0, c and the non-negative
+/// discriminant-over-a `disc` = (b² − a c)/a, computed without cancellation.
+fn roots(a: f64, b: f64, c: f64, disc: f64) -> Option<(f64, f64)> {
+    if disc < 0.0 || !disc.is_finite() {
+        return None;
+    }
+    let s = (a * disc).sqrt();
+    let q = -(b + s.copysign(b));
+    if q == 0.0 {
+        // b = 0 and a tangent line: touching, not entering.
+        return None;
+    }
+    let (t0, t1) = (q / a, c / q);
+    Some(if t0 <= t1 { (t0, t1) } else { (t1, t0) })
+}
+
+/// x² + y² ≤ r² along the line (ox + t dx, oy + t dy); the whole line if it is
+/// parallel to the axis and inside.
+fn circle_roots(ox: f64, oy: f64, dx: f64, dy: f64, r: f64) -> Option<(f64, f64)> {
+    let a = dx * dx + dy * dy;
+    let c = ox * ox + oy * oy - r * r;
+    if a == 0.0 {
+        return (c <= 0.0).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let b = ox * dx + oy * dy;
+    // Perpendicular offset of the line from the axis: l = f − (b/a) d.
+    let (lx, ly) = (ox - b / a * dx, oy - b / a * dy);
+    let disc = r * r - (lx * lx + ly * ly);
+    roots(a, b, c, disc)
+}
+
+/// |f + t d| ≤ r (f = origin − centre).
+fn sphere_roots(f: DVec3, d: DVec3, r: f64) -> Option<(f64, f64)> {
+    let a = d.length_squared();
+    if a == 0.0 {
+        return None;
+    }
+    let b = f.dot(d);
+    let l = f - d * (b / a);
+    let disc = r * r - l.length_squared();
+    roots(a, b, f.length_squared() - r * r, disc)
+}
+
+/// The die: a box |x| ≤ w/2, |y| ≤ d/2, −thickness ≤ z ≤ 0 (top face z = 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Die {
+    pub size_mm: [f64; 2],
+    pub thickness_mm: f64,
+}
+
+impl Die {
+    /// Die thickness when the scene does not give one, mm.
+    pub const DEFAULT_THICKNESS_MM: f64 = 0.1;
+
+    pub fn new(size_mm: [f64; 2], thickness_mm: Option<f64>) -> Result<Die, GeometryError> {
+        check_len("die.size_mm[0]", size_mm[0])?;
+        check_len("die.size_mm[1]", size_mm[1])?;
+        let t = thickness_mm.unwrap_or(Self::DEFAULT_THICKNESS_MM);
+        check_len("die.thickness_mm", t)?;
+        Ok(Die {
+            size_mm,
+            thickness_mm: t,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constructors_validate() {
+        assert!(Cap::new(
+            CapShape::Cylinder {
+                radius_mm: 1.0,
+                height_mm: 0.0
+            },
+            0.0
+        )
+        .is_err());
+        assert!(Cap::new(
+            CapShape::Cylinder {
+                radius_mm: f64::NAN,
+                height_mm: 1.0
+            },
+            0.0
+        )
+        .is_err());
+        assert!(Cap::new(
+            CapShape::Box {
+                size_mm: [1.0, -1.0, 1.0]
+            },
+            0.0
+        )
+        .is_err());
+        assert!(Cap::new(
+            CapShape::Dome {
+                radius_mm: 1.0,
+                height_mm: 1.0
+            },
+            -0.1
+        )
+        .is_err());
+        assert!(Cap::new(
+            CapShape::Dome {
+                radius_mm: 1.0,
+                height_mm: 2.0
+            },
+            0.0
+        )
+        .is_ok());
+        assert!(Die::new([1.0, 1.0], Some(0.0)).is_err());
+        let e = Cap::new(
+            CapShape::Cylinder {
+                radius_mm: 1.0,
+                height_mm: -2.0,
+            },
+            0.0,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("cap.height_mm"), "{e}");
+    }
+
+    #[test]
+    fn hemisphere_sphere() {
+        let c = Cap::new(
+            CapShape::Dome {
+                radius_mm: 2.0,
+                height_mm: 2.0,
+            },
+            0.5,
+        )
+        .unwrap();
+        let (r, zc) = c.dome_sphere().unwrap();
+        assert_eq!((r, zc), (2.0, 0.5));
+        let v = c.volume_mm3();
+        assert!((v - 2.0 / 3.0 * std::f64::consts::PI * 8.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn axis_ray_through_cylinder() {
+        let c = Cap::new(
+            CapShape::Cylinder {
+                radius_mm: 1.25,
+                height_mm: 0.25,
+            },
+            0.005,
+        )
+        .unwrap();
+        let iv = c.interval(DVec3::new(0.1, 0.2, -1.0), DVec3::Z).unwrap();
+        assert!((iv.t_in - 1.005).abs() < 1e-15 && iv.tag_in == SurfaceTag::CapBottom);
+        assert!((iv.t_out - 1.255).abs() < 1e-15 && iv.tag_out == SurfaceTag::CapTop);
+        let iv = c.interval(DVec3::new(-5.0, 0.0, 0.1), DVec3::X).unwrap();
+        assert!((iv.t_in - 3.75).abs() < 1e-15 && iv.tag_in == SurfaceTag::CapSide);
+        assert!(c.interval(DVec3::new(-5.0, 0.0, 0.3), DVec3::X).is_none());
+    }
+}

@@ -1,0 +1,253 @@
+//! Correlated colour temperature and distance from the Planckian locus.
+//!
+//! The locus is built here from Planck's law (CODATA h, c, k) and the CIE
+//! 1931 2° CMFs over their full 360–830 nm range at 1 nm:
+//! (X, Y, Z)(T) = Σ_λ B_λ(λ, T) (x̄, ȳ, z̄)(λ), then CIE 1960 (u, v).
+//! We do not use the `colorimetry` crate's 380–780 nm locus (off by up to
+//! ~6 K against the references; FIELD-NOTES).
+//!
+//! - [`cct_duv_ohno`]: Ohno, Y. (2014) "Practical use and calculation of CCT
+//!   and Duv", LEUKOS 10(1):47–55 ("Ohno 2013"): nearest point of a
+//!   Planckian table in CIE 1960 (u, v), refined by the triangular solution
+//!   (|Duv| < 0.002) or the parabolic solution. Our table is geometric in T
+//!   with 0.1 % steps from 1000 K to 100 000 K (the colour-science default).
+//!   Duv is positive above the locus (ANSI C78.377 / colour-science sign).
+//! - [`cct_robertson`]: Robertson, A. R. (1968) JOSA 58:1528, interpolation
+//!   between the 31 published isotemperature lines (1667 K … ∞).
+
+use std::sync::OnceLock;
+
+use super::data;
+use crate::analytic::planck_radiance_w_per_sr_m2_nm;
+use crate::SpectraError;
+
+/// CIE 1960 (u, v) of a blackbody at `t_k` over 360–830 nm.
+fn planck_uv_1960(t_k: f64) -> (f64, f64) {
+    let c = data::cmf_1931();
+    let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);
+    for (j, &l) in c.lambda_nm.iter().enumerate() {
+        let b = planck_radiance_w_per_sr_m2_nm(l, t_k);
+        x += b * c.x_bar.values()[j];
+        y += b * c.y_bar.values()[j];
+        z += b * c.z_bar.values()[j];
+    }
+    let d = x + 15.0 * y + 3.0 * z;
+    (4.0 * x / d, 6.0 * y / d)
+}
+
+/// Planckian locus point (CIE 1976 u′, v′) at `cct_k`, over 360–830 nm.
+pub fn planck_uv_prime(cct_k: f64) -> (f64, f64) {
+    let (u, v) = planck_uv_1960(cct_k);
+    (u, 1.5 * v)
+}
+
+const OHNO_START_K: f64 = 1000.0;
+const OHNO_END_K: f64 = 100_000.0;
+const OHNO_SPACING: f64 = 1.001;
+
+/// (T, u, v) of the Ohno Planckian table.
+fn ohno_table() -> &'static [(f64, f64, f64)] {
+    static T: OnceLock<Vec<(f64, f64, f64)>> = OnceLock::new();
+    T.get_or_init(|| {
+        let mut out = Vec::new();
+        let mut t = OHNO_START_K;
+        while t <= OHNO_END_K * (1.0 + 1e-12) {
+            let (u, v) = planck_uv_1960(t);
+            out.push((t, u, v));
+            t *= OHNO_SPACING;
+        }
+        out
+    })
+}
+
+/// CCT (K) and Duv by Ohno (2013/2014) from CIE 1976 (u′, v′). Errors when the
+/// nearest locus point is at the end of the 1000–100 000 K table (CCT undefined,
+/// e.g. a saturated blue) or the input is not finite.
+pub fn cct_duv_ohno(u_prime: f64, v_prime: f64) -> Result<(f64, f64), SpectraError> {
+    if !(u_prime.is_finite() && v_prime.is_finite()) {
+        return Err(SpectraError::Color(format!(
+            "CCT of a non-finite chromaticity u'={u_prime}, v'={v_prime}"
+        )));
+    }
+    let (u, v) = (u_prime, v_prime * 2.0 / 3.0);
+    let table = ohno_table();
+    let dist = |k: usize| ((table[k].1 - u).powi(2) + (table[k].2 - v).powi(2)).sqrt();
+    let mut best = 0;
+    let mut best_d = f64::INFINITY;
+    for k in 0..table.len() {
+        let d = dist(k);
+        if d < best_d {
+            best_d = d;
+            best = k;
+        }
+    }
+    if best == 0 || best == table.len() - 1 {
+        return Err(SpectraError::Color(format!(
+            "chromaticity u'={u_prime:.5}, v'={v_prime:.5} is nearest to the end of the Planckian locus \
+             ({OHNO_START_K}–{OHNO_END_K} K): its CCT is undefined"
+        )));
+    }
+    let (tp, up, vp) = table[best - 1];
+    let (ti, _, _) = table[best];
+    let (tn, un, vn) = table[best + 1];
+    let (dp, di, dn) = (dist(best - 1), best_d, dist(best + 1));
+    // Triangular solution.
+    let l = ((un - up).powi(2) + (vn - vp).powi(2)).sqrt();
+    let x = (dp * dp - dn * dn + l * l) / (2.0 * l);
+    let t_t = tp + (tn - tp) * (x / l);
+    let vtx = vp + (vn - vp) * (x / l);
+    let sign = if v - vtx >= 0.0 { 1.0 } else { -1.0 };
+    let duv_t = (dp * dp - x * x).max(0.0).sqrt() * sign;
+    if duv_t.abs() < 0.002 {
+        return Ok((t_t, duv_t));
+    }
+    // Parabolic solution through the three distances.
+    let xx = (tn - ti) * (tp - tn) * (ti - tp);
+    let a = (tp * (dn - di) + ti * (dp - dn) + tn * (di - dp)) / xx;
+    let b = -(tp * tp * (dn - di) + ti * ti * (dp - dn) + tn * tn * (di - dp)) / xx;
+    let c = -(dp * (tn - ti) * ti * tn + di * (tp - tn) * tp * tn + dn * (ti - tp) * tp * ti) / xx;
+    let t_p = -b / (2.0 * a);
+    let duv_p = (a * t_p * t_p + b * t_p + c) * sign;
+    Ok((t_p, duv_p))
+}
+
+/// Signed distance in CIE 1960 (u, v) from (u′, v′) to the locus point at
+/// `cct_k` (positive above the locus, i.e. at larger v).
+pub fn duv_planck(u_prime: f64, v_prime: f64, cct_k: f64) -> f64 {
+    let (u, v) = (u_prime, v_prime * 2.0 / 3.0);
+    let (ul, vl) = planck_uv_1960(cct_k);
+    let d = ((u - ul).powi(2) + (v - vl).powi(2)).sqrt();
+    if v >= vl {
+        d
+    } else {
+        -d
+    }
+}
+
+/// CCT (K) by Robertson (1968) from CIE 1976 (u′, v′), interpolating between
+/// the published isotemperature lines (mired 0 … 600, i.e. ∞ … 1667 K). Errors
+/// outside that range.
+pub fn cct_robertson(u_prime: f64, v_prime: f64) -> Result<f64, SpectraError> {
+    if !(u_prime.is_finite() && v_prime.is_finite()) {
+        return Err(SpectraError::Color(format!(
+            "CCT of a non-finite chromaticity u'={u_prime}, v'={v_prime}"
+        )));
+    }
+    let (u, v) = (u_prime, v_prime * 2.0 / 3.0);
+    let lines = data::robertson_lines();
+    // Signed distance to each isotemperature line (positive on the hotter side).
+    let dt: Vec<f64> = lines
+        .iter()
+        .map(|&[_, ui, vi, t]| {
+            let len = (1.0 + t * t).sqrt();
+            (v - vi) / len - (u - ui) * t / len
+        })
+        .collect();
+    if dt[0] <= 0.0 {
+        return Err(SpectraError::Color(format!(
+            "chromaticity u'={u_prime:.5}, v'={v_prime:.5} lies beyond the infinite-temperature isotherm (Robertson)"
+        )));
+    }
+    for i in 1..lines.len() {
+        if dt[i] <= 0.0 {
+            let f = -dt[i] / (dt[i - 1] - dt[i]);
+            let mired = lines[i - 1][0] * f + lines[i][0] * (1.0 - f);
+            if mired <= 0.0 {
+                return Err(SpectraError::Color("CCT is infinite (Robertson)".into()));
+            }
+            return Ok(1e6 / mired);
+        }
+    }
+    Err(SpectraError::Color(format!(
+        "chromaticity u'={u_prime:.5}, v'={v_prime:.5} is below 1667 K, outside Robertson's isotemperature lines"
+    )))
+}
+
+/// ANSI C78.377-2017 nominal CCT categories: (name, target CCT, CCT tolerance).
+const ANSI: [(&str, f64, f64); 8] = [
+    ("2700K", 2725.0, 145.0),
+    ("3000K", 3045.0, 175.0),
+    ("3500K", 3465.0, 245.0),
+    ("4000K", 3985.0, 275.0),
+    ("4500K", 4503.0, 243.0),
+    ("5000K", 5028.0, 283.0),
+    ("5700K", 5665.0, 355.0),
+    ("6500K", 6530.0, 510.0),
+];
+
+/// The nominal CCT name ("2700K", …, "6500K") of the ANSI C78.377 quadrangle
+/// containing (CCT, Duv), else None. The quadrangles are taken in CCT–Duv
+/// coordinates: |CCT − T_target| ≤ ΔT and |Duv − Duv_T(CCT)| ≤ 0.006 with the
+/// standard's centre line Duv_T = 57700/T² − 44.6/T + 0.0085.
+pub fn ansi_c78377_quadrangle(cct_k: f64, duv: f64) -> Option<&'static str> {
+    if !(cct_k.is_finite() && duv.is_finite()) {
+        return None;
+    }
+    let centre = 57_700.0 / (cct_k * cct_k) - 44.6 / cct_k + 0.0085;
+    if (duv - centre).abs() > 0.006 {
+        return None;
+    }
+    ANSI.iter()
+        .find(|(_, t, dt)| (cct_k - t).abs() <= *dt)
+        .map(|(n, _, _)| *n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locus_points_round_trip_through_ohno_and_robertson() {
+        for t in [
+            1500.0, 2000.0, 2856.0, 4000.0, 5000.0, 6504.0, 10_000.0, 20_000.0,
+        ] {
+            let (u, v) = planck_uv_prime(t);
+            let (cct, duv) = cct_duv_ohno(u, v).unwrap();
+            assert!((cct / t - 1.0).abs() < 1e-5, "{t}: {cct}");
+            assert!(duv.abs() < 1e-6, "{t}: duv {duv}");
+            if t >= 1700.0 {
+                let r = cct_robertson(u, v).unwrap();
+                // Robertson's table was computed with 1968 CMF/c2 and linear isotherm interpolation
+                assert!((r / t - 1.0).abs() < 2e-3, "{t}: robertson {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn off_locus_points_have_the_right_duv_sign_and_size() {
+        // move 0.01 along the normal of the locus at 3000 K, in CIE 1960
+        let t = 3000.0;
+        let (u0, v0) = planck_uv_1960(t);
+        let (u1, v1) = planck_uv_1960(t * 1.0001);
+        let (tu, tv) = (u1 - u0, v1 - v0);
+        let n = (tu * tu + tv * tv).sqrt();
+        let (nu, nv) = (tv / n, -tu / n); // normal pointing to larger v (above the locus)
+        assert!(nv > 0.0);
+        for duv in [0.001, 0.01, -0.01, 0.02] {
+            let (u, v) = (u0 + duv * nu, v0 + duv * nv);
+            let (cct, d) = cct_duv_ohno(u, 1.5 * v).unwrap();
+            assert!((d - duv).abs() < 2e-5, "duv {duv}: {d}");
+            assert!((cct / t - 1.0).abs() < 2e-3, "duv {duv}: cct {cct}");
+            assert!((duv_planck(u, 1.5 * v, cct) - d).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn cct_out_of_range_is_an_error() {
+        // a 450 nm-ish saturated blue
+        assert!(cct_duv_ohno(0.2, 0.05).is_err());
+        assert!(cct_robertson(0.2, 0.05).is_err());
+        assert!(cct_duv_ohno(f64::NAN, 0.4).is_err());
+    }
+
+    #[test]
+    fn ansi_quadrangles() {
+        assert_eq!(ansi_c78377_quadrangle(2700.0, 0.0), Some("2700K"));
+        assert_eq!(ansi_c78377_quadrangle(6500.0, 0.003), Some("6500K"));
+        assert_eq!(ansi_c78377_quadrangle(6500.0, 0.012), None);
+        assert_eq!(ansi_c78377_quadrangle(3250.0, 0.0), Some("3500K")); // bins abut at 3220 K
+        assert_eq!(ansi_c78377_quadrangle(2500.0, 0.0), None);
+        assert_eq!(ansi_c78377_quadrangle(7100.0, 0.003), None);
+        assert_eq!(ansi_c78377_quadrangle(10_000.0, 0.0), None);
+    }
+}

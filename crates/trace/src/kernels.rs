@@ -1,0 +1,255 @@
+//! Small sampling kernels of the transport's inner loop: directions
+//! (isotropic, cosine, deflection by a phase function), and the evaluation of
+//! a component's phase function in every wavelength bin at once (what a poly
+//! real collision needs, SPEC §2.3 step 4).
+//!
+//! All samplers take their random numbers from [`Rng`] and use no
+//! trigonometric calls: azimuths come from a rejection-sampled point of the
+//! unit disk (cos φ = (a² − b²)/r², sin φ = 2ab/r²), which is exact.
+
+use geometry::DVec3;
+use medium::PhaseFunction;
+
+use crate::rng::Rng;
+
+const INV_4PI: f64 = 1.0 / (4.0 * std::f64::consts::PI);
+
+/// (cos φ, sin φ) of a uniform azimuth φ ∈ [0, 2π).
+///
+/// (a, b) uniform in the unit disk has angle θ uniform; the doubled angle
+/// 2θ = φ is uniform too, and cos 2θ = (a² − b²)/r², sin 2θ = 2ab/r².
+#[inline]
+pub fn uniform_azimuth(rng: &mut Rng) -> (f64, f64) {
+    loop {
+        let a = 2.0 * rng.uniform() - 1.0;
+        let b = 2.0 * rng.uniform() - 1.0;
+        let r2 = a * a + b * b;
+        if r2 <= 1.0 && r2 > 1e-300 {
+            let inv = 1.0 / r2;
+            return ((a * a - b * b) * inv, 2.0 * a * b * inv);
+        }
+    }
+}
+
+/// A uniform direction on the unit sphere (pdf 1/4π per steradian).
+#[inline]
+pub fn isotropic_direction(rng: &mut Rng) -> DVec3 {
+    let z = 1.0 - 2.0 * rng.uniform();
+    let s = (1.0 - z * z).max(0.0).sqrt();
+    let (c, sn) = uniform_azimuth(rng);
+    DVec3::new(s * c, s * sn, z)
+}
+
+/// A cosine-weighted direction in the hemisphere around +z (pdf cos θ/π):
+/// Malley's method, cos² θ = 1 − u.
+#[inline]
+pub fn cosine_hemisphere_up(rng: &mut Rng) -> DVec3 {
+    let u = rng.uniform();
+    let s = u.sqrt();
+    let z = (1.0 - u).max(0.0).sqrt();
+    let (c, sn) = uniform_azimuth(rng);
+    DVec3::new(s * c, s * sn, z)
+}
+
+/// An orthonormal basis (b1, b2) completing the unit vector n
+/// (Duff et al. 2017, "Building an orthonormal basis, revisited", JCGT 6(1)).
+#[inline]
+pub fn orthonormal_basis(n: DVec3) -> (DVec3, DVec3) {
+    let sign = 1.0f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        DVec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+/// The direction deflected from `dir` by polar angle cos θ and a uniform azimuth.
+#[inline]
+pub fn deflect(dir: DVec3, cos_theta: f64, rng: &mut Rng) -> DVec3 {
+    let (c, s) = uniform_azimuth(rng);
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let (b1, b2) = orthonormal_basis(dir);
+    let d = sin_theta * (c * b1 + s * b2) + cos_theta * dir;
+    // Renormalise against the slow drift of repeated rotations.
+    d * (1.0 / d.length())
+}
+
+/// How a component's phase function is evaluated in all bins at one cos θ.
+/// Chosen once per scene from the per-bin phase functions.
+#[derive(Debug, Clone)]
+pub enum PhaseBank {
+    /// Every bin has the same phase function: one evaluation serves all.
+    Shared(PhaseFunction),
+    /// Henyey–Greenstein with a per-bin g: p = (1−g²)/(4π (1+g²−2gμ)^{3/2}).
+    Hg { g: Vec<f64>, norm: Vec<f64>, g2p1: Vec<f64>, two_g: Vec<f64> },
+    /// Tabulated in every bin on one common set of cos θ nodes: one search for
+    /// the node interval, then a linear interpolation per bin.
+    /// `pdf[k * n_nodes + i]` is bin k at node i.
+    TabulatedShared { nodes: Vec<f64>, pdf: Vec<f64> },
+    /// Anything else: evaluated bin by bin.
+    PerBin(Vec<PhaseFunction>),
+}
+
+impl PhaseBank {
+    /// Picks the cheapest exact evaluation strategy for `phases` (one per bin).
+    pub fn new(phases: &[PhaseFunction]) -> Self {
+        let first = &phases[0];
+        if phases.iter().all(|p| p == first) {
+            return PhaseBank::Shared(first.clone());
+        }
+        if phases.iter().all(|p| matches!(p, PhaseFunction::HenyeyGreenstein { .. } | PhaseFunction::Isotropic)) {
+            let g: Vec<f64> = phases
+                .iter()
+                .map(|p| match p {
+                    PhaseFunction::HenyeyGreenstein { g } => *g,
+                    _ => 0.0,
+                })
+                .collect();
+            return PhaseBank::Hg {
+                norm: g.iter().map(|g| INV_4PI * (1.0 - g * g)).collect(),
+                g2p1: g.iter().map(|g| 1.0 + g * g).collect(),
+                two_g: g.iter().map(|g| 2.0 * g).collect(),
+                g,
+            };
+        }
+        if let PhaseFunction::Tabulated(t0) = first {
+            let same_nodes = phases.iter().all(|p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta == t0.cos_theta));
+            if same_nodes {
+                let mut pdf = Vec::with_capacity(phases.len() * t0.cos_theta.len());
+                for p in phases {
+                    if let PhaseFunction::Tabulated(t) = p {
+                        pdf.extend_from_slice(&t.pdf);
+                    }
+                }
+                return PhaseBank::TabulatedShared { nodes: t0.cos_theta.clone(), pdf };
+            }
+        }
+        PhaseBank::PerBin(phases.to_vec())
+    }
+
+    /// The single value every bin shares, if the function is the same in all bins.
+    #[inline]
+    pub fn shared_value(&self, cos_theta: f64) -> Option<f64> {
+        match self {
+            PhaseBank::Shared(p) => Some(p.pdf(cos_theta)),
+            _ => None,
+        }
+    }
+
+    /// Writes p_k(cos θ) per steradian for every bin k into `out`.
+    pub fn eval_all(&self, cos_theta: f64, out: &mut [f64]) {
+        match self {
+            PhaseBank::Shared(p) => out.fill(p.pdf(cos_theta)),
+            PhaseBank::Hg { norm, g2p1, two_g, .. } => {
+                for (((o, nrm), a), b) in out.iter_mut().zip(norm).zip(g2p1).zip(two_g) {
+                    let d = a - b * cos_theta;
+                    *o = nrm / (d * d.sqrt());
+                }
+            }
+            PhaseBank::TabulatedShared { nodes, pdf } => {
+                let m = nodes.len();
+                let i = nodes.partition_point(|&c| c <= cos_theta).clamp(1, m - 1) - 1;
+                let t = ((cos_theta - nodes[i]) / (nodes[i + 1] - nodes[i])).clamp(0.0, 1.0);
+                for (k, o) in out.iter_mut().enumerate() {
+                    let row = &pdf[k * m..(k + 1) * m];
+                    *o = row[i] + t * (row[i + 1] - row[i]);
+                }
+            }
+            PhaseBank::PerBin(ps) => {
+                for (o, p) in out.iter_mut().zip(ps) {
+                    *o = p.pdf(cos_theta);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use medium::phase::TabulatedPhase;
+
+    #[test]
+    fn azimuth_is_uniform_and_unit() {
+        let mut rng = Rng::for_batch(5, 0);
+        let n = 200_000;
+        let mut bins = [0u32; 8];
+        for _ in 0..n {
+            let (c, s) = uniform_azimuth(&mut rng);
+            assert!((c * c + s * s - 1.0).abs() < 1e-12);
+            let phi = s.atan2(c).rem_euclid(2.0 * std::f64::consts::PI);
+            bins[((phi / (2.0 * std::f64::consts::PI) * 8.0) as usize).min(7)] += 1;
+        }
+        // Chi-square with 7 degrees of freedom: the 0.9999 quantile is 29.9.
+        let e = n as f64 / 8.0;
+        let chi2: f64 = bins.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
+        assert!(chi2 < 29.9, "chi2 = {chi2}, bins {bins:?}");
+    }
+
+    #[test]
+    fn cosine_hemisphere_matches_its_pdf() {
+        // cos θ of a Lambertian direction: P(cos θ ≤ μ) = μ²; chi-square over 10 bins of μ².
+        let mut rng = Rng::for_batch(6, 0);
+        let n = 200_000;
+        let mut bins = [0u32; 10];
+        for _ in 0..n {
+            let d = cosine_hemisphere_up(&mut rng);
+            assert!(d.z >= 0.0 && (d.length() - 1.0).abs() < 1e-12);
+            bins[((d.z * d.z * 10.0) as usize).min(9)] += 1;
+        }
+        let e = n as f64 / 10.0;
+        let chi2: f64 = bins.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
+        // 9 degrees of freedom, 0.9999 quantile 33.7.
+        assert!(chi2 < 33.7, "chi2 = {chi2}");
+    }
+
+    #[test]
+    fn deflection_keeps_the_angle() {
+        let mut rng = Rng::for_batch(7, 0);
+        for &d in &[DVec3::Z, DVec3::NEG_Z, DVec3::new(0.3, -0.4, 0.866_025_403_784_438_6).normalize(), DVec3::X] {
+            let (b1, b2) = orthonormal_basis(d);
+            assert!(b1.dot(d).abs() < 1e-12 && b2.dot(d).abs() < 1e-12 && b1.dot(b2).abs() < 1e-12);
+            for &mu in &[0.9, 0.0, -0.7] {
+                let o = deflect(d, mu, &mut rng);
+                assert!((o.dot(d) - mu).abs() < 1e-12 && (o.length() - 1.0).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn phase_banks_agree_with_direct_evaluation() {
+        let hg: Vec<PhaseFunction> =
+            (0..5).map(|k| PhaseFunction::HenyeyGreenstein { g: 0.1 + 0.2 * k as f64 }).collect();
+        let bank = PhaseBank::new(&hg);
+        assert!(matches!(bank, PhaseBank::Hg { .. }));
+        let mut out = vec![0.0; 5];
+        for &mu in &[-1.0, -0.3, 0.2, 0.99, 1.0] {
+            bank.eval_all(mu, &mut out);
+            for k in 0..5 {
+                assert!((out[k] - hg[k].pdf(mu)).abs() < 1e-12 * hg[k].pdf(mu));
+            }
+        }
+        let nodes = vec![-1.0, 0.0, 0.5, 1.0];
+        let tab = |s: f64| {
+            PhaseFunction::Tabulated(TabulatedPhase {
+                cos_theta: nodes.clone(),
+                pdf: vec![0.05 * s, 0.07 * s, 0.1 * s, 0.3 * s],
+                cdf: vec![0.0, 0.3, 0.6, 1.0],
+                g: 0.2,
+            })
+        };
+        let tabs = vec![tab(1.0), tab(1.1), tab(0.9)];
+        let bank = PhaseBank::new(&tabs);
+        assert!(matches!(bank, PhaseBank::TabulatedShared { .. }));
+        let mut out = vec![0.0; 3];
+        for &mu in &[-1.0, -0.5, 0.25, 0.75, 1.0] {
+            bank.eval_all(mu, &mut out);
+            for k in 0..3 {
+                assert!((out[k] - tabs[k].pdf(mu)).abs() < 1e-14);
+            }
+        }
+        let same = vec![PhaseFunction::HenyeyGreenstein { g: 0.85 }; 4];
+        assert!(PhaseBank::new(&same).shared_value(0.3).is_some());
+    }
+}

@@ -1,0 +1,285 @@
+//! The runner: photons in batches, batches on threads, checkpoints, shards,
+//! resume and interruption — with a result that does not depend on any of
+//! them.
+//!
+//! - A run of `photons` photons is `ceil(photons / batch_photons)` batches of
+//!   exactly `batch_photons` photons each ([`n_batches`]): the photon count is
+//!   rounded **up** to whole batches, so every batch of a tally is full and a
+//!   run grown to more photons is the same as a run started with them.
+//!   `batch_photons` is fixed per tally (in its header); by default it is
+//!   [`default_batch_photons`].
+//! - Batch b draws its random numbers from `Rng::for_batch(seed, b)` only.
+//! - Each worker traces one batch at a time into its own reused
+//!   [`BatchTally`]; the batch is then folded into the shared [`Tally`]
+//!   ([`Tally::add_batch`]): integer fixed-point totals (order-independent)
+//!   and a per-batch summary kept sorted by batch index. So a tally's bytes
+//!   depend only on the header and the *set* of batches it holds, never on
+//!   the thread count, the order batches finished in, shards or restarts.
+//! - A shard `I/N` holds the batches b with b mod N = I ([`Shard`]); merging
+//!   shards that together hold batches 0..B gives the single run's tally.
+//! - Resume: [`missing_batches`] lists what a tally still lacks; the runner
+//!   traces only those.
+//! - Interruption: when `stop` is set, workers take no new batch, the batches
+//!   in flight finish and are kept, and [`run_batches`] returns with
+//!   `interrupted = true`.
+//! - Checkpoints: every `checkpoint_interval` the runner hands a snapshot of
+//!   the tally to [`RunObserver::checkpoint`] (the CLI writes it atomically);
+//!   the caller writes the final tally.
+//!
+//! The runner does no I/O: it reports through [`RunObserver`], and the batch
+//! function is a parameter, so it can be tested without the transport.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Mutex};
+use std::time::{Duration, Instant};
+
+use crate::rng::Rng;
+use crate::tally::{BatchTally, Tally, TallyError};
+
+/// Photons per batch when a new tally does not say: 10 000, or a tenth of
+/// the run (rounded up) for runs under 100 000 photons, so that even small
+/// runs have ~10 batches for standard errors by batch means.
+pub fn default_batch_photons(photons: u64) -> u64 {
+    photons.div_ceil(10).clamp(1, 10_000)
+}
+
+/// Batches of a run of `photons` photons: ceil(photons / batch_photons).
+pub fn n_batches(photons: u64, batch_photons: u64) -> u64 {
+    photons.div_ceil(batch_photons.max(1))
+}
+
+/// A shard `index/count`: the batches b with b mod count = index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole run.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    pub fn holds(&self, batch: u64) -> bool {
+        batch % self.count == self.index
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// `I/N` with 0 ≤ I < N, e.g. `0/3`, `1/3`, `2/3`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("`{s}` is not a shard: write I/N with 0 ≤ I < N, e.g. --shard 0/3");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: u64 = i.trim().parse().map_err(|_| bad())?;
+        let count: u64 = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// The batches among 0..n_batches of `shard` that `tally` does not hold yet,
+/// increasing.
+pub fn missing_batches(tally: &Tally, n_batches: u64, shard: Shard) -> Vec<u64> {
+    (0..n_batches).filter(|&b| shard.holds(b) && !tally.has_batch(b)).collect()
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// Time between checkpoints.
+    pub checkpoint_interval: Duration,
+}
+
+/// Where a run stands (this invocation only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    pub batches_done: u64,
+    pub batches_todo: u64,
+    pub photons_done: u64,
+    pub photons_todo: u64,
+    pub elapsed: Duration,
+}
+
+/// What the runner reports to its caller (progress bar, checkpoint writer).
+pub trait RunObserver {
+    /// After each finished batch (on the coordinating thread).
+    fn progress(&mut self, _p: &Progress) {}
+    /// A snapshot to save; an error stops the run.
+    fn checkpoint(&mut self, _tally: &Tally) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// An observer that ignores everything.
+pub struct Silent;
+impl RunObserver for Silent {}
+
+/// The result of [`run_batches`].
+#[derive(Debug)]
+pub struct RunOutcome {
+    pub tally: Tally,
+    pub batches_traced: u64,
+    pub photons_traced: u64,
+    /// The stop flag ended the run before every batch was traced.
+    pub interrupted: bool,
+    pub elapsed: Duration,
+    /// Worker threads used.
+    pub threads: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Batch(#[from] TallyError),
+    #[error("batch {batch} failed: {message}")]
+    Panicked { batch: u64, message: String },
+    #[error("batch {batch}: the batch function recorded {recorded} photons for a batch of {expected}")]
+    PhotonCount { batch: u64, recorded: u64, expected: u64 },
+    #[error("checkpoint failed: {0}")]
+    Checkpoint(String),
+    #[error("cannot start {threads} worker threads: {message}")]
+    ThreadPool { threads: usize, message: String },
+}
+
+fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "panicked".into()
+    }
+}
+
+/// Traces the batches `todo` into `tally` with `batch_fn(rng, photons, out)`
+/// (`out` is cleared; it must add `photons` to `out.photons`, as
+/// `Transport::trace_batch` does). Returns when every batch is done, when
+/// `stop` is set (batches in flight are finished and kept), or on the first
+/// error (then nothing after the last checkpoint is kept).
+pub fn run_batches<F>(
+    tally: Tally,
+    todo: &[u64],
+    batch_fn: F,
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    observer: &mut dyn RunObserver,
+) -> Result<RunOutcome, RunError>
+where
+    F: Fn(&mut Rng, u64, &mut BatchTally) + Sync,
+{
+    let start = Instant::now();
+    let threads = if opts.threads == 0 {
+        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    } else {
+        opts.threads
+    };
+    let seed = tally.header.seed;
+    let batch_photons = tally.header.batch_photons;
+    let layout = tally.header.layout.clone();
+    let state = Mutex::new(tally);
+    let next = AtomicUsize::new(0);
+    let abort = AtomicBool::new(false);
+    let first_error: Mutex<Option<RunError>> = Mutex::new(None);
+    let fail = |e: RunError| {
+        abort.store(true, Ordering::SeqCst);
+        first_error.lock().unwrap().get_or_insert(e);
+    };
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("stokes-trace-{i}"))
+        .build()
+        .map_err(|e| RunError::ThreadPool { threads, message: e.to_string() })?;
+
+    let (tx, rx) = mpsc::channel::<u64>();
+    let mut batches_done = 0u64;
+    pool.in_place_scope(|scope| {
+        for _ in 0..threads.min(todo.len()) {
+            let tx = tx.clone();
+            let (state, next, abort, fail, batch_fn, layout) = (&state, &next, &abort, &fail, &batch_fn, &layout);
+            scope.spawn(move |_| {
+                let mut out = BatchTally::new(layout.clone());
+                loop {
+                    if stop.load(Ordering::SeqCst) || abort.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(&b) = todo.get(i) else { break };
+                    out.clear();
+                    let mut rng = Rng::for_batch(seed, b);
+                    if let Err(p) = catch_unwind(AssertUnwindSafe(|| batch_fn(&mut rng, batch_photons, &mut out))) {
+                        fail(RunError::Panicked { batch: b, message: panic_message(p) });
+                        break;
+                    }
+                    if out.photons != batch_photons {
+                        fail(RunError::PhotonCount { batch: b, recorded: out.photons, expected: batch_photons });
+                        break;
+                    }
+                    let added = state.lock().unwrap().add_batch(b, &out);
+                    if let Err(e) = added {
+                        fail(e.into());
+                        break;
+                    }
+                    if tx.send(b).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+
+        // Coordinate: progress, checkpoints; ends when every worker has left.
+        let mut last_checkpoint = Instant::now();
+        let mut dirty = false;
+        loop {
+            let wait = opts.checkpoint_interval.saturating_sub(last_checkpoint.elapsed()).clamp(Duration::from_millis(1), Duration::from_millis(250));
+            match rx.recv_timeout(wait) {
+                Ok(_) => {
+                    batches_done += 1;
+                    dirty = true;
+                    observer.progress(&Progress {
+                        batches_done,
+                        batches_todo: todo.len() as u64,
+                        photons_done: batches_done * batch_photons,
+                        photons_todo: todo.len() as u64 * batch_photons,
+                        elapsed: start.elapsed(),
+                    });
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            if dirty && last_checkpoint.elapsed() >= opts.checkpoint_interval && !abort.load(Ordering::SeqCst) {
+                let snapshot = state.lock().unwrap().clone();
+                if let Err(e) = observer.checkpoint(&snapshot) {
+                    fail(RunError::Checkpoint(e));
+                }
+                last_checkpoint = Instant::now();
+                dirty = false;
+            }
+        }
+    });
+
+    if let Some(e) = first_error.into_inner().unwrap() {
+        return Err(e);
+    }
+    let tally = state.into_inner().unwrap();
+    Ok(RunOutcome {
+        tally,
+        batches_traced: batches_done,
+        photons_traced: batches_done * batch_photons,
+        interrupted: (batches_done as usize) < todo.len(),
+        elapsed: start.elapsed(),
+        threads,
+    })
+}

@@ -1,0 +1,154 @@
+//! poly against mono (issue 5, "done" item 3): the two transport modes trace
+//! the same physics, so on a white-LED-like scene (cylindrical cap over a
+//! reflecting die, a Gaussian absorption band, the SPEC §3 Gaussian-shift
+//! EEM with re-absorption) they must agree within 4σ on the buckets, the
+//! top- and side-face spectra in 8 bands and the central-zone XYZ, at weak,
+//! medium and strong conversion. σ combines both modes' batch-means errors
+//! (20 batches each). The three scenes also exercise the three phase paths of
+//! a poly collision: one shared HG, HG with g per bin, and two components.
+//!
+//! This is the test that catches the subtle poly bugs (FIELD-NOTES: a missed
+//! real-collision reweight, a phase density per unit cos θ instead of per
+//! steradian): they keep the packet weight at 1 and show only here.
+
+mod transport_support;
+
+use medium::{OpticalData, PhaseFunction};
+use spectra::color::Colorimetry;
+use trace::cap::CapGeometry;
+use trace::setup::{DieModel, Emission, SourceShape};
+use trace::tally::{BatchTally, Bucket};
+use trace::transport::Transport;
+use trace::Mode;
+use transport_support::*;
+
+#[derive(Clone, Copy)]
+enum Phases {
+    SharedHg,
+    HgPerBin,
+    TwoComponents,
+}
+
+/// The white-LED-like optics at volume fraction `f` (12 % = the reference):
+/// μ_s = 25/mm · f/0.12, absorption band peak 3/mm · f/0.12.
+fn led_optics(f: f64, phases: Phases) -> OpticalData {
+    let mut o = grey_optics(1.5, 0.0, 0.0, 0.0, 0.6);
+    let g = o.grid.clone();
+    let n = g.len();
+    let scale = f / 0.12;
+    let mu_a = absorption_band(&g, 3.0 * scale);
+    let fl = spec_eem(&g, &mu_a);
+    let hg_per_bin: Vec<PhaseFunction> = g
+        .centers_nm()
+        .iter()
+        .map(|l| PhaseFunction::HenyeyGreenstein { g: 0.85 + 0.06 * (l - 580.0) / 200.0 })
+        .collect();
+    o.components = match phases {
+        Phases::SharedHg => vec![bulk(
+            n,
+            vec![25.0 * scale; n],
+            mu_a,
+            vec![PhaseFunction::HenyeyGreenstein { g: 0.85 }; n],
+            Some(fl),
+        )],
+        Phases::HgPerBin => vec![bulk(n, vec![25.0 * scale; n], mu_a, hg_per_bin, Some(fl))],
+        Phases::TwoComponents => vec![
+            // A clear forward scatterer plus a weakly, isotropically scattering phosphor.
+            bulk(n, vec![20.0 * scale; n], vec![0.0; n], hg_per_bin, None),
+            bulk(n, vec![5.0 * scale; n], mu_a, vec![PhaseFunction::Isotropic; n], Some(fl)),
+        ],
+    };
+    // A little binder absorption in the red, so `absorbed.medium` has a non-fluorescent part.
+    o.cap_absorption_per_mm = g.centers_nm().iter().map(|l| if *l > 650.0 { 0.2 } else { 0.0 }).collect();
+    o
+}
+
+fn led_transport(f: f64, phases: Phases) -> Transport {
+    Transport::from_setup(setup(
+        led_optics(f, phases),
+        source(SourceShape::Square { width_mm: 1.0, depth_mm: 1.0 }, Emission::Lambertian),
+        CapGeometry::Cylinder { radius_mm: 1.25, z_bottom_mm: GAP_MM, z_top_mm: GAP_MM + 0.25 },
+        Some(DieModel { size_mm: [1.0, 1.0] }),
+        1.25,
+    ))
+    .unwrap()
+}
+
+/// Per-batch observables: 5 buckets, 8 top bands, 8 side bands, center X, Y, Z.
+fn observables(b: &BatchTally, cmf: &Colorimetry) -> Vec<(String, f64)> {
+    let np = b.photons as f64;
+    let mut v = Vec::new();
+    for bk in [Bucket::ExitTop, Bucket::ExitSide, Bucket::ExitBottom, Bucket::AbsorbedDie, Bucket::AbsorbedMedium] {
+        v.push((bk.key().to_string(), b.buckets[bk as usize] as f64 / np));
+    }
+    for (face, name) in [(0, "top"), (1, "side")] {
+        for (i, x) in bands(&b.face_spectra[face][..80], 10).iter().enumerate() {
+            v.push((format!("{name} band {i}"), x / np));
+        }
+    }
+    // Photon numbers → power (∝ 1/λ) → XYZ.
+    let lam = cmf.grid().centers_nm();
+    let power: Vec<f64> = b.center_spectrum.iter().zip(lam).map(|(p, l)| p * 500.0 / l / np).collect();
+    let xyz = cmf.xyz(&power);
+    v.push(("center X".into(), xyz.x));
+    v.push(("center Y".into(), xyz.y));
+    v.push(("center Z".into(), xyz.z));
+    v
+}
+
+fn compare_modes(f: f64, phases: Phases, mono_per_batch: u64, poly_per_batch: u64) {
+    let t = led_transport(f, phases);
+    let cmf = Colorimetry::new(&t.optics().grid);
+    let mono = run_batches(&t, Mode::Mono, 10, 20, mono_per_batch);
+    let poly = run_batches(&t, Mode::Poly, 11, 20, poly_per_batch);
+    let om: Vec<Vec<(String, f64)>> = mono.iter().map(|b| observables(b, &cmf)).collect();
+    let op: Vec<Vec<(String, f64)>> = poly.iter().map(|b| observables(b, &cmf)).collect();
+    let mut worst = 0.0f64;
+    let mut failures = Vec::new();
+    for j in 0..om[0].len() {
+        let name = &om[0][j].0;
+        let (mm, sm) = batch_mean(&om.iter().map(|o| o[j].1).collect::<Vec<_>>());
+        let (mp, sp) = batch_mean(&op.iter().map(|o| o[j].1).collect::<Vec<_>>());
+        // Floor each error at one photon's worth of the total, for bands so
+        // sparse that a mode may see none.
+        let floor_m = 1.0 / (20 * mono_per_batch) as f64;
+        let floor_p = 1.0 / (20 * poly_per_batch) as f64;
+        let sigma = (sm.max(floor_m).powi(2) + sp.max(floor_p).powi(2)).sqrt();
+        if sigma == 0.0 {
+            assert_eq!(mm, mp, "{name}");
+            continue;
+        }
+        let z = (mp - mm) / sigma;
+        worst = worst.max(z.abs());
+        eprintln!("f = {f}: {name:>16}: mono {mm:.5} ± {sm:.1e}, poly {mp:.5} ± {sp:.1e}, {z:+.2}σ");
+        if z.abs() >= 4.0 {
+            failures.push(format!("{name}: mono {mm:.5} ± {sm:.1e} vs poly {mp:.5} ± {sp:.1e} ({z:+.2}σ)"));
+        }
+    }
+    eprintln!("f = {f}: worst |z| = {worst:.2}");
+    assert!(failures.is_empty(), "poly and mono disagree at f = {f}:\n{}", failures.join("\n"));
+    // Conversion really happened, and the books balance exactly (run_batches).
+    let fl: u64 = mono.iter().map(|b| b.events[1]).sum();
+    assert!(fl > 0, "no fluorescence events in mono");
+}
+
+#[test]
+#[ignore]
+fn high_statistics_reference() {
+    compare_modes(0.12, Phases::SharedHg, 200_000, 200_000);
+}
+
+#[test]
+fn poly_agrees_with_mono_weak_conversion_hg_per_bin() {
+    compare_modes(0.03, Phases::HgPerBin, 40_000, 40_000);
+}
+
+#[test]
+fn poly_agrees_with_mono_reference_conversion_shared_hg() {
+    compare_modes(0.12, Phases::SharedHg, 20_000, 20_000);
+}
+
+#[test]
+fn poly_agrees_with_mono_strong_conversion_two_components() {
+    compare_modes(0.20, Phases::TwoComponents, 20_000, 20_000);
+}
