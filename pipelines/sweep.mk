@@ -1,11 +1,109 @@
 # The reference sweep (SPEC §3): spectra → mesh → trace → analyze → report
-# over concentrations, with make's dependency tracking. Included by ../Makefile.
-# (Filled in by the analyze/report work; until then it runs the stages that exist.)
+# over concentrations, with make's dependency tracking. Included by ../Makefile
+# (which defines STOKES, PY and build).
+#
+#   make sweep                                   the reference study
+#   make sweep CONCENTRATIONS="0 10 20" PHOTONS=200000 OUT=out/quick
+#   make sweep MESHER=trimesh                    mesh with pipelines/mesh_trimesh.py
+#   make -j2 sweep                               two traces at once, one thread each
+#
+# Files (all real targets, so an interrupted sweep resumes and a stored tally
+# is re-analysed without tracing):
+#   $(OUT)/scene.spectra, $(OUT)/scene.ply       once per sweep: trace applies each
+#                                                run's volume fraction to the one .spectra
+#   $(OUT)/c<P>/scene.tally  (+ trace.stamp)     P = concentration in percent
+#   $(OUT)/c<P>/metrics.json …                   stokes analyze
+#   $(OUT)/report/sweep.csv, optimum.json, plots stokes report
+#
+# - Interrupted trace (Ctrl-C, kill): scene.tally holds the last checkpoint and
+#   trace.stamp is missing, so the next `make sweep` re-runs `stokes trace`,
+#   which continues that tally. Tallies are .PRECIOUS (make never deletes them).
+# - Changed scene (or MODE, or the mesher): .spectra/.ply are rebuilt, and each
+#   run whose stamp is older starts a fresh tally (the old one is removed, since
+#   trace refuses a tally of another scene).
+# - Larger PHOTONS: the tallies are continued to the new count (not restarted).
+# - Stored tallies (stamp present): deleting metrics.json (or `make analyze`)
+#   re-runs only analyze and report.
+# - Threads: THREADS=N is passed to every trace; by default each trace uses all
+#   cores (--threads 0), or one thread when make runs with -j > 1, so -j2 does
+#   not oversubscribe two cores.
 
 SCENE          ?= data/scenes/white-led.toml
+CONCENTRATIONS ?= 0 2 4 6 8 10 12 14 16 18 20
+# Photons per run. The default keeps the whole sweep at roughly 10–20 minutes on
+# two cores for a transport of ~0.5 M photons/s per core; the study's photon
+# count for the README is chosen separately.
+PHOTONS        ?= 2000000
+# Transport mode (poly | mono); empty = the scene's run.mode / trace's default.
+MODE           ?=
+# stokes | trimesh
+MESHER         ?= stokes
 OUT            ?= out/sweep
+THREADS        ?=
+# Extra flags for every trace (e.g. SEED, --geometry analytic).
+TRACE_FLAGS    ?=
 
-.PHONY: sweep
-sweep: build
-	mkdir -p $(OUT)
-	$(STOKES) spectra $(SCENE) -o $(OUT)/scene.spectra
+SWEEP_THREADS = $(if $(THREADS),$(THREADS),$(if $(filter-out -j1,$(filter -j%,$(MAKEFLAGS))),1,0))
+SWEEP_RUNS    := $(foreach c,$(CONCENTRATIONS),$(OUT)/c$(c))
+SWEEP_METRICS := $(addsuffix /metrics.json,$(SWEEP_RUNS))
+SWEEP_STAMPS  := $(addsuffix /trace.stamp,$(SWEEP_RUNS))
+# Files the scene refers to (EEM, spectra CSVs) sit next to it.
+SCENE_INPUTS  := $(SCENE) $(wildcard $(dir $(SCENE))*.csv)
+
+.PHONY: sweep sweep-trace analyze clean-sweep FORCE
+.PRECIOUS: $(OUT)/%/scene.tally $(OUT)/%/trace.stamp $(OUT)/scene.spectra $(OUT)/scene.ply
+.DELETE_ON_ERROR:
+
+sweep: build $(OUT)/report/sweep.csv
+	@cat $(OUT)/report/table.txt
+
+sweep-trace: build $(SWEEP_STAMPS)
+
+analyze: build
+	rm -f $(SWEEP_METRICS)
+	$(MAKE) --no-print-directory sweep
+
+# Value files: rewritten only when the value changes, so they can be prerequisites.
+$(OUT)/photons.txt: FORCE
+	@mkdir -p $(@D)
+	@echo '$(PHOTONS)' | cmp -s - $@ || echo '$(PHOTONS)' > $@
+$(OUT)/runs.txt: FORCE
+	@mkdir -p $(@D)
+	@echo '$(CONCENTRATIONS)' | cmp -s - $@ || echo '$(CONCENTRATIONS)' > $@
+$(OUT)/config.txt: FORCE
+	@mkdir -p $(@D)
+	@echo 'mode=$(MODE) mesher=$(MESHER) flags=$(TRACE_FLAGS)' | cmp -s - $@ || echo 'mode=$(MODE) mesher=$(MESHER) flags=$(TRACE_FLAGS)' > $@
+
+$(OUT)/scene.spectra: $(SCENE_INPUTS)
+	@mkdir -p $(@D)
+	$(STOKES) spectra $(SCENE) -o $@
+
+ifeq ($(MESHER),trimesh)
+$(OUT)/scene.ply: $(SCENE_INPUTS) $(OUT)/config.txt
+	@mkdir -p $(@D)
+	$(PY) pipelines/mesh_trimesh.py $(SCENE) -o $@
+else
+$(OUT)/scene.ply: $(SCENE_INPUTS) $(OUT)/config.txt
+	@mkdir -p $(@D)
+	$(STOKES) mesh $(SCENE) -o $@
+endif
+
+# One trace per concentration (percent → volume fraction with awk).
+$(OUT)/c%/trace.stamp: $(OUT)/scene.spectra $(OUT)/scene.ply $(OUT)/config.txt $(SCENE_INPUTS) $(OUT)/photons.txt
+	@mkdir -p $(@D)
+	@if [ -f $@ ] && [ -n "$(filter-out $(OUT)/photons.txt,$?)" ]; then \
+	  echo "inputs changed ($(filter-out $(OUT)/photons.txt,$?)): starting $(@D)/scene.tally afresh"; rm -f $(@D)/scene.tally; fi
+	$(STOKES) trace $(SCENE) --concentration $$(awk 'BEGIN { print $* / 100 }') \
+	  --spectra $(OUT)/scene.spectra --mesh $(OUT)/scene.ply -o $(@D)/scene.tally \
+	  --photons $(PHOTONS) --threads $(SWEEP_THREADS) $(if $(MODE),--mode $(MODE)) $(TRACE_FLAGS)
+	@touch $@
+
+$(OUT)/c%/metrics.json: $(OUT)/c%/trace.stamp
+	$(STOKES) analyze -q $(@D)/scene.tally -o $(@D)
+
+$(OUT)/report/sweep.csv: $(SWEEP_METRICS) $(OUT)/runs.txt
+	@mkdir -p $(@D)
+	$(STOKES) report $(SWEEP_RUNS) -o $(@D) > $(@D)/table.txt.tmp && mv $(@D)/table.txt.tmp $(@D)/table.txt
+
+clean-sweep:
+	rm -rf $(OUT)

@@ -3,7 +3,8 @@
 Six spectra of different character, written at 1 nm over 360-830 nm (D65:
 360-780 nm, where its table ends) and given to colour-science as the same
 samples. Tolerances (issue 2): xy and u'v' 1e-4, CCT 0.1 % (Ohno 2013),
-Duv 1e-4, Ra and R9 0.5, LER 0.2 %.
+Duv 1e-4, Ra and R9 0.5, LER 0.2 %; TM-30 Rf and Rg (optional in issue 2)
+also to 0.5.
 
 colour-science is the reference implementation; the remaining differences
 are ours integrating the piecewise-linear interpolants over 1 nm bins where
@@ -44,6 +45,8 @@ SPECTRA = {
     "phosphor_567_120": lambda: (L, gauss(567, 120)),
     "mix_cool_6300K": lambda: (L, gauss(450, 20) + 0.45 * gauss(567, 120)),
     "mix_warm_3100K": lambda: (L, 0.25 * gauss(450, 20) + gauss(590, 130)),
+    # 4000-5000 K: TM-30 blends Planck and daylight at the test CCT here
+    "mix_neutral_4900K": lambda: (L, gauss(450, 20) + 0.8 * gauss(567, 120)),
     "illuminant_A": illuminant_a,
     "illuminant_D65": d65,
 }
@@ -69,7 +72,9 @@ def reference(wl, v):
         cct, duv = colour.uv_to_CCT(uv_1960, method="Ohno 2013")
     edge = any("planckian table bound" in str(w.message) for w in caught)
     cri = colour.colour_rendering_index(sd, additional_data=True)
+    tm30 = None if edge else colour.quality.colour_fidelity_index_ANSIIESTM3018(sd.copy(), additional_data=True)  # it trims its input in place
     return {
+        "tm30": tm30,
         "XYZ": XYZ / XYZ[1] * 100.0,
         "xy": xy,
         "uv_prime": uv_prime,
@@ -108,6 +113,7 @@ def test_color_matches_colour_science(tmp_path, name):
         assert name == "blue_led_450_20"
         assert ours["cct_k"] is None and ours["duv"] is None
         assert ours["ra"] is None and ours["r9"] is None
+        assert ours["tm30_rf"] is None and ours["tm30_rg"] is None
         return
     assert ours["cct_k"] == pytest.approx(ref["cct"], rel=1e-3)
     assert abs(ours["duv"] - ref["duv"]) < 1e-4
@@ -117,6 +123,13 @@ def test_color_matches_colour_science(tmp_path, name):
     assert len(ours["r"]) == 14
     for a, b in zip(ours["r"], ref["r"]):
         assert abs(a - b) < 0.5
+    tm = ref["tm30"]
+    assert abs(ours["tm30_rf"] - tm.R_f) < 0.5
+    assert abs(ours["tm30_rg"] - tm.R_g) < 0.5
+    for a, b in zip(ours["tm30_rf_hue"], tm.R_fs):
+        assert abs(a - b) < 0.5
+    for a, b in zip(ours["tm30_rcs_hue"], tm.R_cs):
+        assert abs(a - b) < 0.5  # percent
     # Robertson's CCT: colour-science's own Robertson implementation
     cct_r, _ = colour.temperature.uv_to_CCT_Robertson1968(colour.xy_to_UCS_uv(ref["xy"]))
     assert ours["cct_robertson_k"] == pytest.approx(cct_r, rel=1e-3)

@@ -44,14 +44,49 @@ pub struct TraceInputs<'a> {
     pub geometry: GeometryChoice,
 }
 
-/// The resolved scene as canonical JSON for the scene hash: the `run` table
-/// is left out (photons may grow; seed and mode are checked on their own).
+/// The resolved scene as canonical JSON for the scene hash: object keys
+/// sorted at every level (whatever serde_json's map order), no whitespace,
+/// and the `run` table left out (photons may grow; seed and mode are
+/// checked on their own).
 pub fn canonical_scene_json(spec: &SceneSpec) -> Vec<u8> {
     let mut v = serde_json::to_value(spec).expect("a SceneSpec serialises to JSON");
     if let Some(obj) = v.as_object_mut() {
         obj.remove("run");
     }
-    serde_json::to_vec(&v).expect("JSON serialises")
+    let mut out = String::new();
+    write_canonical(&v, &mut out);
+    out.into_bytes()
+}
+
+fn write_canonical(v: &serde_json::Value, out: &mut String) {
+    use serde_json::Value;
+    match v {
+        Value::Object(map) => {
+            let mut keys: Vec<&String> = map.keys().collect();
+            keys.sort();
+            out.push('{');
+            for (i, k) in keys.into_iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                out.push_str(&Value::String(k.clone()).to_string());
+                out.push(':');
+                write_canonical(&map[k], out);
+            }
+            out.push('}');
+        }
+        Value::Array(items) => {
+            out.push('[');
+            for (i, x) in items.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                write_canonical(x, out);
+            }
+            out.push(']');
+        }
+        scalar => out.push_str(&scalar.to_string()),
+    }
 }
 
 fn read(path: &Path, what: &str, fix: &str) -> Result<Vec<u8>> {
@@ -224,4 +259,28 @@ pub fn source_model(spec: &SceneSpec, scene: &Path) -> Result<SourceModel> {
 /// `path` with its extension replaced.
 pub fn with_extension(path: &Path, ext: &str) -> PathBuf {
     path.with_extension(ext)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{load_scene, SceneArgs};
+
+    fn json(set: &[&str], conc: Option<f64>) -> String {
+        let scene = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/scenes/white-led.toml"));
+        let args = SceneArgs { scene, set: set.iter().map(|s| s.to_string()).collect(), concentration: conc };
+        String::from_utf8(canonical_scene_json(&load_scene(&args).unwrap().spec)).unwrap()
+    }
+
+    #[test]
+    fn canonical_scene_leaves_out_run_and_sees_every_override() {
+        let base = json(&[], None);
+        assert!(!base.contains("\"run\"") && !base.contains(' '), "{base}");
+        // Keys sorted at the top level: cap < die < grid < name < source < tally.
+        let pos = |k: &str| base.find(&format!("\"{k}\":")).unwrap();
+        assert!(pos("cap") < pos("die") && pos("die") < pos("grid") && pos("source") < pos("tally"));
+        assert_eq!(base, json(&["run.photons=5", "run.seed=9", "run.mode=mono"], None));
+        assert_ne!(base, json(&["cap.height_mm=0.3"], None));
+        assert_ne!(base, json(&[], Some(0.04)));
+    }
 }

@@ -57,11 +57,7 @@ fn spectra_bytes() -> Vec<u8> {
     use medium::{ComponentOptics, Extinction, OpticalData, PhaseFunction};
     let grid = spectra::WavelengthGrid::uniform(400.0, 700.0, 20.0).unwrap();
     let n = grid.len();
-    let mut pdf: Vec<f64> = grid
-        .centers_nm()
-        .iter()
-        .map(|l| (-(l - 450.0f64).powi(2) / 200.0).exp())
-        .collect();
+    let mut pdf: Vec<f64> = grid.centers_nm().iter().map(|l| (-(l - 450.0f64).powi(2) / 200.0).exp()).collect();
     let s: f64 = pdf.iter().sum();
     pdf.iter_mut().for_each(|p| *p /= s);
     let optics = OpticalData {
@@ -74,19 +70,13 @@ fn spectra_bytes() -> Vec<u8> {
         cap_absorption_per_mm: vec![0.0; n],
         components: vec![ComponentOptics {
             label: "bulk #0".into(),
-            extinction: Extinction::Bulk {
-                mu_s_per_mm: vec![10.0; n],
-                mu_a_per_mm: vec![0.5; n],
-            },
+            extinction: Extinction::Bulk { mu_s_per_mm: vec![10.0; n], mu_a_per_mm: vec![0.5; n] },
             phase: vec![PhaseFunction::HenyeyGreenstein { g: 0.5 }; n],
             fluorescence: None,
         }],
     };
-    let provenance = Provenance {
-        producer: "trace_cli test".into(),
-        scene_name: "runner-test".into(),
-        scene_json: "{}".into(),
-    };
+    let provenance =
+        Provenance { producer: "trace_cli test".into(), scene_name: "runner-test".into(), scene_json: "{}".into() };
     encode(&SpectraFile { provenance, optics })
 }
 
@@ -100,16 +90,7 @@ fn scene_dir() -> tempfile::TempDir {
 
 /// `stokes trace scene.toml --geometry analytic -o OUT` plus `extra`.
 fn trace(dir: &Path, out: &str, extra: &[&str]) -> Output {
-    let mut args = vec![
-        "trace",
-        "scene.toml",
-        "--geometry",
-        "analytic",
-        "--spectra",
-        "scene.spectra",
-        "-o",
-        out,
-    ];
+    let mut args = vec!["trace", "scene.toml", "--geometry", "analytic", "--spectra", "scene.spectra", "-o", out];
     args.extend_from_slice(extra);
     stokes(&args, dir)
 }
@@ -120,11 +101,7 @@ fn ok(o: Output) -> Output {
 }
 
 fn stokes(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run stokes")
+    Command::new(env!("CARGO_BIN_EXE_stokes")).args(args).current_dir(dir).output().expect("run stokes")
 }
 
 fn stderr(o: &Output) -> String {
@@ -148,10 +125,7 @@ fn fake_shards(dir: &Path) -> (Vec<u8>, Vec<PathBuf>) {
 fn merge_of_three_shards_is_byte_identical_to_one_run() {
     let dir = tempfile::tempdir().unwrap();
     let (one, _) = fake_shards(dir.path());
-    let o = stokes(
-        &["merge", "s2.tally", "s0.tally", "s1.tally", "-o", "all.tally"],
-        dir.path(),
-    );
+    let o = stokes(&["merge", "s2.tally", "s0.tally", "s1.tally", "-o", "all.tally"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::read(dir.path().join("all.tally")).unwrap() == one);
     assert!(stderr(&o).contains("batches 0..30"), "{}", stderr(&o));
@@ -160,10 +134,7 @@ fn merge_of_three_shards_is_byte_identical_to_one_run() {
     let o = stokes(&["merge", "s0.tally", "s2.tally", "-o", "part.tally"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("gaps"), "{}", stderr(&o));
-    assert_eq!(
-        read_tally_file(&dir.path().join("part.tally")).unwrap().photons(),
-        2_000
-    );
+    assert_eq!(read_tally_file(&dir.path().join("part.tally")).unwrap().photons(), 2_000);
 }
 
 #[test]
@@ -172,11 +143,8 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
     fake_shards(dir.path());
     let mut h = header(9, 100);
     h.scene_hash[3] ^= 0xff;
-    write_tally_file(
-        &dir.path().join("other.tally"),
-        &run(Tally::new(h), 3_000, Shard { index: 1, count: 3 }, 1),
-    )
-    .unwrap();
+    write_tally_file(&dir.path().join("other.tally"), &run(Tally::new(h), 3_000, Shard { index: 1, count: 3 }, 1))
+        .unwrap();
     let bytes = std::fs::read(dir.path().join("s1.tally")).unwrap();
     std::fs::write(dir.path().join("cut.tally"), &bytes[..bytes.len() - 100]).unwrap();
     let mut flipped = bytes.clone();
@@ -226,27 +194,14 @@ fn trace_is_byte_identical_across_threads_shards_and_growth() {
     assert!(info["elapsed_s"].as_f64().unwrap() > 0.0 && info["photons_per_s"].as_f64().unwrap() > 0.0);
 
     ok(trace(d, "t2.tally", &[&common[..], &["--threads", "2"]].concat()));
-    assert!(
-        std::fs::read(d.join("t2.tally")).unwrap() == one,
-        "2 threads differ from 1"
-    );
+    assert!(std::fs::read(d.join("t2.tally")).unwrap() == one, "2 threads differ from 1");
 
     for i in 0..3 {
         let shard = format!("{i}/3");
-        ok(trace(
-            d,
-            &format!("s{i}.tally"),
-            &[&common[..], &["--shard", &shard]].concat(),
-        ));
+        ok(trace(d, &format!("s{i}.tally"), &[&common[..], &["--shard", &shard]].concat()));
     }
-    ok(stokes(
-        &["merge", "s0.tally", "s1.tally", "s2.tally", "-o", "m.tally"],
-        d,
-    ));
-    assert!(
-        std::fs::read(d.join("m.tally")).unwrap() == one,
-        "3 merged shards differ from one run"
-    );
+    ok(stokes(&["merge", "s0.tally", "s1.tally", "s2.tally", "-o", "m.tally"], d));
+    assert!(std::fs::read(d.join("m.tally")).unwrap() == one, "3 merged shards differ from one run");
 
     // A smaller run first, then continued to 4000 photons.
     ok(trace(d, "g.tally", &["--photons", "1000", "--batch-photons", "200"]));
@@ -275,59 +230,27 @@ fn trace_refuses_a_tally_of_another_run_by_name() {
         let o = trace(d, "a.tally", extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
         let e = stderr(&o);
-        assert!(
-            e.contains("a.tally") && e.contains(needle) && e.contains("Delete it"),
-            "{extra:?}: {e}"
-        );
-        assert!(
-            std::fs::read(d.join("a.tally")).unwrap() == before,
-            "a refused run leaves the tally alone"
-        );
+        assert!(e.contains("a.tally") && e.contains(needle) && e.contains("Delete it"), "{extra:?}: {e}");
+        assert!(std::fs::read(d.join("a.tally")).unwrap() == before, "a refused run leaves the tally alone");
     }
     // A foreign or damaged file at -o is not overwritten either.
     std::fs::write(d.join("x.tally"), b"not a tally").unwrap();
     let o = trace(d, "x.tally", &[]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("x.tally") && stderr(&o).contains("not a stokes tally"),
-        "{}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("x.tally") && stderr(&o).contains("not a stokes tally"), "{}", stderr(&o));
     assert_eq!(std::fs::read(d.join("x.tally")).unwrap(), b"not a tally");
     // Missing inputs name the file and the fix.
     let o = stokes(&["trace", "scene.toml", "--geometry", "analytic", "-o", "y.tally"], d);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("y.spectra") && stderr(&o).contains("stokes spectra"),
-        "{}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("y.spectra") && stderr(&o).contains("stokes spectra"), "{}", stderr(&o));
 }
 
 /// Starts a long trace, waits until its first checkpoint is on disk, sends
 /// `signal`, and returns the exit status.
 fn interrupt_after_checkpoint(d: &Path, out: &str, signal: &str) -> std::process::ExitStatus {
     let mut child = Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args([
-            "trace",
-            "scene.toml",
-            "--geometry",
-            "analytic",
-            "--spectra",
-            "scene.spectra",
-            "-o",
-            out,
-        ])
-        .args([
-            "--photons",
-            "1000000000",
-            "--batch-photons",
-            "500",
-            "--threads",
-            "2",
-            "--checkpoint-s",
-            "0.2",
-        ])
+        .args(["trace", "scene.toml", "--geometry", "analytic", "--spectra", "scene.spectra", "-o", out])
+        .args(["--photons", "1000000000", "--batch-photons", "500", "--threads", "2", "--checkpoint-s", "0.2"])
         .current_dir(d)
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -339,10 +262,7 @@ fn interrupt_after_checkpoint(d: &Path, out: &str, signal: &str) -> std::process
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let k = Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
+    let k = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
     assert!(k.success());
     child.wait().unwrap()
 }
@@ -355,11 +275,7 @@ fn resume_and_compare(d: &Path, out: &str) {
     let max = *t.batch_indices().last().unwrap();
     let photons = ((max + 1) * 500).to_string();
     ok(trace(d, out, &["--photons", &photons, "--threads", "1"]));
-    ok(trace(
-        d,
-        "direct.tally",
-        &["--photons", &photons, "--batch-photons", "500", "--threads", "2"],
-    ));
+    ok(trace(d, "direct.tally", &["--photons", &photons, "--batch-photons", "500", "--threads", "2"]));
     assert!(
         std::fs::read(d.join(out)).unwrap() == std::fs::read(d.join("direct.tally")).unwrap(),
         "{out}: resumed tally differs from one run of {photons} photons"
@@ -390,10 +306,7 @@ fn trace_in_the_mesh_of_stokes_mesh_with_default_paths() {
     let d = dir.path();
     ok(stokes(&["mesh", "scene.toml", "-o", "scene.ply"], d));
     // -o defaults to scene.tally here; --spectra and --mesh to scene.spectra / scene.ply.
-    ok(stokes(
-        &["trace", "scene.toml", "--photons", "2000", "--threads", "2"],
-        d,
-    ));
+    ok(stokes(&["trace", "scene.toml", "--photons", "2000", "--threads", "2"], d));
     let t = read_tally_file(&d.join("scene.tally")).unwrap();
     assert_eq!(t.photons(), 2000);
     assert_eq!(t.totals.buckets.iter().sum::<u64>(), 2000);
@@ -407,29 +320,14 @@ fn trace_in_the_mesh_of_stokes_mesh_with_default_paths() {
     assert!(stderr(&o).contains("scene hash"), "{}", stderr(&o));
     // A changed mesh is another run too.
     let mut ply = std::fs::read(d.join("scene.ply")).unwrap();
-    ok(stokes(
-        &["mesh", "scene.toml", "-o", "fine.ply", "--set", "cap.segments=96"],
-        d,
-    ));
+    ok(stokes(&["mesh", "scene.toml", "-o", "fine.ply", "--set", "cap.segments=96"], d));
     let o = stokes(&["trace", "scene.toml", "--mesh", "fine.ply", "--photons", "4000"], d);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("scene hash"), "{}", stderr(&o));
     // A damaged mesh is refused by name.
     ply.truncate(ply.len() / 2);
     std::fs::write(d.join("bad.ply"), &ply).unwrap();
-    let o = stokes(
-        &[
-            "trace",
-            "scene.toml",
-            "--mesh",
-            "bad.ply",
-            "--spectra",
-            "scene.spectra",
-            "-o",
-            "bad.tally",
-        ],
-        d,
-    );
+    let o = stokes(&["trace", "scene.toml", "--mesh", "bad.ply", "--spectra", "scene.spectra", "-o", "bad.tally"], d);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("bad.ply"), "{}", stderr(&o));
 }
@@ -444,10 +342,7 @@ fn trace_in_the_mesh_of_stokes_mesh_with_default_paths() {
 fn thread_scaling() {
     let dir = scene_dir();
     let d = dir.path();
-    let (scene, spectra) = match (
-        std::env::var("STOKES_BENCH_SCENE"),
-        std::env::var("STOKES_BENCH_SPECTRA"),
-    ) {
+    let (scene, spectra) = match (std::env::var("STOKES_BENCH_SCENE"), std::env::var("STOKES_BENCH_SPECTRA")) {
         (Ok(s), Ok(p)) => (s, p),
         _ => {
             let s = SCENE

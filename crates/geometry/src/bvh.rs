@@ -117,7 +117,8 @@ impl Bvh {
         let centroids: Vec<DVec3> = boxes.iter().map(|b| (b.lo + b.hi) * 0.5).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_MAX + 1);
         if !tris.is_empty() {
-            build_node(&mut nodes, &mut order, 0, &boxes, &centroids);
+            let tag_values: Vec<u8> = tags.iter().map(|t| t.value()).collect();
+            build_node(&mut nodes, &mut order, 0, &boxes, &centroids, &tag_values);
         }
         tris = order.iter().map(|&i| tris[i as usize]).collect();
         Bvh { tris, nodes }
@@ -147,45 +148,76 @@ impl Bvh {
             return None;
         }
         let wr = WatertightRay::new(origin, dir);
-        let inv = DVec3::ONE / dir;
-        let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
+        // Zero components become ±1e-300 so that 0 · ∞ never makes a NaN.
+        let safe = |d: f64| {
+            if d.abs() < 1e-300 {
+                1e-300f64.copysign(d)
+            } else {
+                d
+            }
+        };
+        let inv = DVec3::new(1.0 / safe(dir.x), 1.0 / safe(dir.y), 1.0 / safe(dir.z));
         let mut best: Option<(f64, u32, [f64; 3])> = None;
         let mut t_best = t_max;
-        let mut stack = [0u32; 64];
+        // (node, entry distance of its box)
+        let mut stack = [(0u32, 0.0f64); 64];
         let mut sp = 0usize;
         let mut idx = 0u32;
+        if box_hit(&self.nodes[0], origin, inv, t_best, tau).is_none() {
+            return None;
+        }
         loop {
             let node = &self.nodes[idx as usize];
-            if box_hit(node, origin, inv, t_best, tau) {
-                if node.count > 0 {
-                    let first = node.offset as usize;
-                    for (k, tri) in self.tris[first..first + node.count as usize]
-                        .iter()
-                        .enumerate()
-                    {
-                        if let Some((t, b)) = wr.hit(tri, t_best, tau, dir) {
-                            t_best = t;
-                            best = Some((t, (first + k) as u32, b));
-                        }
+            if node.count > 0 {
+                let first = node.offset as usize;
+                for (k, tri) in self.tris[first..first + node.count as usize]
+                    .iter()
+                    .enumerate()
+                {
+                    if let Some((t, b)) = wr.hit(tri, t_best, tau, dir) {
+                        t_best = t;
+                        best = Some((t, (first + k) as u32, b));
                     }
-                } else if neg[node.axis as usize] {
-                    stack[sp] = idx + 1;
-                    sp += 1;
-                    idx = node.offset;
-                    continue;
-                } else {
-                    stack[sp] = node.offset;
-                    sp += 1;
-                    idx += 1;
-                    continue;
+                }
+            } else {
+                // Visit the child whose box the ray enters first.
+                let (l, r) = (idx + 1, node.offset);
+                let hl = box_hit(&self.nodes[l as usize], origin, inv, t_best, tau);
+                let hr = box_hit(&self.nodes[r as usize], origin, inv, t_best, tau);
+                match (hl, hr) {
+                    (Some(a), Some(b)) => {
+                        let (near, far, t_far) = if a <= b { (l, r, b) } else { (r, l, a) };
+                        stack[sp] = (far, t_far);
+                        sp += 1;
+                        idx = near;
+                        continue;
+                    }
+                    (Some(_), None) => {
+                        idx = l;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        idx = r;
+                        continue;
+                    }
+                    (None, None) => {}
                 }
             }
-            if sp == 0 {
-                break;
+            // Pop the next node still in front of the best hit.
+            loop {
+                if sp == 0 {
+                    return self.finish(best);
+                }
+                sp -= 1;
+                if stack[sp].1 <= t_best {
+                    idx = stack[sp].0;
+                    break;
+                }
             }
-            sp -= 1;
-            idx = stack[sp];
         }
+    }
+
+    fn finish(&self, best: Option<(f64, u32, [f64; 3])>) -> Option<TriHit> {
         let (t, i, b) = best?;
         let tri = &self.tris[i as usize];
         let point = tri.v[0] * b[0] + tri.v[1] * b[1] + tri.v[2] * b[2];
@@ -199,17 +231,35 @@ impl Bvh {
     }
 }
 
-fn box_hit(n: &Node, o: DVec3, inv: DVec3, t_max: f64, tau: f64) -> bool {
+/// Entry distance of the ray into the node's box if it meets it within
+/// [−tau, t_max] (far end widened by a few ulps), else None.
+#[inline]
+fn box_hit(n: &Node, o: DVec3, inv: DVec3, t_max: f64, tau: f64) -> Option<f64> {
+    #[inline]
+    fn mn(a: f64, b: f64) -> f64 {
+        if a < b {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline]
+    fn mx(a: f64, b: f64) -> f64 {
+        if a > b {
+            a
+        } else {
+            b
+        }
+    }
     let t0 = (n.lo - o) * inv;
     let t1 = (n.hi - o) * inv;
-    // min/max ignore a NaN (0 · ∞ when the origin is on a slab plane and the
-    // ray is parallel to it): that axis then does not constrain.
-    let near = t0.min(t1);
-    let far = t0.max(t1);
-    let t_near = near.x.max(near.y).max(near.z).max(-tau);
-    let t_far = far.x.min(far.y).min(far.z).min(t_max);
+    let t_near = mx(mx(mn(t0.x, t1.x), mn(t0.y, t1.y)), mx(mn(t0.z, t1.z), -tau));
+    let t_far = mn(
+        mn(mx(t0.x, t1.x), mx(t0.y, t1.y)),
+        mn(mx(t0.z, t1.z), t_max),
+    );
     let t_far = t_far + t_far.abs() * (BOX_FAR_SCALE - 1.0);
-    t_near <= t_far
+    (t_near <= t_far).then_some(t_near)
 }
 
 fn build_node(
@@ -218,6 +268,7 @@ fn build_node(
     first: usize,
     boxes: &[Aabb],
     cents: &[DVec3],
+    tags: &[u8],
 ) -> usize {
     let mut bb = Aabb::EMPTY;
     let mut cb = Aabb::EMPTY;
@@ -237,6 +288,26 @@ fn build_node(
         axis: 0,
     });
     if order.len() <= LEAF_MAX {
+        return me;
+    }
+    // Surfaces first: while a node holds several tags, split the lowest tag
+    // off the rest. Rays from inside a flat cap then descend into one flat
+    // sub-tree per surface instead of boxes that span top and bottom.
+    let t0 = tags[order[0] as usize];
+    if order.iter().any(|&i| tags[i as usize] != t0) {
+        let low = order.iter().map(|&i| tags[i as usize]).min().unwrap_or(0);
+        let mut m = 0;
+        for k in 0..order.len() {
+            if tags[order[k] as usize] == low {
+                order.swap(k, m);
+                m += 1;
+            }
+        }
+        let (left, right) = order.split_at_mut(m);
+        build_node(nodes, left, first, boxes, cents, tags);
+        let second = build_node(nodes, right, first + m, boxes, cents, tags);
+        nodes[me].offset = second as u32;
+        nodes[me].count = 0;
         return me;
     }
     // Binned SAH over the centroid bounds.
@@ -311,8 +382,8 @@ fn build_node(
         }
     };
     let (left, right) = order.split_at_mut(mid);
-    build_node(nodes, left, first, boxes, cents);
-    let second = build_node(nodes, right, first + mid, boxes, cents);
+    build_node(nodes, left, first, boxes, cents, tags);
+    let second = build_node(nodes, right, first + mid, boxes, cents, tags);
     nodes[me].offset = second as u32;
     nodes[me].count = 0;
     me

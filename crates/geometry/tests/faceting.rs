@@ -51,6 +51,19 @@ fn depth(cap: &Cap, q: DVec3) -> f64 {
     }
 }
 
+/// Angular half-diagonal δ of the largest facet.
+fn half_diagonal(cap: &Cap, res: MeshResolution) -> f64 {
+    let alpha = 2.0 * PI / res.segments as f64;
+    match cap.shape {
+        CapShape::Dome { height_mm: h, .. } => {
+            let (big_r, _) = cap.dome_sphere().unwrap();
+            let beta = ((big_r - h) / big_r).acos() / res.rings as f64;
+            ((alpha / 2.0).powi(2) + (beta / 2.0).powi(2)).sqrt()
+        }
+        _ => alpha / 2.0,
+    }
+}
+
 fn sagitta(cap: &Cap, res: MeshResolution) -> f64 {
     let alpha = 2.0 * PI / res.segments as f64;
     match cap.shape {
@@ -66,6 +79,7 @@ fn sagitta(cap: &Cap, res: MeshResolution) -> f64 {
 
 /// (max depth, max |Δt| cos θ, mean |Δt|) over `n` rays from interior points.
 fn measure(cap: &Cap, res: MeshResolution, n: usize, seed: u64) -> (f64, f64, f64) {
+    let delta = half_diagonal(cap, res);
     let analytic = Body::analytic(*cap).unwrap();
     let mesh = Body::from_mesh(&mesh_cap(cap, res).unwrap()).unwrap();
     let mut rng = Rng(seed);
@@ -95,7 +109,13 @@ fn measure(cap: &Cap, res: MeshResolution, n: usize, seed: u64) -> (f64, f64, f6
             "{cap:?}: the inscribed mesh is hit after the analytic surface"
         );
         max_depth = max_depth.max(dep);
-        max_dt_cos = max_dt_cos.max((ha.t - hm.t) * ha.normal.dot(d));
+        // Same surface, not grazing: the gap along the ray is ≤ s seen at
+        // the angle between the ray and the facet, whose normal is within
+        // the facet's angular half-diagonal δ of the analytic normal.
+        let cos = ha.normal.dot(d);
+        if ha.tag == hm.tag && cos >= 0.5 {
+            max_dt_cos = max_dt_cos.max((ha.t - hm.t) * (cos - delta.sin()));
+        }
         sum_dt += ha.t - hm.t;
     }
     (max_depth, max_dt_cos, sum_dt / n as f64)
@@ -135,13 +155,11 @@ fn mesh_hits_are_within_the_sagitta_and_converge_second_order() {
             let res = MeshResolution::new(n, n / 4).unwrap();
             let s = sagitta(&cap, res);
             let (max_depth, max_dt_cos, mean_dt) = measure(&cap, res, 100_000, 7);
-            eprintln!("{cap:?} N={n}: sagitta {s:.3e}, max depth {max_depth:.3e}, max Δt·cosθ {max_dt_cos:.3e}, mean Δt {mean_dt:.3e}");
+            eprintln!("{cap:?} N={n}: sagitta {s:.3e}, max depth {max_depth:.3e}, max Δt·(cosθ − sin δ) {max_dt_cos:.3e}, mean Δt {mean_dt:.3e}");
             assert!(
                 max_depth <= s * (1.0 + 1e-9),
                 "depth {max_depth:e} > sagitta {s:e}"
             );
-            // Along the ray the gap is the depth between the two surfaces,
-            // ≤ s, seen at the angle of the analytic normal.
             assert!(
                 max_dt_cos <= s * (1.0 + 1e-6) + 1e-12,
                 "Δt cos θ {max_dt_cos:e} > {s:e}"

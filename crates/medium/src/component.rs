@@ -74,7 +74,13 @@ struct Ensemble {
     x_max: f64,
 }
 
-fn ensemble(size: &SizeDistribution, lambda_nm: f64, n_p: f64, k_p: f64, n_h: f64) -> Result<Ensemble, MediumError> {
+fn ensemble(
+    size: &SizeDistribution,
+    lambda_nm: f64,
+    n_p: f64,
+    k_p: f64,
+    n_h: f64,
+) -> Result<Ensemble, MediumError> {
     let m = C64::new(n_p / n_h, k_p / n_h);
     let (mut sca, mut abs, mut gs, mut x_max) = (0.0, 0.0, 0.0, 0.0f64);
     let mut nodes = Vec::new();
@@ -89,7 +95,13 @@ fn ensemble(size: &SizeDistribution, lambda_nm: f64, n_p: f64, k_p: f64, n_h: f6
         x_max = x_max.max(x);
         nodes.push((d_um, w, c));
     }
-    Ok(Ensemble { nodes, sigma_sca_mm2: sca, sigma_abs_mm2: abs, g: if sca > 0.0 { gs / sca } else { 0.0 }, x_max })
+    Ok(Ensemble {
+        nodes,
+        sigma_sca_mm2: sca,
+        sigma_abs_mm2: abs,
+        g: if sca > 0.0 { gs / sca } else { 0.0 },
+        x_max,
+    })
 }
 
 impl Ensemble {
@@ -127,13 +139,22 @@ pub fn particle_bins(
     if model.dependent_scattering == DependentScattering::PercusYevick && f > 0.55 {
         return Err(MediumError::Key {
             key: format!("{key}.dependent_scattering"),
-            message: format!("Percus–Yevick is valid up to a volume fraction of about 0.55 (got {f})"),
+            message: format!(
+                "Percus–Yevick is valid up to a volume fraction of about 0.55 (got {f})"
+            ),
         });
     }
     let n = grid.len();
-    for (name, v) in [("index", n_particle), ("k", k_particle), ("cap.index", n_host)] {
+    for (name, v) in [
+        ("index", n_particle),
+        ("k", k_particle),
+        ("cap.index", n_host),
+    ] {
         if v.len() != n {
-            return Err(MediumError::Invalid(format!("{key}: {name} has {} values for {n} bins", v.len())));
+            return Err(MediumError::Invalid(format!(
+                "{key}: {name} has {} values for {n} bins",
+                v.len()
+            )));
         }
     }
     let d_v = model.size.volume_mean_diameter_um();
@@ -157,24 +178,31 @@ pub fn particle_bins(
             key: key.to_string(),
             message: format!("Mie at {lambda_nm} nm: {e}"),
         })?;
-        let table_err = |e: String| MediumError::Invalid(format!("{key}: phase table at {lambda_nm} nm: {e}"));
+        let table_err =
+            |e: String| MediumError::Invalid(format!("{key}: phase table at {lambda_nm} nm: {e}"));
         let (sigma_sca, g, phase) = match model.dependent_scattering {
             DependentScattering::None => {
                 let phase = match model.phase {
-                    PhaseModel::Mie => {
-                        PhaseFunction::Tabulated(
-                        TabulatedPhase::adaptive_batch(|mus| ens.intensities(mus), ens.x_max).map_err(table_err)?,
-                    )
-                    }
+                    PhaseModel::Mie => PhaseFunction::Tabulated(
+                        TabulatedPhase::adaptive_batch(|mus| ens.intensities(mus), ens.x_max)
+                            .map_err(table_err)?,
+                    ),
                     PhaseModel::HenyeyGreenstein => PhaseFunction::HenyeyGreenstein { g: ens.g },
                 };
                 (ens.sigma_sca_mm2, ens.g, phase)
             }
             DependentScattering::PercusYevick => {
                 let x_v = size_parameter(d_v, nh, lambda_nm);
-                let s_of = |mu: f64| percus_yevick(4.0 * x_v * (0.5 * (1.0 - mu)).max(0.0).sqrt(), f);
+                let s_of =
+                    |mu: f64| percus_yevick(4.0 * x_v * (0.5 * (1.0 - mu)).max(0.0).sqrt(), f);
                 let table = TabulatedPhase::adaptive_batch(
-                    |mus| ens.intensities(mus).into_iter().zip(mus).map(|(i, &mu)| i * s_of(mu)).collect(),
+                    |mus| {
+                        ens.intensities(mus)
+                            .into_iter()
+                            .zip(mus)
+                            .map(|(i, &mu)| i * s_of(mu))
+                            .collect()
+                    },
                     ens.x_max,
                 )
                 .map_err(table_err)?;
@@ -209,7 +237,12 @@ pub fn particle_bins(
 }
 
 /// A `particles` component from its per-bin Mie data.
-pub fn particles(label: &str, bins: ParticleBins, model: &ParticleModel, fluorescence: Option<Fluorescence>) -> ComponentOptics {
+pub fn particles(
+    label: &str,
+    bins: ParticleBins,
+    model: &ParticleModel,
+    fluorescence: Option<Fluorescence>,
+) -> ComponentOptics {
     ComponentOptics {
         label: label.to_string(),
         extinction: Extinction::Particles {
@@ -242,7 +275,10 @@ pub fn bulk(
             message: format!("Henyey–Greenstein g must be in (−1, 1) (got {anisotropy})"),
         });
     }
-    for (name, v) in [("scattering_per_mm", &mu_s_per_mm), ("absorption_per_mm", &mu_a_per_mm)] {
+    for (name, v) in [
+        ("scattering_per_mm", &mu_s_per_mm),
+        ("absorption_per_mm", &mu_a_per_mm),
+    ] {
         if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
             return Err(MediumError::Key {
                 key: format!("{key}.{name}"),
@@ -257,7 +293,10 @@ pub fn bulk(
     };
     Ok(ComponentOptics {
         label: label.to_string(),
-        extinction: Extinction::Bulk { mu_s_per_mm: mu_s_per_mm.clone(), mu_a_per_mm },
+        extinction: Extinction::Bulk {
+            mu_s_per_mm: mu_s_per_mm.clone(),
+            mu_a_per_mm,
+        },
         phase: vec![phase; mu_s_per_mm.len()],
         fluorescence,
     })

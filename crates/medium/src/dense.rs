@@ -39,7 +39,8 @@ pub fn percus_yevick(qd: f64, f: f64) -> f64 {
         let mut term = 1.0; // (−u²)^j/(2j+1)!
         for j in 0..6 {
             let jf = j as f64;
-            sum += term * (alpha / (2.0 * jf + 3.0) + beta / (2.0 * jf + 4.0) + gamma / (2.0 * jf + 6.0));
+            sum += term
+                * (alpha / (2.0 * jf + 3.0) + beta / (2.0 * jf + 4.0) + gamma / (2.0 * jf + 6.0));
             term *= -u2 / ((2.0 * jf + 2.0) * (2.0 * jf + 3.0));
         }
         sum
@@ -48,7 +49,8 @@ pub fn percus_yevick(qd: f64, f: f64) -> f64 {
         let u2 = u * u;
         let i2 = (s - u * c) / (u2 * u);
         let i3 = (2.0 * u * s + (2.0 - u2) * c - 2.0) / (u2 * u2);
-        let i5 = (-u2 * u2 * c + 4.0 * ((3.0 * u2 - 6.0) * c + (u2 * u - 6.0 * u) * s + 6.0)) / (u2 * u2 * u2);
+        let i5 = (-u2 * u2 * c + 4.0 * ((3.0 * u2 - 6.0) * c + (u2 * u - 6.0 * u) * s + 6.0))
+            / (u2 * u2 * u2);
         alpha * i2 + beta * i3 + gamma * i5
     };
     1.0 / (1.0 + 24.0 * f * i)
@@ -62,7 +64,10 @@ mod tests {
     fn long_wavelength_limit_is_the_py_compressibility() {
         for f in [0.01f64, 0.12, 0.3, 0.5] {
             let s0 = (1.0 - f).powi(4) / (1.0 + 2.0 * f).powi(2);
-            assert!((percus_yevick(0.0, f) - s0).abs() < 1e-14 * s0.max(1.0), "f={f}");
+            assert!(
+                (percus_yevick(0.0, f) - s0).abs() < 1e-14 * s0.max(1.0),
+                "f={f}"
+            );
             assert!((percus_yevick(1e-3, f) - s0).abs() < 1e-6, "f={f}");
         }
     }
@@ -81,7 +86,9 @@ mod tests {
         let f = 0.4;
         assert!((percus_yevick(200.0, f) - 1.0).abs() < 0.02);
         // The main peak of S near q d ≈ 2π exceeds 1 in a dense liquid.
-        let peak = (50..90).map(|i| percus_yevick(i as f64 * 0.1, f)).fold(0.0, f64::max);
+        let peak = (50..90)
+            .map(|i| percus_yevick(i as f64 * 0.1, f))
+            .fold(0.0, f64::max);
         assert!(peak > 1.5, "peak {peak}");
     }
 }

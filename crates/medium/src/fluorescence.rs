@@ -92,13 +92,20 @@ impl Eem {
     /// photon yield ∫ v dλ (trapezoid) must not exceed 1 (+[`YIELD_TOLERANCE`]);
     /// v > 0 at λ < λx is refused unless `anti_stokes`.
     pub fn parse_csv(text: &str, file: &str, anti_stokes: bool) -> Result<Self, MediumError> {
-        let err = |line: usize, m: String| MediumError::Data { file: file.to_string(), line, message: m };
+        let err = |line: usize, m: String| MediumError::Data {
+            file: file.to_string(),
+            line,
+            message: m,
+        };
         let mut it = text.lines().enumerate().filter(|(_, l)| {
             let t = l.trim();
             !t.is_empty() && !t.starts_with('#')
         });
         let Some((hi, header)) = it.next() else {
-            return Err(err(1, "empty file; expected a header `excitation_nm,<λ1>,<λ2>,…`".into()));
+            return Err(err(
+                1,
+                "empty file; expected a header `excitation_nm,<λ1>,<λ2>,…`".into(),
+            ));
         };
         let header_line = hi + 1;
         let cols: Vec<&str> = header.split(',').map(str::trim).collect();
@@ -113,11 +120,17 @@ impl Eem {
         }
         let mut emission_nm = Vec::with_capacity(cols.len() - 1);
         for c in &cols[1..] {
-            let v: f64 = c
-                .parse()
-                .map_err(|_| err(header_line, format!("emission wavelength `{c}` in the header is not a number")))?;
+            let v: f64 = c.parse().map_err(|_| {
+                err(
+                    header_line,
+                    format!("emission wavelength `{c}` in the header is not a number"),
+                )
+            })?;
             if !(v.is_finite() && v > 0.0) {
-                return Err(err(header_line, format!("emission wavelength {v} must be a positive number of nm")));
+                return Err(err(
+                    header_line,
+                    format!("emission wavelength {v} must be a positive number of nm"),
+                ));
             }
             if let Some(&last) = emission_nm.last() {
                 if v <= last {
@@ -134,24 +147,53 @@ impl Eem {
             let ln = li + 1;
             let f: Vec<&str> = line.split(',').map(str::trim).collect();
             if f.len() != cols.len() {
-                return Err(err(ln, format!("expected {} values (as in the header), got {}", cols.len(), f.len())));
+                return Err(err(
+                    ln,
+                    format!(
+                        "expected {} values (as in the header), got {}",
+                        cols.len(),
+                        f.len()
+                    ),
+                ));
             }
-            let lx: f64 = f[0].parse().map_err(|_| err(ln, format!("excitation wavelength `{}` is not a number", f[0])))?;
+            let lx: f64 = f[0].parse().map_err(|_| {
+                err(
+                    ln,
+                    format!("excitation wavelength `{}` is not a number", f[0]),
+                )
+            })?;
             if !(lx.is_finite() && lx > 0.0) {
-                return Err(err(ln, format!("excitation wavelength {lx} must be a positive number of nm")));
+                return Err(err(
+                    ln,
+                    format!("excitation wavelength {lx} must be a positive number of nm"),
+                ));
             }
             if let Some(&last) = excitation_nm.last() {
                 if lx <= last {
-                    return Err(err(ln, format!("excitation wavelengths must strictly increase: {lx} follows {last}")));
+                    return Err(err(
+                        ln,
+                        format!(
+                            "excitation wavelengths must strictly increase: {lx} follows {last}"
+                        ),
+                    ));
                 }
             }
             let mut row = Vec::with_capacity(emission_nm.len());
             for (c, s) in f[1..].iter().enumerate() {
                 let v: f64 = s.parse().map_err(|_| {
-                    err(ln, format!("value `{s}` at emission {} nm is not a number", emission_nm[c]))
+                    err(
+                        ln,
+                        format!(
+                            "value `{s}` at emission {} nm is not a number",
+                            emission_nm[c]
+                        ),
+                    )
                 })?;
                 if !v.is_finite() {
-                    return Err(err(ln, format!("value {v} at emission {} nm is not finite", emission_nm[c])));
+                    return Err(err(
+                        ln,
+                        format!("value {v} at emission {} nm is not finite", emission_nm[c]),
+                    ));
                 }
                 if v < 0.0 {
                     return Err(err(
@@ -188,9 +230,19 @@ impl Eem {
             lines.push(ln);
         }
         if rows.is_empty() {
-            return Err(err(header_line, "the table has a header but no excitation rows".into()));
+            return Err(err(
+                header_line,
+                "the table has a header but no excitation rows".into(),
+            ));
         }
-        Ok(Self { file: file.to_string(), emission_nm, excitation_nm, rows, lines, header_line })
+        Ok(Self {
+            file: file.to_string(),
+            emission_nm,
+            excitation_nm,
+            rows,
+            lines,
+            header_line,
+        })
     }
 
     /// Photon yield of row j (∫ over emission wavelength).
@@ -219,7 +271,10 @@ impl Eem {
             .iter()
             .map(|r| {
                 (0..n)
-                    .map(|m| pl_cumulative(&self.emission_nm, r, edges[m + 1]) - pl_cumulative(&self.emission_nm, r, edges[m]))
+                    .map(|m| {
+                        pl_cumulative(&self.emission_nm, r, edges[m + 1])
+                            - pl_cumulative(&self.emission_nm, r, edges[m])
+                    })
                     .collect()
             })
             .collect();
@@ -243,7 +298,10 @@ impl Eem {
                 });
             }
         }
-        let (x_lo, x_hi) = (self.excitation_nm[0], self.excitation_nm[self.excitation_nm.len() - 1]);
+        let (x_lo, x_hi) = (
+            self.excitation_nm[0],
+            self.excitation_nm[self.excitation_nm.len() - 1],
+        );
         let mut qy = vec![0.0; n];
         let mut pdf = vec![0.0; n * n];
         let total_abs: f64 = absorption.iter().map(|a| a.max(0.0)).sum();
@@ -253,7 +311,11 @@ impl Eem {
             let (lo, hi) = (edges[k].max(x_lo), edges[k + 1].min(x_hi));
             let mut avg = vec![0.0; n];
             let single = self.excitation_nm.len() == 1;
-            let covered = if single { x_lo >= edges[k] && x_lo <= edges[k + 1] } else { hi > lo };
+            let covered = if single {
+                x_lo >= edges[k] && x_lo <= edges[k + 1]
+            } else {
+                hi > lo
+            };
             if !covered {
                 if absorption[k] > 0.0 {
                     missed_abs += absorption[k];
@@ -317,7 +379,13 @@ impl Eem {
                 100.0 * share
             ));
         }
-        Ok((Fluorescence { quantum_yield: qy, emission_pdf: pdf }, note))
+        Ok((
+            Fluorescence {
+                quantum_yield: qy,
+                emission_pdf: pdf,
+            },
+            note,
+        ))
     }
 }
 
@@ -334,10 +402,18 @@ pub fn kasha(
     key: &str,
 ) -> Result<Fluorescence, MediumError> {
     let n = grid.len();
-    let bad = |m: String| Err(MediumError::Key { key: key.to_string(), message: m });
+    let bad = |m: String| {
+        Err(MediumError::Key {
+            key: key.to_string(),
+            message: m,
+        })
+    };
     for (k, q) in quantum_yield.iter().enumerate() {
         if !(q.is_finite() && *q >= 0.0) {
-            return bad(format!("quantum_yield {q} at {} nm must be a finite number ≥ 0", grid.centers_nm()[k]));
+            return bad(format!(
+                "quantum_yield {q} at {} nm must be a finite number ≥ 0",
+                grid.centers_nm()[k]
+            ));
         }
         if *q > 1.0 + 1e-9 {
             return bad(format!(
@@ -346,7 +422,11 @@ pub fn kasha(
             ));
         }
     }
-    let counts: Vec<f64> = emission_density.iter().zip(grid.bin_widths_nm()).map(|(d, w)| d * w).collect();
+    let counts: Vec<f64> = emission_density
+        .iter()
+        .zip(grid.bin_widths_nm())
+        .map(|(d, w)| d * w)
+        .collect();
     if counts.iter().any(|c| !(c.is_finite() && *c >= 0.0)) {
         return bad("the emission spectrum must be finite and ≥ 0".into());
     }
@@ -378,7 +458,10 @@ pub fn kasha(
                 .into(),
         );
     }
-    Ok(Fluorescence { quantum_yield: qy, emission_pdf: pdf })
+    Ok(Fluorescence {
+        quantum_yield: qy,
+        emission_pdf: pdf,
+    })
 }
 
 #[cfg(test)]
@@ -399,7 +482,11 @@ mod tests {
         assert!(note.is_none());
         // Bin 400 nm spans [400, 405]: rows 400 and 420 weighted at its middle, 402.5 nm.
         let y400 = 0.875 * 0.8 + 0.125 * e.row_yield(1);
-        assert!((f.quantum_yield[0] - y400).abs() < 1e-12, "{}", f.quantum_yield[0]);
+        assert!(
+            (f.quantum_yield[0] - y400).abs() < 1e-12,
+            "{}",
+            f.quantum_yield[0]
+        );
         let n = 11;
         for k in 0..3 {
             let s: f64 = f.emission_pdf[k * n..(k + 1) * n].iter().sum();
@@ -413,26 +500,53 @@ mod tests {
 
     #[test]
     fn bad_eems_name_file_and_line() {
-        let e = Eem::parse_csv("excitation_nm,400,500\n400,0.02,0.02\n", "y.csv", false).unwrap_err();
-        assert!(e.to_string().starts_with("y.csv:2:") && e.to_string().contains("yield"), "{e}");
-        let e = Eem::parse_csv("excitation_nm,400,500\n450,0.001,0.001\n", "s.csv", false).unwrap_err();
-        assert!(e.to_string().starts_with("s.csv:2:") && e.to_string().contains("anti_stokes"), "{e}");
+        let e =
+            Eem::parse_csv("excitation_nm,400,500\n400,0.02,0.02\n", "y.csv", false).unwrap_err();
+        assert!(
+            e.to_string().starts_with("y.csv:2:") && e.to_string().contains("yield"),
+            "{e}"
+        );
+        let e =
+            Eem::parse_csv("excitation_nm,400,500\n450,0.001,0.001\n", "s.csv", false).unwrap_err();
+        assert!(
+            e.to_string().starts_with("s.csv:2:") && e.to_string().contains("anti_stokes"),
+            "{e}"
+        );
         assert!(Eem::parse_csv("excitation_nm,400,500\n450,0.001,0.001\n", "s.csv", true).is_ok());
-        let e = Eem::parse_csv("# c\nexcitation_nm,400,500\n400,0,0\n410,-1,0\n", "n.csv", false).unwrap_err();
-        assert!(e.to_string().starts_with("n.csv:4:") && e.to_string().contains("negative"), "{e}");
+        let e = Eem::parse_csv(
+            "# c\nexcitation_nm,400,500\n400,0,0\n410,-1,0\n",
+            "n.csv",
+            false,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().starts_with("n.csv:4:") && e.to_string().contains("negative"),
+            "{e}"
+        );
         let e = Eem::parse_csv("excitation_nm,500,400\n", "d.csv", false).unwrap_err();
         assert!(e.to_string().starts_with("d.csv:1:"), "{e}");
-        let e = Eem::parse_csv("excitation_nm,400,500\n420,0,0\n410,0,0\n", "d.csv", false).unwrap_err();
+        let e = Eem::parse_csv("excitation_nm,400,500\n420,0,0\n410,0,0\n", "d.csv", false)
+            .unwrap_err();
         assert!(e.to_string().starts_with("d.csv:3:"), "{e}");
     }
 
     #[test]
     fn eem_missing_the_absorption_band_is_refused() {
-        let e = Eem::parse_csv("excitation_nm,400,500\n400,0,0.001\n410,0,0.001\n", "m.csv", false).unwrap();
+        let e = Eem::parse_csv(
+            "excitation_nm,400,500\n400,0,0.001\n410,0,0.001\n",
+            "m.csv",
+            false,
+        )
+        .unwrap();
         let mut abs = vec![0.0; 11];
         abs[5] = 1.0; // absorbs at 450 nm only
-        let err = e.to_fluorescence(&grid(), &abs, false, "cap.components[0]").unwrap_err();
-        assert!(err.to_string().contains("m.csv:2:") && err.to_string().contains("450"), "{err}");
+        let err = e
+            .to_fluorescence(&grid(), &abs, false, "cap.components[0]")
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("m.csv:2:") && err.to_string().contains("450"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -40,7 +40,11 @@ pub enum MediumError {
     Spectra(#[from] spectra::SpectraError),
     /// A value in a data file (EEM, size histogram): file, 1-based line, what and the fix.
     #[error("{file}:{line}: {message}")]
-    Data { file: String, line: usize, message: String },
+    Data {
+        file: String,
+        line: usize,
+        message: String,
+    },
     /// A scene key with a bad value: the dotted key, what and the fix.
     #[error("{key}: {message}")]
     Key { key: String, message: String },

@@ -182,8 +182,18 @@ impl MieCoefficients {
         }
         let qext = 2.0 / x2 * ext;
         let qsca = 2.0 / x2 * sca;
-        let g = if qsca > 0.0 { 4.0 / x2 * (g1 + g2) / qsca } else { 0.0 };
-        MieEfficiencies { qext, qsca, qabs: (qext - qsca).max(0.0), qback: back.norm_sqr() / x2, g }
+        let g = if qsca > 0.0 {
+            4.0 / x2 * (g1 + g2) / qsca
+        } else {
+            0.0
+        };
+        MieEfficiencies {
+            qext,
+            qsca,
+            qabs: (qext - qsca).max(0.0),
+            qback: back.norm_sqr() / x2,
+            g,
+        }
     }
 
     /// Scattering amplitudes S1(θ), S2(θ) at μ = cos θ (B&H eq. 4.74).
@@ -215,13 +225,19 @@ impl MieCoefficients {
     /// (structure of arrays), which the compiler vectorises.
     pub fn intensities(&self, mus: &[f64]) -> Vec<f64> {
         let k = mus.len();
-        let (mut s1r, mut s1i, mut s2r, mut s2i) = (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+        let (mut s1r, mut s1i, mut s2r, mut s2i) =
+            (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
         let mut pi_prev = vec![0.0; k];
         let mut pi = vec![1.0; k];
         for i in 0..self.a.len() {
             let n = (i + 1) as f64;
             let w = (2.0 * n + 1.0) / (n * (n + 1.0));
-            let (ar, ai, br, bi) = (self.a[i].re * w, self.a[i].im * w, self.b[i].re * w, self.b[i].im * w);
+            let (ar, ai, br, bi) = (
+                self.a[i].re * w,
+                self.a[i].im * w,
+                self.b[i].re * w,
+                self.b[i].im * w,
+            );
             let (c1, c2, c3) = (n, n + 1.0, (2.0 * n + 1.0) / n);
             let c4 = (n + 1.0) / n;
             for j in 0..k {
@@ -235,7 +251,9 @@ impl MieCoefficients {
                 pi[j] = c3 * mu * p - c4 * pp;
             }
         }
-        (0..k).map(|j| 0.5 * (s1r[j] * s1r[j] + s1i[j] * s1i[j] + s2r[j] * s2r[j] + s2i[j] * s2i[j])).collect()
+        (0..k)
+            .map(|j| 0.5 * (s1r[j] * s1r[j] + s1i[j] * s1i[j] + s2r[j] * s2r[j] + s2i[j] * s2i[j]))
+            .collect()
     }
 
     /// Phase function per steradian, p = (|S1|² + |S2|²)/(2π x² Q_sca), ∫ p dΩ = 1.
@@ -252,7 +270,12 @@ mod tests {
     fn pi_recurrence_matches_legendre_derivatives() {
         // π_2 = 3μ, π_3 = (15μ² − 3)/2; check through S1 of a single fake term set.
         let mu: f64 = 0.3;
-        let mut c = MieCoefficients { x: 1.0, m: C64::ONE, a: vec![C64::ZERO; 3], b: vec![C64::ZERO; 3] };
+        let mut c = MieCoefficients {
+            x: 1.0,
+            m: C64::ONE,
+            a: vec![C64::ZERO; 3],
+            b: vec![C64::ZERO; 3],
+        };
         c.a[2] = C64::ONE; // only a_3
         let (s1, _) = c.amplitudes(mu);
         let w = 7.0 / 12.0;
@@ -266,7 +289,10 @@ mod tests {
         let b = c.intensities(&mus);
         for (mu, v) in mus.iter().zip(b) {
             let s = c.intensity(*mu);
-            assert!((v - s).abs() <= 1e-12 * s.abs().max(1e-300), "{mu}: {v} vs {s}");
+            assert!(
+                (v - s).abs() <= 1e-12 * s.abs().max(1e-300),
+                "{mu}: {v} vs {s}"
+            );
         }
     }
 }

@@ -98,7 +98,12 @@ impl Extinction {
     /// Scattering coefficient per bin, 1/mm.
     pub fn mu_s_per_mm(&self) -> Vec<f64> {
         match self {
-            Extinction::Particles { sigma_sca_mm2, mean_particle_volume_mm3, volume_fraction, .. } => {
+            Extinction::Particles {
+                sigma_sca_mm2,
+                mean_particle_volume_mm3,
+                volume_fraction,
+                ..
+            } => {
                 let n = volume_fraction / mean_particle_volume_mm3;
                 sigma_sca_mm2.iter().map(|s| n * s).collect()
             }
@@ -109,7 +114,12 @@ impl Extinction {
     /// Absorption coefficient per bin, 1/mm.
     pub fn mu_a_per_mm(&self) -> Vec<f64> {
         match self {
-            Extinction::Particles { sigma_abs_mm2, mean_particle_volume_mm3, volume_fraction, .. } => {
+            Extinction::Particles {
+                sigma_abs_mm2,
+                mean_particle_volume_mm3,
+                volume_fraction,
+                ..
+            } => {
                 let n = volume_fraction / mean_particle_volume_mm3;
                 sigma_abs_mm2.iter().map(|s| n * s).collect()
             }
@@ -131,7 +141,11 @@ impl ComponentOptics {
             )));
         }
         match &mut self.extinction {
-            Extinction::Particles { volume_fraction, structure_factor_volume_fraction, .. } => {
+            Extinction::Particles {
+                volume_fraction,
+                structure_factor_volume_fraction,
+                ..
+            } => {
                 if let Some(f0) = *structure_factor_volume_fraction {
                     if (f - f0).abs() > 1e-9 {
                         return Err(MediumError::Invalid(format!(
@@ -185,7 +199,9 @@ pub enum FormatError {
     UnsupportedVersion { found: u32 },
     #[error("truncated: {got} bytes where the header promises {expected}; the file was cut short, re-run `stokes spectra`")]
     Truncated { expected: u64, got: u64 },
-    #[error("{extra} unexpected bytes after the body; the file is corrupt, re-run `stokes spectra`")]
+    #[error(
+        "{extra} unexpected bytes after the body; the file is corrupt, re-run `stokes spectra`"
+    )]
     TrailingBytes { extra: u64 },
     #[error("checksum mismatch: the file is corrupt, re-run `stokes spectra`")]
     Checksum,
@@ -216,7 +232,10 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
         return Err(FormatError::BadMagic);
     }
     if bytes.len() < HEADER_LEN {
-        return Err(FormatError::Truncated { expected: HEADER_LEN as u64, got: bytes.len() as u64 });
+        return Err(FormatError::Truncated {
+            expected: HEADER_LEN as u64,
+            got: bytes.len() as u64,
+        });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
     if version != FORMAT_VERSION {
@@ -229,7 +248,9 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
         return Err(FormatError::Truncated { expected, got });
     }
     if got > expected {
-        return Err(FormatError::TrailingBytes { extra: got - expected });
+        return Err(FormatError::TrailingBytes {
+            extra: got - expected,
+        });
     }
     let body = &bytes[HEADER_LEN..];
     if sha256(body) != bytes[20..52] {

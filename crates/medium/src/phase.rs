@@ -87,7 +87,9 @@ impl TabulatedPhase {
                 values.len()
             ));
         }
-        if (cos_theta[0] + 1.0).abs() > 1e-12 || (cos_theta[cos_theta.len() - 1] - 1.0).abs() > 1e-12 {
+        if (cos_theta[0] + 1.0).abs() > 1e-12
+            || (cos_theta[cos_theta.len() - 1] - 1.0).abs() > 1e-12
+        {
             return Err("phase table nodes must run from cos θ = −1 to 1".into());
         }
         if cos_theta.windows(2).any(|w| !(w[1] > w[0])) {
@@ -117,7 +119,12 @@ impl TabulatedPhase {
             *c /= total;
         }
         *cdf.last_mut().unwrap() = 1.0;
-        Ok(Self { cos_theta, pdf, cdf, g: first / total })
+        Ok(Self {
+            cos_theta,
+            pdf,
+            cdf,
+            g: first / total,
+        })
     }
 
     /// Tabulates `f(μ)` (any positive multiple of a phase function) on an
@@ -141,7 +148,9 @@ impl TabulatedPhase {
         let step = (PI / 180.0).min(0.5 / x_hint.max(1e-9));
         let n0 = ((PI / step).ceil() as usize).clamp(180, 8000);
         // Nodes in θ from π (μ = −1) down to 0 (μ = 1), so μ increases.
-        let theta0: Vec<f64> = (0..=n0).map(|i| PI * (1.0 - i as f64 / n0 as f64)).collect();
+        let theta0: Vec<f64> = (0..=n0)
+            .map(|i| PI * (1.0 - i as f64 / n0 as f64))
+            .collect();
         let mu0: Vec<f64> = theta0.iter().map(|t| t.cos()).collect();
         let v0 = f(&mu0);
         if v0.len() != mu0.len() {
@@ -154,13 +163,17 @@ impl TabulatedPhase {
         let total = (2.0 * PI * total).max(1e-300);
         // Accepted nodes (θ, value); intervals still to examine (θa, θb, fa, fb).
         let mut nodes: Vec<(f64, f64)> = theta0.iter().cloned().zip(v0.iter().cloned()).collect();
-        let mut active: Vec<(f64, f64, f64, f64)> =
-            (0..n0).map(|i| (theta0[i], theta0[i + 1], v0[i], v0[i + 1])).collect();
+        let mut active: Vec<(f64, f64, f64, f64)> = (0..n0)
+            .map(|i| (theta0[i], theta0[i + 1], v0[i], v0[i + 1]))
+            .collect();
         for _level in 0..6 {
             if active.is_empty() || nodes.len() >= 60_000 {
                 break;
             }
-            let mids: Vec<f64> = active.iter().map(|&(a, b, _, _)| (0.5 * (a + b)).cos()).collect();
+            let mids: Vec<f64> = active
+                .iter()
+                .map(|&(a, b, _, _)| (0.5 * (a + b)).cos())
+                .collect();
             let fm = f(&mids);
             let mut next = Vec::new();
             for (j, &(ta, tb, fa, fb)) in active.iter().enumerate() {
@@ -218,7 +231,11 @@ impl TabulatedPhase {
     /// Linear interpolation of p at cos θ (the density [`Self::sample_cos_theta`] draws from).
     pub fn pdf(&self, cos_theta: f64) -> f64 {
         let n = self.cos_theta.len();
-        let i = self.cos_theta.partition_point(|&c| c <= cos_theta).clamp(1, n - 1) - 1;
+        let i = self
+            .cos_theta
+            .partition_point(|&c| c <= cos_theta)
+            .clamp(1, n - 1)
+            - 1;
         let (c0, c1) = (self.cos_theta[i], self.cos_theta[i + 1]);
         let t = ((cos_theta - c0) / (c1 - c0)).clamp(0.0, 1.0);
         self.pdf[i] + t * (self.pdf[i + 1] - self.pdf[i])
@@ -233,7 +250,11 @@ impl TabulatedPhase {
         if cos_theta >= 1.0 {
             return 1.0;
         }
-        let i = self.cos_theta.partition_point(|&c| c <= cos_theta).clamp(1, n - 1) - 1;
+        let i = self
+            .cos_theta
+            .partition_point(|&c| c <= cos_theta)
+            .clamp(1, n - 1)
+            - 1;
         let c0 = self.cos_theta[i];
         let h = self.cos_theta[i + 1] - c0;
         let t = ((cos_theta - c0) / h).clamp(0.0, 1.0);
@@ -248,14 +269,25 @@ mod tests {
 
     #[test]
     fn table_sampler_inverts_its_cdf() {
-        let t = TabulatedPhase::adaptive(|mu| 1.0 + 0.9 * mu + 3.0 * (20.0 * (mu - 1.0)).exp(), 5.0).unwrap();
+        let t =
+            TabulatedPhase::adaptive(|mu| 1.0 + 0.9 * mu + 3.0 * (20.0 * (mu - 1.0)).exp(), 5.0)
+                .unwrap();
         for k in 0..1000 {
             let u = (k as f64 + 0.5) / 1000.0;
             let mu = t.sample_cos_theta(u);
-            assert!((t.cdf_at(mu) - u).abs() < 1e-12, "u={u} mu={mu} cdf={}", t.cdf_at(mu));
+            assert!(
+                (t.cdf_at(mu) - u).abs() < 1e-12,
+                "u={u} mu={mu} cdf={}",
+                t.cdf_at(mu)
+            );
         }
         let two_pi = 2.0 * std::f64::consts::PI;
-        let s: f64 = t.cos_theta.windows(2).zip(t.pdf.windows(2)).map(|(c, p)| (c[1] - c[0]) * (p[0] + p[1]) / 2.0).sum();
+        let s: f64 = t
+            .cos_theta
+            .windows(2)
+            .zip(t.pdf.windows(2))
+            .map(|(c, p)| (c[1] - c[0]) * (p[0] + p[1]) / 2.0)
+            .sum();
         assert!((two_pi * s - 1.0).abs() < 1e-12);
     }
 }

@@ -18,9 +18,17 @@ use crate::MediumError;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum SizeDistribution {
-    Monodisperse { diameter_um: f64 },
-    Lognormal { median_um: f64, sigma: f64 },
-    Histogram { diameter_um: Vec<f64>, weight: Vec<f64> },
+    Monodisperse {
+        diameter_um: f64,
+    },
+    Lognormal {
+        median_um: f64,
+        sigma: f64,
+    },
+    Histogram {
+        diameter_um: Vec<f64>,
+        weight: Vec<f64>,
+    },
 }
 
 /// Number of lognormal quadrature nodes.
@@ -29,22 +37,36 @@ pub const LOGNORMAL_NODES: usize = 41;
 impl SizeDistribution {
     /// Checks the parameters (`key` names the scene key in messages).
     pub fn validate(&self, key: &str) -> Result<(), MediumError> {
-        let bad = |m: String| Err(MediumError::Key { key: key.to_string(), message: m });
+        let bad = |m: String| {
+            Err(MediumError::Key {
+                key: key.to_string(),
+                message: m,
+            })
+        };
         match self {
             SizeDistribution::Monodisperse { diameter_um } => {
                 if !(diameter_um.is_finite() && *diameter_um > 0.0) {
-                    return bad(format!("diameter_um must be a positive number of micrometres (got {diameter_um})"));
+                    return bad(format!(
+                        "diameter_um must be a positive number of micrometres (got {diameter_um})"
+                    ));
                 }
             }
             SizeDistribution::Lognormal { median_um, sigma } => {
                 if !(median_um.is_finite() && *median_um > 0.0) {
-                    return bad(format!("lognormal median_um must be positive (got {median_um})"));
+                    return bad(format!(
+                        "lognormal median_um must be positive (got {median_um})"
+                    ));
                 }
                 if !(sigma.is_finite() && *sigma >= 0.0 && *sigma <= 1.5) {
-                    return bad(format!("lognormal sigma (of ln d) must be in [0, 1.5] (got {sigma})"));
+                    return bad(format!(
+                        "lognormal sigma (of ln d) must be in [0, 1.5] (got {sigma})"
+                    ));
                 }
             }
-            SizeDistribution::Histogram { diameter_um, weight } => {
+            SizeDistribution::Histogram {
+                diameter_um,
+                weight,
+            } => {
                 if diameter_um.is_empty() || diameter_um.len() != weight.len() {
                     return bad("the size histogram is empty".into());
                 }
@@ -78,16 +100,27 @@ impl SizeDistribution {
                 }
                 v
             }
-            SizeDistribution::Histogram { diameter_um, weight } => {
+            SizeDistribution::Histogram {
+                diameter_um,
+                weight,
+            } => {
                 let s: f64 = weight.iter().sum();
-                diameter_um.iter().zip(weight).filter(|(_, w)| **w > 0.0).map(|(d, w)| (*d, w / s)).collect()
+                diameter_um
+                    .iter()
+                    .zip(weight)
+                    .filter(|(_, w)| **w > 0.0)
+                    .map(|(d, w)| (*d, w / s))
+                    .collect()
             }
         }
     }
 
     /// Mean particle volume V̄ = Σ w_i π d_i³/6 in mm³.
     pub fn mean_volume_mm3(&self) -> f64 {
-        self.nodes().iter().map(|(d, w)| w * std::f64::consts::PI / 6.0 * (d * 1e-3).powi(3)).sum()
+        self.nodes()
+            .iter()
+            .map(|(d, w)| w * std::f64::consts::PI / 6.0 * (d * 1e-3).powi(3))
+            .sum()
     }
 
     /// Volume-equivalent mean diameter (6 V̄/π)^{1/3} in µm (used for S(q) of a distribution).
@@ -104,26 +137,44 @@ impl SizeDistribution {
     /// strictly increasing and positive; weights are relative particle
     /// numbers (not volumes), finite and ≥ 0.
     pub fn parse_histogram(text: &str, file: &str) -> Result<Self, MediumError> {
-        let err = |line: usize, m: String| MediumError::Data { file: file.to_string(), line, message: m };
+        let err = |line: usize, m: String| MediumError::Data {
+            file: file.to_string(),
+            line,
+            message: m,
+        };
         let mut lines = text.lines().enumerate().filter(|(_, l)| {
             let t = l.trim();
             !t.is_empty() && !t.starts_with('#')
         });
         let Some((hl, header)) = lines.next() else {
-            return Err(err(1, "empty file; expected a header `diameter_um,weight`".into()));
+            return Err(err(
+                1,
+                "empty file; expected a header `diameter_um,weight`".into(),
+            ));
         };
         let h: Vec<&str> = header.split(',').map(str::trim).collect();
         if h != ["diameter_um", "weight"] {
-            return Err(err(hl + 1, format!("header must be `diameter_um,weight` (got `{}`)", header.trim())));
+            return Err(err(
+                hl + 1,
+                format!(
+                    "header must be `diameter_um,weight` (got `{}`)",
+                    header.trim()
+                ),
+            ));
         }
         let (mut d, mut w) = (Vec::new(), Vec::new());
         for (ln, line) in lines {
             let f: Vec<&str> = line.split(',').map(str::trim).collect();
             if f.len() != 2 {
-                return Err(err(ln + 1, format!("expected 2 values `diameter_um,weight`, got {}", f.len())));
+                return Err(err(
+                    ln + 1,
+                    format!("expected 2 values `diameter_um,weight`, got {}", f.len()),
+                ));
             }
             let parse = |s: &str, what: &str| -> Result<f64, MediumError> {
-                let v: f64 = s.parse().map_err(|_| err(ln + 1, format!("{what} `{s}` is not a number")))?;
+                let v: f64 = s
+                    .parse()
+                    .map_err(|_| err(ln + 1, format!("{what} `{s}` is not a number")))?;
                 if !v.is_finite() {
                     return Err(err(ln + 1, format!("{what} `{s}` is not finite")));
                 }
@@ -132,23 +183,35 @@ impl SizeDistribution {
             let di = parse(f[0], "diameter_um")?;
             let wi = parse(f[1], "weight")?;
             if di <= 0.0 {
-                return Err(err(ln + 1, format!("diameter_um must be positive (got {di})")));
+                return Err(err(
+                    ln + 1,
+                    format!("diameter_um must be positive (got {di})"),
+                ));
             }
             if wi < 0.0 {
                 return Err(err(ln + 1, format!("weight must be ≥ 0 (got {wi})")));
             }
             if let Some(&last) = d.last() {
                 if di <= last {
-                    return Err(err(ln + 1, format!("diameters must strictly increase: {di} follows {last}")));
+                    return Err(err(
+                        ln + 1,
+                        format!("diameters must strictly increase: {di} follows {last}"),
+                    ));
                 }
             }
             d.push(di);
             w.push(wi);
         }
         if d.is_empty() || w.iter().sum::<f64>() <= 0.0 {
-            return Err(err(hl + 1, "the histogram has no row with a positive weight".into()));
+            return Err(err(
+                hl + 1,
+                "the histogram has no row with a positive weight".into(),
+            ));
         }
-        Ok(SizeDistribution::Histogram { diameter_um: d, weight: w })
+        Ok(SizeDistribution::Histogram {
+            diameter_um: d,
+            weight: w,
+        })
     }
 }
 
@@ -158,20 +221,31 @@ mod tests {
 
     #[test]
     fn lognormal_moments_match_closed_form() {
-        let s = SizeDistribution::Lognormal { median_um: 15.0, sigma: 0.35 };
+        let s = SizeDistribution::Lognormal {
+            median_um: 15.0,
+            sigma: 0.35,
+        };
         let exact = std::f64::consts::PI / 6.0 * (15e-3f64).powi(3) * (4.5 * 0.35f64 * 0.35).exp();
-        assert!((s.mean_volume_mm3() / exact - 1.0).abs() < 1e-4, "{} vs {exact}", s.mean_volume_mm3());
+        assert!(
+            (s.mean_volume_mm3() / exact - 1.0).abs() < 1e-4,
+            "{} vs {exact}",
+            s.mean_volume_mm3()
+        );
         let w: f64 = s.nodes().iter().map(|p| p.1).sum();
         assert!((w - 1.0).abs() < 1e-14);
     }
 
     #[test]
     fn histogram_errors_name_the_line() {
-        let e = SizeDistribution::parse_histogram("diameter_um,weight\n10,1\n9,1\n", "h.csv").unwrap_err();
+        let e = SizeDistribution::parse_histogram("diameter_um,weight\n10,1\n9,1\n", "h.csv")
+            .unwrap_err();
         assert!(e.to_string().starts_with("h.csv:3:"), "{e}");
-        let e = SizeDistribution::parse_histogram("diameter_um,weight\n10,-1\n", "h.csv").unwrap_err();
+        let e =
+            SizeDistribution::parse_histogram("diameter_um,weight\n10,-1\n", "h.csv").unwrap_err();
         assert!(e.to_string().contains("h.csv:2:"), "{e}");
-        let h = SizeDistribution::parse_histogram("# sizes\ndiameter_um,weight\n10,1\n20,3\n", "h.csv").unwrap();
+        let h =
+            SizeDistribution::parse_histogram("# sizes\ndiameter_um,weight\n10,1\n20,3\n", "h.csv")
+                .unwrap();
         assert_eq!(h.nodes(), vec![(10.0, 0.25), (20.0, 0.75)]);
     }
 }

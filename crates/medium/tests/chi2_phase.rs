@@ -33,8 +33,15 @@ fn check(phase: &PhaseFunction, seed: u64, what: &str) {
         SAMPLES,
         seed,
     );
-    eprintln!("{what}: chi2 = {:.1}, dof = {}, p = {:.4}, pooled cells = {}", out.statistic, out.dof, out.p_value, out.pooled_cells);
-    assert!(out.p_value >= alpha(), "{what}: rejected, {out:?} (alpha {:.2e})", alpha());
+    eprintln!(
+        "{what}: chi2 = {:.1}, dof = {}, p = {:.4}, pooled cells = {}",
+        out.statistic, out.dof, out.p_value, out.pooled_cells
+    );
+    assert!(
+        out.p_value >= alpha(),
+        "{what}: rejected, {out:?} (alpha {:.2e})",
+        alpha()
+    );
 }
 
 fn mie_table(x: f64) -> PhaseFunction {
@@ -65,12 +72,20 @@ fn chi2_hg_g0() {
 
 #[test]
 fn chi2_hg_g05() {
-    check(&PhaseFunction::HenyeyGreenstein { g: 0.5 }, 22, "HG g = 0.5");
+    check(
+        &PhaseFunction::HenyeyGreenstein { g: 0.5 },
+        22,
+        "HG g = 0.5",
+    );
 }
 
 #[test]
 fn chi2_hg_g095() {
-    check(&PhaseFunction::HenyeyGreenstein { g: 0.95 }, 23, "HG g = 0.95");
+    check(
+        &PhaseFunction::HenyeyGreenstein { g: 0.95 },
+        23,
+        "HG g = 0.95",
+    );
 }
 
 /// The test can fail: a sampler with a wrong density (HG sampled at g = 0.9
@@ -80,7 +95,12 @@ fn chi2_rejects_a_wrong_sampler() {
     let wrong = PhaseFunction::HenyeyGreenstein { g: 0.9 };
     let claimed = PhaseFunction::HenyeyGreenstein { g: 0.95 };
     let out = chi2_direction_test(
-        |rng| (wrong.sample_cos_theta(rng.next_f64()), 2.0 * std::f64::consts::PI * rng.next_f64()),
+        |rng| {
+            (
+                wrong.sample_cos_theta(rng.next_f64()),
+                2.0 * std::f64::consts::PI * rng.next_f64(),
+            )
+        },
         |mu| claimed.pdf(mu),
         &forward_biased_edges(60),
         8,

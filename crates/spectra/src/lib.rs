@@ -15,7 +15,8 @@
 //! ([`SpectrumSpec`]) is turned into bin averages by
 //! [`SpectrumSpec::resolve`] under [`ValueRules`].
 //!
-//! [`color`] holds the CIE colorimetry (XYZ, chromaticity, CCT/Duv, CRI,
+//! [`color`] holds the CIE colorimetry (XYZ, chromaticity, CCT/Duv, CIE 13.3 CRI,
+//! ANSI/IES TM-30 Rf/Rg,
 //! luminous efficacy, sRGB, the deviation from white d), built on CIE tables
 //! embedded in the binary.
 //!

@@ -171,28 +171,28 @@ pub fn infinite_medium_setup() -> TransportSetup {
     s
 }
 
-/// Traces `batches` batches of `per_batch` photons on one thread, timing the
-/// whole; returns the throughput and each batch's tally.
+/// Traces `batches` batches of `per_batch` photons on one thread into one
+/// reused tally (cleared per batch, as the runner does), timing the whole;
+/// returns the throughput and each batch's central-zone spectrum.
 pub fn timed_batches(
     t: &Transport,
     mode: Mode,
     seed: u64,
     batches: u64,
     per_batch: u64,
-) -> (Throughput, Vec<BatchTally>) {
-    let mut out = Vec::with_capacity(batches as usize);
+) -> (Throughput, Vec<Vec<f64>>) {
+    let mut centers = Vec::with_capacity(batches as usize);
+    let mut tally = BatchTally::new(t.tally_layout().clone());
+    let mut events = 0;
     let start = Instant::now();
     for b in 0..batches {
-        let mut tally = BatchTally::new(t.tally_layout().clone());
+        tally.clear();
         t.trace_batch(mode, &mut Rng::for_batch(seed, b), per_batch, &mut tally);
-        out.push(tally);
+        events += tally.events[EventKind::Scatter as usize] + tally.events[EventKind::Fluoresce as usize];
+        centers.push(tally.center_spectrum.clone());
     }
     let seconds = start.elapsed().as_secs_f64();
-    let events = out
-        .iter()
-        .map(|b| b.events[EventKind::Scatter as usize] + b.events[EventKind::Fluoresce as usize])
-        .sum();
-    (Throughput { photons: batches * per_batch, events, seconds }, out)
+    (Throughput { photons: batches * per_batch, events, seconds }, centers)
 }
 
 /// d of a photon-number spectrum: photons → power (∝ 1/λ) → XYZ → linear
@@ -206,16 +206,16 @@ pub fn deviation_from_white_of_photons(cmf: &Colorimetry, photons_per_bin: &[f64
 /// The central-zone d of all batches together and its variance by batch
 /// means: Var(d) ≈ Var_b(d_b) / B (delta method; each batch's d from its own
 /// centre spectrum).
-pub fn center_d_with_variance(cmf: &Colorimetry, batches: &[BatchTally]) -> (f64, f64) {
+pub fn center_d_with_variance(cmf: &Colorimetry, centers: &[Vec<f64>]) -> (f64, f64) {
     let n = cmf.grid().len();
     let mut total = vec![0.0; n];
-    for b in batches {
-        for (t, x) in total.iter_mut().zip(&b.center_spectrum) {
+    for c in centers {
+        for (t, x) in total.iter_mut().zip(c) {
             *t += x;
         }
     }
     let d = deviation_from_white_of_photons(cmf, &total);
-    let ds: Vec<f64> = batches.iter().map(|b| deviation_from_white_of_photons(cmf, &b.center_spectrum)).collect();
+    let ds: Vec<f64> = centers.iter().map(|c| deviation_from_white_of_photons(cmf, c)).collect();
     let m = ds.len() as f64;
     let mean = ds.iter().sum::<f64>() / m;
     let var_b = ds.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0);

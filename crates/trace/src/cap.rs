@@ -11,7 +11,7 @@
 //! answered exactly from the side the photon is on, which makes them robust
 //! for rays that start on the surface (after a reflection or refraction).
 
-use geometry::{Body, DVec3, Hit, Ray, SurfaceTag};
+use geometry::{Body, CapShape, DVec3, Hit, Ray, SurfaceTag};
 
 /// The cap as the transport sees it. All shapes are centred on the z axis.
 #[derive(Debug, Clone)]
@@ -30,11 +30,24 @@ pub enum CapGeometry {
 impl CapGeometry {
     /// Nearest point where a ray from *inside* the cap leaves it, with
     /// 0 < t ≤ t_max.
+    ///
+    /// Flights that end inside are answered without a surface test: every
+    /// analytic cap is convex, so a segment whose both ends are inside stays
+    /// inside (the start is inside by the caller's bookkeeping).
     #[inline]
     pub fn exit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<Hit> {
         match self {
-            CapGeometry::Body(b) => body_hit(b, origin, dir, t_max),
+            CapGeometry::Body(b) => {
+                if t_max.is_finite() && b.as_analytic().is_some_and(|c| c.contains(origin + t_max * dir)) {
+                    return None;
+                }
+                body_hit(b, origin, dir, t_max)
+            }
             CapGeometry::Slab { z_bottom_mm, z_top_mm } => {
+                let end_z = origin.z + t_max * dir.z;
+                if end_z < *z_top_mm && end_z > *z_bottom_mm {
+                    return None;
+                }
                 let (t, tag, nz) = if dir.z > 0.0 {
                     ((z_top_mm - origin.z) / dir.z, SurfaceTag::CapTop, 1.0)
                 } else if dir.z < 0.0 {
@@ -46,6 +59,10 @@ impl CapGeometry {
                 (t <= t_max).then(|| planar_hit(origin, dir, t, tag, nz))
             }
             CapGeometry::Cylinder { radius_mm, z_bottom_mm, z_top_mm } => {
+                let end = origin + t_max * dir;
+                if end.z < *z_top_mm && end.z > *z_bottom_mm && end.x * end.x + end.y * end.y < radius_mm * radius_mm {
+                    return None;
+                }
                 let mut best = f64::INFINITY;
                 let mut tag = SurfaceTag::CapSide;
                 if dir.z > 0.0 {
@@ -152,6 +169,24 @@ impl CapGeometry {
             }
             CapGeometry::Unbounded => None,
         }
+    }
+
+    /// The transport's view of a geometry body: an analytic cylinder becomes
+    /// the exact [`CapGeometry::Cylinder`] (the same surface and tags, with the
+    /// fast inside test); every other body is used as it is.
+    pub fn from_body(body: Body) -> Self {
+        if let Some(cap) = body.as_analytic() {
+            if let CapShape::Cylinder { radius_mm, height_mm } = cap.shape {
+                if cap.gap_mm > 0.0 {
+                    return CapGeometry::Cylinder {
+                        radius_mm,
+                        z_bottom_mm: cap.gap_mm,
+                        z_top_mm: cap.gap_mm + height_mm,
+                    };
+                }
+            }
+        }
+        CapGeometry::Body(body)
     }
 
     /// The origin of a ray restarted at surface point `p` (normal `n`) in

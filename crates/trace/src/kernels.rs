@@ -71,8 +71,9 @@ pub fn deflect(dir: DVec3, cos_theta: f64, rng: &mut Rng) -> DVec3 {
     let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
     let (b1, b2) = orthonormal_basis(dir);
     let d = sin_theta * (c * b1 + s * b2) + cos_theta * dir;
-    // Renormalise against the slow drift of repeated rotations.
-    d * (1.0 / d.length())
+    // Renormalise against the slow drift of repeated rotations: |d|² = 1 + ε
+    // with ε of rounding size, and (3 − |d|²)/2 = 1/|d| + O(ε²).
+    d * (1.5 - 0.5 * d.length_squared())
 }
 
 /// How a component's phase function is evaluated in all bins at one cos θ.

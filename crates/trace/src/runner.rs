@@ -243,7 +243,10 @@ where
         let mut last_checkpoint = Instant::now();
         let mut dirty = false;
         loop {
-            let wait = opts.checkpoint_interval.saturating_sub(last_checkpoint.elapsed()).clamp(Duration::from_millis(1), Duration::from_millis(250));
+            let wait = opts
+                .checkpoint_interval
+                .saturating_sub(last_checkpoint.elapsed())
+                .clamp(Duration::from_millis(1), Duration::from_millis(250));
             match rx.recv_timeout(wait) {
                 Ok(_) => {
                     batches_done += 1;

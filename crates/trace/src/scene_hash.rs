@@ -59,6 +59,9 @@ mod tests {
         assert_ne!(base, scene_hash(b"{}", b"S", GeometrySource::Mesh(b"Q")));
         assert_ne!(base, scene_hash(b"{}", b"S", GeometrySource::Analytic));
         // Length prefixes: moving a byte from one part to the next changes the hash.
-        assert_ne!(scene_hash(b"{}S", b"", GeometrySource::Analytic), scene_hash(b"{}", b"S", GeometrySource::Analytic));
+        assert_ne!(
+            scene_hash(b"{}S", b"", GeometrySource::Analytic),
+            scene_hash(b"{}", b"S", GeometrySource::Analytic)
+        );
     }
 }

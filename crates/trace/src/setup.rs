@@ -70,7 +70,7 @@ impl From<TraceScene> for TransportSetup {
         Self {
             optics: s.optics,
             source: s.source,
-            cap: CapGeometry::Body(s.cap),
+            cap: CapGeometry::from_body(s.cap),
             die: s.die,
             tally_layout: s.tally_layout,
             max_events: s.max_events,

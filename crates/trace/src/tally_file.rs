@@ -198,19 +198,28 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     if bytes.len() < TALLY_MAGIC.len() || &bytes[..8] != TALLY_MAGIC {
         let head = &bytes[..bytes.len().min(8)];
         if TALLY_MAGIC.starts_with(head) && !head.is_empty() {
-            return Err(TallyFileError::Truncated { found: bytes.len() as u64, expected: (PREAMBLE_LEN + CHECKSUM_LEN) as u64 });
+            return Err(TallyFileError::Truncated {
+                found: bytes.len() as u64,
+                expected: (PREAMBLE_LEN + CHECKSUM_LEN) as u64,
+            });
         }
         return Err(TallyFileError::Foreign { found: String::from_utf8_lossy(head).into_owned() });
     }
     if bytes.len() < 12 {
-        return Err(TallyFileError::Truncated { found: bytes.len() as u64, expected: (PREAMBLE_LEN + CHECKSUM_LEN) as u64 });
+        return Err(TallyFileError::Truncated {
+            found: bytes.len() as u64,
+            expected: (PREAMBLE_LEN + CHECKSUM_LEN) as u64,
+        });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
     if version != TALLY_FORMAT_VERSION {
         return Err(TallyFileError::UnsupportedVersion { found: version, supported: TALLY_FORMAT_VERSION });
     }
     if bytes.len() < PREAMBLE_LEN + CHECKSUM_LEN {
-        return Err(TallyFileError::Truncated { found: bytes.len() as u64, expected: (PREAMBLE_LEN + CHECKSUM_LEN) as u64 });
+        return Err(TallyFileError::Truncated {
+            found: bytes.len() as u64,
+            expected: (PREAMBLE_LEN + CHECKSUM_LEN) as u64,
+        });
     }
     let header_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as u64;
     let mut pre = Reader { bytes, pos: 16 };
@@ -237,9 +246,8 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     if Sha256::digest(&bytes[..body_end]).as_slice() != &bytes[body_end..] {
         return Err(TallyFileError::Corrupt("SHA-256 checksum mismatch (a byte changed since it was written)".into()));
     }
-    let header: TallyHeader =
-        postcard::from_bytes(&bytes[PREAMBLE_LEN..PREAMBLE_LEN + header_len as usize])
-            .map_err(|e| TallyFileError::Corrupt(format!("header does not decode ({e})")))?;
+    let header: TallyHeader = postcard::from_bytes(&bytes[PREAMBLE_LEN..PREAMBLE_LEN + header_len as usize])
+        .map_err(|e| TallyFileError::Corrupt(format!("header does not decode ({e})")))?;
     let l = &header.layout;
     if (l.n_bins as u64, l.pixels as u64, l.angle_bins as u64) != (n, p, a) || header.grid_nm.len() as u64 != n {
         return Err(TallyFileError::Corrupt("the header's layout disagrees with the preamble".into()));
@@ -321,9 +329,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TallyFileError> {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let name = path.file_name().ok_or_else(|| {
-        io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"))
-    })?;
+    let name =
+        path.file_name().ok_or_else(|| io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name")))?;
     let tmp = dir.join(format!(".{}.tmp.{}", name.to_string_lossy(), std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;

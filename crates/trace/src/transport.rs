@@ -90,10 +90,11 @@ const RESCALE: f64 = 1e100;
 struct FluorBins {
     /// QY(k).
     qy: Vec<f64>,
-    /// E(m|k), row-major n × n, rows normalised to 1 where used.
-    emission_pdf: Vec<f64>,
     /// Row-wise cumulative E, last of each used row exactly 1.
     emission_cdf: Vec<f64>,
+    /// E(m|k), rows normalised to 1 where used, padded to `np` bins (zeros)
+    /// for the poly pass: entry (k, m) at k · np + m.
+    emission_pad: Vec<f64>,
 }
 
 /// A scene prepared for tracing: per-bin coefficients flattened into
@@ -135,12 +136,21 @@ pub struct Transport {
     substrate_uniform: Option<f64>,
     /// 1 in every bin (drawing a bin ∝ w).
     ones: Vec<f64>,
+    /// Bins rounded up to a multiple of 4: the length of every poly array.
+    np: usize,
     /// 0 in every bin (no re-emission term).
     zeros: Vec<f64>,
     /// 1 − t_k (the null-collision reweight).
     one_minus_t: Vec<f64>,
     /// (S, T, A, B) of the source spectrum.
     source_sums: (f64, f64, f64, f64),
+    /// The CPU has AVX2 (wider registers for the spectral pass).
+    avx2: bool,
+    /// One component whose phase function is the same in every bin.
+    shared_phase: bool,
+    /// (component, row) when one component fluoresces and all its used
+    /// emission rows are equal (Kasha's rule): the excitation draw is skipped.
+    fixed_row: Option<(usize, usize)>,
 }
 
 /// Scratch space of one batch (allocated once per `trace_batch` call).
@@ -180,6 +190,17 @@ fn check_bins(name: &str, v: &[f64], n: usize, max: Option<f64>) -> Result<(), T
         }
     }
     Ok(())
+}
+
+fn detect_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 fn uniform_value(v: &[f64]) -> Option<f64> {
@@ -299,7 +320,16 @@ impl Transport {
                             cdf[k * n + last..(k + 1) * n].fill(1.0);
                         }
                     }
-                    Some(FluorBins { qy: f.quantum_yield.clone(), emission_pdf: pdf, emission_cdf: cdf })
+                    let np = n.div_ceil(4) * 4;
+                    let mut pad = vec![0.0; n * np];
+                    for k in 0..n {
+                        pad[k * np..k * np + n].copy_from_slice(&pdf[k * n..(k + 1) * n]);
+                    }
+                    Some(FluorBins {
+                        qy: f.quantum_yield.clone(),
+                        emission_cdf: cdf,
+                        emission_pad: pad,
+                    })
                 }
             };
             fluor.push(fb);
@@ -348,14 +378,37 @@ impl Transport {
         let s_k: Vec<f64> = (0..n).map(|k| (0..n_comp).map(|c| s_ck[c * n + k]).sum()).collect();
         let f_k: Vec<f64> = (0..n).map(|k| (0..n_comp).map(|c| f_ck[c * n + k]).sum()).collect();
 
+        // The poly arrays are padded with zeros to a multiple of four bins,
+        // so the spectral pass runs in whole 4-lane chunks.
+        let np = n.div_ceil(4) * 4;
+        let pad = |v: &[f64]| {
+            let mut p = v.to_vec();
+            p.resize(np, 0.0);
+            p
+        };
+        let (t_k, s_k, f_k) = (pad(&t_k), pad(&s_k), pad(&f_k));
         let cap_index = optics.cap_index.clone();
         let dispersive = uniform_value(&cap_index).is_none();
-        let die_refl = optics.die_reflectance.clone();
-        let die_uniform = uniform_value(&die_refl);
-        let substrate = optics.substrate_reflectance.clone();
-        let substrate_uniform = substrate.as_deref().and_then(uniform_value);
+        let die_refl = pad(&optics.die_reflectance);
+        let die_uniform = uniform_value(&optics.die_reflectance);
+        let substrate = optics.substrate_reflectance.as_deref().map(pad);
+        let substrate_uniform = optics.substrate_reflectance.as_deref().and_then(uniform_value);
         let source = SourceSampler::new(&source_model, &optics.source_photon_pdf);
-        let one_minus_t: Vec<f64> = t_k.iter().map(|t| 1.0 - t).collect();
+        let shared_phase = n_comp == 1 && matches!(banks[0], PhaseBank::Shared(_));
+        let fixed_row = {
+            let fl: Vec<usize> = (0..n_comp).filter(|&c| (0..n).any(|k| f_ck[c * n + k] > 0.0)).collect();
+            match fl.as_slice() {
+                [c] => {
+                    let fb = fluor[*c].as_ref().expect("f > 0 only for fluorescing components");
+                    let used: Vec<usize> = (0..n).filter(|&k| f_ck[c * n + k] > 0.0).collect();
+                    let row = |k: usize| &fb.emission_pad[k * np..(k + 1) * np];
+                    let k0 = used[0];
+                    used.iter().all(|&k| row(k) == row(k0)).then_some((*c, k0))
+                }
+                _ => None,
+            }
+        };
+        let one_minus_t: Vec<f64> = pad(&t_k[..n].iter().map(|t| 1.0 - t).collect::<Vec<_>>());
         let sp = source.photon_pdf();
         let dotp = |x: &[f64]| sp.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
         let source_sums = (sp.iter().sum::<f64>(), dotp(&t_k), dotp(&s_k), dotp(&f_k));
@@ -386,10 +439,14 @@ impl Transport {
             die_uniform,
             substrate,
             substrate_uniform,
-            ones: vec![1.0; n],
-            zeros: vec![0.0; n],
+            ones: vec![1.0; np],
+            zeros: vec![0.0; np],
+            np,
             one_minus_t,
             source_sums,
+            avx2: detect_avx2(),
+            shared_phase,
+            fixed_row,
             optics,
         })
     }
@@ -435,9 +492,9 @@ impl Transport {
             }
             Mode::Poly => {
                 let mut p = Packet {
-                    w: vec![0.0; self.n],
-                    lobe: vec![0.0; self.n],
-                    tmp: vec![0.0; self.n],
+                    w: vec![0.0; self.np],
+                    lobe: vec![0.0; self.np],
+                    tmp: vec![0.0; self.np],
                     s: 0.0,
                     t: 0.0,
                     a: 0.0,
@@ -605,7 +662,7 @@ impl Transport {
     /// Resets a packet to the source spectrum.
     #[inline]
     fn start_packet(&self, p: &mut Packet) {
-        p.w.copy_from_slice(self.source.photon_pdf());
+        p.w[..self.n].copy_from_slice(self.source.photon_pdf());
         p.one_hot = None;
         (p.s, p.t, p.a, p.b) = self.source_sums;
     }
@@ -614,67 +671,56 @@ impl Transport {
     /// w_m ← w_m · g_m · scale + c · e_m, returning S = Σ w, T = Σ w t,
     /// A = Σ w s, B = Σ w f of the new spectrum (four lanes of partial sums,
     /// a fixed order: deterministic), and rescaling w if S left
-    /// [1/RESCALE, RESCALE].
+    /// [1/RESCALE, RESCALE]. Runs the same arithmetic in 256-bit registers
+    /// where the CPU has AVX2 (no FMA contraction: results are bitwise the
+    /// same either way).
     #[inline]
     fn fused_update(&self, p: &mut Packet, g: &[f64], scale: f64, e: &[f64], c: f64) {
-        let n = self.n;
-        let (w, g, e) = (&mut p.w[..n], &g[..n], &e[..n]);
-        let (tk, sk, fk) = (&self.t_k[..n], &self.s_k[..n], &self.f_k[..n]);
-        let (mut s4, mut t4, mut a4, mut b4) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
-        let n4 = n / 4 * 4;
-        let mut i = 0;
-        while i < n4 {
-            for l in 0..4 {
-                let m = i + l;
-                let x = w[m] * g[m] * scale + c * e[m];
-                w[m] = x;
-                s4[l] += x;
-                t4[l] += x * tk[m];
-                a4[l] += x * sk[m];
-                b4[l] += x * fk[m];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if self.avx2 {
+                // SAFETY: AVX2 support was detected at run time in `from_setup`.
+                unsafe { fused_update_avx2(self, p, g, scale, e, c) };
+                return;
             }
-            i += 4;
         }
-        for m in n4..n {
-            let x = w[m] * g[m] * scale + c * e[m];
-            w[m] = x;
-            s4[0] += x;
-            t4[0] += x * tk[m];
-            a4[0] += x * sk[m];
-            b4[0] += x * fk[m];
-        }
-        let sum4 = |v: [f64; 4]| (v[0] + v[1]) + (v[2] + v[3]);
-        p.s = sum4(s4);
-        p.t = sum4(t4);
-        p.a = sum4(a4);
-        p.b = sum4(b4);
-        if !(p.s > 1.0 / RESCALE && p.s < RESCALE) && p.s > 0.0 {
-            let r = 1.0 / p.s;
-            p.w.iter_mut().for_each(|x| *x *= r);
-            p.s = 1.0;
-            p.t *= r;
-            p.a *= r;
-            p.b *= r;
-        }
+        fused_update_body(self, p, g, scale, e, c);
     }
 
-    /// Draws bin k ∝ w_k · x_k where Σ_k w_k x_k = total.
+    /// Draws bin k ∝ w_k · x_k where Σ_k w_k x_k = total: a scan in chunks
+    /// of four bins (one dependent add per chunk), resolved inside the chunk
+    /// where the running sum passes u · total. Rounding can leave the target
+    /// unreached: then the last bin with w_k x_k > 0 is taken.
     #[inline]
     fn pick_bin(w: &[f64], x: &[f64], total: f64, u: f64) -> usize {
         let target = u * total;
+        let n = w.len().min(x.len());
+        let n4 = n / 4 * 4;
         let mut acc = 0.0;
-        let mut last = 0;
-        for k in 0..w.len() {
-            let v = w[k] * x[k];
-            if v > 0.0 {
-                acc += v;
-                last = k;
-                if acc > target {
-                    return k;
+        let mut i = 0;
+        while i < n4 {
+            let v = [w[i] * x[i], w[i + 1] * x[i + 1], w[i + 2] * x[i + 2], w[i + 3] * x[i + 3]];
+            let c = (v[0] + v[1]) + (v[2] + v[3]);
+            if acc + c > target {
+                let mut a = acc;
+                for (j, vj) in v.iter().enumerate() {
+                    a += vj;
+                    if a > target && *vj > 0.0 {
+                        return i + j;
+                    }
                 }
             }
+            acc += c;
+            i += 4;
         }
-        last
+        for k in n4..n {
+            let v = w[k] * x[k];
+            acc += v;
+            if acc > target && v > 0.0 {
+                return k;
+            }
+        }
+        (0..n).rev().find(|&k| w[k] * x[k] > 0.0).unwrap_or(0)
     }
 
     /// Draws component c ∝ x[c * n + k] among the components.
@@ -734,11 +780,14 @@ impl Transport {
             return None;
         }
         // 4 (draw first). The excitation row kk ∝ w_k f_k and its component.
-        let (fc, kk) = if b > 0.0 {
-            let kk = Self::pick_bin(&p.w, &self.f_k, b, rng.uniform());
-            (self.pick_component(&self.f_ck, kk, rng.uniform()), kk)
-        } else {
-            (0, 0)
+        let (fc, kk) = match (b > 0.0, self.fixed_row) {
+            (false, _) => (0, 0),
+            // Every excitation row is the same (Kasha): no draw needed.
+            (true, Some(row)) => row,
+            (true, None) => {
+                let kk = Self::pick_bin(&p.w, &self.f_k, b, rng.uniform());
+                (self.pick_component(&self.f_ck, kk, rng.uniform()), kk)
+            }
         };
         // 3. direction from the mixture of lobes.
         let new_dir = if rng.uniform() * (a + b) < b {
@@ -746,8 +795,14 @@ impl Transport {
             isotropic_direction(rng)
         } else {
             out.count_event(EventKind::Scatter);
-            let k = Self::pick_bin(&p.w, &self.s_k, a, rng.uniform());
-            let c = self.pick_component(&self.s_ck, k, rng.uniform());
+            let (c, k) = if self.shared_phase {
+                // One component, one phase function for all bins: the bin
+                // drawn would not change the direction.
+                (0, 0)
+            } else {
+                let k = Self::pick_bin(&p.w, &self.s_k, a, rng.uniform());
+                (self.pick_component(&self.s_ck, k, rng.uniform()), k)
+            };
             let cos = self.phases[c * n + k].sample_cos_theta(rng.uniform());
             deflect(dir, cos, rng)
         };
@@ -757,8 +812,9 @@ impl Transport {
         let shared = if self.n_comp == 1 { self.banks[0].shared_value(cos) } else { None };
         let e: &[f64] = if b > 0.0 {
             p.one_hot = None;
-            &self.fluor[fc].as_ref().expect("f > 0 only for fluorescing components").emission_pdf
-                [kk * n..(kk + 1) * n]
+            let np = self.np;
+            &self.fluor[fc].as_ref().expect("f > 0 only for fluorescing components").emission_pad
+                [kk * np..(kk + 1) * np]
         } else {
             &self.zeros
         };
@@ -769,7 +825,7 @@ impl Transport {
                 let mut lobe = std::mem::take(&mut p.lobe);
                 lobe.fill(0.0);
                 for c in 0..self.n_comp {
-                    self.banks[c].eval_all(cos, &mut p.tmp);
+                    self.banks[c].eval_all(cos, &mut p.tmp[..n]);
                     let s_c = &self.s_ck[c * n..(c + 1) * n];
                     for m in 0..n {
                         lobe[m] += s_c[m] * p.tmp[m];
@@ -811,8 +867,9 @@ impl Transport {
         let mut last_face = ExitFace::Bottom;
         let mut top_exit = DVec3::ZERO;
         let mut events: u64 = 0;
+        let n_bins = self.n;
         let escape = |out: &mut BatchTally, p: &Packet, face: ExitFace, top: DVec3, d: DVec3| {
-            out.record_escape(face, top, d, Carried::Spectrum { spectrum: &p.w, weight: 1.0 / p.s });
+            out.record_escape(face, top, d, Carried::Spectrum { spectrum: &p.w[..n_bins], weight: 1.0 / p.s });
         };
         loop {
             if events > self.max_events {
@@ -913,5 +970,90 @@ impl Transport {
                 }
             }
         }
+    }
+}
+
+/// See [`Transport::fused_update`].
+/// w_m ← w_m · g_m · scale + c · e_m, returning S = Σ w, T = Σ w t,
+/// A = Σ w s, B = Σ w f of the new spectrum (four lanes of partial sums,
+/// a fixed order: deterministic), and rescaling w if S left
+/// [1/RESCALE, RESCALE].
+#[inline(always)]
+fn fused_update_body(tr: &Transport, p: &mut Packet, g: &[f64], scale: f64, e: &[f64], c: f64) {
+    let np = tr.np;
+    let (mut s4, mut t4, mut a4, mut b4) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+    let chunks = p.w[..np]
+        .chunks_exact_mut(4)
+        .zip(g[..np].chunks_exact(4))
+        .zip(e[..np].chunks_exact(4))
+        .zip(tr.t_k[..np].chunks_exact(4))
+        .zip(tr.s_k[..np].chunks_exact(4))
+        .zip(tr.f_k[..np].chunks_exact(4));
+    for (((((w, g), e), tk), sk), fk) in chunks {
+        for l in 0..4 {
+            let x = w[l] * g[l] * scale + c * e[l];
+            w[l] = x;
+            s4[l] += x;
+            t4[l] += x * tk[l];
+            a4[l] += x * sk[l];
+            b4[l] += x * fk[l];
+        }
+    }
+    finish_sums(p, s4, t4, a4, b4);
+}
+
+/// [`fused_update_body`] in AVX2 registers: lane l of each accumulator sums
+/// bins 4j + l exactly as the scalar body does, and each product is formed in
+/// the same order (no FMA), so the results are bitwise identical.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fused_update_avx2(tr: &Transport, p: &mut Packet, g: &[f64], scale: f64, e: &[f64], c: f64) {
+    use std::arch::x86_64::*;
+    let np = tr.np;
+    assert!(p.w.len() >= np && g.len() >= np && e.len() >= np && tr.t_k.len() >= np);
+    assert!(tr.s_k.len() >= np && tr.f_k.len() >= np);
+    let (w, g, e) = (p.w.as_mut_ptr(), g.as_ptr(), e.as_ptr());
+    let (tk, sk, fk) = (tr.t_k.as_ptr(), tr.s_k.as_ptr(), tr.f_k.as_ptr());
+    let (vs, vc) = (_mm256_set1_pd(scale), _mm256_set1_pd(c));
+    let (mut s4, mut t4, mut a4, mut b4) =
+        (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
+    let mut i = 0;
+    while i < np {
+        // SAFETY: i + 4 ≤ np ≤ every slice's length (asserted above).
+        let x = _mm256_add_pd(
+            _mm256_mul_pd(_mm256_mul_pd(_mm256_loadu_pd(w.add(i)), _mm256_loadu_pd(g.add(i))), vs),
+            _mm256_mul_pd(vc, _mm256_loadu_pd(e.add(i))),
+        );
+        _mm256_storeu_pd(w.add(i), x);
+        s4 = _mm256_add_pd(s4, x);
+        t4 = _mm256_add_pd(t4, _mm256_mul_pd(x, _mm256_loadu_pd(tk.add(i))));
+        a4 = _mm256_add_pd(a4, _mm256_mul_pd(x, _mm256_loadu_pd(sk.add(i))));
+        b4 = _mm256_add_pd(b4, _mm256_mul_pd(x, _mm256_loadu_pd(fk.add(i))));
+        i += 4;
+    }
+    let lanes = |v: __m256d| {
+        let mut out = [0.0f64; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), v);
+        out
+    };
+    finish_sums(p, lanes(s4), lanes(t4), lanes(a4), lanes(b4));
+}
+
+/// Adds the four lanes of each sum in a fixed order and rescales w if S left
+/// [1/RESCALE, RESCALE] (only the ratio w/S matters).
+#[inline(always)]
+fn finish_sums(p: &mut Packet, s4: [f64; 4], t4: [f64; 4], a4: [f64; 4], b4: [f64; 4]) {
+    let sum4 = |v: [f64; 4]| (v[0] + v[1]) + (v[2] + v[3]);
+    p.s = sum4(s4);
+    p.t = sum4(t4);
+    p.a = sum4(a4);
+    p.b = sum4(b4);
+    if !(p.s > 1.0 / RESCALE && p.s < RESCALE) && p.s > 0.0 {
+        let r = 1.0 / p.s;
+        p.w.iter_mut().for_each(|x| *x *= r);
+        p.s = 1.0;
+        p.t *= r;
+        p.a *= r;
+        p.b *= r;
     }
 }

@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use runner_support::*;
-use trace::runner::{self, RunError, RunObserver, RunOptions, Shard};
 use trace::rng::Rng;
+use trace::runner::{self, RunError, RunObserver, RunOptions, Shard};
 use trace::tally::{BatchTally, Tally};
 use trace::tally_file::{read_tally, write_tally_bytes};
 
@@ -162,8 +162,8 @@ fn a_failing_batch_is_an_error_not_a_panic() {
         fake_batch(rng, n, out);
         out.image[5] = f64::NAN;
     };
-    let e = runner::run_batches(Tally::new(header(1, 100)), &todo, nan, &opts(1), &stop, &mut runner::Silent)
-        .unwrap_err();
+    let e =
+        runner::run_batches(Tally::new(header(1, 100)), &todo, nan, &opts(1), &stop, &mut runner::Silent).unwrap_err();
     assert!(e.to_string().contains("image[5]"), "{e}");
     assert!(!stop.load(Ordering::SeqCst));
 }

@@ -94,10 +94,7 @@ fn foreign_truncated_flipped_and_other_version_are_refused() {
         let mut b = bytes.clone();
         b[pos] ^= 0x10;
         let e = err_of(&b);
-        assert!(
-            matches!(e, TallyFileError::Corrupt(_) | TallyFileError::Truncated { .. }),
-            "byte {pos}: {e}"
-        );
+        assert!(matches!(e, TallyFileError::Corrupt(_) | TallyFileError::Truncated { .. }), "byte {pos}: {e}");
     }
     let mut b = bytes.clone();
     let mid = b.len() / 2;

@@ -97,10 +97,14 @@ fn observables(b: &BatchTally, cmf: &Colorimetry) -> Vec<(String, f64)> {
 }
 
 fn compare_modes(f: f64, phases: Phases, mono_per_batch: u64, poly_per_batch: u64) {
+    compare_modes_seeded(f, phases, mono_per_batch, poly_per_batch, 10)
+}
+
+fn compare_modes_seeded(f: f64, phases: Phases, mono_per_batch: u64, poly_per_batch: u64, seed: u64) {
     let t = led_transport(f, phases);
     let cmf = Colorimetry::new(&t.optics().grid);
-    let mono = run_batches(&t, Mode::Mono, 10, 20, mono_per_batch);
-    let poly = run_batches(&t, Mode::Poly, 11, 20, poly_per_batch);
+    let mono = run_batches(&t, Mode::Mono, seed, 20, mono_per_batch);
+    let poly = run_batches(&t, Mode::Poly, seed + 1, 20, poly_per_batch);
     let om: Vec<Vec<(String, f64)>> = mono.iter().map(|b| observables(b, &cmf)).collect();
     let op: Vec<Vec<(String, f64)>> = poly.iter().map(|b| observables(b, &cmf)).collect();
     let mut worst = 0.0f64;
@@ -135,7 +139,7 @@ fn compare_modes(f: f64, phases: Phases, mono_per_batch: u64, poly_per_batch: u6
 #[test]
 #[ignore]
 fn high_statistics_reference() {
-    compare_modes(0.12, Phases::SharedHg, 200_000, 200_000);
+    compare_modes_seeded(0.12, Phases::SharedHg, 500_000, 500_000, 100);
 }
 
 #[test]

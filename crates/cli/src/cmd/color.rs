@@ -85,7 +85,7 @@ pub fn color_json(path: &Path, grid: Option<(f64, f64, f64)>) -> Result<Value> {
     let power = density_to_per_bin(&grid, &resolved.values);
     let c = Colorimetry::new(&grid);
     let xyz = c.xyz(&power);
-    if !(xyz.y > 0.0) {
+    if xyz.y.is_nan() || xyz.y <= 0.0 {
         bail!(
             "{shown}: the spectrum has no luminous power (Y = 0) on {}–{} nm; colorimetry needs light in 360–830 nm",
             grid.min_nm(),

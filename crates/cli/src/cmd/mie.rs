@@ -37,13 +37,21 @@ pub struct Args {
     #[arg(long = "wavelength-nm", value_name = "L")]
     pub wavelength_nm: Option<f64>,
     /// Scattering angles in degrees, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "0,1,5,10,30,60,90,120,150,180")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0,1,5,10,30,60,90,120,150,180"
+    )]
     pub angles: Vec<f64>,
 }
 
 /// (x, m) from the arguments.
 fn size_and_index(a: &Args) -> Result<(f64, C64)> {
-    let physical = a.diameter_um.is_some() || a.n_particle.is_some() || a.k.is_some() || a.n_medium.is_some() || a.wavelength_nm.is_some();
+    let physical = a.diameter_um.is_some()
+        || a.n_particle.is_some()
+        || a.k.is_some()
+        || a.n_medium.is_some()
+        || a.wavelength_nm.is_some();
     let dimensionless = a.x.is_some() || a.m_re.is_some() || a.m_im.is_some();
     match (dimensionless, physical) {
         (true, true) => bail!(
@@ -80,7 +88,10 @@ pub fn mie_json(x: f64, m: C64, angles_deg: &[f64]) -> Result<serde_json::Value>
     }
     let c = medium::mie::mie(x, m).map_err(|e| anyhow::anyhow!("{e}"))?;
     let e = c.efficiencies();
-    let phase: Vec<[f64; 2]> = angles_deg.iter().map(|&t| [t, c.phase_function(t.to_radians().cos(), e.qsca)]).collect();
+    let phase: Vec<[f64; 2]> = angles_deg
+        .iter()
+        .map(|&t| [t, c.phase_function(t.to_radians().cos(), e.qsca)])
+        .collect();
     Ok(serde_json::json!({
         "x": x,
         "m_re": m.re,

@@ -147,9 +147,9 @@ pub fn run(args: Args) -> Result<()> {
     let seed = args.seed.unwrap_or(spec.run.seed);
     let mode = match (args.mode, spec.run.mode.as_deref()) {
         (Some(m), _) => m,
-        (None, Some(s)) => s
-            .parse::<Mode>()
-            .map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?,
+        (None, Some(s)) => {
+            s.parse::<Mode>().map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?
+        }
         // TODO: the default is the mode the efficiency benchmark favours (SPEC §2.3).
         (None, None) => Mode::Poly,
     };
@@ -243,6 +243,7 @@ pub fn run(args: Args) -> Result<()> {
             )
             .expect("valid template"),
         );
+        bar.enable_steady_tick(Duration::from_millis(200));
         bar
     });
     let mut observer = CliObserver { path: &out_path, bar };

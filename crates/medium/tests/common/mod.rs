@@ -161,13 +161,24 @@ pub fn chi2_direction_test(
         }
     }
     let dof = cells.saturating_sub(1).max(1);
-    let p_value = if stat.is_finite() { gamma_q(dof as f64 / 2.0, stat / 2.0) } else { 0.0 };
-    Chi2Outcome { statistic: stat, dof, p_value, pooled_cells: pooled }
+    let p_value = if stat.is_finite() {
+        gamma_q(dof as f64 / 2.0, stat / 2.0)
+    } else {
+        0.0
+    };
+    Chi2Outcome {
+        statistic: stat,
+        dof,
+        p_value,
+        pooled_cells: pooled,
+    }
 }
 
 /// θ bin edges π (j/J)², finer towards the forward direction.
 pub fn forward_biased_edges(j: usize) -> Vec<f64> {
-    (0..=j).map(|i| std::f64::consts::PI * (i as f64 / j as f64).powi(2)).collect()
+    (0..=j)
+        .map(|i| std::f64::consts::PI * (i as f64 / j as f64).powi(2))
+        .collect()
 }
 
 #[test]

@@ -357,23 +357,31 @@ mod tests {
     #[test]
     fn references_have_rf_100_and_rg_100() {
         let g = WavelengthGrid::uniform(380.0, 780.0, 1.0).unwrap();
-        for t in [3000.0, 4500.0] {
-            let p = if t < 4000.0 {
-                density_to_per_bin(&g, &Blackbody { temperature_k: t }.bin_averages(&g))
-            } else {
-                // a 4500 K blackbody is not its own reference (50 % daylight mix): Rf < 100 but high
-                density_to_per_bin(&g, &Blackbody { temperature_k: t }.bin_averages(&g))
-            };
-            let r = tm30(&g, &p).unwrap();
-            if t < 4000.0 {
-                assert!(
-                    (r.rf - 100.0).abs() < 0.01 && (r.rg - 100.0).abs() < 0.01,
-                    "{r:?}"
-                );
-            } else {
-                assert!(r.rf > 95.0 && r.rf < 100.0, "{r:?}");
+        // below 4000 K a blackbody is its own reference
+        let p = density_to_per_bin(
+            &g,
+            &Blackbody {
+                temperature_k: 3000.0,
             }
-        }
+            .bin_averages(&g),
+        );
+        let r = tm30(&g, &p).unwrap();
+        assert!(
+            (r.rf - 100.0).abs() < 0.01 && (r.rg - 100.0).abs() < 0.01,
+            "{r:?}"
+        );
+        // at 4500 K the reference is a 50 % Planck/daylight mixture: a blackbody
+        // is then close to, but not exactly, its reference
+        let p = density_to_per_bin(
+            &g,
+            &Blackbody {
+                temperature_k: 4500.0,
+            }
+            .bin_averages(&g),
+        );
+        let r = tm30(&g, &p).unwrap();
+        assert!(r.rf > 95.0 && r.rf < 100.0, "{r:?}");
+        // CIE daylight above 5000 K is its own reference
         let d = density_to_per_bin(&g, &daylight_bin_averages(&g, 6500.0));
         let r = tm30(&g, &d).unwrap();
         assert!(

@@ -14,13 +14,7 @@ use trace::tally::{BatchTally, Bucket, Carried, ExitFace, Tally, TallyHeader, Ta
 use trace::Mode;
 
 pub fn layout() -> TallyLayout {
-    TallyLayout {
-        n_bins: 8,
-        pixels: 4,
-        angle_bins: 3,
-        central_zone_mm: [1.0, 1.0],
-        image_half_extent_mm: [1.25, 1.25],
-    }
+    TallyLayout { n_bins: 8, pixels: 4, angle_bins: 3, central_zone_mm: [1.0, 1.0], image_half_extent_mm: [1.25, 1.25] }
 }
 
 pub fn header(seed: u64, batch_photons: u64) -> TallyHeader {
@@ -75,15 +69,7 @@ pub fn fake_batch(rng: &mut Rng, photons: u64, out: &mut BatchTally) {
                 s += *x;
             }
             spectrum.iter_mut().for_each(|x| *x /= s);
-            out.record_escape(
-                face,
-                p,
-                dir,
-                Carried::Spectrum {
-                    spectrum: &spectrum,
-                    weight,
-                },
-            );
+            out.record_escape(face, p, dir, Carried::Spectrum { spectrum: &spectrum, weight });
         } else {
             let bin = (rng.uniform() * n as f64) as usize;
             out.record_escape(face, p, dir, Carried::Bin { bin, weight });
@@ -93,10 +79,7 @@ pub fn fake_batch(rng: &mut Rng, photons: u64, out: &mut BatchTally) {
 }
 
 pub fn opts(threads: usize) -> RunOptions {
-    RunOptions {
-        threads,
-        checkpoint_interval: Duration::from_secs(3600),
-    }
+    RunOptions { threads, checkpoint_interval: Duration::from_secs(3600) }
 }
 
 /// Traces the batches of `photons` photons of `shard` into `tally`
