@@ -225,14 +225,26 @@ def to_trimesh(b, what):
     return m
 
 
-def ply_bytes(meshes, ascii_out, generator):
+def analytic_words(cap):
+    """The `comment analytic_cap` line of geometry::ply for an exact shape."""
+    g = repr(float(cap.get("gap_mm", 0.0)))
+    if cap["shape"] in ("cylinder", "dome"):
+        return f"{cap['shape']} radius_mm={float(cap['radius_mm'])!r} height_mm={float(cap['height_mm'])!r} gap_mm={g}"
+    x, y, z = (repr(float(v)) for v in cap["size_mm"])
+    return f"box size_mm={x},{y},{z} gap_mm={g}"
+
+
+def ply_bytes(meshes, ascii_out, generator, analytic=None):
     """meshes: list of (trimesh, tags array, body value). Format: geometry::ply."""
     nv = sum(len(m.vertices) for m, _, _ in meshes)
     nf = sum(len(m.faces) for m, _, _ in meshes)
     head = ["ply", f"format {'ascii' if ascii_out else 'binary_little_endian'} 1.0", "comment stokes-mesh 1",
             f"comment generator {generator}", "comment units mm"]
     head += [f"comment tag {i} {n}" for i, n in enumerate(TAGS)]
-    head += ["comment body 0 cap", "comment body 1 die", f"element vertex {nv}", "property double x",
+    head += ["comment body 0 cap", "comment body 1 die"]
+    if analytic:
+        head.append(f"comment analytic_cap {analytic}")
+    head += [f"element vertex {nv}", "property double x",
              "property double y", "property double z", f"element face {nf}",
              "property list uchar uint vertex_indices", "property uchar tag", "property uchar body", "end_header"]
     out = ("\n".join(head) + "\n").encode("ascii")
@@ -290,7 +302,8 @@ def main(argv=None):
         if isinstance(scene.get("die"), dict):
             die_b = mesh_die(scene["die"], a.scene)
             meshes.append((to_trimesh(die_b, "die"), die_b.t, 1))
-        data = ply_bytes(meshes, a.ascii, f"mesh_trimesh.py (trimesh {trimesh.__version__}) {a.scene}")
+        data = ply_bytes(meshes, a.ascii, f"mesh_trimesh.py (trimesh {trimesh.__version__}) {a.scene}",
+                         analytic_words(cap))
         out_dir = os.path.dirname(os.path.abspath(a.output))
         fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=".mesh_trimesh.", suffix=".tmp")
         try:

@@ -119,6 +119,13 @@ def test_trimesh_mesher_matches_stokes_mesh(tmp_path, label, sets):
     c_cap, _, _ = load_bodies(again)
     assert c_cap.volume == pytest.approx(a_cap.volume, rel=1e-12)
     assert "error" not in p.stderr
+    # Both declare the same exact shape (read back to the same numbers).
+    def analytic(path):
+        head = path.read_bytes().split(b"end_header")[0].decode()
+        line = [l for l in head.splitlines() if l.startswith("comment analytic_cap")][0]
+        words = line.split()[2:]
+        return words[0], {k: tuple(float(x) for x in v.split(",")) for k, v in (w.split("=") for w in words[1:])}
+    assert analytic(theirs) == analytic(ours) == analytic(again)
 
 
 def test_trimesh_mesher_ascii_and_errors(tmp_path):

@@ -3,7 +3,10 @@
 //! IEC 61966-2-1 sRGB). Everything colour-related in this crate goes through
 //! these names, so this is the one place that knows where they come from.
 
-pub use spectra::color::{deviation_from_white, linear_srgb_from_xyz, planck_uv_prime, srgb_encode, Colorimetry, Xyz, KM_LM_PER_W};
+pub use spectra::color::{
+    deviation_from_white, linear_srgb_from_xyz, planck_uv_prime, srgb_encode, Colorimetry, Xyz,
+    KM_LM_PER_W,
+};
 pub use spectra::photon_energy_j;
 
 /// (CCT in K, Duv) by Ohno 2013, with the error as text.

@@ -14,7 +14,8 @@
 //! The bootstrap is the one to trust when c is poorly determined (its
 //! distribution is then skewed); the delta method is exact in the limit of
 //! small σ. When σᵢ are missing or zero the fit is unweighted and σ is
-//! estimated from the residuals (needs ≥ 4 points).
+//! estimated from the residuals (needs ≥ 4 points); σᵢ below 10⁻³ of the
+//! window's largest are raised to that floor.
 
 use serde::Serialize;
 
@@ -59,13 +60,24 @@ pub struct Optimum {
     pub bootstrap_seed: u64,
 }
 
-/// Weighted least squares y = a + b x + c x²; returns (coefficients, covariance, χ²).
+/// Weighted least squares y = a + b x + c x²; returns (coefficients,
+/// covariance, χ²). Solved in the scaled variable t = (x − x̄)/s with
+/// weights relative to the largest, then transformed back, so the normal
+/// equations stay well conditioned whatever the units of x and σ.
 fn wls_parabola(pts: &[Point], weights: &[f64]) -> Option<([f64; 3], [[f64; 3]; 3], f64)> {
-    // Centre x for conditioning.
+    let n = pts.len() as f64;
+    let xm = pts.iter().map(|p| p.x).sum::<f64>() / n;
+    let sx = pts.iter().map(|p| (p.x - xm).abs()).fold(0.0, f64::max);
+    let wmax = weights.iter().cloned().fold(0.0, f64::max);
+    if !(sx > 0.0 && wmax > 0.0) {
+        return None;
+    }
     let mut m = [[0.0; 3]; 3];
     let mut v = [0.0; 3];
     for (p, &w) in pts.iter().zip(weights) {
-        let f = [1.0, p.x, p.x * p.x];
+        let t = (p.x - xm) / sx;
+        let w = w / wmax;
+        let f = [1.0, t, t * t];
         for i in 0..3 {
             v[i] += w * f[i] * p.y;
             for j in 0..3 {
@@ -74,19 +86,35 @@ fn wls_parabola(pts: &[Point], weights: &[f64]) -> Option<([f64; 3], [[f64; 3]; 
         }
     }
     let inv = invert3(m)?;
-    let mut c = [0.0; 3];
+    let mut q = [0.0; 3];
     for i in 0..3 {
-        c[i] = (0..3).map(|j| inv[i][j] * v[j]).sum();
+        q[i] = (0..3).map(|j| inv[i][j] * v[j]).sum();
+    }
+    // Covariance of q with the true weights: (XᵀWX)⁻¹ = inv / wmax.
+    // y = q0 + q1 t + q2 t², t = (x − xm)/sx  →  a, b, c = J q.
+    let j = [
+        [1.0, -xm / sx, xm * xm / (sx * sx)],
+        [0.0, 1.0 / sx, -2.0 * xm / (sx * sx)],
+        [0.0, 0.0, 1.0 / (sx * sx)],
+    ];
+    let mut c = [0.0; 3];
+    let mut cov = [[0.0; 3]; 3];
+    for a in 0..3 {
+        c[a] = (0..3).map(|k| j[a][k] * q[k]).sum();
+        for b in 0..3 {
+            cov[a][b] = (0..3).map(|k| (0..3).map(|l| j[a][k] * inv[k][l] * j[b][l]).sum::<f64>()).sum::<f64>() / wmax;
+        }
     }
     let chi2 = pts.iter().zip(weights).map(|(p, &w)| w * (p.y - c[0] - c[1] * p.x - c[2] * p.x * p.x).powi(2)).sum();
-    Some((c, inv, chi2))
+    Some((c, cov, chi2))
 }
 
 fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
     let scale = m.iter().flatten().fold(0.0f64, |a, &b| a.max(b.abs()));
-    if !(det.abs() > 1e-14 * scale.powi(3)) {
+    if !(det.abs() > 1e-12 * scale.powi(3)) {
         return None;
     }
     let mut r = [[0.0; 3]; 3];
@@ -118,19 +146,44 @@ impl Normal {
 }
 
 /// Fits the optimum (module docs). `points` need not be sorted.
-pub fn fit_minimum(points: &[Point], half_window: usize, bootstrap: usize, seed: u64) -> Result<Optimum, AnalyzeError> {
-    let mut pts: Vec<Point> = points.iter().copied().filter(|p| p.x.is_finite() && p.y.is_finite()).collect();
+pub fn fit_minimum(
+    points: &[Point],
+    half_window: usize,
+    bootstrap: usize,
+    seed: u64,
+) -> Result<Optimum, AnalyzeError> {
+    let mut pts: Vec<Point> = points
+        .iter()
+        .copied()
+        .filter(|p| p.x.is_finite() && p.y.is_finite())
+        .collect();
     pts.sort_by(|a, b| a.x.total_cmp(&b.x));
     if pts.len() < 3 {
-        return Err(AnalyzeError::Insufficient(format!("an optimum needs at least 3 runs with a finite d, got {}", pts.len())));
+        return Err(AnalyzeError::Insufficient(format!(
+            "an optimum needs at least 3 runs with a finite d, got {}",
+            pts.len()
+        )));
     }
-    let (imin, best) = pts.iter().enumerate().min_by(|a, b| a.1.y.total_cmp(&b.1.y)).map(|(i, p)| (i, *p)).unwrap();
+    let (imin, best) = pts
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.y.total_cmp(&b.1.y))
+        .map(|(i, p)| (i, *p))
+        .unwrap();
     let width = (2 * half_window.max(1) + 1).min(pts.len());
     let start = imin.saturating_sub(width / 2).min(pts.len() - width);
     let win = &pts[start..start + width];
     let weighted = win.iter().all(|p| p.sigma.is_finite() && p.sigma > 0.0);
-    let weights: Vec<f64> = win.iter().map(|p| if weighted { 1.0 / (p.sigma * p.sigma) } else { 1.0 }).collect();
-    let (c, mut cov, chi2) = wls_parabola(win, &weights).ok_or_else(|| AnalyzeError::Insufficient("the points around the minimum do not determine a parabola".into()))?;
+    // σ floored at 10⁻³ of the window's largest: a (nearly) exact point —
+    // the bare die has d_stderr ≈ 0 — must not make the others weightless.
+    let sigma_floor = 1e-3 * win.iter().map(|p| p.sigma).fold(0.0, f64::max);
+    let sigma_of = |p: &Point| p.sigma.max(sigma_floor);
+    let weights: Vec<f64> = win.iter().map(|p| if weighted { 1.0 / sigma_of(p).powi(2) } else { 1.0 }).collect();
+    let (c, mut cov, chi2) = wls_parabola(win, &weights).ok_or_else(|| {
+        AnalyzeError::Insufficient(
+            "the points around the minimum do not determine a parabola".into(),
+        )
+    })?;
     let dof = win.len() - 3;
     if !weighted {
         if dof == 0 {
@@ -147,17 +200,32 @@ pub fn fit_minimum(points: &[Point], half_window: usize, bootstrap: usize, seed:
     }
     let x_opt = -c[1] / (2.0 * c[2]);
     let grad = [0.0, -1.0 / (2.0 * c[2]), c[1] / (2.0 * c[2] * c[2])];
-    let var: f64 = (0..3).map(|i| (0..3).map(|j| grad[i] * cov[i][j] * grad[j]).sum::<f64>()).sum();
+    let var: f64 = (0..3)
+        .map(|i| (0..3).map(|j| grad[i] * cov[i][j] * grad[j]).sum::<f64>())
+        .sum();
     let y_opt = c[0] + c[1] * x_opt + c[2] * x_opt * x_opt;
     // ∂y*/∂(a, b, c) at the vertex = (1, x*, x*²) (the x* dependence vanishes there).
     let gy = [1.0, x_opt, x_opt * x_opt];
-    let var_y: f64 = (0..3).map(|i| (0..3).map(|j| gy[i] * cov[i][j] * gy[j]).sum::<f64>()).sum();
+    let var_y: f64 = (0..3)
+        .map(|i| (0..3).map(|j| gy[i] * cov[i][j] * gy[j]).sum::<f64>())
+        .sum();
 
     let mut rng = Normal(seed);
     let mut xs = Vec::with_capacity(bootstrap);
-    let sig: Vec<f64> = if weighted { win.iter().map(|p| p.sigma).collect() } else { vec![(chi2 / dof as f64).sqrt(); win.len()] };
+    let sig: Vec<f64> = if weighted {
+        win.iter().map(sigma_of).collect()
+    } else {
+        vec![(chi2 / dof as f64).sqrt(); win.len()]
+    };
     for _ in 0..bootstrap {
-        let sample: Vec<Point> = win.iter().zip(&sig).map(|(p, s)| Point { y: p.y + s * rng.z(), ..*p }).collect();
+        let sample: Vec<Point> = win
+            .iter()
+            .zip(&sig)
+            .map(|(p, s)| Point {
+                y: p.y + s * rng.z(),
+                ..*p
+            })
+            .collect();
         if let Some((cb, _, _)) = wls_parabola(&sample, &weights) {
             if cb[2] > 0.0 {
                 xs.push(-cb[1] / (2.0 * cb[2]));
@@ -213,14 +281,21 @@ mod tests {
             let pts: Vec<Point> = (0..=10)
                 .map(|i| {
                     let x = 0.02 * i as f64;
-                    Point { x, y: 0.05 + 40.0 * (x - truth).powi(2) + sigma * rng.z(), sigma }
+                    Point {
+                        x,
+                        y: 0.05 + 40.0 * (x - truth).powi(2) + sigma * rng.z(),
+                        sigma,
+                    }
                 })
                 .collect();
             let o = fit_minimum(&pts, 2, if rep == 0 { 500 } else { 0 }, 7).unwrap();
             if rep == 0 {
                 assert!((o.x_opt - truth).abs() < 3.0 * o.x_opt_stderr, "{o:?}");
                 assert!(o.inside && o.fit_x.len() == 5 && o.dof == 2);
-                assert!((o.x_opt_bootstrap_sd / o.x_opt_stderr - 1.0).abs() < 0.3, "{o:?}");
+                assert!(
+                    (o.x_opt_bootstrap_sd / o.x_opt_stderr - 1.0).abs() < 0.3,
+                    "{o:?}"
+                );
                 assert!(o.x_opt_p16 < o.x_opt && o.x_opt < o.x_opt_p84);
             }
             xs.push(o.x_opt);
@@ -235,11 +310,34 @@ mod tests {
 
     #[test]
     fn exact_parabola_and_refusals() {
-        let pts: Vec<Point> = [0.0, 1.0, 2.0, 3.0, 4.0].iter().map(|&x| Point { x, y: (x - 2.7f64).powi(2), sigma: 0.0 }).collect();
+        let pts: Vec<Point> = [0.0, 1.0, 2.0, 3.0, 4.0]
+            .iter()
+            .map(|&x| Point {
+                x,
+                y: (x - 2.7f64).powi(2),
+                sigma: 0.0,
+            })
+            .collect();
         let o = fit_minimum(&pts, 2, 0, 1).unwrap();
         assert!((o.x_opt - 2.7).abs() < 1e-9, "{o:?}");
-        let down: Vec<Point> = [0.0, 1.0, 2.0, 3.0].iter().map(|&x| Point { x, y: -(x * x), sigma: 0.1 }).collect();
+        let down: Vec<Point> = [0.0, 1.0, 2.0, 3.0]
+            .iter()
+            .map(|&x| Point {
+                x,
+                y: -(x * x),
+                sigma: 0.1,
+            })
+            .collect();
         assert!(fit_minimum(&down, 2, 0, 1).is_err());
         assert!(fit_minimum(&pts[..2], 2, 0, 1).is_err());
+        // One nearly exact point (σ → 0, e.g. the bare die) must not break the fit.
+        let mixed: Vec<Point> = [0.0, 0.1, 0.2]
+            .iter()
+            .zip([1e-12, 0.01, 0.01])
+            .map(|(&x, s)| Point { x, y: 1.0 - 8.0 * x + 25.0 * x * x, sigma: s })
+            .collect();
+        let o = fit_minimum(&mixed, 2, 0, 1).unwrap();
+        assert!((o.x_opt - 0.16).abs() < 1e-5, "{o:?}");
+        assert!(o.inside);
     }
 }

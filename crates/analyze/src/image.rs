@@ -35,7 +35,10 @@ impl TopImage {
     pub fn pixel_center_mm(&self, ix: usize, iy: usize) -> (f64, f64) {
         let [hx, hy] = self.half_extent_mm;
         let p = self.pixels as f64;
-        (-hx + (ix as f64 + 0.5) * 2.0 * hx / p, -hy + (iy as f64 + 0.5) * 2.0 * hy / p)
+        (
+            -hx + (ix as f64 + 0.5) * 2.0 * hx / p,
+            -hy + (iy as f64 + 0.5) * 2.0 * hy / p,
+        )
     }
 
     /// Pixel area in mm².
@@ -160,7 +163,11 @@ pub fn spot_shape(img: &TopImage) -> SpotShape {
     }
     let (kappa_half, _, _, _) = kurtosis_ratio(&region);
     let squareness = (kappa_half - 1.0) * 3.0;
-    let mean_region = if region.is_empty() { f64::NAN } else { region_sum / region.len() as f64 };
+    let mean_region = if region.is_empty() {
+        f64::NAN
+    } else {
+        region_sum / region.len() as f64
+    };
     SpotShape {
         centroid_x_mm: cx,
         centroid_y_mm: cy,
@@ -198,15 +205,34 @@ mod tests {
 
     #[test]
     fn a_square_spot_is_square_and_a_disk_is_round() {
-        let sq = spot_shape(&image_from(128, |x, y| if x.abs() < 0.5 && y.abs() < 0.5 { 1.0 } else { 0.0 }));
+        let sq = spot_shape(&image_from(128, |x, y| {
+            if x.abs() < 0.5 && y.abs() < 0.5 {
+                1.0
+            } else {
+                0.0
+            }
+        }));
         // A pixelised uniform square: κ = 4/3 up to pixelisation.
-        assert!((sq.half_max_kurtosis_ratio - 4.0 / 3.0).abs() < 0.02, "{sq:?}");
+        assert!(
+            (sq.half_max_kurtosis_ratio - 4.0 / 3.0).abs() < 0.02,
+            "{sq:?}"
+        );
         assert!((sq.kurtosis_ratio - 4.0 / 3.0).abs() < 0.02, "{sq:?}");
         assert_eq!(sq.shape, "square");
         assert!((sq.half_max_area_mm2 - 1.0).abs() < 0.05, "{sq:?}");
-        let disk = spot_shape(&image_from(128, |x, y| (-(x * x + y * y) / 0.5).exp() * if x * x + y * y < 1.25f64.powi(2) { 1.0 } else { 0.0 }));
+        let disk = spot_shape(&image_from(128, |x, y| {
+            (-(x * x + y * y) / 0.5).exp()
+                * if x * x + y * y < 1.25f64.powi(2) {
+                    1.0
+                } else {
+                    0.0
+                }
+        }));
         assert!((disk.kurtosis_ratio - 1.0).abs() < 0.01, "{disk:?}");
-        assert!((disk.half_max_kurtosis_ratio - 1.0).abs() < 0.03, "{disk:?}");
+        assert!(
+            (disk.half_max_kurtosis_ratio - 1.0).abs() < 0.03,
+            "{disk:?}"
+        );
         assert_eq!(disk.shape, "round");
         assert!(disk.centroid_x_mm.abs() < 1e-9 && disk.centroid_y_mm.abs() < 1e-9);
     }

@@ -219,29 +219,49 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let n = h.layout.n_bins;
     let bad = |m: String| Err(AnalyzeError::BadTally(m));
     if h.grid_nm.len() != n || h.source_photon_pdf.len() != n {
-        return bad(format!("grid has {} wavelengths and source pdf {}, layout says {n} bins", h.grid_nm.len(), h.source_photon_pdf.len()));
+        return bad(format!(
+            "grid has {} wavelengths and source pdf {}, layout says {n} bins",
+            h.grid_nm.len(),
+            h.source_photon_pdf.len()
+        ));
     }
     if t.photons == 0 {
         return bad("it holds no photons: run `stokes trace` first".into());
     }
     let p = h.layout.pixels;
     let a = h.layout.angle_bins;
-    if t.center_spectrum.len() != n || t.face_spectra.iter().any(|f| f.len() != n) || t.image.len() != p * p * n || t.angular.len() != a * n {
+    if t.center_spectrum.len() != n
+        || t.face_spectra.iter().any(|f| f.len() != n)
+        || t.image.len() != p * p * n
+        || t.angular.len() != a * n
+    {
         return bad("array lengths do not match its layout".into());
     }
     if h.batch_photons == 0 && !tally.batches.is_empty() {
         return bad("batch_photons is 0".into());
     }
-    let grid = WavelengthGrid::from_centers(h.grid_nm.clone()).map_err(|e| AnalyzeError::BadTally(e.to_string()))?;
+    let grid = WavelengthGrid::from_centers(h.grid_nm.clone())
+        .map_err(|e| AnalyzeError::BadTally(e.to_string()))?;
     let widths = grid.bin_widths_nm();
     let col = Colorimetry::new(&grid);
     let n_photons = t.photons as f64;
 
-    let mean_e: f64 = h.source_photon_pdf.iter().zip(&h.grid_nm).map(|(p, &l)| p * cie::photon_energy_j(l)).sum();
+    let mean_e: f64 = h
+        .source_photon_pdf
+        .iter()
+        .zip(&h.grid_nm)
+        .map(|(p, &l)| p * cie::photon_energy_j(l))
+        .sum();
     if !(mean_e > 0.0) || !(h.power_in_w >= 0.0) {
         return bad("source photon pdf or power is not positive".into());
     }
-    let scale = Scale { w_per_photon_fraction: h.grid_nm.iter().map(|&l| cie::photon_energy_j(l) / mean_e * h.power_in_w).collect() };
+    let scale = Scale {
+        w_per_photon_fraction: h
+            .grid_nm
+            .iter()
+            .map(|&l| cie::photon_energy_j(l) / mean_e * h.power_in_w)
+            .collect(),
+    };
     let frac = |v: &[u64]| -> Vec<f64> { v.iter().map(|&x| from_fixed(x) / n_photons).collect() };
 
     // --- buckets (binomial) ---
@@ -288,7 +308,11 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let zone = h.layout.central_zone_mm;
     let zone_area = zone[0] * zone[1];
     let center_xyz = |s: &[f64]| -> Xyz {
-        let m: Vec<f64> = s[3 * n..4 * n].iter().zip(&scale.w_per_photon_fraction).map(|(v, w)| v * w / h.power_in_w.max(f64::MIN_POSITIVE) / zone_area).collect();
+        let m: Vec<f64> = s[3 * n..4 * n]
+            .iter()
+            .zip(&scale.w_per_photon_fraction)
+            .map(|(v, w)| v * w / h.power_in_w.max(f64::MIN_POSITIVE) / zone_area)
+            .collect();
         col.xyz(&m)
     };
     let center_vals = |s: &[f64], out: &mut [f64]| {
@@ -326,14 +350,31 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     };
 
     // --- top ---
-    let power_of = |s: &[f64]| -> Vec<f64> { s.iter().zip(&scale.w_per_photon_fraction).map(|(v, w)| v * w).collect() };
+    let power_of = |s: &[f64]| -> Vec<f64> {
+        s.iter()
+            .zip(&scale.w_per_photon_fraction)
+            .map(|(v, w)| v * w)
+            .collect()
+    };
     let top_vals = |s: &[f64], out: &mut [f64]| {
         let pw = power_of(&s[..n]);
         let c = col.xyz(&pw);
         let (x, y) = c.chromaticity_xy();
         let (u, v) = c.uv_prime();
         let (cct, duv) = nan_if_err(cie::cct_duv_ohno(u, v));
-        let vals = [c.x, c.y, c.z, x, y, u, v, cct, duv, pw.iter().sum(), cie::KM_LM_PER_W * c.y];
+        let vals = [
+            c.x,
+            c.y,
+            c.z,
+            x,
+            y,
+            u,
+            v,
+            cct,
+            duv,
+            pw.iter().sum(),
+            cie::KM_LM_PER_W * c.y,
+        ];
         out[..11].copy_from_slice(&vals);
     };
     let mut tv = [0.0; 11];
@@ -366,12 +407,16 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     };
 
     // --- power ---
-    let out_of = |s: &[f64]| power_of(&s[..3 * n].chunks(n).fold(vec![0.0; n], |mut acc, c| {
-        for (a, v) in acc.iter_mut().zip(c) {
-            *a += v;
-        }
-        acc
-    })).iter().sum::<f64>();
+    let out_of = |s: &[f64]| {
+        power_of(&s[..3 * n].chunks(n).fold(vec![0.0; n], |mut acc, c| {
+            for (a, v) in acc.iter_mut().zip(c) {
+                *a += v;
+            }
+            acc
+        }))
+        .iter()
+        .sum::<f64>()
+    };
     let out_w = out_of(&full);
     let escaped = buckets.exit_top + buckets.exit_side + buckets.exit_bottom;
     let power = Power {
@@ -385,7 +430,13 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
 
     let ev = t.events;
     let total = ev.iter().sum::<u64>();
-    let events = Events { scatter: ev[0], fluoresce: ev[1], interface: ev[2], total, per_photon: total as f64 / n_photons };
+    let events = Events {
+        scatter: ev[0],
+        fluoresce: ev[1],
+        interface: ev[2],
+        total,
+        per_photon: total as f64 / n_photons,
+    };
 
     // --- angular ---
     let forward: Vec<f64> = {
@@ -429,7 +480,11 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let spot = spot_shape(&image);
 
     let per_nm = |s: &[f64]| -> Vec<f64> { s.iter().zip(&widths).map(|(v, w)| v / w).collect() };
-    let face_spectra_per_nm = [per_nm(&full[..n]), per_nm(&full[n..2 * n]), per_nm(&full[2 * n..3 * n])];
+    let face_spectra_per_nm = [
+        per_nm(&full[..n]),
+        per_nm(&full[n..2 * n]),
+        per_nm(&full[2 * n..3 * n]),
+    ];
     let center_spectrum_per_nm = per_nm(&full[3 * n..]);
 
     let metrics = Metrics {
@@ -462,7 +517,13 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     })
 }
 
-fn top_image(tally: &Tally, grid: &WavelengthGrid, widths: &[f64], col: &Colorimetry, w_per: &[f64]) -> TopImage {
+fn top_image(
+    tally: &Tally,
+    grid: &WavelengthGrid,
+    widths: &[f64],
+    col: &Colorimetry,
+    w_per: &[f64],
+) -> TopImage {
     let h = &tally.header;
     let n = grid.len();
     let p = h.layout.pixels;
@@ -484,7 +545,11 @@ fn top_image(tally: &Tally, grid: &WavelengthGrid, widths: &[f64], col: &Colorim
             img.spectral[px * n + k] = (power[k] / widths[k]) as f32;
         }
         let c = col.xyz(&power);
-        let xyz = Xyz { x: cie::KM_LM_PER_W * c.x, y: cie::KM_LM_PER_W * c.y, z: cie::KM_LM_PER_W * c.z };
+        let xyz = Xyz {
+            x: cie::KM_LM_PER_W * c.x,
+            y: cie::KM_LM_PER_W * c.y,
+            z: cie::KM_LM_PER_W * c.z,
+        };
         img.xyz[px] = [xyz.x, xyz.y, xyz.z];
         img.rgb[px] = cie::linear_srgb_from_xyz(xyz);
     }
@@ -499,7 +564,11 @@ mod tests {
     fn d_of_spectrum(grid: &[f64], photons_per_bin: &[f64]) -> f64 {
         let g = WavelengthGrid::from_centers(grid.to_vec()).unwrap();
         let col = Colorimetry::new(&g);
-        let p: Vec<f64> = photons_per_bin.iter().zip(grid).map(|(n, &l)| n * cie::photon_energy_j(l)).collect();
+        let p: Vec<f64> = photons_per_bin
+            .iter()
+            .zip(grid)
+            .map(|(n, &l)| n * cie::photon_energy_j(l))
+            .collect();
         cie::deviation_from_white(cie::linear_srgb_from_xyz(col.xyz(&p)))
     }
 
@@ -527,13 +596,25 @@ mod tests {
     /// independent replicates.
     #[test]
     fn d_and_its_standard_error_are_right() {
-        let base = SyntheticLed { photons: 40_000, batch_photons: 1_000, pixels: 8, ..Default::default() };
-        let truth = d_of_spectrum(&base.tally().header.grid_nm, &base.expected_spectrum_per_bin());
+        let base = SyntheticLed {
+            photons: 40_000,
+            batch_photons: 1_000,
+            pixels: 8,
+            ..Default::default()
+        };
+        let truth = d_of_spectrum(
+            &base.tally().header.grid_nm,
+            &base.expected_spectrum_per_bin(),
+        );
         let reps = 120;
         let mut ds = Vec::new();
         let mut ses = Vec::new();
         for r in 0..reps {
-            let t = SyntheticLed { seed: 1000 + r, ..base.clone() }.tally();
+            let t = SyntheticLed {
+                seed: 1000 + r,
+                ..base.clone()
+            }
+            .tally();
             let m = analyze(&t, None).unwrap().metrics;
             ds.push(m.center.d);
             ses.push(m.center.d_stderr);
@@ -543,41 +624,98 @@ mod tests {
         let mean_se = ses.iter().sum::<f64>() / reps as f64;
         // The replicate SD has ~6.5 % relative error (1/√(2·119)); batch-means
         // SEs with 32 groups scatter ~12 % each but average out: allow 20 %.
-        assert!((mean_se / sd - 1.0).abs() < 0.2, "batch-means SE {mean_se} vs replicate SD {sd}");
+        assert!(
+            (mean_se / sd - 1.0).abs() < 0.2,
+            "batch-means SE {mean_se} vs replicate SD {sd}"
+        );
         // Unbiased (ratio-estimator bias is O(1/N)): mean of 120 replicates within 4 SE of the mean.
-        assert!((mean - truth).abs() < 4.0 * sd / (reps as f64).sqrt(), "mean d {mean} vs exact {truth} (sd {sd})");
+        assert!(
+            (mean - truth).abs() < 4.0 * sd / (reps as f64).sqrt(),
+            "mean d {mean} vs exact {truth} (sd {sd})"
+        );
     }
 
     #[test]
     fn power_follows_photon_energy() {
         // Everything leaves the top at the blue band: out = in × top fraction × ⟨E_top⟩/⟨E_src⟩ = 0.5 W exactly in expectation.
-        let led = SyntheticLed { blue_fraction: 1.0, ..Default::default() };
+        let led = SyntheticLed {
+            blue_fraction: 1.0,
+            ..Default::default()
+        };
         let a = analyze(&led.tally(), None).unwrap();
         let p = &a.metrics.power;
         let escaped = 0.75;
-        assert!((p.out_w - escaped).abs() < 4.0 * p.out_w_stderr.max(1e-3), "{p:?}");
-        assert!(p.stokes_loss_w.abs() < 4.0 * p.out_w_stderr.max(1e-3), "{p:?}");
-        assert!((a.metrics.top.radiant_w - 0.5).abs() < 5.0 * a.metrics.top.radiant_w_stderr, "{:?}", a.metrics.top);
+        assert!(
+            (p.out_w - escaped).abs() < 4.0 * p.out_w_stderr.max(1e-3),
+            "{p:?}"
+        );
+        assert!(
+            p.stokes_loss_w.abs() < 4.0 * p.out_w_stderr.max(1e-3),
+            "{p:?}"
+        );
+        assert!(
+            (a.metrics.top.radiant_w - 0.5).abs() < 5.0 * a.metrics.top.radiant_w_stderr,
+            "{:?}",
+            a.metrics.top
+        );
         // Spectra per nm integrate back to the photon fractions.
-        let top: f64 = a.face_spectra_per_nm[0].iter().zip(&a.bin_widths_nm).map(|(s, w)| s * w).sum();
+        let top: f64 = a.face_spectra_per_nm[0]
+            .iter()
+            .zip(&a.bin_widths_nm)
+            .map(|(s, w)| s * w)
+            .sum();
         assert!((top - a.metrics.buckets.exit_top).abs() < 1e-9);
     }
 
     #[test]
     fn spot_shape_tells_square_from_round() {
-        let sq = analyze(&SyntheticLed { square_weight: 1.0, pixels: 64, ..Default::default() }.tally(), None).unwrap();
-        let round = analyze(&SyntheticLed { square_weight: 0.0, pixels: 64, ..Default::default() }.tally(), None).unwrap();
+        let sq = analyze(
+            &SyntheticLed {
+                square_weight: 1.0,
+                pixels: 64,
+                ..Default::default()
+            }
+            .tally(),
+            None,
+        )
+        .unwrap();
+        let round = analyze(
+            &SyntheticLed {
+                square_weight: 0.0,
+                pixels: 64,
+                ..Default::default()
+            }
+            .tally(),
+            None,
+        )
+        .unwrap();
         assert_eq!(sq.metrics.spot.shape, "square", "{:?}", sq.metrics.spot);
-        assert_eq!(round.metrics.spot.shape, "round", "{:?}", round.metrics.spot);
+        assert_eq!(
+            round.metrics.spot.shape, "round",
+            "{:?}",
+            round.metrics.spot
+        );
         assert!(sq.metrics.spot.kurtosis_ratio > 1.25 && round.metrics.spot.kurtosis_ratio < 1.08);
     }
 
     #[test]
     fn damaged_tallies_are_refused() {
-        let mut t = SyntheticLed { photons: 2_000, batch_photons: 500, pixels: 4, ..Default::default() }.tally();
+        let mut t = SyntheticLed {
+            photons: 2_000,
+            batch_photons: 500,
+            pixels: 4,
+            ..Default::default()
+        }
+        .tally();
         t.totals.image.pop();
         assert!(matches!(analyze(&t, None), Err(AnalyzeError::BadTally(_))));
-        let mut t = SyntheticLed { photons: 0, batch_photons: 500, pixels: 4, ..Default::default() }.tally();
+        let mut t = SyntheticLed {
+            photons: 0,
+            batch_photons: 500,
+            pixels: 4,
+            ..Default::default()
+        }
+        .tally();
         t.totals.photons = 0;
         let e = analyze(&t, None).unwrap_err().to_string();
         assert!(e.contains("no photons"), "{e}");

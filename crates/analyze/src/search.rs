@@ -78,14 +78,24 @@ pub struct SearchResult {
 }
 
 /// Golden-section search (module docs). `f(x)` returns (value, stderr).
-pub fn golden_section<E>(opts: SearchOptions, mut f: impl FnMut(f64) -> Result<(f64, f64), E>) -> Result<SearchResult, E> {
+pub fn golden_section<E>(
+    opts: SearchOptions,
+    mut f: impl FnMut(f64) -> Result<(f64, f64), E>,
+) -> Result<SearchResult, E> {
     let (mut a, mut b) = (opts.lo.min(opts.hi), opts.lo.max(opts.hi));
     let mut evals: Vec<Evaluation> = Vec::new();
-    let mut eval = |x: f64, lo: f64, hi: f64, evals: &mut Vec<Evaluation>| -> Result<(f64, f64), E> {
-        let (v, s) = f(x)?;
-        evals.push(Evaluation { x, value: v, stderr: s, bracket_lo: lo, bracket_hi: hi });
-        Ok((v, s))
-    };
+    let mut eval =
+        |x: f64, lo: f64, hi: f64, evals: &mut Vec<Evaluation>| -> Result<(f64, f64), E> {
+            let (v, s) = f(x)?;
+            evals.push(Evaluation {
+                x,
+                value: v,
+                stderr: s,
+                bracket_lo: lo,
+                bracket_hi: hi,
+            });
+            Ok((v, s))
+        };
     let mut c = b - INV_PHI * (b - a);
     let mut d = a + INV_PHI * (b - a);
     let mut fc = eval(c, a, b, &mut evals)?;
@@ -126,11 +136,21 @@ pub fn golden_section<E>(opts: SearchOptions, mut f: impl FnMut(f64) -> Result<(
             fd = eval(d, a, b, &mut evals)?;
         }
     };
-    let best = *evals.iter().min_by(|p, q| p.value.total_cmp(&q.value)).expect("two evaluations");
+    let best = *evals
+        .iter()
+        .min_by(|p, q| p.value.total_cmp(&q.value))
+        .expect("two evaluations");
     let mut near: Vec<Evaluation> = evals.clone();
     near.sort_by(|p, q| (p.x - best.x).abs().total_cmp(&(q.x - best.x).abs()));
     near.truncate(5);
-    let pts: Vec<Point> = near.iter().map(|e| Point { x: e.x, y: e.value, sigma: e.stderr }).collect();
+    let pts: Vec<Point> = near
+        .iter()
+        .map(|e| Point {
+            x: e.x,
+            y: e.value,
+            sigma: e.stderr,
+        })
+        .collect();
     let parabola = fit_minimum(&pts, 2, 400, 1).ok().filter(|o| o.inside);
     Ok(SearchResult {
         x: 0.5 * (a + b),
@@ -154,12 +174,21 @@ mod tests {
     /// smooth function of x (what the same seed gives), of amplitude σ.
     fn noisy(x: f64, sigma: f64) -> (f64, f64) {
         let truth = 0.123;
-        (0.05 + 30.0 * (x - truth).powi(2) + sigma * (37.0 * x + 0.4).sin(), sigma)
+        (
+            0.05 + 30.0 * (x - truth).powi(2) + sigma * (37.0 * x + 0.4).sin(),
+            sigma,
+        )
     }
 
     #[test]
     fn finds_the_minimum_of_a_noisy_parabola_within_tolerance() {
-        let opts = SearchOptions { lo: 0.0, hi: 0.2, tol: 0.004, max_evals: 40, noise_k: 1.0 };
+        let opts = SearchOptions {
+            lo: 0.0,
+            hi: 0.2,
+            tol: 0.004,
+            max_evals: 40,
+            noise_k: 1.0,
+        };
         let r = golden_section(opts, |x| Ok::<_, ()>(noisy(x, 1e-5))).unwrap();
         assert_eq!(r.stop, StopReason::Tolerance, "{r:?}");
         assert!(r.bracket_hi - r.bracket_lo <= 0.004);
@@ -169,18 +198,36 @@ mod tests {
 
     #[test]
     fn stops_at_the_noise_floor_with_the_minimum_in_its_bracket() {
-        let opts = SearchOptions { lo: 0.0, hi: 0.2, tol: 1e-6, max_evals: 60, noise_k: 1.0 };
+        let opts = SearchOptions {
+            lo: 0.0,
+            hi: 0.2,
+            tol: 1e-6,
+            max_evals: 60,
+            noise_k: 1.0,
+        };
         let r = golden_section(opts, |x| Ok::<_, ()>(noisy(x, 2e-3))).unwrap();
         assert_eq!(r.stop, StopReason::NoiseFloor, "{r:?}");
         // The bracket contains the minimum up to the noise: 30 Δx² ~ σ.
         let slack = (2e-3f64 / 30.0).sqrt();
-        assert!(r.bracket_lo - slack <= 0.123 && 0.123 <= r.bracket_hi + slack, "{r:?}");
+        assert!(
+            r.bracket_lo - slack <= 0.123 && 0.123 <= r.bracket_hi + slack,
+            "{r:?}"
+        );
         assert!(r.x_halfwidth > 1e-4);
     }
 
     #[test]
     fn errors_propagate() {
-        let opts = SearchOptions { lo: 0.0, hi: 1.0, tol: 0.1, max_evals: 10, noise_k: 1.0 };
-        assert_eq!(golden_section(opts, |_| Err::<(f64, f64), _>("boom")).unwrap_err(), "boom");
+        let opts = SearchOptions {
+            lo: 0.0,
+            hi: 1.0,
+            tol: 0.1,
+            max_evals: 10,
+            noise_k: 1.0,
+        };
+        assert_eq!(
+            golden_section(opts, |_| Err::<(f64, f64), _>("boom")).unwrap_err(),
+            "boom"
+        );
     }
 }

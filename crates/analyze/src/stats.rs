@@ -42,7 +42,11 @@ impl Groups {
     /// into `min(batches, target)` groups of consecutive batches, as equal in
     /// size as possible. `select` writes the vector of one batch into the
     /// buffer (same length for every batch).
-    pub fn from_batches(batches: &[BatchSummary], target: usize, select: impl Fn(&BatchSummary, &mut Vec<f64>)) -> Self {
+    pub fn from_batches(
+        batches: &[BatchSummary],
+        target: usize,
+        select: impl Fn(&BatchSummary, &mut Vec<f64>),
+    ) -> Self {
         let b = batches.len();
         let g = target.min(b).max(1);
         let mut photons = vec![0.0; g];
@@ -62,7 +66,10 @@ impl Groups {
             }
         }
         if b == 0 {
-            return Self { photons: Vec::new(), sums: Vec::new() };
+            return Self {
+                photons: Vec::new(),
+                sums: Vec::new(),
+            };
         }
         Self { photons, sums }
     }
@@ -146,8 +153,14 @@ mod tests {
     #[test]
     fn delta_method_equals_standard_error_of_the_mean_for_linear_f() {
         let vals = [3.0, 5.0, 4.0, 6.0, 2.0, 4.5, 5.5, 3.5];
-        let batches: Vec<_> = vals.iter().enumerate().map(|(i, &v)| batch(i as u64, 10, vec![v * 10.0])).collect();
-        let g = Groups::from_batches(&batches, 32, |b, out| out.extend_from_slice(&b.face_spectra[0]));
+        let batches: Vec<_> = vals
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| batch(i as u64, 10, vec![v * 10.0]))
+            .collect();
+        let g = Groups::from_batches(&batches, 32, |b, out| {
+            out.extend_from_slice(&b.face_spectra[0])
+        });
         assert_eq!(g.len(), 8);
         let se = g.delta_stderr(|s| 2.0 * s[0]);
         let mean = vals.iter().sum::<f64>() / 8.0;
@@ -159,7 +172,9 @@ mod tests {
     #[test]
     fn grouping_pools_consecutive_batches() {
         let batches: Vec<_> = (0..100).map(|i| batch(i, 1, vec![i as f64])).collect();
-        let g = Groups::from_batches(&batches, 32, |b, out| out.extend_from_slice(&b.face_spectra[0]));
+        let g = Groups::from_batches(&batches, 32, |b, out| {
+            out.extend_from_slice(&b.face_spectra[0])
+        });
         assert_eq!(g.len(), 32);
         assert_eq!(g.photons.iter().sum::<f64>(), 100.0);
         assert!((g.mean()[0] - 49.5).abs() < 1e-12);

@@ -14,7 +14,9 @@
 //! [`trace::tally::BatchTally::record_escape`].
 
 use glam::DVec3;
-use trace::tally::{BatchSummary, BatchTally, Bucket, ExitFace, Tally, TallyHeader, TallyLayout, TallyTotals};
+use trace::tally::{
+    BatchSummary, BatchTally, Bucket, ExitFace, Tally, TallyHeader, TallyLayout, TallyTotals,
+};
 
 /// Parameters of the toy LED.
 #[derive(Debug, Clone)]
@@ -98,11 +100,17 @@ impl SyntheticLed {
         let phi = |x: f64| 0.5 * (1.0 + erf(x / std::f64::consts::SQRT_2));
         let band = |mu: f64, s: f64| -> Vec<f64> {
             let tot = phi((edges[edges.len() - 1] - mu) / s) - phi((edges[0] - mu) / s);
-            edges.windows(2).map(|w| (phi((w[1] - mu) / s) - phi((w[0] - mu) / s)) / tot).collect()
+            edges
+                .windows(2)
+                .map(|w| (phi((w[1] - mu) / s) - phi((w[0] - mu) / s)) / tot)
+                .collect()
         };
         let b = band(450.0, 8.5);
         let y = band(560.0, 40.0);
-        b.iter().zip(&y).map(|(b, y)| self.blue_fraction * b + (1.0 - self.blue_fraction) * y).collect()
+        b.iter()
+            .zip(&y)
+            .map(|(b, y)| self.blue_fraction * b + (1.0 - self.blue_fraction) * y)
+            .collect()
     }
 
     /// Builds the tally.
@@ -123,8 +131,13 @@ impl SyntheticLed {
         let (lo, hi) = (grid[0] - 0.5 * self.grid.2, grid[n - 1] + 0.5 * self.grid.2);
         for b in 0..n_batches {
             bt.clear();
-            let mut rng = SplitMix(self.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let count = self.batch_photons.min(self.photons - b * self.batch_photons);
+            let mut rng = SplitMix(
+                self.seed.wrapping_mul(0x2545_F491_4F6C_DD1D)
+                    ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            let count = self
+                .batch_photons
+                .min(self.photons - b * self.batch_photons);
             for _ in 0..count {
                 bt.photons += 1;
                 let u = rng.uniform();
@@ -147,17 +160,30 @@ impl SyntheticLed {
                     }
                 };
                 let lambda = loop {
-                    let l = if rng.uniform() < self.blue_fraction { 450.0 + 8.5 * rng.normal() } else { 560.0 + 40.0 * rng.normal() };
+                    let l = if rng.uniform() < self.blue_fraction {
+                        450.0 + 8.5 * rng.normal()
+                    } else {
+                        560.0 + 40.0 * rng.normal()
+                    };
                     if l >= grid[0] && l <= grid[n - 1] && l >= lo && l <= hi {
                         break l;
                     }
                 };
-                let bin = grid.partition_point(|&c| c + 0.5 * self.grid.2 <= lambda).min(n - 1);
+                let bin = grid
+                    .partition_point(|&c| c + 0.5 * self.grid.2 <= lambda)
+                    .min(n - 1);
                 let point = if rng.uniform() < self.square_weight {
-                    DVec3::new((2.0 * rng.uniform() - 1.0) * self.square_half_mm, (2.0 * rng.uniform() - 1.0) * self.square_half_mm, 0.3)
+                    DVec3::new(
+                        (2.0 * rng.uniform() - 1.0) * self.square_half_mm,
+                        (2.0 * rng.uniform() - 1.0) * self.square_half_mm,
+                        0.3,
+                    )
                 } else {
                     loop {
-                        let (x, y) = (self.round_sigma_mm * rng.normal(), self.round_sigma_mm * rng.normal());
+                        let (x, y) = (
+                            self.round_sigma_mm * rng.normal(),
+                            self.round_sigma_mm * rng.normal(),
+                        );
                         if x * x + y * y < self.cap_radius_mm * self.cap_radius_mm {
                             break DVec3::new(x, y, 0.3);
                         }
@@ -168,16 +194,30 @@ impl SyntheticLed {
                 let phi = std::f64::consts::TAU * rng.uniform();
                 let dir = match face {
                     ExitFace::Top => DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t),
-                    ExitFace::Side => DVec3::new(cos_t * phi.cos(), cos_t * phi.sin(), sin_t * (rng.uniform() - 0.5)).normalize(),
+                    ExitFace::Side => DVec3::new(
+                        cos_t * phi.cos(),
+                        cos_t * phi.sin(),
+                        sin_t * (rng.uniform() - 0.5),
+                    )
+                    .normalize(),
                     ExitFace::Bottom => DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), -cos_t),
                 };
-                bt.record_escape(face, point, dir, trace::tally::Carried::Bin { bin, weight: 1.0 });
+                bt.record_escape(
+                    face,
+                    point,
+                    dir,
+                    trace::tally::Carried::Bin { bin, weight: 1.0 },
+                );
             }
             totals.add_batch(&bt);
             batches.push(BatchSummary::of(b, &bt));
         }
         // Photon-number pdf of the "source": the blue band.
-        let src = SyntheticLed { blue_fraction: 1.0, ..self.clone() }.expected_spectrum_per_bin();
+        let src = SyntheticLed {
+            blue_fraction: 1.0,
+            ..self.clone()
+        }
+        .expected_spectrum_per_bin();
         Tally {
             header: TallyHeader {
                 scene_hash: [7; 32],

@@ -6,11 +6,15 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn stokes(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes")).args(args.iter().map(|a| a.as_ref())).output().expect("run stokes")
+    Command::new(env!("CARGO_BIN_EXE_stokes"))
+        .args(args.iter().map(|a| a.as_ref()))
+        .output()
+        .expect("run stokes")
 }
 
 fn synthetic(path: &Path, extra: &[&str]) {
-    let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> = vec![&"analyze", &"--write-synthetic-tally", &path];
+    let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> =
+        vec![&"analyze", &"--write-synthetic-tally", &path];
     for e in extra {
         args.push(e);
     }
@@ -22,32 +26,78 @@ fn synthetic(path: &Path, extra: &[&str]) {
 fn writes_every_output_with_every_spec_key() {
     let dir = tempfile::tempdir().unwrap();
     let tally = dir.path().join("s.tally");
-    synthetic(&tally, &["--synthetic-pixels", "16", "--synthetic-photons", "50000"]);
-    std::fs::write(dir.path().join("s.tally.run.json"), r#"{"elapsed_s": 12.5, "threads": 2}"#).unwrap();
+    synthetic(
+        &tally,
+        &["--synthetic-pixels", "16", "--synthetic-photons", "50000"],
+    );
+    std::fs::write(
+        dir.path().join("s.tally.run.json"),
+        r#"{"elapsed_s": 12.5, "threads": 2}"#,
+    )
+    .unwrap();
     let out = dir.path().join("out");
     let o = stokes(&[&"analyze", &tally, &"-o", &out]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("center") && stdout.contains(" d "), "{stdout}");
-    for f in ["metrics.json", "spectra.csv", "angular.csv", "image.exr", "image.png"] {
+    assert!(
+        stdout.contains("center") && stdout.contains(" d "),
+        "{stdout}"
+    );
+    for f in [
+        "metrics.json",
+        "spectra.csv",
+        "angular.csv",
+        "image.exr",
+        "image.png",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     // No temp files left behind.
-    let names: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert!(names.iter().all(|n| !n.contains(".tmp")), "{names:?}");
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     for k in ["photons", "mode", "elapsed_s"] {
         assert!(m.get(k).is_some(), "{k}");
     }
     assert_eq!(m["elapsed_s"], 12.5);
-    for b in ["exit.top", "exit.side", "exit.bottom", "absorbed.die", "absorbed.substrate", "absorbed.medium", "truncated"] {
-        assert!(m["buckets"][b].is_number() && m["buckets"][format!("{b}_stderr")].is_number(), "buckets.{b}");
+    for b in [
+        "exit.top",
+        "exit.side",
+        "exit.bottom",
+        "absorbed.die",
+        "absorbed.substrate",
+        "absorbed.medium",
+        "truncated",
+    ] {
+        assert!(
+            m["buckets"][b].is_number() && m["buckets"][format!("{b}_stderr")].is_number(),
+            "buckets.{b}"
+        );
     }
     for k in ["R", "G", "B", "W", "d", "d_stderr"] {
         assert!(m["center"][k].is_number(), "center.{k}");
     }
-    for k in ["X", "Y", "Z", "x", "y", "u_prime", "v_prime", "cct_k", "duv", "radiant_w", "luminous_lm"] {
-        assert!(m["top"][k].is_number() && m["top"][format!("{k}_stderr")].is_number(), "top.{k}");
+    for k in [
+        "X",
+        "Y",
+        "Z",
+        "x",
+        "y",
+        "u_prime",
+        "v_prime",
+        "cct_k",
+        "duv",
+        "radiant_w",
+        "luminous_lm",
+    ] {
+        assert!(
+            m["top"][k].is_number() && m["top"][format!("{k}_stderr")].is_number(),
+            "top.{k}"
+        );
     }
     for k in ["in_w", "out_w", "stokes_loss_w"] {
         assert!(m["power"][k].is_number(), "power.{k}");
@@ -57,7 +107,9 @@ fn writes_every_output_with_every_spec_key() {
     }
     assert!(m["spot"]["squareness"].is_number());
     let angular = std::fs::read_to_string(out.join("angular.csv")).unwrap();
-    assert!(angular.starts_with("theta_min_deg,theta_max_deg,power_w,x,y,u_prime,v_prime,cct_k,duv,delta_uv_prime\n"));
+    assert!(angular.starts_with(
+        "theta_min_deg,theta_max_deg,power_w,x,y,u_prime,v_prime,cct_k,duv,delta_uv_prime\n"
+    ));
     assert_eq!(angular.lines().count(), 1 + 18);
 }
 
@@ -65,22 +117,37 @@ fn writes_every_output_with_every_spec_key() {
 fn foreign_damaged_and_other_version_tallies_exit_2_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.tally");
-    synthetic(&good, &["--synthetic-pixels", "4", "--synthetic-photons", "4000"]);
+    synthetic(
+        &good,
+        &["--synthetic-pixels", "4", "--synthetic-photons", "4000"],
+    );
     let bytes = std::fs::read(&good).unwrap();
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
-        ("foreign.tally", b"solid cube\nfacet normal 0 0 1\n".repeat(8), "not a stokes tally"),
+        (
+            "foreign.tally",
+            b"solid cube\nfacet normal 0 0 1\n".repeat(8),
+            "not a stokes tally",
+        ),
         ("cut.tally", bytes[..bytes.len() / 3].to_vec(), "truncated"),
-        ("flipped.tally", {
-            let mut b = bytes.clone();
-            let i = b.len() - 100;
-            b[i] ^= 0x55;
-            b
-        }, "damaged"),
-        ("v7.tally", {
-            let mut b = bytes.clone();
-            b[8..12].copy_from_slice(&7u32.to_le_bytes());
-            b
-        }, "version 7"),
+        (
+            "flipped.tally",
+            {
+                let mut b = bytes.clone();
+                let i = b.len() - 100;
+                b[i] ^= 0x55;
+                b
+            },
+            "damaged",
+        ),
+        (
+            "v7.tally",
+            {
+                let mut b = bytes.clone();
+                b[8..12].copy_from_slice(&7u32.to_le_bytes());
+                b
+            },
+            "version 7",
+        ),
     ];
     for (name, content, needle) in cases {
         let p = dir.path().join(name);

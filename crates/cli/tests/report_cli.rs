@@ -5,7 +5,10 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn stokes<I: IntoIterator<Item = S>, S: AsRef<std::ffi::OsStr>>(args: I) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes")).args(args).output().expect("run stokes")
+    Command::new(env!("CARGO_BIN_EXE_stokes"))
+        .args(args)
+        .output()
+        .expect("run stokes")
 }
 
 /// SplitMix64 → standard normal (Box–Muller), for reproducible noise.
@@ -31,7 +34,11 @@ fn write_metrics(dir: &Path, f: f64, d: f64, se: f64) {
         "top": {"x": 0.3, "y": 0.31, "u_prime": 0.2, "v_prime": 0.46, "cct_k": 7000.0, "duv": 0.001, "luminous_lm": 100.0},
         "power": {"efficiency": 0.7},
     });
-    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    std::fs::write(
+        dir.join("metrics.json"),
+        serde_json::to_string_pretty(&m).unwrap(),
+    )
+    .unwrap();
 }
 
 /// d(f) = 0.05 + 40 (f − 0.118)² + N(0, σ²) on the sweep's grid: the report's
@@ -57,7 +64,8 @@ fn finds_a_known_minimum_from_metrics() {
     let o = stokes(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("optimum of d"));
-    let opt: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
+    let opt: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
     let x = opt["fit"]["x_opt"].as_f64().unwrap();
     let se = opt["fit"]["x_opt_stderr"].as_f64().unwrap();
     assert!(se > 1e-4 && se < 0.01, "{opt}");
@@ -68,10 +76,17 @@ fn finds_a_known_minimum_from_metrics() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 12);
     assert!(lines[0].starts_with("run,volume_fraction,R,R_stderr,G,G_stderr,B,B_stderr,d,d_stderr,x,y,cct_k,duv,luminous_lm,efficiency,photons"), "{}", lines[0]);
-    assert!(lines[1].starts_with("c0,0,"), "sorted by concentration: {}", lines[1]);
+    assert!(
+        lines[1].starts_with("c0,0,"),
+        "sorted by concentration: {}",
+        lines[1]
+    );
     for p in ["rgbd", "spectra", "angular", "chromaticity"] {
         let svg = std::fs::read_to_string(out.join(format!("{p}.svg"))).unwrap();
-        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{p}.svg");
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{p}.svg"
+        );
         let png = std::fs::read(out.join(format!("{p}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{p}.png");
     }
@@ -85,10 +100,28 @@ fn sweep_of_synthetic_tallies_gives_montage_and_plots() {
         let t = dir.path().join(format!("t{i}.tally"));
         let vf = format!("{}", 0.04 * i as f64);
         let b = format!("{blue}");
-        let o = stokes(["analyze", "--write-synthetic-tally", t.to_str().unwrap(), "--synthetic-pixels", "16", "--synthetic-photons", "20000", "--synthetic-blue-fraction", &b, "--synthetic-volume-fraction", &vf]);
+        let o = stokes([
+            "analyze",
+            "--write-synthetic-tally",
+            t.to_str().unwrap(),
+            "--synthetic-pixels",
+            "16",
+            "--synthetic-photons",
+            "20000",
+            "--synthetic-blue-fraction",
+            &b,
+            "--synthetic-volume-fraction",
+            &vf,
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let run = dir.path().join(format!("r{i}"));
-        let o = stokes(["analyze", "-q", t.to_str().unwrap(), "-o", run.to_str().unwrap()]);
+        let o = stokes([
+            "analyze",
+            "-q",
+            t.to_str().unwrap(),
+            "-o",
+            run.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         runs.push(run);
     }
@@ -110,11 +143,25 @@ fn sweep_of_synthetic_tallies_gives_montage_and_plots() {
 #[test]
 fn missing_or_foreign_inputs_exit_2() {
     let dir = tempfile::tempdir().unwrap();
-    let o = stokes(["report", dir.path().join("nope").to_str().unwrap(), "-o", dir.path().join("r").to_str().unwrap()]);
+    let o = stokes([
+        "report",
+        dir.path().join("nope").to_str().unwrap(),
+        "-o",
+        dir.path().join("r").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("metrics.json"));
     std::fs::write(dir.path().join("metrics.json"), "{\"hello\": 1}").unwrap();
-    let o = stokes(["report", dir.path().to_str().unwrap(), "-o", dir.path().join("r").to_str().unwrap()]);
+    let o = stokes([
+        "report",
+        dir.path().to_str().unwrap(),
+        "-o",
+        dir.path().join("r").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("center.d"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("center.d"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }

@@ -272,3 +272,77 @@ fn scene_errors_name_file_and_key() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn histogram_sizes_and_percus_yevick_through_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = std::fs::read_to_string(reference_scene()).unwrap();
+    let eem = root().join("data/scenes/white-led-eem.csv");
+    let scene = scene
+        .replace(
+            "diameter_um = 15.0",
+            "size = { histogram = \"sizes.csv\" }\ndependent_scattering = \"percus-yevick\"",
+        )
+        .replace(
+            "\"white-led-eem.csv\"",
+            &format!("{:?}", eem.to_str().unwrap()),
+        );
+    let p = dir.path().join("s.toml");
+    std::fs::write(&p, scene).unwrap();
+    std::fs::write(
+        dir.path().join("sizes.csv"),
+        "diameter_um,weight\n12,1\n15,2\n18,1\n",
+    )
+    .unwrap();
+    let out = dir.path().join("h.spectra");
+    let o = stokes(&[
+        "spectra",
+        p.to_str().unwrap(),
+        "--set",
+        "grid.step_nm=50",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let file = decode(&std::fs::read(&out).unwrap()).unwrap();
+    match &file.optics.components[0].extinction {
+        medium::Extinction::Particles {
+            structure_factor_volume_fraction,
+            mean_particle_volume_mm3,
+            ..
+        } => {
+            assert_eq!(*structure_factor_volume_fraction, Some(0.12));
+            // V̄ = π/6 (12³ + 2·15³ + 18³)/4 µm³.
+            let v = std::f64::consts::PI / 6.0 * (1728.0 + 2.0 * 3375.0 + 5832.0) / 4.0 * 1e-9;
+            assert!((mean_particle_volume_mm3 / v - 1.0).abs() < 1e-12);
+        }
+        other => panic!("{other:?}"),
+    }
+    let show = stokes(&["spectra", "--show", out.to_str().unwrap()]);
+    assert!(
+        text(&show).0.contains("Percus–Yevick: at f = 0.12"),
+        "{}",
+        text(&show).0
+    );
+
+    // A bad histogram row is named by file and line.
+    std::fs::write(
+        dir.path().join("sizes.csv"),
+        "diameter_um,weight\n12,1\n15,-2\n",
+    )
+    .unwrap();
+    let o = stokes(&[
+        "spectra",
+        p.to_str().unwrap(),
+        "--set",
+        "grid.step_nm=50",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sizes.csv:3:") && err.contains("weight"),
+        "{err}"
+    );
+}

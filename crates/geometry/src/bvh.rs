@@ -163,9 +163,7 @@ impl Bvh {
         let mut stack = [(0u32, 0.0f64); 64];
         let mut sp = 0usize;
         let mut idx = 0u32;
-        if box_hit(&self.nodes[0], origin, inv, t_best, tau).is_none() {
-            return None;
-        }
+        box_hit(&self.nodes[0], origin, inv, t_best, tau)?;
         loop {
             let node = &self.nodes[idx as usize];
             if node.count > 0 {

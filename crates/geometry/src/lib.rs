@@ -8,6 +8,38 @@
 //! Coordinates are millimetres; z is up, the die top is z = 0 and the cap
 //! bottom is z = gap.
 //!
+//! ## Code map
+//! - [`shape`]: [`Cap`] (= [`CapShape`] + gap) and [`Die`], validated
+//!   constructors, exact volume, and the convex-interval intersection.
+//! - [`mesh`]: [`TaggedMesh`], [`mesh_cap`] / [`mesh_die`] at a
+//!   [`MeshResolution`], [`TaggedMesh::check_closed_oriented`].
+//! - [`bvh`]: binned-SAH BVH + watertight ray–triangle test.
+//! - [`ply`]: the PLY contract of the mesh stage (bytes in/out, `# Format`),
+//!   [`read_scene_meshes`] → [`SceneMeshes`] (cap, die, declared exact shape,
+//!   warnings).
+//! - [`Body`] (this file): the closed cap the transport moves photons in,
+//!   analytic or mesh, with [`offset_ray_origin`] for restarting rays.
+//!
+//! ## Using a body in a transport
+//! ```
+//! use geometry::{offset_ray_origin, Body, Cap, CapShape, DVec3, Ray};
+//! let cap = Cap::new(CapShape::Cylinder { radius_mm: 1.25, height_mm: 0.25 }, 0.005).unwrap();
+//! let body = Body::analytic(cap).unwrap();
+//! let p = DVec3::new(0.1, 0.0, 0.1); // inside
+//! let d = DVec3::new(0.6, 0.0, 0.8);
+//! let hit = body.intersect(&Ray { origin: p, dir: d }, f64::INFINITY).unwrap();
+//! assert!(hit.normal.dot(d) > 0.0); // leaving through the top
+//! // Reflect back inside and continue from an offset origin (never hit.point).
+//! let r = d - hit.normal * (2.0 * d.dot(hit.normal));
+//! let o = offset_ray_origin(hit.point, hit.normal, r);
+//! assert!(body.contains(o));
+//! let next = body.intersect(&Ray { origin: o, dir: r }, f64::INFINITY).unwrap();
+//! assert!(next.t > 0.0);
+//! ```
+//!
+//! Architecture invariant: no file or console I/O here; [`ply`] works on
+//! byte slices and returns warnings to the caller.
+//!
 //! The geometry helper owns this crate; the types in this file are the
 //! contract with `trace` and may grow, but their meaning must not change.
 
@@ -21,7 +53,9 @@ pub mod shape;
 use std::sync::Arc;
 
 pub use mesh::{mesh_cap, mesh_die, MeshResolution, TaggedMesh};
-pub use ply::{read_scene_meshes, write_scene_meshes, PlyEncoding, SceneMeshes};
+pub use ply::{
+    read_scene_meshes, write_scene_meshes, write_scene_meshes_with, PlyEncoding, SceneMeshes,
+};
 pub use shape::{Cap, CapShape, Die};
 
 /// Which surface of the scene a face (or a hit) belongs to. The numeric value
@@ -292,7 +326,7 @@ impl Body {
                 } else {
                     return None;
                 };
-                if !(t <= t_max) || !t.is_finite() {
+                if t > t_max || !t.is_finite() {
                     return None;
                 }
                 let (point, normal) = cap.surface_point(ray.origin + ray.dir * t, face);

@@ -64,12 +64,12 @@ impl MeshResolution {
     }
 
     pub fn new(segments: u32, rings: u32) -> Result<Self, GeometryError> {
-        if segments < 3 || segments > 1 << 16 {
+        if !(3..=1 << 16).contains(&segments) {
             return Err(GeometryError::InvalidShape(format!(
                 "cap.segments must be between 3 and 65536, got {segments}"
             )));
         }
-        if rings < 1 || rings > 1 << 14 {
+        if !(1..=1 << 14).contains(&rings) {
             return Err(GeometryError::InvalidShape(format!(
                 "cap.rings must be between 1 and 16384, got {rings}"
             )));
@@ -256,7 +256,7 @@ impl TaggedMesh {
             }
         }
         let v = self.volume();
-        if !(v > 0.0) {
+        if v.is_nan() || v <= 0.0 {
             return bad(format!(
                 "signed volume {v:e} mm³ is not positive: the faces point inward (flip the winding of every face)"
             ));

@@ -16,6 +16,7 @@
 //! …
 //! comment body 0 cap
 //! comment body 1 die
+//! comment analytic_cap cylinder radius_mm=1.25 height_mm=0.25 gap_mm=0.005
 //! element vertex <N>
 //! property double x
 //! property double y
@@ -36,6 +37,13 @@
 //!   outside (outward normals, right-hand rule); every vertex is shared by its
 //!   faces (no duplicates), and each body is closed on its own.
 //! - Coordinates in mm, z up, die top at z = 0, cap bottom at z = gap.
+//! - `comment analytic_cap` (optional) says the cap mesh is a faceted
+//!   rendering of an exact shape: `cylinder radius_mm=R height_mm=H
+//!   gap_mm=G`, `dome radius_mm=A height_mm=H gap_mm=G` or `box
+//!   size_mm=X,Y,Z gap_mm=G` (numbers in any float syntax). A reader may then
+//!   intersect the exact shape ([`SceneMeshes::cap_body`]); the comment is
+//!   refused if the mesh does not fit it (bounds outside the shape, or a
+//!   volume off by more than 5 %).
 //!
 //! Reading is lenient about the encoding and strict about the geometry. It
 //! accepts `ascii`, `binary_little_endian` and `binary_big_endian`, any
@@ -51,7 +59,8 @@
 use std::collections::HashMap;
 
 use crate::mesh::TaggedMesh;
-use crate::{GeometryError, SurfaceTag};
+use crate::shape::{Cap, CapShape};
+use crate::{Body, GeometryError, SurfaceTag};
 use glam::DVec3;
 
 /// Body value of the cap in the `body` face property.
@@ -74,6 +83,9 @@ pub enum PlyEncoding {
 pub struct SceneMeshes {
     pub cap: TaggedMesh,
     pub die: Option<TaggedMesh>,
+    /// The exact cap shape the mesh renders (`comment analytic_cap`), if
+    /// the file declares one.
+    pub analytic_cap: Option<Cap>,
     /// Things the caller should tell the user (e.g. an untagged mesh).
     pub warnings: Vec<String>,
 }
@@ -83,6 +95,17 @@ pub struct SceneMeshes {
 pub fn write_scene_meshes(
     cap: &TaggedMesh,
     die: Option<&TaggedMesh>,
+    encoding: PlyEncoding,
+    generator: &str,
+) -> Vec<u8> {
+    write_scene_meshes_with(cap, die, None, encoding, generator)
+}
+
+/// [`write_scene_meshes`] with an optional `comment analytic_cap` line.
+pub fn write_scene_meshes_with(
+    cap: &TaggedMesh,
+    die: Option<&TaggedMesh>,
+    analytic_cap: Option<&Cap>,
     encoding: PlyEncoding,
     generator: &str,
 ) -> Vec<u8> {
@@ -103,8 +126,12 @@ pub fn write_scene_meshes(
     for t in SurfaceTag::ALL {
         h += &format!("comment tag {} {}\n", t.value(), t.name());
     }
+    h += &format!("comment body {BODY_CAP} cap\ncomment body {BODY_DIE} die\n");
+    if let Some(c) = analytic_cap {
+        h += &format!("comment analytic_cap {}\n", analytic_words(c));
+    }
     h += &format!(
-        "comment body {BODY_CAP} cap\ncomment body {BODY_DIE} die\nelement vertex {nv}\n\
+        "element vertex {nv}\n\
          property double x\nproperty double y\nproperty double z\nelement face {nf}\n\
          property list uchar uint vertex_indices\nproperty uchar tag\nproperty uchar body\nend_header\n"
     );
@@ -159,6 +186,93 @@ pub fn write_scene_meshes(
         }
     }
     out
+}
+
+/// `cylinder radius_mm=… height_mm=… gap_mm=…` etc. (`{}` prints the
+/// shortest string that reads back exactly).
+fn analytic_words(c: &Cap) -> String {
+    match c.shape {
+        CapShape::Cylinder {
+            radius_mm,
+            height_mm,
+        } => {
+            format!(
+                "cylinder radius_mm={radius_mm} height_mm={height_mm} gap_mm={}",
+                c.gap_mm
+            )
+        }
+        CapShape::Dome {
+            radius_mm,
+            height_mm,
+        } => {
+            format!(
+                "dome radius_mm={radius_mm} height_mm={height_mm} gap_mm={}",
+                c.gap_mm
+            )
+        }
+        CapShape::Box { size_mm: [x, y, z] } => {
+            format!("box size_mm={x},{y},{z} gap_mm={}", c.gap_mm)
+        }
+    }
+}
+
+fn parse_analytic(words: &[&str], lno: usize) -> Result<Cap, String> {
+    let bad = |m: String| format!("line {lno}: `comment analytic_cap`: {m}");
+    let mut kv: HashMap<&str, &str> = HashMap::new();
+    for w in &words[1..] {
+        let (k, v) = w
+            .split_once('=')
+            .ok_or_else(|| bad(format!("expected KEY=VALUE, got `{w}`")))?;
+        kv.insert(k, v);
+    }
+    let num = |k: &str| -> Result<f64, String> {
+        let v = kv.get(k).ok_or_else(|| bad(format!("missing `{k}=`")))?;
+        v.parse::<f64>()
+            .map_err(|_| bad(format!("`{k}={v}` is not a number")))
+    };
+    let shape = match words.first().copied() {
+        Some("cylinder") => CapShape::Cylinder {
+            radius_mm: num("radius_mm")?,
+            height_mm: num("height_mm")?,
+        },
+        Some("dome") => CapShape::Dome {
+            radius_mm: num("radius_mm")?,
+            height_mm: num("height_mm")?,
+        },
+        Some("box") => {
+            let v = kv
+                .get("size_mm")
+                .ok_or_else(|| bad("missing `size_mm=X,Y,Z`".into()))?;
+            let p: Vec<f64> = v
+                .split(',')
+                .map(|x| x.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| bad(format!("`size_mm={v}` is not X,Y,Z")))?;
+            if p.len() != 3 {
+                return Err(bad(format!("`size_mm={v}` is not X,Y,Z")));
+            }
+            CapShape::Box {
+                size_mm: [p[0], p[1], p[2]],
+            }
+        }
+        other => {
+            return Err(bad(format!(
+                "unknown shape {other:?} (cylinder | dome | box)"
+            )))
+        }
+    };
+    Cap::new(shape, num("gap_mm")?).map_err(|e| bad(e.to_string()))
+}
+
+impl SceneMeshes {
+    /// The cap body for tracing: the exact shape when the file declares one
+    /// (`comment analytic_cap`), else the mesh in a BVH.
+    pub fn cap_body(&self) -> Result<Body, GeometryError> {
+        match &self.analytic_cap {
+            Some(c) => Body::analytic(*c),
+            None => Body::from_mesh(&self.cap),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -339,6 +453,7 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
     let mut enc = None;
     let mut elements: Vec<Element> = Vec::new();
     let mut tag_names: HashMap<i64, SurfaceTag> = HashMap::new();
+    let mut analytic_cap = None;
     let mut header_lines = 0usize;
     for (ln, raw) in header.lines().enumerate() {
         header_lines = ln + 1;
@@ -360,6 +475,8 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
                         )
                     })?;
                     tag_names.insert(v, t);
+                } else if w.len() >= 2 && w[1] == "analytic_cap" {
+                    analytic_cap = Some(parse_analytic(&w[2..], lno)?);
                 }
             }
             Some("format") => {
@@ -462,7 +579,7 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
     let mut polygons = 0usize;
     for (ei, el) in elements.iter().enumerate() {
         if ei == vertex_el {
-            vertices.reserve(el.count.min(1 << 26));
+            vertices.reserve(el.count.min(bytes.len() / 12));
         }
         for rec in 0..el.count {
             if enc == Encoding::Ascii {
@@ -519,7 +636,8 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
                     None => SurfaceTag::Surface,
                     Some(v) => {
                         let t = if tag_names.is_empty() {
-                            (v >= 0.0 && v <= 255.0)
+                            (0.0..=255.0)
+                                .contains(&v)
                                 .then(|| SurfaceTag::from_value(v as u8))
                                 .flatten()
                         } else {
@@ -648,7 +766,29 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
             .map_err(|e| format!("die mesh: {}", strip(&e)))?;
         Some(die)
     };
-    Ok(SceneMeshes { cap, die, warnings })
+    if let Some(a) = &analytic_cap {
+        let (alo, ahi) = a.bounds();
+        let tol = 1e-9 * (ahi - alo).max_element();
+        let (worst, out) = cap.vertices.iter().map(|v| (a.outside_by(*v), *v)).fold(
+            (f64::NEG_INFINITY, DVec3::ZERO),
+            |b, x| if x.0 > b.0 { x } else { b },
+        );
+        let v = cap.volume() / a.volume_mm3();
+        if worst > tol || !(0.5..=1.0 + 1e-9).contains(&v) {
+            return Err(format!(
+                "the cap mesh does not fit its `comment analytic_cap {}`: vertex {out:?} lies \
+                 {worst:e} mm outside it, or the volume ratio {v:.6} is not in [0.5, 1] (an \
+                 inscribed mesh): remove the comment or re-mesh",
+                analytic_words(a)
+            ));
+        }
+    }
+    Ok(SceneMeshes {
+        cap,
+        die,
+        analytic_cap,
+        warnings,
+    })
 }
 
 fn strip(e: &GeometryError) -> String {
@@ -692,7 +832,33 @@ mod tests {
             assert!(back.warnings.is_empty(), "{:?}", back.warnings);
         }
         let bytes = write_scene_meshes(&cap, None, PlyEncoding::BinaryLittleEndian, "test");
-        assert_eq!(read_scene_meshes(&bytes, "x.ply").unwrap().die, None);
+        let back = read_scene_meshes(&bytes, "x.ply").unwrap();
+        assert_eq!((back.die, back.analytic_cap), (None, None));
+        // The analytic description round-trips exactly, and a stale one is
+        // refused.
+        let a = Cap::new(
+            CapShape::Cylinder {
+                radius_mm: 1.25,
+                height_mm: 0.25,
+            },
+            0.005,
+        )
+        .unwrap();
+        let bytes = write_scene_meshes_with(&cap, Some(&die), Some(&a), PlyEncoding::Ascii, "t");
+        let back = read_scene_meshes(&bytes, "x.ply").unwrap();
+        assert_eq!(back.analytic_cap, Some(a));
+        assert!(back.cap_body().unwrap().as_analytic().is_some());
+        let stale = Cap::new(
+            CapShape::Cylinder {
+                radius_mm: 1.0,
+                height_mm: 0.25,
+            },
+            0.005,
+        )
+        .unwrap();
+        let bytes = write_scene_meshes_with(&cap, None, Some(&stale), PlyEncoding::Ascii, "t");
+        let e = read_scene_meshes(&bytes, "x.ply").unwrap_err().to_string();
+        assert!(e.contains("does not fit"), "{e}");
     }
 
     #[test]

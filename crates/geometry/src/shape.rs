@@ -153,6 +153,28 @@ impl Cap {
         }
     }
 
+    /// How far p lies outside the body, mm (≤ 0 inside; the largest
+    /// violated constraint, not the Euclidean distance).
+    pub fn outside_by(&self, p: DVec3) -> f64 {
+        let g = self.gap_mm;
+        match self.shape {
+            CapShape::Cylinder {
+                radius_mm: r,
+                height_mm: h,
+            } => ((p.x * p.x + p.y * p.y).sqrt() - r)
+                .max(g - p.z)
+                .max(p.z - g - h),
+            CapShape::Dome { .. } => {
+                let (r, zc) = self.dome_sphere().unwrap_or((0.0, 0.0));
+                ((p - DVec3::new(0.0, 0.0, zc)).length() - r).max(g - p.z)
+            }
+            CapShape::Box { size_mm: s } => (p.x.abs() - s[0] / 2.0)
+                .max(p.y.abs() - s[1] / 2.0)
+                .max(g - p.z)
+                .max(p.z - g - s[2]),
+        }
+    }
+
     /// Whether p is in the closed body.
     pub fn contains(&self, p: DVec3) -> bool {
         let g = self.gap_mm;

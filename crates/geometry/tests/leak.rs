@@ -67,6 +67,17 @@ fn caps() -> Vec<(&'static str, Cap)> {
             .unwrap(),
         ),
         (
+            "tall dome (h > a)",
+            Cap::new(
+                CapShape::Dome {
+                    radius_mm: 1.0,
+                    height_mm: 1.6,
+                },
+                0.0,
+            )
+            .unwrap(),
+        ),
+        (
             "box",
             Cap::new(
                 CapShape::Box {

@@ -60,7 +60,7 @@ pub struct ParticleBins {
     /// Asymmetry g per bin (of the phase function actually used).
     pub g: Vec<f64>,
     pub phase: Vec<PhaseFunction>,
-    /// Largest size parameter per bin (for summaries).
+    /// Size parameter setting the table resolution per bin (largest size, or +2σ of a lognormal).
     pub x_max: Vec<f64>,
     pub mean_particle_volume_mm3: f64,
 }
@@ -71,6 +71,7 @@ struct Ensemble {
     sigma_sca_mm2: f64,
     sigma_abs_mm2: f64,
     g: f64,
+    /// Size parameter that sets the table resolution.
     x_max: f64,
 }
 
@@ -92,7 +93,6 @@ fn ensemble(
         sca += w * e.qsca * area_mm2;
         abs += w * e.qabs * area_mm2;
         gs += w * e.qsca * area_mm2 * e.g;
-        x_max = x_max.max(x);
         nodes.push((d_um, w, c));
     }
     Ok(Ensemble {

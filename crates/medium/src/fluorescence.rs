@@ -553,11 +553,11 @@ mod tests {
     fn kasha_truncates_below_excitation() {
         let g = grid();
         let em = vec![1.0; 11];
-        let f = kasha(&g, &em, &vec![0.9; 11], &vec![1.0; 11], false, "k").unwrap();
+        let f = kasha(&g, &em, &[0.9; 11], &[1.0; 11], false, "k").unwrap();
         let n = 11;
         assert_eq!(f.emission_pdf[5 * n + 4], 0.0);
         let s: f64 = f.emission_pdf[5 * n..6 * n].iter().sum();
         assert!((s - 1.0).abs() < 1e-12);
-        assert!(kasha(&g, &em, &vec![1.2; 11], &vec![1.0; 11], false, "k").is_err());
+        assert!(kasha(&g, &em, &[1.2; 11], &[1.0; 11], false, "k").is_err());
     }
 }

@@ -8,7 +8,7 @@
 //! Algorithm (Wiscombe, *Mie scattering calculations: advances in technique
 //! and fast, vector-speed computer codes*, NCAR/TN-140+STR, 1979):
 //! - number of terms N = x + 4x^{1/3} + 1 (x ≤ 8), x + 4.05x^{1/3} + 2
-//!   (8 < x < 4200), x + 4x^{1/3} + 2 (x ≥ 4200);
+//!   (8 < x < 4200), x + 4x^{1/3} + 2 (x ≥ 4200), at least 4;
 //! - logarithmic derivative D_n(mx) = ψ′_n(mx)/ψ_n(mx) by downward
 //!   recurrence D_{n−1} = n/(mx) − 1/(D_n + n/(mx)) from
 //!   n = max(N, |mx|) + 15|mx|^{1/3} + 16 with D = 0 (B&H eq. 4.89; the extra
@@ -67,7 +67,7 @@ pub fn size_parameter(diameter_um: f64, n_host: f64, lambda_nm: f64) -> f64 {
     std::f64::consts::PI * diameter_um * 1e3 * n_host / lambda_nm
 }
 
-/// Wiscombe's number of terms.
+/// Wiscombe's number of terms (at least 4).
 pub fn wiscombe_terms(x: f64) -> usize {
     let c = x.cbrt();
     let n = if x <= 8.0 {
@@ -77,7 +77,10 @@ pub fn wiscombe_terms(x: f64) -> usize {
     } else {
         x + 4.0 * c + 2.0
     };
-    (n as usize).max(1)
+    // Floor of 4 terms: MIEV0 treats x ≲ 0.1 by a small-particle expansion;
+    // with the plain series, 4 terms keep the truncation error of the
+    // amplitudes below ~1e-10 relative for x ≤ 0.3 (3 terms leave ~1e-7).
+    (n as usize).max(4)
 }
 
 /// Computes the Mie coefficients of a sphere with size parameter `x` and

@@ -3,6 +3,12 @@
 //! A phase function p(cos θ) is a density per steradian: ∫ p dΩ = 1.
 //! Sampling returns cos θ of the deflection from the incoming direction; the
 //! azimuth is uniform and left to the caller.
+//!
+//! Henyey–Greenstein (Henyey & Greenstein, ApJ 93, 70 (1941)):
+//! p(μ) = (1 − g²) / (4π (1 + g² − 2gμ)^{3/2}), sampled by the closed-form
+//! inverse CDF μ = (1 + g² − ((1 − g²)/(1 − g + 2gu))²)/(2g).
+//! Tables: see [`TabulatedPhase`]; every sampler here is checked by the
+//! chi-square tests in `tests/chi2_phase.rs`.
 
 use serde::{Deserialize, Serialize};
 
@@ -17,7 +23,11 @@ pub enum PhaseFunction {
     Tabulated(TabulatedPhase),
 }
 
-/// A tabulated phase function (contents defined by the Mie module).
+/// A tabulated phase function: the piecewise-linear interpolant in cos θ of
+/// its nodes, normalised over the sphere. Built by
+/// [`TabulatedPhase::adaptive_batch`] (Mie tables, `medium::component`) or
+/// [`TabulatedPhase::from_nodes`]; [`TabulatedPhase::pdf`] evaluates exactly
+/// the density that [`TabulatedPhase::sample_cos_theta`] samples.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TabulatedPhase {
     /// Strictly increasing cos θ nodes from −1 to 1.
@@ -92,7 +102,10 @@ impl TabulatedPhase {
         {
             return Err("phase table nodes must run from cos θ = −1 to 1".into());
         }
-        if cos_theta.windows(2).any(|w| !(w[1] > w[0])) {
+        if cos_theta
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+        {
             return Err("phase table nodes must strictly increase".into());
         }
         if values.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
@@ -110,7 +123,7 @@ impl TabulatedPhase {
             first += h * (m0 * p0 + 0.5 * m0 * dp + 0.5 * h * p0 + h * dp / 3.0);
             cdf.push(total);
         }
-        if !(total > 0.0) {
+        if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Err("phase table has zero integral".into());
         }
         let norm = 1.0 / (two_pi * total);

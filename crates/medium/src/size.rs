@@ -7,9 +7,12 @@
 //! p(θ) = Σ w_i σ_sca,i p_i(θ) / Σ w_i σ_sca,i (not a plain average of p_i).
 //!
 //! Lognormal (median d_m, σ of ln d): number density ∝ exp(−(ln d − ln d_m)²/2σ²)
-//! in ln d, integrated by the trapezoid rule on 41 nodes over ±5σ (spectrally
-//! accurate for this smooth integrand; the truncated tail holds < 1e-6 of the
-//! number and < 5e-5 of the volume for σ ≤ 0.5).
+//! in ln d, **truncated at ±4σ** and integrated by the trapezoid rule on 33
+//! nodes (spectrally accurate for this smooth integrand). The truncation
+//! drops 6e-5 of the particles; since V̄ and every cross-section use the same
+//! nodes, the model is a consistent truncated lognormal (its V̄ is 0.16 %
+//! below the untruncated one at σ = 0.35). The truncation keeps the largest
+//! Mie size parameter, and so the cost, bounded.
 //!
 //! Histogram: a CSV `diameter_um,weight` (header required, diameters
 //! strictly increasing, weights ≥ 0 = relative numbers of particles).
@@ -32,7 +35,9 @@ pub enum SizeDistribution {
 }
 
 /// Number of lognormal quadrature nodes.
-pub const LOGNORMAL_NODES: usize = 41;
+pub const LOGNORMAL_NODES: usize = 33;
+/// Lognormal truncation in units of σ.
+pub const LOGNORMAL_HALF_WIDTH: f64 = 4.0;
 
 impl SizeDistribution {
     /// Checks the parameters (`key` names the scene key in messages).
@@ -89,7 +94,7 @@ impl SizeDistribution {
                 let n = LOGNORMAL_NODES;
                 let mut v: Vec<(f64, f64)> = (0..n)
                     .map(|i| {
-                        let t = -5.0 + 10.0 * i as f64 / (n - 1) as f64;
+                        let t = LOGNORMAL_HALF_WIDTH * (-1.0 + 2.0 * i as f64 / (n - 1) as f64);
                         let w = (-0.5 * t * t).exp() * if i == 0 || i == n - 1 { 0.5 } else { 1.0 };
                         (median_um * (sigma * t).exp(), w)
                     })
@@ -121,6 +126,16 @@ impl SizeDistribution {
             .iter()
             .map(|(d, w)| w * std::f64::consts::PI / 6.0 * (d * 1e-3).powi(3))
             .sum()
+    }
+
+    /// The diameter that sets the angular resolution of an ensemble phase
+    /// table: the largest, or for a lognormal the one at +2σ (larger sizes
+    /// carry little of the scattering; adaptive refinement still resolves them).
+    pub fn resolution_diameter_um(&self) -> f64 {
+        match self {
+            SizeDistribution::Lognormal { median_um, sigma } => median_um * (2.0 * sigma).exp(),
+            _ => self.nodes().iter().map(|p| p.0).fold(0.0, f64::max),
+        }
     }
 
     /// Volume-equivalent mean diameter (6 V̄/π)^{1/3} in µm (used for S(q) of a distribution).
@@ -225,12 +240,11 @@ mod tests {
             median_um: 15.0,
             sigma: 0.35,
         };
+        // Untruncated ⟨V⟩ = π/6 d_m³ e^{9σ²/2}; truncation at ±4σ removes the
+        // volume-weighted tail beyond 4σ − 3σ² /σ = 2.95σ: a factor Φ(2.95) ≈ 0.9984.
         let exact = std::f64::consts::PI / 6.0 * (15e-3f64).powi(3) * (4.5 * 0.35f64 * 0.35).exp();
-        assert!(
-            (s.mean_volume_mm3() / exact - 1.0).abs() < 1e-4,
-            "{} vs {exact}",
-            s.mean_volume_mm3()
-        );
+        let ratio = s.mean_volume_mm3() / exact;
+        assert!((ratio - 0.9984).abs() < 3e-4, "ratio {ratio}");
         let w: f64 = s.nodes().iter().map(|p| p.1).sum();
         assert!((w - 1.0).abs() < 1e-14);
     }

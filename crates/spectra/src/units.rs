@@ -11,6 +11,9 @@ pub fn photon_energy_j(lambda_nm: f64) -> f64 {
 }
 
 /// Density per nm (bin averages) → quantity per bin: P_i = φ_i · Δλ_i.
+///
+/// All functions here panic if the slice length differs from the grid's
+/// (a programming error, not bad input).
 pub fn density_to_per_bin(grid: &WavelengthGrid, density_per_nm: &[f64]) -> Vec<f64> {
     assert_eq!(
         density_per_nm.len(),

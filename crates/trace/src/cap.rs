@@ -275,7 +275,7 @@ mod tests {
         assert!(c.entry(DVec3::ZERO, DVec3::Z, 0.05).is_none());
         // Oblique from the gap outside the radius, going up and in: enters the side.
         let d = DVec3::new(-1.0, 0.0, 1.0).normalize();
-        let h5 = c.entry(DVec3::new(1.05, 0.0, 0.05), d, 10.0).unwrap();
+        let h5 = c.entry(DVec3::new(1.05, 0.0, 0.08), d, 10.0).unwrap();
         assert_eq!(h5.tag, SurfaceTag::CapSide);
         assert!((h5.point.x - 1.0).abs() < 1e-12);
     }

@@ -126,8 +126,10 @@ mod tests {
         // Fraction of reflections at fixed angle equals R within 4σ.
         use crate::rng::Rng;
         let mut rng = Rng::for_batch(11, 0);
-        let d = DVec3::new(0.8, 0.0, 0.6);
-        let (r, _) = reflectance(0.6, 1.5, 1.0);
+        let ci = 0.75f64.sqrt();
+        let d = DVec3::new(0.5, 0.0, ci);
+        let (r, _) = reflectance(ci, 1.5, 1.0);
+        assert!(r > 0.05 && r < 0.5, "a partial reflection: R = {r}");
         let n = 200_000;
         let refl = (0..n)
             .filter(|_| matches!(interact(d, DVec3::Z, 1.5, 1.0, rng.uniform()), Interaction::Reflected(_)))

@@ -317,7 +317,10 @@ impl TallyTotals {
 
 fn add_fixed(dst: &mut [u64], src: &[f64]) {
     for (d, s) in dst.iter_mut().zip(src) {
-        *d += to_fixed(*s);
+        // Most image entries of a batch are 0 (to_fixed(0) = 0): skip them.
+        if *s != 0.0 {
+            *d += to_fixed(*s);
+        }
     }
 }
 
@@ -433,6 +436,8 @@ impl TallyHeader {
 
 fn check_values(batch: u64, name: &str, v: &[f64]) -> Result<(), TallyError> {
     // Fixed point holds values up to 2^32 per entry and batch.
+    // Written so that NaN fails the test.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(**x >= 0.0 && **x < 4.0e9)) {
         return Err(TallyError::BadBatch { batch, what: format!("{name}[{i}] = {x} (must be finite, ≥ 0)") });
     }

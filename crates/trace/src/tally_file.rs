@@ -294,11 +294,11 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
     let mut events = [0u64; N_EVENTS];
     for b in &t.batches {
         photons = photons.wrapping_add(b.photons);
-        for i in 0..N_BUCKETS {
-            buckets[i] = buckets[i].wrapping_add(b.buckets[i]);
+        for (sum, v) in buckets.iter_mut().zip(b.buckets) {
+            *sum = sum.wrapping_add(v);
         }
-        for i in 0..N_EVENTS {
-            events[i] = events[i].wrapping_add(b.events[i]);
+        for (sum, v) in events.iter_mut().zip(b.events) {
+            *sum = sum.wrapping_add(v);
         }
     }
     if photons != t.totals.photons || buckets != t.totals.buckets || events != t.totals.events {

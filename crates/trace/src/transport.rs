@@ -73,7 +73,7 @@ use medium::{OpticalData, PhaseFunction};
 
 use crate::cap::CapGeometry;
 use crate::fresnel::{self, Interaction};
-use crate::kernels::{cosine_hemisphere_up, deflect, isotropic_direction, PhaseBank};
+use crate::kernels::{cosine_hemisphere_up, deflect, isotropic_direction, FastPhase, PhaseBank};
 use crate::rng::Rng;
 use crate::setup::{DieModel, SourceModel, TraceScene, TransportSetup};
 use crate::source::{self, SourceSampler};
@@ -114,8 +114,8 @@ pub struct Transport {
     /// mono event choice: row k holds the cumulative probabilities of
     /// (scatter c = 0…C−1, absorb c = 0…C−1, binder), stride 2C + 1.
     mono_cdf: Vec<f64>,
-    /// Phase functions, `phases[c * n + k]`.
-    phases: Vec<PhaseFunction>,
+    /// Phase functions (tabulated ones with guides), `phases[c * n + k]`.
+    phases: Vec<FastPhase>,
     banks: Vec<PhaseBank>,
     fluor: Vec<Option<FluorBins>>,
     // poly
@@ -285,12 +285,15 @@ impl Transport {
                     _ => {}
                 }
             }
-            phases.extend(comp.phase.iter().cloned());
+            phases.extend(comp.phase.iter().map(FastPhase::new));
             banks.push(PhaseBank::new(&comp.phase));
             let fb = match &comp.fluorescence {
                 None => None,
                 Some(f) => {
-                    check_bins(&format!("{l}: quantum_yield"), &f.quantum_yield, n, Some(1.0))?;
+                    // Yields computed as row integrals may exceed 1 by rounding:
+                    // accept 1 + 1e-6 and clamp.
+                    check_bins(&format!("{l}: quantum_yield"), &f.quantum_yield, n, Some(1.0 + 1e-6))?;
+                    let qy: Vec<f64> = f.quantum_yield.iter().map(|q| q.min(1.0)).collect();
                     check_bins(&format!("{l}: emission_pdf"), &f.emission_pdf, n * n, None)
                         .map_err(|_| TraceError::InvalidSetup(format!(
                             "{l}: emission_pdf must hold {n} × {n} finite non-negative values (got {})",
@@ -301,7 +304,7 @@ impl Transport {
                     for k in 0..n {
                         let row = &mut pdf[k * n..(k + 1) * n];
                         let sum: f64 = row.iter().sum();
-                        let used = f.quantum_yield[k] > 0.0 && mu_a[k] > 0.0;
+                        let used = qy[k] > 0.0 && mu_a[k] > 0.0;
                         if used && !((sum - 1.0).abs() < 1e-6) {
                             return bad(format!(
                                 "{l}: emission row of excitation bin {k} ({} nm) sums to {sum}, not 1",
@@ -326,7 +329,7 @@ impl Transport {
                         pad[k * np..k * np + n].copy_from_slice(&pdf[k * n..(k + 1) * n]);
                     }
                     Some(FluorBins {
-                        qy: f.quantum_yield.clone(),
+                        qy,
                         emission_cdf: cdf,
                         emission_pad: pad,
                     })
@@ -1055,5 +1058,75 @@ fn finish_sums(p: &mut Packet, s4: [f64; 4], t4: [f64; 4], a4: [f64; 4], b4: [f6
         p.t *= r;
         p.a *= r;
         p.b *= r;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::reference_like_setup;
+
+    fn packet(n: usize) -> Packet {
+        Packet {
+            w: vec![0.0; n],
+            lobe: vec![0.0; n],
+            tmp: vec![0.0; n],
+            s: 0.0,
+            t: 0.0,
+            a: 0.0,
+            b: 0.0,
+            one_hot: None,
+        }
+    }
+
+    /// The AVX2 pass must give bitwise the same spectrum and sums as the
+    /// scalar one (tallies are reproducible whichever the CPU runs).
+    #[test]
+    fn avx2_pass_is_bitwise_the_scalar_pass() {
+        let t = Transport::from_setup(reference_like_setup(0.12)).unwrap();
+        if !t.avx2 {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let mut rng = Rng::for_batch(9, 0);
+        let (mut p1, mut p2) = (packet(t.np), packet(t.np));
+        for _ in 0..50 {
+            for k in 0..t.n {
+                p1.w[k] = rng.uniform() * 1e-3;
+            }
+            p2.w.copy_from_slice(&p1.w);
+            let e = &t.fluor[0].as_ref().unwrap().emission_pad[20 * t.np..21 * t.np];
+            let (scale, c) = (rng.uniform(), rng.uniform());
+            fused_update_body(&t, &mut p1, &t.s_k, scale, e, c);
+            unsafe { fused_update_avx2(&t, &mut p2, &t.s_k, scale, e, c) };
+            assert_eq!(p1.w, p2.w);
+            assert_eq!((p1.s, p1.t, p1.a, p1.b), (p2.s, p2.t, p2.a, p2.b));
+        }
+    }
+
+    /// Drawing a bin ∝ w_k x_k: chi-square over the bins.
+    #[test]
+    fn pick_bin_follows_its_weights() {
+        let n = 13;
+        let w: Vec<f64> = (0..n).map(|k| if k == 4 { 0.0 } else { 1.0 + k as f64 }).collect();
+        let x: Vec<f64> = (0..n).map(|k| 0.5 + (k % 3) as f64).collect();
+        let total: f64 = w.iter().zip(&x).map(|(a, b)| a * b).sum();
+        let mut rng = Rng::for_batch(12, 0);
+        let m = 200_000;
+        let mut counts = vec![0u32; n];
+        for _ in 0..m {
+            counts[Transport::pick_bin(&w, &x, total, rng.uniform())] += 1;
+        }
+        assert_eq!(counts[4], 0, "an empty bin is never drawn");
+        let chi2: f64 = (0..n)
+            .filter(|&k| k != 4)
+            .map(|k| {
+                let e = w[k] * x[k] / total * m as f64;
+                (counts[k] as f64 - e).powi(2) / e
+            })
+            .sum();
+        // 11 degrees of freedom: the 0.9999 quantile is 37.4.
+        assert!(chi2 < 37.4, "chi2 = {chi2}, {counts:?}");
+        assert_eq!(Transport::pick_bin(&w, &x, total, 0.999_999_999_999), n - 1);
     }
 }

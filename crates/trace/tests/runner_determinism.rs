@@ -179,3 +179,42 @@ fn shard_syntax() {
     assert_eq!(runner::default_batch_photons(2_000), 200);
     assert_eq!(runner::n_batches(2_001, 200), 11);
 }
+
+/// On demand (`cargo test --release -p trace --test runner_determinism --
+/// --ignored --nocapture overhead`): the runner's own cost per batch (clear,
+/// checks, fixed-point fold, summary) on the reference layout (81 bins,
+/// 128 × 128 pixels, 18 angle bins), with an empty batch function.
+#[test]
+#[ignore]
+fn overhead_per_batch_reference_layout() {
+    let mut h = header(1, 1);
+    h.layout.n_bins = 81;
+    h.layout.pixels = 128;
+    h.layout.angle_bins = 18;
+    h.grid_nm = (0..81).map(|k| 380.0 + 5.0 * k as f64).collect();
+    h.source_photon_pdf = vec![1.0 / 81.0; 81];
+    let empty = |_: &mut Rng, n: u64, out: &mut BatchTally| {
+        out.buckets[0] += n;
+        out.photons += n;
+    };
+    for threads in [1, 2] {
+        let todo: Vec<u64> = (0..200).collect();
+        let stop = AtomicBool::new(false);
+        let out = runner::run_batches(Tally::new(h.clone()), &todo, empty, &opts(threads), &stop, &mut runner::Silent)
+            .unwrap();
+        let per = out.elapsed.as_secs_f64() / 200.0 * 1e3;
+        println!("{threads} thread(s): {per:.2} ms per batch (wall) of runner overhead");
+    }
+    let t0 = std::time::Instant::now();
+    let t = Tally::new(h);
+    let bytes = write_tally_bytes(&t);
+    let enc = t0.elapsed();
+    let t1 = std::time::Instant::now();
+    read_tally(&bytes).unwrap();
+    println!(
+        "encode {:.1} ms, decode {:.1} ms for {} bytes",
+        enc.as_secs_f64() * 1e3,
+        t1.elapsed().as_secs_f64() * 1e3,
+        bytes.len()
+    );
+}

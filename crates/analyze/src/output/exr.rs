@@ -26,7 +26,9 @@ use crate::image::TopImage;
 
 /// The channel name of wavelength λ (nm) in the spectral layout.
 pub fn spectral_channel_name(lambda_nm: f64) -> String {
-    format!("S0.{:.6}nm", lambda_nm).replace('.', ",").replacen("S0,", "S0.", 1)
+    format!("S0.{:.6}nm", lambda_nm)
+        .replace('.', ",")
+        .replacen("S0,", "S0.", 1)
 }
 
 /// Parses λ (nm) back from a spectral channel name, None if it is not one.
@@ -49,9 +51,19 @@ pub fn spectral_exr_bytes(img: &TopImage) -> std::result::Result<Vec<u8>, String
                 v.push(img.spectral[flip(r, c) * n + k]);
             }
         }
-        channels.push(AnyChannel::new(spectral_channel_name(l).as_str(), FlatSamples::F32(v)));
+        channels.push(AnyChannel::new(
+            spectral_channel_name(l).as_str(),
+            FlatSamples::F32(v),
+        ));
     }
-    for (name, src, i) in [("R", &img.rgb, 0), ("G", &img.rgb, 1), ("B", &img.rgb, 2), ("X", &img.xyz, 0), ("Y", &img.xyz, 1), ("Z", &img.xyz, 2)] {
+    for (name, src, i) in [
+        ("R", &img.rgb, 0),
+        ("G", &img.rgb, 1),
+        ("B", &img.rgb, 2),
+        ("X", &img.xyz, 0),
+        ("Y", &img.xyz, 1),
+        ("Z", &img.xyz, 2),
+    ] {
         let mut v = Vec::with_capacity(p * p);
         for r in 0..p {
             for c in 0..p {
@@ -62,25 +74,55 @@ pub fn spectral_exr_bytes(img: &TopImage) -> std::result::Result<Vec<u8>, String
     }
     let mut attrs = LayerAttributes::default();
     let mut text = |k: &str, v: String| {
-        attrs.other.insert(Text::from(k), AttributeValue::Text(Text::from(v.as_str())));
+        attrs
+            .other
+            .insert(Text::from(k), AttributeValue::Text(Text::from(v.as_str())));
     };
     text("spectralLayoutVersion", "1.0".into());
     text("emissiveUnits", "W.m^-2.sr^-1".into());
     text("stokesUnits", "S0 channels: spectral radiance per nm, W.m^-2.sr^-1.nm^-1 (hemispherical mean); XYZ: Y = luminance cd.m^-2; RGB: linear sRGB of XYZ".into());
-    text("wavelengthsNm", img.wavelengths_nm.iter().map(|l| format!("{l}")).collect::<Vec<_>>().join(" "));
-    text("pixelSizeMm", format!("{} {}", 2.0 * img.half_extent_mm[0] / p as f64, 2.0 * img.half_extent_mm[1] / p as f64));
-    let encoding = Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+    text(
+        "wavelengthsNm",
+        img.wavelengths_nm
+            .iter()
+            .map(|l| format!("{l}"))
+            .collect::<Vec<_>>()
+            .join(" "),
+    );
+    text(
+        "pixelSizeMm",
+        format!(
+            "{} {}",
+            2.0 * img.half_extent_mm[0] / p as f64,
+            2.0 * img.half_extent_mm[1] / p as f64
+        ),
+    );
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
     let layer = Layer::new((p, p), attrs, encoding, AnyChannels::sort(channels.into()));
     let image = Image::from_layer(layer);
     let mut buf = std::io::Cursor::new(Vec::new());
-    image.write().to_buffered(&mut buf).map_err(|e| e.to_string())?;
+    image
+        .write()
+        .to_buffered(&mut buf)
+        .map_err(|e| e.to_string())?;
     Ok(buf.into_inner())
 }
 
 /// Reads the R, G, B channels of an EXR written by [`spectral_exr_bytes`]
 /// back into tally row order (row 0 = y = −h). Returns (pixels, rgb).
 pub fn read_rgb(path: &std::path::Path) -> std::result::Result<(usize, Vec<[f64; 3]>), String> {
-    let image = read().no_deep_data().largest_resolution_level().all_channels().first_valid_layer().all_attributes().from_file(path).map_err(|e| e.to_string())?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| e.to_string())?;
     let layer = &image.layer_data;
     let size = layer.size;
     if size.0 != size.1 {

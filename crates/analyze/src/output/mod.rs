@@ -28,16 +28,28 @@ use crate::metrics::Analysis;
 use crate::AnalyzeError;
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> AnalyzeError {
-    AnalyzeError::Io { path: path.display().to_string(), msg: e.to_string() }
+    AnalyzeError::Io {
+        path: path.display().to_string(),
+        msg: e.to_string(),
+    }
 }
 
 /// Writes `bytes` to `path` atomically: a temp file in the same directory,
 /// fsync, rename.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), AnalyzeError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| io_err(path, "not a file path"))?;
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| io_err(path, "not a file path"))?;
     let mut tmp = PathBuf::from(dir);
-    tmp.push(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    tmp.push(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let r = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -76,7 +88,9 @@ pub fn spectra_csv(a: &Analysis) -> String {
 
 /// `angular.csv` text.
 pub fn angular_csv(a: &Analysis) -> String {
-    let mut s = String::from("theta_min_deg,theta_max_deg,power_w,x,y,u_prime,v_prime,cct_k,duv,delta_uv_prime\n");
+    let mut s = String::from(
+        "theta_min_deg,theta_max_deg,power_w,x,y,u_prime,v_prime,cct_k,duv,delta_uv_prime\n",
+    );
     for r in &a.angular {
         let lit = r.power_w > 0.0;
         let c = |v: f64| if lit { csv_f(v) } else { String::new() };
@@ -107,7 +121,8 @@ pub fn metrics_json(a: &Analysis) -> String {
 /// Writes every `stokes analyze` output into `dir` (created if needed).
 /// Returns the paths written.
 pub fn write_analysis(a: &Analysis, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
-    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, format!("cannot create the output directory: {e}")))?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| io_err(dir, format!("cannot create the output directory: {e}")))?;
     let mut written = Vec::new();
     let mut put = |name: &str, bytes: Vec<u8>| -> Result<(), AnalyzeError> {
         let p = dir.join(name);
@@ -117,8 +132,18 @@ pub fn write_analysis(a: &Analysis, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeE
     };
     put("spectra.csv", spectra_csv(a).into_bytes())?;
     put("angular.csv", angular_csv(a).into_bytes())?;
-    put("image.exr", exr::spectral_exr_bytes(&a.image).map_err(|e| io_err(&dir.join("image.exr"), e))?)?;
-    put("image.png", png::png_bytes(&png::srgb8_normalised(&a.image.rgb, a.image.pixels, None), a.image.pixels, a.image.pixels)?)?;
+    put(
+        "image.exr",
+        exr::spectral_exr_bytes(&a.image).map_err(|e| io_err(&dir.join("image.exr"), e))?,
+    )?;
+    put(
+        "image.png",
+        png::png_bytes(
+            &png::srgb8_normalised(&a.image.rgb, a.image.pixels, None),
+            a.image.pixels,
+            a.image.pixels,
+        )?,
+    )?;
     // metrics.json last: its presence means the directory is complete.
     put("metrics.json", metrics_json(a).into_bytes())?;
     Ok(written)

@@ -43,7 +43,11 @@ const MB: f64 = 60.0;
 /// A palette of distinguishable colours (for runs).
 pub fn palette(i: usize, n: usize) -> [u8; 3] {
     // From blue through green to red, like increasing concentration.
-    let t = if n <= 1 { 0.0 } else { i as f64 / (n - 1) as f64 };
+    let t = if n <= 1 {
+        0.0
+    } else {
+        i as f64 / (n - 1) as f64
+    };
     let h = (1.0 - t) * 240.0;
     let (c, x) = (0.85, 0.85 * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs()));
     let (r, g, b) = match (h / 60.0) as u32 {
@@ -62,7 +66,11 @@ fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
     }
     let raw = (hi - lo) / target as f64;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag);
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
     let mut t = (lo / step).ceil() * step;
     let mut v = Vec::new();
     while t <= hi + 1e-9 * step {
@@ -109,8 +117,17 @@ impl Frame {
 
 impl Plot {
     fn frame(&self) -> Frame {
-        let pts = self.series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let pts = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| p.0.is_finite() && p.1.is_finite());
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for p in pts {
             let e = p.2.filter(|e| e.is_finite()).unwrap_or(0.0);
             x0 = x0.min(p.0);
@@ -122,7 +139,11 @@ impl Plot {
             (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
         }
         let pad = |a: f64, b: f64| {
-            let d = if b > a { 0.05 * (b - a) } else { 0.5 * a.abs().max(1e-12) };
+            let d = if b > a {
+                0.05 * (b - a)
+            } else {
+                0.5 * a.abs().max(1e-12)
+            };
             (a - d, b + d)
         };
         let (mut x0, mut x1) = self.x_range.unwrap_or_else(|| pad(x0, x1));
@@ -138,31 +159,74 @@ impl Plot {
             y0 = cy - 0.5 * s * (bottom - top);
             y1 = cy + 0.5 * s * (bottom - top);
         }
-        Frame { x0, x1, y0, y1, left, right, top, bottom }
+        Frame {
+            x0,
+            x1,
+            y0,
+            y1,
+            left,
+            right,
+            top,
+            bottom,
+        }
     }
 
     /// The plot as an SVG document.
     pub fn to_svg(&self) -> String {
         let f = self.frame();
-        let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+        let esc = |s: &str| {
+            s.replace('&', "&amp;")
+                .replace('<', "&lt;")
+                .replace('>', "&gt;")
+        };
         let hex = |c: [u8; 3]| format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
         let mut s = format!(
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{HEIGHT}\" viewBox=\"0 0 {WIDTH} {HEIGHT}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
         );
-        s += &format!("<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n", (f.left + f.right) / 2.0, esc(&self.title));
-        s += &format!("<clipPath id=\"c\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>\n", f.left, f.top, f.right - f.left, f.bottom - f.top);
+        s += &format!(
+            "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+            (f.left + f.right) / 2.0,
+            esc(&self.title)
+        );
+        s += &format!(
+            "<clipPath id=\"c\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>\n",
+            f.left,
+            f.top,
+            f.right - f.left,
+            f.bottom - f.top
+        );
         for t in nice_ticks(f.x0, f.x1, 8) {
             let x = f.px(t);
             s += &format!("<line x1=\"{x:.1}\" y1=\"{:.1}\" x2=\"{x:.1}\" y2=\"{:.1}\" stroke=\"#e0e0e0\"/>\n", f.top, f.bottom);
-            s += &format!("<text x=\"{x:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n", f.bottom + 16.0, fmt_tick(t));
+            s += &format!(
+                "<text x=\"{x:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n",
+                f.bottom + 16.0,
+                fmt_tick(t)
+            );
         }
         for t in nice_ticks(f.y0, f.y1, 6) {
             let y = f.py(t);
             s += &format!("<line x1=\"{:.1}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#e0e0e0\"/>\n", f.left, f.right);
-            s += &format!("<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n", f.left - 6.0, y + 4.0, fmt_tick(t));
+            s += &format!(
+                "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n",
+                f.left - 6.0,
+                y + 4.0,
+                fmt_tick(t)
+            );
         }
-        s += &format!("<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n", f.left, f.top, f.right - f.left, f.bottom - f.top);
-        s += &format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", (f.left + f.right) / 2.0, HEIGHT as f64 - 18.0, esc(&self.x_label));
+        s += &format!(
+            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n",
+            f.left,
+            f.top,
+            f.right - f.left,
+            f.bottom - f.top
+        );
+        s += &format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
+            (f.left + f.right) / 2.0,
+            HEIGHT as f64 - 18.0,
+            esc(&self.x_label)
+        );
         s += &format!(
             "<text x=\"18\" y=\"{0}\" text-anchor=\"middle\" transform=\"rotate(-90 18 {0})\">{1}</text>\n",
             (f.top + f.bottom) / 2.0,
@@ -171,9 +235,16 @@ impl Plot {
         s += "<g clip-path=\"url(#c)\">\n";
         for se in &self.series {
             let col = hex(se.color);
-            let pts: Vec<_> = se.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            let pts: Vec<_> = se
+                .points
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect();
             if matches!(se.style, Style::Line | Style::LineMarkers) && pts.len() > 1 {
-                let d: Vec<String> = pts.iter().map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1))).collect();
+                let d: Vec<String> = pts
+                    .iter()
+                    .map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1)))
+                    .collect();
                 s += &format!("<polyline fill=\"none\" stroke=\"{col}\" stroke-width=\"1.6\" points=\"{}\"/>\n", d.join(" "));
             }
             for p in &pts {
@@ -183,12 +254,19 @@ impl Plot {
                     s += &format!("<path d=\"M{x:.2},{ya:.2}V{yb:.2}M{:.2},{ya:.2}h8M{:.2},{yb:.2}h8\" stroke=\"{col}\" fill=\"none\"/>\n", x - 4.0, x - 4.0);
                 }
                 if matches!(se.style, Style::Markers | Style::LineMarkers) {
-                    s += &format!("<circle cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"3.5\" fill=\"{col}\"/>\n");
+                    s += &format!(
+                        "<circle cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"3.5\" fill=\"{col}\"/>\n"
+                    );
                 }
             }
         }
         s += "</g>\n";
-        for (i, se) in self.series.iter().enumerate().filter(|(_, s)| !s.name.is_empty()) {
+        for (i, se) in self
+            .series
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !s.name.is_empty())
+        {
             let y = f.top + 10.0 + 16.0 * i as f64;
             s += &format!(
                 "<line x1=\"{:.1}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"{}\" stroke-width=\"3\"/><text x=\"{:.1}\" y=\"{:.1}\">{}</text>\n",
@@ -208,28 +286,79 @@ impl Plot {
     pub fn to_rgb8(&self) -> Vec<u8> {
         let f = self.frame();
         let mut c = Canvas::new(WIDTH, HEIGHT);
-        c.text((f.left + f.right) / 2.0, 6.0, &self.title, [0, 0, 0], 2, Anchor::Middle);
+        c.text(
+            (f.left + f.right) / 2.0,
+            6.0,
+            &self.title,
+            [0, 0, 0],
+            2,
+            Anchor::Middle,
+        );
         for t in nice_ticks(f.x0, f.x1, 8) {
             let x = f.px(t);
             c.line(x, f.top, x, f.bottom, [224, 224, 224], 1.0);
-            c.text(x, f.bottom + 8.0, &fmt_tick(t), [0, 0, 0], 1, Anchor::Middle);
+            c.text(
+                x,
+                f.bottom + 8.0,
+                &fmt_tick(t),
+                [0, 0, 0],
+                1,
+                Anchor::Middle,
+            );
         }
         for t in nice_ticks(f.y0, f.y1, 6) {
             let y = f.py(t);
             c.line(f.left, y, f.right, y, [224, 224, 224], 1.0);
-            c.text(f.left - 6.0, y - 3.0, &fmt_tick(t), [0, 0, 0], 1, Anchor::End);
+            c.text(
+                f.left - 6.0,
+                y - 3.0,
+                &fmt_tick(t),
+                [0, 0, 0],
+                1,
+                Anchor::End,
+            );
         }
-        for (a, b, cc, d) in [(f.left, f.top, f.right, f.top), (f.left, f.bottom, f.right, f.bottom), (f.left, f.top, f.left, f.bottom), (f.right, f.top, f.right, f.bottom)] {
+        for (a, b, cc, d) in [
+            (f.left, f.top, f.right, f.top),
+            (f.left, f.bottom, f.right, f.bottom),
+            (f.left, f.top, f.left, f.bottom),
+            (f.right, f.top, f.right, f.bottom),
+        ] {
             c.line(a, b, cc, d, [0, 0, 0], 1.0);
         }
-        c.text((f.left + f.right) / 2.0, HEIGHT as f64 - 26.0, &self.x_label, [0, 0, 0], 1, Anchor::Middle);
-        c.text(8.0, f.top - 12.0, &self.y_label, [0, 0, 0], 1, Anchor::Start);
+        c.text(
+            (f.left + f.right) / 2.0,
+            HEIGHT as f64 - 26.0,
+            &self.x_label,
+            [0, 0, 0],
+            1,
+            Anchor::Middle,
+        );
+        c.text(
+            8.0,
+            f.top - 12.0,
+            &self.y_label,
+            [0, 0, 0],
+            1,
+            Anchor::Start,
+        );
         c.clip = Some((f.left, f.top, f.right, f.bottom));
         for se in &self.series {
-            let pts: Vec<_> = se.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            let pts: Vec<_> = se
+                .points
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect();
             if matches!(se.style, Style::Line | Style::LineMarkers) {
                 for w in pts.windows(2) {
-                    c.line(f.px(w[0].0), f.py(w[0].1), f.px(w[1].0), f.py(w[1].1), se.color, 1.6);
+                    c.line(
+                        f.px(w[0].0),
+                        f.py(w[0].1),
+                        f.px(w[1].0),
+                        f.py(w[1].1),
+                        se.color,
+                        1.6,
+                    );
                 }
             }
             for p in &pts {
@@ -246,10 +375,22 @@ impl Plot {
             }
         }
         c.clip = None;
-        for (i, se) in self.series.iter().enumerate().filter(|(_, s)| !s.name.is_empty()) {
+        for (i, se) in self
+            .series
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !s.name.is_empty())
+        {
             let y = f.top + 10.0 + 16.0 * i as f64;
             c.line(f.right + 10.0, y, f.right + 28.0, y, se.color, 3.0);
-            c.text(f.right + 34.0, y - 3.0, &se.name, [0, 0, 0], 1, Anchor::Start);
+            c.text(
+                f.right + 34.0,
+                y - 3.0,
+                &se.name,
+                [0, 0, 0],
+                1,
+                Anchor::Start,
+            );
         }
         c.pixels
     }
@@ -272,7 +413,12 @@ pub struct Canvas {
 
 impl Canvas {
     pub fn new(width: usize, height: usize) -> Self {
-        Self { width, height, pixels: vec![255; width * height * 3], clip: None }
+        Self {
+            width,
+            height,
+            pixels: vec![255; width * height * 3],
+            clip: None,
+        }
     }
 
     fn blend(&mut self, x: i64, y: i64, c: [u8; 3], a: f64) {
@@ -287,7 +433,8 @@ impl Canvas {
         let i = (y as usize * self.width + x as usize) * 3;
         let a = a.min(1.0);
         for k in 0..3 {
-            self.pixels[i + k] = (self.pixels[i + k] as f64 * (1.0 - a) + c[k] as f64 * a).round() as u8;
+            self.pixels[i + k] =
+                (self.pixels[i + k] as f64 * (1.0 - a) + c[k] as f64 * a).round() as u8;
         }
     }
 
@@ -300,7 +447,11 @@ impl Canvas {
         for y in miny.floor() as i64..=maxy.ceil() as i64 {
             for x in minx.floor() as i64..=maxx.ceil() as i64 {
                 let (px, py) = (x as f64, y as f64);
-                let t = if len2 > 0.0 { (((px - x0) * dx + (py - y0) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let t = if len2 > 0.0 {
+                    (((px - x0) * dx + (py - y0) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 let d = ((px - x0 - t * dx).powi(2) + (py - y0 - t * dy).powi(2)).sqrt();
                 self.blend(x, y, c, 0.5 * w + 0.5 - d);
             }
@@ -420,19 +571,37 @@ mod tests {
             title: "d vs concentration".into(),
             x_label: "volume fraction (%)".into(),
             y_label: "d".into(),
-            series: vec![Series { name: "d".into(), color: [200, 0, 0], style: Style::LineMarkers, points: vec![(0.0, 1.0, Some(0.1)), (10.0, 0.2, None), (20.0, 0.5, Some(0.05))] }],
+            series: vec![Series {
+                name: "d".into(),
+                color: [200, 0, 0],
+                style: Style::LineMarkers,
+                points: vec![
+                    (0.0, 1.0, Some(0.1)),
+                    (10.0, 0.2, None),
+                    (20.0, 0.5, Some(0.05)),
+                ],
+            }],
             x_range: None,
             y_range: None,
             equal_aspect: false,
         };
         let svg = p.to_svg();
-        assert!(svg.starts_with("<svg") && svg.contains("<polyline") && svg.matches("<circle").count() == 3);
+        assert!(
+            svg.starts_with("<svg")
+                && svg.contains("<polyline")
+                && svg.matches("<circle").count() == 3
+        );
         let px = p.to_rgb8();
         assert_eq!(px.len(), WIDTH * HEIGHT * 3);
         // Some pixels carry the series colour.
         assert!(px.chunks(3).any(|c| c[0] > 150 && c[1] < 60 && c[2] < 60));
         let t = nice_ticks(0.0, 1.0, 5);
         assert_eq!(t.len(), 6);
-        assert!(t.iter().enumerate().all(|(i, v)| (v - 0.2 * i as f64).abs() < 1e-12), "{t:?}");
+        assert!(
+            t.iter()
+                .enumerate()
+                .all(|(i, v)| (v - 0.2 * i as f64).abs() < 1e-12),
+            "{t:?}"
+        );
     }
 }

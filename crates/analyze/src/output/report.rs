@@ -66,28 +66,79 @@ pub fn json_number(v: &serde_json::Value, path: &str) -> Option<f64> {
 }
 
 fn read_csv(path: &Path) -> Result<Vec<Vec<f64>>, AnalyzeError> {
-    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
-    Ok(text.lines().skip(1).filter(|l| !l.trim().is_empty()).map(|l| l.split(',').map(|f| f.trim().parse().unwrap_or(f64::NAN)).collect()).collect())
+    let text =
+        std::fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
+    Ok(text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(',')
+                .map(|f| f.trim().parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect())
 }
 
 /// Reads one run directory (or a `metrics.json` path inside one). `param` is
 /// the metrics.json path of the swept parameter.
 pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
-    let dir = if path.is_dir() { path.to_path_buf() } else { path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(".")) };
+    let dir = if path.is_dir() {
+        path.to_path_buf()
+    } else {
+        path.parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."))
+    };
     let mpath = dir.join("metrics.json");
-    let text = std::fs::read_to_string(&mpath).map_err(|e| io_err(&mpath, format!("cannot read ({e}); run `stokes analyze TALLY -o {}` first", dir.display())))?;
-    let metrics: serde_json::Value = serde_json::from_str(&text).map_err(|e| io_err(&mpath, format!("not a metrics.json: {e}")))?;
+    let text = std::fs::read_to_string(&mpath).map_err(|e| {
+        io_err(
+            &mpath,
+            format!(
+                "cannot read ({e}); run `stokes analyze TALLY -o {}` first",
+                dir.display()
+            ),
+        )
+    })?;
+    let metrics: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| io_err(&mpath, format!("not a metrics.json: {e}")))?;
     if json_number(&metrics, "center.d").is_none() && metrics.pointer("/center/d").is_none() {
-        return Err(io_err(&mpath, "has no center.d: not written by `stokes analyze`"));
+        return Err(io_err(
+            &mpath,
+            "has no center.d: not written by `stokes analyze`",
+        ));
     }
     let x = json_number(&metrics, param).unwrap_or(f64::NAN);
-    let spectrum = read_csv(&dir.join("spectra.csv")).map(|rows| rows.iter().filter(|r| r.len() >= 2).map(|r| (r[0], r[1])).collect()).unwrap_or_default();
+    let spectrum = read_csv(&dir.join("spectra.csv"))
+        .map(|rows| {
+            rows.iter()
+                .filter(|r| r.len() >= 2)
+                .map(|r| (r[0], r[1]))
+                .collect()
+        })
+        .unwrap_or_default();
     let angular = read_csv(&dir.join("angular.csv"))
-        .map(|rows| rows.iter().filter(|r| r.len() >= 8).map(|r| (0.5 * (r[0] + r[1]), r[7], r[2])).collect())
+        .map(|rows| {
+            rows.iter()
+                .filter(|r| r.len() >= 8)
+                .map(|r| (0.5 * (r[0] + r[1]), r[7], r[2]))
+                .collect()
+        })
         .unwrap_or_default();
     let image = super::exr::read_rgb(&dir.join("image.exr")).ok();
-    let name = dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| dir.display().to_string());
-    Ok(RunData { dir, name, metrics, x, spectrum, angular, image })
+    let name = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| dir.display().to_string());
+    Ok(RunData {
+        dir,
+        name,
+        metrics,
+        x,
+        spectrum,
+        angular,
+        image,
+    })
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -126,21 +177,42 @@ const ROW_KEYS: [&str; 15] = [
 
 /// Builds every report output into `out`. `x_scale` multiplies the
 /// parameter for the plots' axis (100 for a volume fraction shown in %).
-pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str, x_scale: f64) -> Result<Report, AnalyzeError> {
-    std::fs::create_dir_all(out).map_err(|e| io_err(out, format!("cannot create the output directory: {e}")))?;
+pub fn write_report(
+    runs: &mut [RunData],
+    param: &str,
+    out: &Path,
+    x_label: &str,
+    x_scale: f64,
+) -> Result<Report, AnalyzeError> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| io_err(out, format!("cannot create the output directory: {e}")))?;
     runs.sort_by(|a, b| a.x.total_cmp(&b.x));
     let mut written = Vec::new();
-    let put = |name: &str, bytes: Vec<u8>, written: &mut Vec<PathBuf>| -> Result<(), AnalyzeError> {
-        let p = out.join(name);
-        atomic_write(&p, &bytes)?;
-        written.push(p);
-        Ok(())
-    };
+    let put =
+        |name: &str, bytes: Vec<u8>, written: &mut Vec<PathBuf>| -> Result<(), AnalyzeError> {
+            let p = out.join(name);
+            atomic_write(&p, &bytes)?;
+            written.push(p);
+            Ok(())
+        };
     let num = |r: &RunData, k: &str| json_number(&r.metrics, k).unwrap_or(f64::NAN);
-    let fmt = |v: f64| if v.is_finite() { format!("{v}") } else { String::new() };
+    let fmt = |v: f64| {
+        if v.is_finite() {
+            format!("{v}")
+        } else {
+            String::new()
+        }
+    };
 
     // sweep.csv
-    let mut csv = format!("run,{param},{}\n", ROW_KEYS.iter().map(|k| k.rsplit('.').next().unwrap()).collect::<Vec<_>>().join(","));
+    let mut csv = format!(
+        "run,{param},{}\n",
+        ROW_KEYS
+            .iter()
+            .map(|k| k.rsplit('.').next().unwrap())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
     for r in runs.iter() {
         csv += &format!("{},{}", r.name.replace(',', "_"), fmt(r.x));
         for k in ROW_KEYS {
@@ -151,20 +223,49 @@ pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str
     put("sweep.csv", csv.into_bytes(), &mut written)?;
 
     // optimum
-    let pts: Vec<Point> = runs.iter().map(|r| Point { x: r.x, y: num(r, "center.d"), sigma: num(r, "center.d_stderr") }).collect();
+    let pts: Vec<Point> = runs
+        .iter()
+        .map(|r| Point {
+            x: r.x,
+            y: num(r, "center.d"),
+            sigma: num(r, "center.d_stderr"),
+        })
+        .collect();
     let optimum = fit_minimum(&pts, 2, 2000, 20261214).map_err(|e| e.to_string());
-    let doc = OptimumDoc { param, objective: "center.d", fit: optimum.clone().ok(), error: optimum.clone().err() };
-    put("optimum.json", (serde_json::to_string_pretty(&doc).expect("serialise") + "\n").into_bytes(), &mut written)?;
+    let doc = OptimumDoc {
+        param,
+        objective: "center.d",
+        fit: optimum.clone().ok(),
+        error: optimum.clone().err(),
+    };
+    put(
+        "optimum.json",
+        (serde_json::to_string_pretty(&doc).expect("serialise") + "\n").into_bytes(),
+        &mut written,
+    )?;
 
     // rgbd plot
     let series_of = |key: &str, name: &str, color: [u8; 3], scale: f64| Series {
         name: name.into(),
         color,
         style: Style::LineMarkers,
-        points: runs.iter().map(|r| (r.x * x_scale, num(r, key) * scale, Some(num(r, &format!("{key}_stderr")) * scale))).collect(),
+        points: runs
+            .iter()
+            .map(|r| {
+                (
+                    r.x * x_scale,
+                    num(r, key) * scale,
+                    Some(num(r, &format!("{key}_stderr")) * scale),
+                )
+            })
+            .collect(),
     };
     let mut plots: Vec<(&str, Plot)> = Vec::new();
-    let wmax = runs.iter().map(|r| num(r, "center.W")).filter(|v| v.is_finite()).fold(0.0, f64::max);
+    let wmax = runs
+        .iter()
+        .map(|r| num(r, "center.W"))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
     let rgb_scale = if wmax > 0.0 { 1.0 / wmax } else { 1.0 };
     let mut rgbd = Plot {
         title: "central zone: R, G, B (relative to max W) and d".into(),
@@ -187,10 +288,17 @@ pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str
             name: "parabola fit".into(),
             color: [140, 140, 140],
             style: Style::Line,
-            points: (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|x| (x * x_scale, c[0] + c[1] * x + c[2] * x * x, None)).collect(),
+            points: (0..=40)
+                .map(|i| lo + (hi - lo) * i as f64 / 40.0)
+                .map(|x| (x * x_scale, c[0] + c[1] * x + c[2] * x * x, None))
+                .collect(),
         });
         rgbd.series.push(Series {
-            name: format!("optimum {:.2} ± {:.2}", o.x_opt * x_scale, o.x_opt_stderr * x_scale),
+            name: format!(
+                "optimum {:.2} ± {:.2}",
+                o.x_opt * x_scale,
+                o.x_opt_stderr * x_scale
+            ),
             color: [230, 120, 0],
             style: Style::Markers,
             points: vec![(o.x_opt * x_scale, o.y_opt, Some(o.y_opt_stderr))],
@@ -199,14 +307,29 @@ pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str
     plots.push(("rgbd", rgbd));
 
     let n = runs.len();
-    let label = |r: &RunData| if r.x.is_finite() { format!("{}", fmt_short(r.x * x_scale)) } else { r.name.clone() };
+    let label = |r: &RunData| {
+        if r.x.is_finite() {
+            format!("{}", fmt_short(r.x * x_scale))
+        } else {
+            r.name.clone()
+        }
+    };
     plots.push((
         "spectra",
         Plot {
             title: "top-face spectra".into(),
             x_label: "wavelength (nm)".into(),
             y_label: "photons / nm / launched photon".into(),
-            series: runs.iter().enumerate().map(|(i, r)| Series { name: label(r), color: palette(i, n), style: Style::Line, points: r.spectrum.iter().map(|&(l, v)| (l, v, None)).collect() }).collect(),
+            series: runs
+                .iter()
+                .enumerate()
+                .map(|(i, r)| Series {
+                    name: label(r),
+                    color: palette(i, n),
+                    style: Style::Line,
+                    points: r.spectrum.iter().map(|&(l, v)| (l, v, None)).collect(),
+                })
+                .collect(),
             x_range: None,
             y_range: None,
             equal_aspect: false,
@@ -225,7 +348,12 @@ pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str
                     name: label(r),
                     color: palette(i, n),
                     style: Style::LineMarkers,
-                    points: r.angular.iter().filter(|a| a.0 < 90.0 && a.2 > 0.0).map(|&(t, c, _)| (t, c, None)).collect(),
+                    points: r
+                        .angular
+                        .iter()
+                        .filter(|a| a.0 < 90.0 && a.2 > 0.0)
+                        .map(|&(t, c, _)| (t, c, None))
+                        .collect(),
                 })
                 .collect(),
             x_range: Some((0.0, 90.0)),
@@ -235,17 +363,39 @@ pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str
     ));
     plots.push(("chromaticity", chromaticity_plot(runs, &label)));
     for (name, p) in &plots {
-        put(&format!("{name}.svg"), p.to_svg().into_bytes(), &mut written)?;
-        put(&format!("{name}.png"), super::png::png_bytes(&p.to_rgb8(), super::plot::WIDTH, super::plot::HEIGHT)?, &mut written)?;
+        put(
+            &format!("{name}.svg"),
+            p.to_svg().into_bytes(),
+            &mut written,
+        )?;
+        put(
+            &format!("{name}.png"),
+            super::png::png_bytes(&p.to_rgb8(), super::plot::WIDTH, super::plot::HEIGHT)?,
+            &mut written,
+        )?;
     }
 
     // montage
     if let Some((w, h, px)) = montage(runs, &label) {
-        put("montage.png", super::png::png_bytes(&px, w, h)?, &mut written)?;
+        put(
+            "montage.png",
+            super::png::png_bytes(&px, w, h)?,
+            &mut written,
+        )?;
     }
 
     // table
-    let mut table = format!("{:>10} {:>8} {:>8} {:>8} {:>17} {:>8} {:>9} {:>10}\n", param_short(param), "R", "G", "B", "d", "CCT K", "Duv", "lm");
+    let mut table = format!(
+        "{:>10} {:>8} {:>8} {:>8} {:>17} {:>8} {:>9} {:>10}\n",
+        param_short(param),
+        "R",
+        "G",
+        "B",
+        "d",
+        "CCT K",
+        "Duv",
+        "lm"
+    );
     for r in runs.iter() {
         table += &format!(
             "{:>10} {:>8.4} {:>8.4} {:>8.4} {:>8.4} ± {:<6.4} {:>8.0} {:>9.5} {:>10.3}\n",
@@ -263,19 +413,27 @@ pub fn write_report(runs: &mut [RunData], param: &str, out: &Path, x_label: &str
     match &optimum {
         Ok(o) => {
             table += &format!(
-                "optimum of d: {param} = {} ± {} (bootstrap 16–84 %: {} … {}), d = {:.4} ± {:.4}{}\n",
-                fmt_short(o.x_opt),
-                fmt_short(o.x_opt_stderr),
-                fmt_short(o.x_opt_p16),
-                fmt_short(o.x_opt_p84),
-                o.y_opt,
-                o.y_opt_stderr,
-                if o.inside { "" } else { "  (outside the fitted points: extend the sweep)" }
-            )
+            "optimum of d: {param} = {} ± {} (bootstrap 16–84 %: {} … {}), d = {:.4} ± {:.4}{}\n",
+            fmt_short(o.x_opt),
+            fmt_short(o.x_opt_stderr),
+            fmt_short(o.x_opt_p16),
+            fmt_short(o.x_opt_p84),
+            o.y_opt,
+            o.y_opt_stderr,
+            if o.inside {
+                ""
+            } else {
+                "  (outside the fitted points: extend the sweep)"
+            }
+        )
         }
         Err(e) => table += &format!("no optimum: {e}\n"),
     }
-    Ok(Report { table, optimum, written })
+    Ok(Report {
+        table,
+        optimum,
+        written,
+    })
 }
 
 fn fmt_short(v: f64) -> String {
@@ -315,19 +473,37 @@ fn chromaticity_plot(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Pl
     if let Some(&first) = locus.first() {
         locus.push(first); // the line of purples
     }
-    let planck: Vec<_> = (0..=60).map(|i| 1000.0 * (20.0f64).powf(i as f64 / 60.0)).map(|t| {
-        let (u, v) = cie::planck_uv_prime(t);
-        (u, v, None)
-    }).collect();
+    let planck: Vec<_> = (0..=60)
+        .map(|i| 1000.0 * (20.0f64).powf(i as f64 / 60.0))
+        .map(|t| {
+            let (u, v) = cie::planck_uv_prime(t);
+            (u, v, None)
+        })
+        .collect();
     let n = runs.len();
     let mut series = vec![
-        Series { name: "spectral locus".into(), color: [90, 90, 90], style: Style::Line, points: locus },
-        Series { name: "Planckian locus".into(), color: [200, 120, 0], style: Style::Line, points: planck },
+        Series {
+            name: "spectral locus".into(),
+            color: [90, 90, 90],
+            style: Style::Line,
+            points: locus,
+        },
+        Series {
+            name: "Planckian locus".into(),
+            color: [200, 120, 0],
+            style: Style::Line,
+            points: planck,
+        },
     ];
     for (i, r) in runs.iter().enumerate() {
         let u = json_number(&r.metrics, "top.u_prime").unwrap_or(f64::NAN);
         let v = json_number(&r.metrics, "top.v_prime").unwrap_or(f64::NAN);
-        series.push(Series { name: label(r), color: palette(i, n), style: Style::Markers, points: vec![(u, v, None)] });
+        series.push(Series {
+            name: label(r),
+            color: palette(i, n),
+            style: Style::Markers,
+            points: vec![(u, v, None)],
+        });
     }
     Plot {
         title: "top-face chromaticity, CIE 1976 u'v'".into(),
@@ -341,8 +517,14 @@ fn chromaticity_plot(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Pl
 }
 
 /// Two rows of tiles: per-image normalised, then one absolute scale.
-fn montage(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Option<(usize, usize, Vec<u8>)> {
-    let imgs: Vec<(&RunData, usize, &Vec<[f64; 3]>)> = runs.iter().filter_map(|r| r.image.as_ref().map(|(p, px)| (r, *p, px))).collect();
+fn montage(
+    runs: &[RunData],
+    label: &dyn Fn(&RunData) -> String,
+) -> Option<(usize, usize, Vec<u8>)> {
+    let imgs: Vec<(&RunData, usize, &Vec<[f64; 3]>)> = runs
+        .iter()
+        .filter_map(|r| r.image.as_ref().map(|(p, px)| (r, *p, px)))
+        .collect();
     if imgs.is_empty() {
         return None;
     }
@@ -353,9 +535,26 @@ fn montage(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Option<(usiz
     let h = 2 * (tile + head) + gap + 14;
     let mut c = Canvas::new(w, h);
     c.fill_rect(0, 0, w, h, [32, 32, 32]);
-    let global = imgs.iter().flat_map(|(_, _, px)| px.iter().flat_map(|c| c.iter().cloned())).fold(0.0, f64::max);
-    c.text(gap as f64, 4.0, "each normalised to its own maximum", [230, 230, 230], 1, super::plot::Anchor::Start);
-    c.text(gap as f64, (tile + head + 4) as f64 + 4.0, "one absolute scale", [230, 230, 230], 1, super::plot::Anchor::Start);
+    let global = imgs
+        .iter()
+        .flat_map(|(_, _, px)| px.iter().flat_map(|c| c.iter().cloned()))
+        .fold(0.0, f64::max);
+    c.text(
+        gap as f64,
+        4.0,
+        "each normalised to its own maximum",
+        [230, 230, 230],
+        1,
+        super::plot::Anchor::Start,
+    );
+    c.text(
+        gap as f64,
+        (tile + head + 4) as f64 + 4.0,
+        "one absolute scale",
+        [230, 230, 230],
+        1,
+        super::plot::Anchor::Start,
+    );
     for (i, (r, p, px)) in imgs.iter().enumerate() {
         for (row, scale) in [(0usize, None), (1usize, Some(global))] {
             let rgb8 = super::png::srgb8_normalised(px, *p, scale);
@@ -370,7 +569,14 @@ fn montage(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Option<(usiz
                 }
             }
             if row == 1 {
-                c.text((x0 + tile / 2) as f64, (y0 + tile + 4) as f64, &label(r), [230, 230, 230], 1, super::plot::Anchor::Middle);
+                c.text(
+                    (x0 + tile / 2) as f64,
+                    (y0 + tile + 4) as f64,
+                    &label(r),
+                    [230, 230, 230],
+                    1,
+                    super::plot::Anchor::Middle,
+                );
             }
         }
     }

@@ -67,16 +67,27 @@ pub fn run(args: Args) -> Result<()> {
         let bytes = trace::tally_file::write_tally_bytes(&led.tally());
         return analyze::output::atomic_write(&args.tally, &bytes).map_err(Into::into);
     }
-    let out = args.output.clone().unwrap_or_else(|| match args.tally.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    });
+    let out = args
+        .output
+        .clone()
+        .unwrap_or_else(|| match args.tally.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        });
     let analysis = analyze_file(&args.tally)?;
-    analyze::output::write_analysis(&analysis, &out)
-        .with_context(|| format!("cannot write the analysis of {} into {}", args.tally.display(), out.display()))?;
+    analyze::output::write_analysis(&analysis, &out).with_context(|| {
+        format!(
+            "cannot write the analysis of {} into {}",
+            args.tally.display(),
+            out.display()
+        )
+    })?;
     if !args.quiet {
         print!("{}", summary_table(&analysis.metrics));
-        println!("wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png}}", out.display());
+        println!(
+            "wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png}}",
+            out.display()
+        );
     }
     Ok(())
 }
@@ -100,8 +111,14 @@ fn pm(v: f64, e: f64, digits: usize) -> String {
 /// The human summary printed by `stokes analyze`.
 pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
     let mut s = String::new();
-    let vf = m.volume_fraction.map(|f| format!("{:.2} %", 100.0 * f)).unwrap_or_else(|| "-".into());
-    s += &format!("{} ({} mode, {} photons, volume fraction {vf})\n", m.scene, m.mode, m.photons);
+    let vf = m
+        .volume_fraction
+        .map(|f| format!("{:.2} %", 100.0 * f))
+        .unwrap_or_else(|| "-".into());
+    s += &format!(
+        "{} ({} mode, {} photons, volume fraction {vf})\n",
+        m.scene, m.mode, m.photons
+    );
     let b = &m.buckets;
     s += &format!(
         "  buckets   top {:.4}  side {:.4}  bottom {:.4}  die {:.4}  substrate {:.4}  medium {:.4}  truncated {:.4}  (sum {:.6})\n",
@@ -134,7 +151,10 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
         "  spot      {} (squareness {:.2}, half-max area {:.3} mm², rms radius {:.3} mm)\n",
         m.spot.shape, m.spot.squareness, m.spot.half_max_area_mm2, m.spot.rms_radius_mm
     );
-    s += &format!("  events    {} per photon", format_args!("{:.2}", m.events.per_photon));
+    s += &format!(
+        "  events    {} per photon",
+        format_args!("{:.2}", m.events.per_photon)
+    );
     if let Some(e) = m.elapsed_s {
         s += &format!("   traced in {e:.1} s");
     }

@@ -44,6 +44,9 @@ pub struct Args {
     /// Photons of the unbounded-medium walk (≈ 100 collisions each).
     #[arg(long, value_name = "N", default_value_t = 100_000)]
     pub infinite_photons: u64,
+    /// Runs of each timing; the fastest is reported (the machine is shared).
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub repeat: u32,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -86,19 +89,31 @@ pub fn run(args: Args) -> Result<()> {
     };
     let infinite = Transport::from_setup(bench::infinite_medium_setup()).context("unbounded-medium scene")?;
 
+    let repeat = args.repeat.max(1);
+    // The fastest of `repeat` identical runs (same seeds: same work).
+    let best = |f: &dyn Fn() -> (Throughput, Vec<Vec<f64>>)| {
+        let mut b = f();
+        for _ in 1..repeat {
+            let r = f();
+            if r.0.seconds < b.0.seconds {
+                b = r;
+            }
+        }
+        b
+    };
     // (a) the speed limit.
-    let (walk, _) = bench::bare_random_walk(args.walk_events, 1);
+    let walk = best(&|| (bench::bare_random_walk(args.walk_events, 1).0, Vec::new())).0;
     let limit = walk.events_per_s();
     // (b) the kernel in an unbounded medium.
     let ib = 20u64;
     let ip = args.infinite_photons.div_ceil(ib);
-    let (inf_mono, _) = bench::timed_batches(&infinite, Mode::Mono, 2, ib, ip);
-    let (inf_poly, _) = bench::timed_batches(&infinite, Mode::Poly, 3, ib, ip);
+    let (inf_mono, _) = best(&|| bench::timed_batches(&infinite, Mode::Mono, 2, ib, ip));
+    let (inf_poly, _) = best(&|| bench::timed_batches(&infinite, Mode::Poly, 3, ib, ip));
     // (c) the reference scene, both modes, same photons.
     let per_batch = args.photons / args.batches;
     let cmf = Colorimetry::new(&reference.optics().grid);
-    let (ref_mono, bm) = bench::timed_batches(&reference, Mode::Mono, 4, args.batches, per_batch);
-    let (ref_poly, bp) = bench::timed_batches(&reference, Mode::Poly, 5, args.batches, per_batch);
+    let (ref_mono, bm) = best(&|| bench::timed_batches(&reference, Mode::Mono, 4, args.batches, per_batch));
+    let (ref_poly, bp) = best(&|| bench::timed_batches(&reference, Mode::Poly, 5, args.batches, per_batch));
     let (d_mono, var_mono) = bench::center_d_with_variance(&cmf, &bm);
     let (d_poly, var_poly) = bench::center_d_with_variance(&cmf, &bp);
     let eff_mono = 1.0 / (var_mono * ref_mono.seconds);
@@ -134,7 +149,7 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!("stokes bench — one thread; reference scene: {scene_name}");
+    println!("stokes bench — one thread, fastest of {repeat} runs; reference scene: {scene_name}");
     println!("{:<34} {:>12} {:>14} {:>8}", "", "photons/s", "events/s", "÷ limit");
     println!("{:<34} {:>12} {:>14.0} {:>8.3}", "(a) bare random walk (limit)", "-", limit, 1.0);
     println!("{}", line("(b) unbounded medium, mono", &inf_mono, limit));

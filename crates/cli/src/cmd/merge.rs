@@ -6,10 +6,16 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use trace::tally_file::{self, RunInfo};
 
-/// Merge tallies of one scene (same scene hash, seed, mode and batch size;
-/// disjoint batches) into one. Shards that together hold batches 0..B give
-/// exactly the bytes a single run of B batches would have written.
+const LONG_HELP: &str = "\
+The tallies must be of one run (same scene and overrides, .spectra, .ply,
+seed, mode, batch size and stokes version) and hold disjoint batches, e.g.
+the shards of `stokes trace ... --shard I/N`. Shards that together hold
+batches 0..B give exactly the bytes one run of B batches would have
+written. The sidecar OUT.run.json sums the pieces' elapsed times.";
+
+/// Merge tallies of one run (see LONG_HELP).
 #[derive(Debug, clap::Args)]
+#[command(after_long_help = LONG_HELP)]
 pub struct Args {
     /// The tallies to merge.
     #[arg(required = true, value_name = "TALLY")]

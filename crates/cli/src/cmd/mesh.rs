@@ -111,6 +111,8 @@ pub fn build_meshes(
     )
     .map_err(|e| anyhow::anyhow!("{}: {e} (or the --segments / --rings flag)", path.display()))?;
     let mut warnings = Vec::new();
+    // A user file may itself declare its exact shape (`comment analytic_cap`).
+    let mut declared = None;
     let cap_mesh = match &analytic {
         Some(cap) => mesh_cap(cap, res).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
         None => {
@@ -137,6 +139,7 @@ pub fn build_meshes(
                     lo.z
                 ));
             }
+            declared = user.analytic_cap;
             user.cap
         }
     };
@@ -148,6 +151,7 @@ pub fn build_meshes(
         SceneMeshes {
             cap: cap_mesh,
             die: die_mesh,
+            analytic_cap: analytic.or(declared),
             warnings,
         },
         analytic,
@@ -221,7 +225,13 @@ pub fn run(args: Args) -> Result<()> {
         env!("CARGO_PKG_VERSION"),
         scene.path.display()
     );
-    let bytes = geometry::write_scene_meshes(&meshes.cap, meshes.die.as_ref(), enc, &generator);
+    let bytes = geometry::write_scene_meshes_with(
+        &meshes.cap,
+        meshes.die.as_ref(),
+        meshes.analytic_cap.as_ref(),
+        enc,
+        &generator,
+    );
     // Read back what we wrote: the file must pass the same checks as a user's.
     geometry::read_scene_meshes(&bytes, &args.output.display().to_string())
         .context("internal error: the written mesh does not read back")?;

@@ -53,7 +53,12 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub max_evals: usize,
     /// Output directory.
-    #[arg(short = 'o', long = "output", value_name = "DIR", default_value = "optimize")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "DIR",
+        default_value = "optimize"
+    )]
     pub output: PathBuf,
     #[command(flatten)]
     pub trace: TraceFlags,
@@ -67,9 +72,17 @@ pub struct Args {
 
 /// Parses `A..B`.
 pub fn parse_range(s: &str) -> Result<(f64, f64)> {
-    let (a, b) = s.split_once("..").with_context(|| format!("--range `{s}`: expected A..B, e.g. 0.02..0.2"))?;
-    let a: f64 = a.trim().parse().with_context(|| format!("--range `{s}`: `{a}` is not a number"))?;
-    let b: f64 = b.trim().parse().with_context(|| format!("--range `{s}`: `{b}` is not a number"))?;
+    let (a, b) = s
+        .split_once("..")
+        .with_context(|| format!("--range `{s}`: expected A..B, e.g. 0.02..0.2"))?;
+    let a: f64 = a
+        .trim()
+        .parse()
+        .with_context(|| format!("--range `{s}`: `{a}` is not a number"))?;
+    let b: f64 = b
+        .trim()
+        .parse()
+        .with_context(|| format!("--range `{s}`: `{b}` is not a number"))?;
     if !(a.is_finite() && b.is_finite() && a < b) {
         bail!("--range `{s}`: need finite A < B");
     }
@@ -98,10 +111,20 @@ pub fn run(args: Args) -> Result<()> {
         (_, Some(d)) => format!("|top.duv - {d}|"),
         _ => "center.d".to_string(),
     };
-    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("cannot create {}", args.output.display()))?;
     let mut n_eval = 0usize;
-    println!("{:>4} {:>12} {:>14} {:>12} {:>25}", "eval", args.param, objective, "stderr", "bracket");
-    let opts = analyze::search::SearchOptions { lo, hi, tol, max_evals: args.max_evals.max(2), noise_k: args.noise_k };
+    println!(
+        "{:>4} {:>12} {:>14} {:>12} {:>25}",
+        "eval", args.param, objective, "stderr", "bracket"
+    );
+    let opts = analyze::search::SearchOptions {
+        lo,
+        hi,
+        tol,
+        max_evals: args.max_evals.max(2),
+        noise_k: args.noise_k,
+    };
     let result = analyze::search::golden_section(opts, |x| -> Result<(f64, f64)> {
         n_eval += 1;
         let mut scene = args.scene.clone();
@@ -111,8 +134,15 @@ pub fn run(args: Args) -> Result<()> {
             scene.set.push(format!("{}={x}", args.param));
         }
         let dir = args.output.join(format!("eval-{n_eval:02}"));
-        let a = run_pipeline(&scene, &dir, &args.trace, args.spectra.as_deref(), args.mesh.as_deref(), true)
-            .with_context(|| format!("evaluation {n_eval} at {} = {x}", args.param))?;
+        let a = run_pipeline(
+            &scene,
+            &dir,
+            &args.trace,
+            args.spectra.as_deref(),
+            args.mesh.as_deref(),
+            true,
+        )
+        .with_context(|| format!("evaluation {n_eval} at {} = {x}", args.param))?;
         let m = &a.metrics;
         let (v, e) = match (args.target_cct, args.target_duv) {
             (Some(k), _) => ((m.top.cct_k - k).abs(), m.top.cct_k_stderr),
@@ -130,9 +160,17 @@ pub fn run(args: Args) -> Result<()> {
         args.param, result.x, result.x_halfwidth, result.bracket_lo, result.bracket_hi, result.stop, result.best_x, result.best_value, result.best_stderr
     );
     if let Some(p) = &result.parabola {
-        println!("parabola through the evaluations near the best: {} = {:.6} ± {:.6}", args.param, p.x_opt, p.x_opt_stderr);
+        println!(
+            "parabola through the evaluations near the best: {} = {:.6} ± {:.6}",
+            args.param, p.x_opt, p.x_opt_stderr
+        );
     }
-    let doc = Doc { param: &args.param, objective, seed: args.trace.seed, result: &result };
+    let doc = Doc {
+        param: &args.param,
+        objective,
+        seed: args.trace.seed,
+        result: &result,
+    };
     let json = serde_json::to_string_pretty(&doc)? + "\n";
     analyze::output::atomic_write(&args.output.join("optimize.json"), json.as_bytes())?;
     print!("{json}");

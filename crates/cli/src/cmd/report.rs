@@ -25,7 +25,12 @@ pub struct Args {
     #[arg(required = true, value_name = "DIR")]
     pub runs: Vec<PathBuf>,
     /// Output directory.
-    #[arg(short = 'o', long = "output", value_name = "OUT", default_value = "report")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "OUT",
+        default_value = "report"
+    )]
     pub output: PathBuf,
     /// The swept parameter: a metrics.json key path (default: the volume fraction).
     #[arg(long, value_name = "KEY", default_value = "volume_fraction")]
@@ -38,7 +43,10 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let mut runs = Vec::new();
     for d in &args.runs {
-        runs.push(analyze::output::report::read_run(d, &args.param).with_context(|| format!("cannot report on {}", d.display()))?);
+        runs.push(
+            analyze::output::report::read_run(d, &args.param)
+                .with_context(|| format!("cannot report on {}", d.display()))?,
+        );
     }
     if let Some(r) = runs.iter().find(|r| !r.x.is_finite()) {
         bail!(
@@ -47,12 +55,21 @@ pub fn run(args: Args) -> Result<()> {
             args.param
         );
     }
-    let (label, scale) = if args.param == "volume_fraction" { ("volume fraction (%)", 100.0) } else { (args.param.as_str(), 1.0) };
-    let rep = analyze::output::report::write_report(&mut runs, &args.param, &args.output, label, scale)
-        .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
+    let (label, scale) = if args.param == "volume_fraction" {
+        ("volume fraction (%)", 100.0)
+    } else {
+        (args.param.as_str(), 1.0)
+    };
+    let rep =
+        analyze::output::report::write_report(&mut runs, &args.param, &args.output, label, scale)
+            .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
     if !args.quiet {
         print!("{}", rep.table);
-        println!("wrote {} files into {}", rep.written.len(), args.output.display());
+        println!(
+            "wrote {} files into {}",
+            rep.written.len(),
+            args.output.display()
+        );
     }
     Ok(())
 }

@@ -83,7 +83,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let a = run_pipeline(&args.scene, &args.output, &args.trace, args.spectra.as_deref(), args.mesh.as_deref(), args.quiet)?;
+    let a = run_pipeline(
+        &args.scene,
+        &args.output,
+        &args.trace,
+        args.spectra.as_deref(),
+        args.mesh.as_deref(),
+        args.quiet,
+    )?;
     print!("{}", crate::cmd::analyze::summary_table(&a.metrics));
     Ok(())
 }
@@ -101,18 +108,29 @@ fn scene_args(s: &SceneArgs) -> Vec<OsString> {
     a
 }
 
-/// Runs `stokes <args>` as a child process with inherited stdio.
+/// Runs `stokes <args>` as a child process: stdio inherited, or, when
+/// `quiet`, captured and shown only if the stage fails.
 fn stage(name: &str, args: Vec<OsString>, quiet: bool) -> Result<()> {
     let exe = std::env::current_exe().context("cannot find the stokes executable")?;
     let mut cmd = Command::new(&exe);
     cmd.arg(name).args(&args);
-    if quiet {
-        cmd.stdout(std::process::Stdio::null());
-    }
-    let status = cmd.status().with_context(|| format!("cannot start `{} {name}`", exe.display()))?;
+    let status = if quiet {
+        let out = cmd
+            .output()
+            .with_context(|| format!("cannot start `{} {name}`", exe.display()))?;
+        if !out.status.success() {
+            eprint!("{}", String::from_utf8_lossy(&out.stderr));
+        }
+        out.status
+    } else {
+        cmd.status()
+            .with_context(|| format!("cannot start `{} {name}`", exe.display()))?
+    };
     match status.code() {
         Some(0) => Ok(()),
-        Some(130) => Err(Interrupted(format!("`stokes {name}` was interrupted; re-run to resume")).into()),
+        Some(130) => {
+            Err(Interrupted(format!("`stokes {name}` was interrupted; re-run to resume")).into())
+        }
         Some(c) => bail!("stage `stokes {name}` failed (exit status {c}); its message is above"),
         None => bail!("stage `stokes {name}` was killed by a signal"),
     }
@@ -150,13 +168,21 @@ pub fn run_pipeline(
     };
     let tally = dir.join("scene.tally");
     let mut a = scene_args(scene);
-    a.extend(["-o".into(), tally.clone().into(), "--spectra".into(), spectra_path.into(), "--mesh".into(), mesh_path.into()]);
+    a.extend([
+        "-o".into(),
+        tally.clone().into(),
+        "--spectra".into(),
+        spectra_path.into(),
+        "--mesh".into(),
+        mesh_path.into(),
+    ]);
     a.extend(trace.to_args());
     if quiet {
         a.push("--quiet".into());
     }
     stage("trace", a, quiet)?;
     let analysis = crate::cmd::analyze::analyze_file(&tally)?;
-    analyze::output::write_analysis(&analysis, dir).with_context(|| format!("cannot write the analysis into {}", dir.display()))?;
+    analyze::output::write_analysis(&analysis, dir)
+        .with_context(|| format!("cannot write the analysis into {}", dir.display()))?;
     Ok(analysis)
 }

@@ -232,7 +232,14 @@ pub fn run(args: Args) -> Result<()> {
         return Ok(());
     }
 
-    let transport = Transport::new(prepared.scene).context("cannot set up the transport")?;
+    let transport = Transport::new(prepared.scene).with_context(|| {
+        format!(
+            "cannot trace {} with {}{}",
+            loaded.path.display(),
+            spectra_path.display(),
+            if args.geometry == GeometryChoice::Mesh { format!(" and {}", mesh_path.display()) } else { String::new() }
+        )
+    })?;
     install_ctrlc();
     let todo_photons = todo.len() as u64 * batch_photons;
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {

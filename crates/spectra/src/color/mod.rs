@@ -70,6 +70,10 @@ impl Colorimetry {
     /// XYZ of a spectral power distribution given as power per bin (any unit):
     /// X = Σ_i P_i · x̄_i where x̄_i is x̄ averaged over bin i. Unnormalised;
     /// Y·683 = lumens if P is in W.
+    ///
+    /// # Panics
+    /// If `power_per_bin` does not have one value per bin of the grid (a
+    /// programming error, not bad input).
     pub fn xyz(&self, power_per_bin: &[f64]) -> Xyz {
         assert_eq!(
             power_per_bin.len(),
