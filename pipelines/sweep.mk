@@ -30,10 +30,13 @@
 
 SCENE          ?= data/scenes/white-led.toml
 CONCENTRATIONS ?= 0 2 4 6 8 10 12 14 16 18 20
-# Photons per run. The default keeps the whole sweep at roughly 10–20 minutes on
-# two cores for a transport of ~0.5 M photons/s per core; the study's photon
-# count for the README is chosen separately.
-PHOTONS        ?= 2000000
+# Photons per run. Measured on 2 cores (2026-12-14, poly mode): the reference
+# scene traces ~3.8 k photons/s at 12 % (34 events/photon), the time per
+# photon growing about linearly with concentration (~0.5 M/s at 0 %), so the
+# 11-run sweep costs ~9 × the 12 % run: 400 k photons ≈ 15 minutes today.
+# Raise it as the transport gets faster; the study's photon count for the
+# README is chosen separately (PHOTONS=… on the command line).
+PHOTONS        ?= 400000
 # Transport mode (poly | mono); empty = the scene's run.mode / trace's default.
 MODE           ?=
 # stokes | trimesh

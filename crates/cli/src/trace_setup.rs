@@ -104,6 +104,7 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
     let mut optics = decode_spectra(&spectra_bytes, inputs.spectra_path)?;
     check_grid(spec, &optics, inputs.spectra_path)?;
     let volume_fraction = apply_volume_fractions(spec, &mut optics, inputs.spectra_path)?;
+    clamp_rounding_of_quantum_yields(&mut optics);
 
     let (cap, hash) = match inputs.geometry {
         GeometryChoice::Mesh => {
@@ -142,6 +143,22 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
 /// Decodes a `.spectra` file with the medium crate's decoder.
 fn decode_spectra(bytes: &[u8], path: &Path) -> Result<OpticalData> {
     medium::optics::decode_optics(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
+/// Quantum yields computed as 1 can come out of the EEM integration as
+/// 1 + 1e-11; the transport accepts QY ∈ [0, 1] only. Values within 1e-9 of
+/// 1 are set to 1 (anything further above 1 is left for the transport to
+/// refuse).
+fn clamp_rounding_of_quantum_yields(optics: &mut OpticalData) {
+    for c in &mut optics.components {
+        if let Some(f) = &mut c.fluorescence {
+            for qy in &mut f.quantum_yield {
+                if *qy > 1.0 && *qy <= 1.0 + 1e-9 {
+                    *qy = 1.0;
+                }
+            }
+        }
+    }
 }
 
 /// Reads the cap out of a `.ply` scene mesh (warnings go to stderr).

@@ -877,7 +877,12 @@ mod tests {
     }
 
     fn err(bytes: &[u8]) -> String {
-        read_scene_meshes(bytes, "bad.ply").unwrap_err().to_string()
+        let e = read_scene_meshes(bytes, "bad.ply").unwrap_err().to_string();
+        assert!(
+            e.starts_with("bad.ply: "),
+            "the message must name the file: {e}"
+        );
+        e
     }
 
     #[test]

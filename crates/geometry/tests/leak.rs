@@ -186,7 +186,8 @@ fn check_ray(body: &Body, p: DVec3, d: DVec3, rng: &mut Rng, c: &mut Counts) {
         }
         return;
     };
-    if !(h.normal.dot(d) > 0.0) {
+    let cos_exit = h.normal.dot(d);
+    if cos_exit.is_nan() || cos_exit <= 0.0 {
         c.not_exiting += 1;
     }
     let o = offset_ray_origin(h.point, h.normal, d);

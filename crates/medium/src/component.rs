@@ -83,7 +83,8 @@ fn ensemble(
     n_h: f64,
 ) -> Result<Ensemble, MediumError> {
     let m = C64::new(n_p / n_h, k_p / n_h);
-    let (mut sca, mut abs, mut gs, mut x_max) = (0.0, 0.0, 0.0, 0.0f64);
+    let (mut sca, mut abs, mut gs) = (0.0, 0.0, 0.0);
+    let x_max = size_parameter(size.resolution_diameter_um(), n_h, lambda_nm);
     let mut nodes = Vec::new();
     for (d_um, w) in size.nodes() {
         let x = size_parameter(d_um, n_h, lambda_nm);

@@ -189,3 +189,38 @@ fn lognormal_ensemble_is_sigma_sca_weighted() {
         wide.g[0]
     );
 }
+
+/// The component's table for the reference particle follows the Mie series
+/// (forward peak value, L1 distance over the sphere, g).
+#[test]
+fn component_tables_follow_mie_for_the_reference_particle() {
+    use medium::complex::C64;
+    let grid = WavelengthGrid::uniform(380.0, 390.0, 10.0).unwrap();
+    let bins = particle_bins(
+        &grid,
+        &reference_model(DependentScattering::None, PhaseModel::Mie),
+        &[2.0; 2],
+        &[0.0; 2],
+        &[1.5; 2],
+        "p",
+    )
+    .unwrap();
+    let x = medium::mie::size_parameter(15.0, 1.5, 380.0);
+    let c = medium::mie::mie(x, C64::new(2.0 / 1.5, 0.0)).unwrap();
+    let e = c.efficiencies();
+    let p = &bins.phase[0];
+    assert!(
+        (p.pdf(1.0) / c.phase_function(1.0, e.qsca) - 1.0).abs() < 2e-3,
+        "forward peak"
+    );
+    assert!((p.mean_cosine() - e.g).abs() < 1e-3);
+    let panels = 200_000;
+    let h = std::f64::consts::PI / panels as f64;
+    let mut l1 = 0.0;
+    for j in 0..panels {
+        let t = (j as f64 + 0.5) * h;
+        l1 += (p.pdf(t.cos()) - c.phase_function(t.cos(), e.qsca)).abs() * t.sin() * h;
+    }
+    l1 *= 2.0 * std::f64::consts::PI;
+    assert!(l1 < 2e-3, "L1 = {l1}");
+}

@@ -47,6 +47,12 @@ pub struct GaussianSpec {
     /// Peak value; absent = 1.
     #[serde(default)]
     pub peak: Option<f64>,
+    /// Optional support: the Gaussian is zero below `min_nm` …
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_nm: Option<f64>,
+    /// … and above `max_nm` (e.g. an absorption band that ends at 540 nm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_nm: Option<f64>,
 }
 
 /// `{ blackbody_k = 2856 }`: Planck's law at T, normalised to 1 at 560 nm
@@ -57,7 +63,7 @@ pub struct BlackbodyWrapper {
     pub blackbody_k: f64,
 }
 
-const FORMS: &str = "a number (constant), a CSV path string, { gaussian = { peak_nm = …, fwhm_nm = …, peak = … } } \
+const FORMS: &str = "a number (constant), a CSV path string, { gaussian = { peak_nm = …, fwhm_nm = …, peak = …, min_nm = …, max_nm = … } } \
                      or { blackbody_k = … }";
 
 struct SpecVisitor;
@@ -284,12 +290,26 @@ impl SpectrumSpec {
                                 everywhere; give a constant or a CSV file"
                         .into());
                 }
-                Gaussian {
+                let lo = g.min_nm.unwrap_or(f64::NEG_INFINITY);
+                let hi = g.max_nm.unwrap_or(f64::INFINITY);
+                if lo.is_nan() || hi.is_nan() || lo >= hi {
+                    return bad(format!(
+                        "gaussian.min_nm ({lo}) must be smaller than gaussian.max_nm ({hi})"
+                    ));
+                }
+                let line = Gaussian {
                     peak_nm: g.peak_nm,
                     fwhm_nm: g.fwhm_nm,
                     peak,
-                }
-                .bin_averages(grid)
+                };
+                // Exact bin average of the Gaussian truncated to [lo, hi].
+                grid.edges_nm()
+                    .windows(2)
+                    .map(|w| {
+                        let (a, b) = (w[0].max(lo), w[1].min(hi));
+                        if b > a { line.integral(a, b) / (w[1] - w[0]) } else { 0.0 }
+                    })
+                    .collect()
             }
             SpectrumSpec::Blackbody(BlackbodyWrapper { blackbody_k: t }) => {
                 if !(t.is_finite() && *t > 0.0) {
@@ -375,6 +395,8 @@ mod tests {
                 gaussian: GaussianSpec {
                     peak_nm: 450.0,
                     fwhm_nm: 20.0,
+                    min_nm: None,
+                    max_nm: None,
                     peak: None
                 }
             })
@@ -385,6 +407,8 @@ mod tests {
                 gaussian: GaussianSpec {
                     peak_nm: 455.0,
                     fwhm_nm: 60.0,
+                    min_nm: None,
+                    max_nm: None,
                     peak: Some(2e-4)
                 }
             })
@@ -503,5 +527,46 @@ mod tests {
             "{e}"
         );
         std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+#[cfg(test)]
+mod truncation_tests {
+    use super::*;
+
+    #[derive(Debug, Deserialize)]
+    struct Doc {
+        s: SpectrumSpec,
+    }
+
+    /// A Gaussian with `max_nm` is zero above it, and a bin cut by the edge
+    /// holds exactly the integral up to the edge.
+    #[test]
+    fn truncated_gaussian_is_zero_outside_and_exact_at_the_edge() {
+        let g = WavelengthGrid::uniform(380.0, 780.0, 5.0).unwrap();
+        let d: Doc = toml::from_str(
+            "s = { gaussian = { peak_nm = 455, fwhm_nm = 60, peak = 2e-4, min_nm = 380, max_nm = 541 } }",
+        )
+        .unwrap();
+        let v = d.s.resolve(Path::new("."), &g, "k", ValueRules::non_negative()).unwrap();
+        let line = Gaussian { peak_nm: 455.0, fwhm_nm: 60.0, peak: 2e-4 };
+        let edges = g.edges_nm();
+        for (i, &x) in v.iter().enumerate() {
+            let (a, b) = (edges[i], edges[i + 1]);
+            let expect = if b <= 541.0 {
+                line.integral(a, b) / (b - a)
+            } else if a < 541.0 {
+                line.integral(a, 541.0) / (b - a)
+            } else {
+                0.0
+            };
+            assert!((x - expect).abs() <= 1e-15 + 1e-12 * expect, "bin {i}: {x} vs {expect}");
+        }
+        assert!(v[g.bin_of(545.0).unwrap()] == 0.0);
+        assert!(v[g.bin_of(540.0).unwrap()] > 0.0);
+        let bad: Doc =
+            toml::from_str("s = { gaussian = { peak_nm = 455, fwhm_nm = 60, min_nm = 540, max_nm = 380 } }").unwrap();
+        let e = bad.s.resolve(Path::new("."), &g, "k", ValueRules::non_negative()).unwrap_err();
+        assert!(e.to_string().contains("min_nm"), "{e}");
     }
 }

@@ -59,7 +59,14 @@ pub fn bare_random_walk(events: u64, seed: u64) -> (Throughput, DVec3) {
         dir = deflect(dir, cos, &mut rng);
     }
     let seconds = start.elapsed().as_secs_f64();
-    (Throughput { photons: 0, events, seconds }, std::hint::black_box(pos))
+    (
+        Throughput {
+            photons: 0,
+            events,
+            seconds,
+        },
+        std::hint::black_box(pos),
+    )
 }
 
 /// The reference grid, 380–780 nm in 5 nm steps.
@@ -122,9 +129,15 @@ pub fn reference_like_optics(f: f64) -> OpticalData {
         cap_absorption_per_mm: vec![0.0; n],
         components: vec![ComponentOptics {
             label: "bulk #1 (reference-like)".into(),
-            extinction: Extinction::Bulk { mu_s_per_mm: vec![25.0 * scale; n], mu_a_per_mm: mu_a },
+            extinction: Extinction::Bulk {
+                mu_s_per_mm: vec![25.0 * scale; n],
+                mu_a_per_mm: mu_a,
+            },
             phase: vec![PhaseFunction::HenyeyGreenstein { g: 0.87 }; n],
-            fluorescence: Some(Fluorescence { quantum_yield: vec![1.0; n], emission_pdf: e }),
+            fluorescence: Some(Fluorescence {
+                quantum_yield: vec![1.0; n],
+                emission_pdf: e,
+            }),
         }],
         grid: g,
     }
@@ -148,12 +161,21 @@ pub fn reference_like_setup(f: f64) -> TransportSetup {
     TransportSetup {
         optics,
         source: SourceModel {
-            shape: SourceShape::Square { width_mm: 1.0, depth_mm: 1.0 },
+            shape: SourceShape::Square {
+                width_mm: 1.0,
+                depth_mm: 1.0,
+            },
             emission: Emission::Lambertian,
             power_w: 1.0,
         },
-        cap: CapGeometry::Cylinder { radius_mm: 1.25, z_bottom_mm: 0.005, z_top_mm: 0.255 },
-        die: Some(DieModel { size_mm: [1.0, 1.0] }),
+        cap: CapGeometry::Cylinder {
+            radius_mm: 1.25,
+            z_bottom_mm: 0.005,
+            z_top_mm: 0.255,
+        },
+        die: Some(DieModel {
+            size_mm: [1.0, 1.0],
+        }),
         tally_layout: layout(n),
         max_events: 1_000_000,
     }
@@ -188,18 +210,29 @@ pub fn timed_batches(
     for b in 0..batches {
         tally.clear();
         t.trace_batch(mode, &mut Rng::for_batch(seed, b), per_batch, &mut tally);
-        events += tally.events[EventKind::Scatter as usize] + tally.events[EventKind::Fluoresce as usize];
+        events +=
+            tally.events[EventKind::Scatter as usize] + tally.events[EventKind::Fluoresce as usize];
         centers.push(tally.center_spectrum.clone());
     }
     let seconds = start.elapsed().as_secs_f64();
-    (Throughput { photons: batches * per_batch, events, seconds }, centers)
+    (
+        Throughput {
+            photons: batches * per_batch,
+            events,
+            seconds,
+        },
+        centers,
+    )
 }
 
 /// d of a photon-number spectrum: photons → power (∝ 1/λ) → XYZ → linear
 /// sRGB → d.
 pub fn deviation_from_white_of_photons(cmf: &Colorimetry, photons_per_bin: &[f64]) -> f64 {
-    let power: Vec<f64> =
-        photons_per_bin.iter().zip(cmf.grid().centers_nm()).map(|(p, l)| p / l).collect();
+    let power: Vec<f64> = photons_per_bin
+        .iter()
+        .zip(cmf.grid().centers_nm())
+        .map(|(p, l)| p / l)
+        .collect();
     deviation_from_white(linear_srgb_from_xyz(cmf.xyz(&power)))
 }
 
@@ -215,7 +248,10 @@ pub fn center_d_with_variance(cmf: &Colorimetry, centers: &[Vec<f64>]) -> (f64, 
         }
     }
     let d = deviation_from_white_of_photons(cmf, &total);
-    let ds: Vec<f64> = centers.iter().map(|c| deviation_from_white_of_photons(cmf, c)).collect();
+    let ds: Vec<f64> = centers
+        .iter()
+        .map(|c| deviation_from_white_of_photons(cmf, c))
+        .collect();
     let m = ds.len() as f64;
     let mean = ds.iter().sum::<f64>() / m;
     let var_b = ds.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0);

@@ -21,7 +21,11 @@ pub enum CapGeometry {
     /// The infinite slab `z_bottom_mm ≤ z ≤ z_top_mm` (no side face).
     Slab { z_bottom_mm: f64, z_top_mm: f64 },
     /// A cylinder of radius `radius_mm` between two z planes.
-    Cylinder { radius_mm: f64, z_bottom_mm: f64, z_top_mm: f64 },
+    Cylinder {
+        radius_mm: f64,
+        z_bottom_mm: f64,
+        z_top_mm: f64,
+    },
     /// All of space is medium: photons never meet a boundary (benchmarks of
     /// the infinite-medium random walk). Photons start inside.
     Unbounded,
@@ -38,12 +42,18 @@ impl CapGeometry {
     pub fn exit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<Hit> {
         match self {
             CapGeometry::Body(b) => {
-                if t_max.is_finite() && b.as_analytic().is_some_and(|c| c.contains(origin + t_max * dir)) {
+                if t_max.is_finite()
+                    && b.as_analytic()
+                        .is_some_and(|c| c.contains(origin + t_max * dir))
+                {
                     return None;
                 }
                 body_hit(b, origin, dir, t_max)
             }
-            CapGeometry::Slab { z_bottom_mm, z_top_mm } => {
+            CapGeometry::Slab {
+                z_bottom_mm,
+                z_top_mm,
+            } => {
                 let end_z = origin.z + t_max * dir.z;
                 if end_z < *z_top_mm && end_z > *z_bottom_mm {
                     return None;
@@ -51,16 +61,27 @@ impl CapGeometry {
                 let (t, tag, nz) = if dir.z > 0.0 {
                     ((z_top_mm - origin.z) / dir.z, SurfaceTag::CapTop, 1.0)
                 } else if dir.z < 0.0 {
-                    ((z_bottom_mm - origin.z) / dir.z, SurfaceTag::CapBottom, -1.0)
+                    (
+                        (z_bottom_mm - origin.z) / dir.z,
+                        SurfaceTag::CapBottom,
+                        -1.0,
+                    )
                 } else {
                     return None;
                 };
                 let t = t.max(0.0);
                 (t <= t_max).then(|| planar_hit(origin, dir, t, tag, nz))
             }
-            CapGeometry::Cylinder { radius_mm, z_bottom_mm, z_top_mm } => {
+            CapGeometry::Cylinder {
+                radius_mm,
+                z_bottom_mm,
+                z_top_mm,
+            } => {
                 let end = origin + t_max * dir;
-                if end.z < *z_top_mm && end.z > *z_bottom_mm && end.x * end.x + end.y * end.y < radius_mm * radius_mm {
+                if end.z < *z_top_mm
+                    && end.z > *z_bottom_mm
+                    && end.x * end.x + end.y * end.y < radius_mm * radius_mm
+                {
                     return None;
                 }
                 let mut best = f64::INFINITY;
@@ -94,7 +115,12 @@ impl CapGeometry {
                     SurfaceTag::CapBottom => DVec3::NEG_Z,
                     _ => DVec3::new(p.x, p.y, 0.0).normalize_or(DVec3::X),
                 };
-                Some(Hit { t, point: p, normal, tag })
+                Some(Hit {
+                    t,
+                    point: p,
+                    normal,
+                    tag,
+                })
             }
             CapGeometry::Unbounded => None,
         }
@@ -106,9 +132,16 @@ impl CapGeometry {
     pub fn entry(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<Hit> {
         match self {
             CapGeometry::Body(b) => body_hit(b, origin, dir, t_max),
-            CapGeometry::Slab { z_bottom_mm, z_top_mm } => {
+            CapGeometry::Slab {
+                z_bottom_mm,
+                z_top_mm,
+            } => {
                 let (t, tag, nz) = if dir.z > 0.0 && origin.z <= *z_bottom_mm {
-                    ((z_bottom_mm - origin.z) / dir.z, SurfaceTag::CapBottom, -1.0)
+                    (
+                        (z_bottom_mm - origin.z) / dir.z,
+                        SurfaceTag::CapBottom,
+                        -1.0,
+                    )
                 } else if dir.z < 0.0 && origin.z >= *z_top_mm {
                     ((z_top_mm - origin.z) / dir.z, SurfaceTag::CapTop, 1.0)
                 } else {
@@ -116,7 +149,11 @@ impl CapGeometry {
                 };
                 (t > 0.0 && t <= t_max).then(|| planar_hit(origin, dir, t, tag, nz))
             }
-            CapGeometry::Cylinder { radius_mm, z_bottom_mm, z_top_mm } => {
+            CapGeometry::Cylinder {
+                radius_mm,
+                z_bottom_mm,
+                z_top_mm,
+            } => {
                 // Clip the ray against the three slabs of the convex cylinder:
                 // the entry is the largest entering t, valid if below the
                 // smallest leaving t.
@@ -126,8 +163,11 @@ impl CapGeometry {
                 if dir.z != 0.0 {
                     let ta = (z_bottom_mm - origin.z) / dir.z;
                     let tb = (z_top_mm - origin.z) / dir.z;
-                    let (t0, t1, tag0) =
-                        if dir.z > 0.0 { (ta, tb, SurfaceTag::CapBottom) } else { (tb, ta, SurfaceTag::CapTop) };
+                    let (t0, t1, tag0) = if dir.z > 0.0 {
+                        (ta, tb, SurfaceTag::CapBottom)
+                    } else {
+                        (tb, ta, SurfaceTag::CapTop)
+                    };
                     if t0 > t_in {
                         t_in = t0;
                         tag = Some(tag0);
@@ -165,7 +205,12 @@ impl CapGeometry {
                     SurfaceTag::CapBottom => DVec3::NEG_Z,
                     _ => DVec3::new(p.x, p.y, 0.0).normalize_or(DVec3::X),
                 };
-                Some(Hit { t: t_in, point: p, normal, tag })
+                Some(Hit {
+                    t: t_in,
+                    point: p,
+                    normal,
+                    tag,
+                })
             }
             CapGeometry::Unbounded => None,
         }
@@ -176,7 +221,11 @@ impl CapGeometry {
     /// fast inside test); every other body is used as it is.
     pub fn from_body(body: Body) -> Self {
         if let Some(cap) = body.as_analytic() {
-            if let CapShape::Cylinder { radius_mm, height_mm } = cap.shape {
+            if let CapShape::Cylinder {
+                radius_mm,
+                height_mm,
+            } = cap.shape
+            {
                 if cap.gap_mm > 0.0 {
                     return CapGeometry::Cylinder {
                         radius_mm,
@@ -210,8 +259,15 @@ impl CapGeometry {
     pub fn validate(&self) -> Result<(), String> {
         match self {
             CapGeometry::Body(_) | CapGeometry::Unbounded => Ok(()),
-            CapGeometry::Slab { z_bottom_mm, z_top_mm } => {
-                if z_bottom_mm.is_finite() && z_top_mm.is_finite() && *z_bottom_mm > 0.0 && z_top_mm > z_bottom_mm {
+            CapGeometry::Slab {
+                z_bottom_mm,
+                z_top_mm,
+            } => {
+                if z_bottom_mm.is_finite()
+                    && z_top_mm.is_finite()
+                    && *z_bottom_mm > 0.0
+                    && z_top_mm > z_bottom_mm
+                {
                     Ok(())
                 } else {
                     Err(format!(
@@ -219,7 +275,11 @@ impl CapGeometry {
                     ))
                 }
             }
-            CapGeometry::Cylinder { radius_mm, z_bottom_mm, z_top_mm } => {
+            CapGeometry::Cylinder {
+                radius_mm,
+                z_bottom_mm,
+                z_top_mm,
+            } => {
                 if radius_mm.is_finite()
                     && *radius_mm > 0.0
                     && z_bottom_mm.is_finite()
@@ -240,7 +300,12 @@ impl CapGeometry {
 
 #[inline]
 fn planar_hit(origin: DVec3, dir: DVec3, t: f64, tag: SurfaceTag, nz: f64) -> Hit {
-    Hit { t, point: origin + t * dir, normal: DVec3::new(0.0, 0.0, nz), tag }
+    Hit {
+        t,
+        point: origin + t * dir,
+        normal: DVec3::new(0.0, 0.0, nz),
+        tag,
+    }
 }
 
 #[inline]
@@ -255,7 +320,11 @@ mod tests {
 
     #[test]
     fn cylinder_entry_and_exit() {
-        let c = CapGeometry::Cylinder { radius_mm: 1.0, z_bottom_mm: 0.1, z_top_mm: 0.3 };
+        let c = CapGeometry::Cylinder {
+            radius_mm: 1.0,
+            z_bottom_mm: 0.1,
+            z_top_mm: 0.3,
+        };
         // From below, straight up: enters the bottom at t = 0.1, leaves the top at 0.2 more.
         let h = c.entry(DVec3::ZERO, DVec3::Z, 10.0).unwrap();
         assert!((h.t - 0.1).abs() < 1e-15 && h.tag == SurfaceTag::CapBottom);
@@ -269,8 +338,12 @@ mod tests {
         let h4 = c.entry(DVec3::new(-3.0, 0.0, 0.2), DVec3::X, 10.0).unwrap();
         assert!((h4.t - 2.0).abs() < 1e-12 && h4.tag == SurfaceTag::CapSide);
         // Misses: passes above, or below going down.
-        assert!(c.entry(DVec3::new(-3.0, 0.0, 0.5), DVec3::X, 10.0).is_none());
-        assert!(c.entry(DVec3::new(0.0, 0.0, 0.05), DVec3::NEG_Z, 10.0).is_none());
+        assert!(c
+            .entry(DVec3::new(-3.0, 0.0, 0.5), DVec3::X, 10.0)
+            .is_none());
+        assert!(c
+            .entry(DVec3::new(0.0, 0.0, 0.05), DVec3::NEG_Z, 10.0)
+            .is_none());
         // Beyond t_max.
         assert!(c.entry(DVec3::ZERO, DVec3::Z, 0.05).is_none());
         // Oblique from the gap outside the radius, going up and in: enters the side.
@@ -282,7 +355,10 @@ mod tests {
 
     #[test]
     fn slab_entry_and_exit() {
-        let s = CapGeometry::Slab { z_bottom_mm: 0.01, z_top_mm: 0.21 };
+        let s = CapGeometry::Slab {
+            z_bottom_mm: 0.01,
+            z_top_mm: 0.21,
+        };
         let d = DVec3::new(0.6, 0.0, 0.8);
         let h = s.entry(DVec3::ZERO, d, 1.0).unwrap();
         assert!((h.t - 0.0125).abs() < 1e-15);

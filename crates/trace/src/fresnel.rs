@@ -49,7 +49,11 @@ pub fn reflect(dir: DVec3, n: DVec3) -> DVec3 {
 pub fn interact(dir: DVec3, normal: DVec3, n1: f64, n2: f64, u: f64) -> Interaction {
     // Normal on the incident side (against dir).
     let d_dot_n = dir.dot(normal);
-    let (nn, cos_i) = if d_dot_n < 0.0 { (normal, -d_dot_n) } else { (-normal, d_dot_n) };
+    let (nn, cos_i) = if d_dot_n < 0.0 {
+        (normal, -d_dot_n)
+    } else {
+        (-normal, d_dot_n)
+    };
     let cos_i = cos_i.min(1.0);
     if n1 == n2 {
         return Interaction::Refracted(dir);
@@ -132,7 +136,12 @@ mod tests {
         assert!(r > 0.05 && r < 0.5, "a partial reflection: R = {r}");
         let n = 200_000;
         let refl = (0..n)
-            .filter(|_| matches!(interact(d, DVec3::Z, 1.5, 1.0, rng.uniform()), Interaction::Reflected(_)))
+            .filter(|_| {
+                matches!(
+                    interact(d, DVec3::Z, 1.5, 1.0, rng.uniform()),
+                    Interaction::Reflected(_)
+                )
+            })
             .count() as f64
             / n as f64;
         let sigma = (r * (1.0 - r) / n as f64).sqrt();

@@ -83,7 +83,12 @@ pub enum PhaseBank {
     /// Every bin has the same phase function: one evaluation serves all.
     Shared(FastPhase),
     /// Henyey–Greenstein with a per-bin g: p = (1−g²)/(4π (1+g²−2gμ)^{3/2}).
-    Hg { g: Vec<f64>, norm: Vec<f64>, g2p1: Vec<f64>, two_g: Vec<f64> },
+    Hg {
+        g: Vec<f64>,
+        norm: Vec<f64>,
+        g2p1: Vec<f64>,
+        two_g: Vec<f64>,
+    },
     /// Tabulated in every bin on one common set of cos θ nodes: one search for
     /// the node interval, then a linear interpolation per bin.
     /// `pdf[k * n_nodes + i]` is bin k at node i.
@@ -99,7 +104,12 @@ impl PhaseBank {
         if phases.iter().all(|p| p == first) {
             return PhaseBank::Shared(FastPhase::new(first));
         }
-        if phases.iter().all(|p| matches!(p, PhaseFunction::HenyeyGreenstein { .. } | PhaseFunction::Isotropic)) {
+        if phases.iter().all(|p| {
+            matches!(
+                p,
+                PhaseFunction::HenyeyGreenstein { .. } | PhaseFunction::Isotropic
+            )
+        }) {
             let g: Vec<f64> = phases
                 .iter()
                 .map(|p| match p {
@@ -115,7 +125,9 @@ impl PhaseBank {
             };
         }
         if let PhaseFunction::Tabulated(t0) = first {
-            let same_nodes = phases.iter().all(|p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta == t0.cos_theta));
+            let same_nodes = phases
+                .iter()
+                .all(|p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta == t0.cos_theta));
             if same_nodes {
                 let mut pdf = Vec::with_capacity(phases.len() * t0.cos_theta.len());
                 for p in phases {
@@ -123,7 +135,10 @@ impl PhaseBank {
                         pdf.extend_from_slice(&t.pdf);
                     }
                 }
-                return PhaseBank::TabulatedShared { nodes: t0.cos_theta.clone(), pdf };
+                return PhaseBank::TabulatedShared {
+                    nodes: t0.cos_theta.clone(),
+                    pdf,
+                };
             }
         }
         PhaseBank::PerBin(phases.iter().map(FastPhase::new).collect())
@@ -142,7 +157,9 @@ impl PhaseBank {
     pub fn eval_all(&self, cos_theta: f64, out: &mut [f64]) {
         match self {
             PhaseBank::Shared(p) => out.fill(p.pdf(cos_theta)),
-            PhaseBank::Hg { norm, g2p1, two_g, .. } => {
+            PhaseBank::Hg {
+                norm, g2p1, two_g, ..
+            } => {
                 for (((o, nrm), a), b) in out.iter_mut().zip(norm).zip(g2p1).zip(two_g) {
                     let d = a - b * cos_theta;
                     *o = nrm / (d * d.sqrt());
@@ -208,7 +225,12 @@ mod tests {
     #[test]
     fn deflection_keeps_the_angle() {
         let mut rng = Rng::for_batch(7, 0);
-        for &d in &[DVec3::Z, DVec3::NEG_Z, DVec3::new(0.3, -0.4, 0.866_025_403_784_438_6).normalize(), DVec3::X] {
+        for &d in &[
+            DVec3::Z,
+            DVec3::NEG_Z,
+            DVec3::new(0.3, -0.4, 0.866_025_403_784_438_6).normalize(),
+            DVec3::X,
+        ] {
             let (b1, b2) = orthonormal_basis(d);
             assert!(b1.dot(d).abs() < 1e-12 && b2.dot(d).abs() < 1e-12 && b1.dot(b2).abs() < 1e-12);
             for &mu in &[0.9, 0.0, -0.7] {
@@ -220,8 +242,11 @@ mod tests {
 
     #[test]
     fn phase_banks_agree_with_direct_evaluation() {
-        let hg: Vec<PhaseFunction> =
-            (0..5).map(|k| PhaseFunction::HenyeyGreenstein { g: 0.1 + 0.2 * k as f64 }).collect();
+        let hg: Vec<PhaseFunction> = (0..5)
+            .map(|k| PhaseFunction::HenyeyGreenstein {
+                g: 0.1 + 0.2 * k as f64,
+            })
+            .collect();
         let bank = PhaseBank::new(&hg);
         assert!(matches!(bank, PhaseBank::Hg { .. }));
         let mut out = vec![0.0; 5];
@@ -299,10 +324,15 @@ impl KeyMap {
 
 impl Guide {
     pub fn new(x: &[f64], cells: usize, map: KeyMap) -> Self {
-        let mut bounds: Vec<f64> = (0..=cells).map(|j| map.from_unit(j as f64 / cells as f64)).collect();
+        let mut bounds: Vec<f64> = (0..=cells)
+            .map(|j| map.from_unit(j as f64 / cells as f64))
+            .collect();
         bounds[0] = f64::NEG_INFINITY;
         bounds[cells] = f64::INFINITY;
-        let pp = bounds.iter().map(|&b| x.partition_point(|&v| v <= b) as u32).collect();
+        let pp = bounds
+            .iter()
+            .map(|&b| x.partition_point(|&v| v <= b) as u32)
+            .collect();
         Self { bounds, pp, map }
     }
 
@@ -334,11 +364,15 @@ pub struct GuidedTable {
 }
 
 impl GuidedTable {
-    pub fn new(table: medium::phase::TabulatedPhase) -> Self {
+    pub fn new(table: &medium::phase::TabulatedPhase) -> Self {
         let cells = table.cos_theta.len().clamp(16, 4096);
         let by_u = Guide::new(&table.cdf, cells, KeyMap::Unit);
         let by_mu = Guide::new(&table.cos_theta, cells, KeyMap::ForwardPeak);
-        Self { table, by_u, by_mu }
+        Self {
+            table: table.clone(),
+            by_u,
+            by_mu,
+        }
     }
 
     /// Same as `TabulatedPhase::sample_cos_theta`.
@@ -379,7 +413,7 @@ pub enum FastPhase {
 impl FastPhase {
     pub fn new(p: &PhaseFunction) -> Self {
         match p {
-            PhaseFunction::Tabulated(t) => FastPhase::Guided(Box::new(GuidedTable::new(t.clone()))),
+            PhaseFunction::Tabulated(t) => FastPhase::Guided(Box::new(GuidedTable::new(t))),
             other => FastPhase::Plain(other.clone()),
         }
     }
@@ -412,20 +446,33 @@ mod guide_tests {
         // adaptive grid, as the Mie tables are built).
         let hg = PhaseFunction::HenyeyGreenstein { g: 0.9 };
         let t = TabulatedPhase::adaptive(|m| hg.pdf(m), 150.0).unwrap();
-        let g = GuidedTable::new(t.clone());
+        let g = GuidedTable::new(&t);
         let direct = PhaseFunction::Tabulated(t.clone());
         let mut rng = Rng::for_batch(31, 0);
         for _ in 0..200_000 {
             let u = rng.uniform();
-            assert_eq!(g.sample_cos_theta(u).to_bits(), direct.sample_cos_theta(u).to_bits(), "u = {u}");
+            assert_eq!(
+                g.sample_cos_theta(u).to_bits(),
+                direct.sample_cos_theta(u).to_bits(),
+                "u = {u}"
+            );
             let mu = 1.0 - 2.0 * rng.uniform().powi(4);
             assert_eq!(g.pdf(mu).to_bits(), direct.pdf(mu).to_bits(), "μ = {mu}");
         }
-        for &x in &[-1.0, 1.0, 0.0, t.cos_theta[5], t.cos_theta[t.cos_theta.len() - 2]] {
+        for &x in &[
+            -1.0,
+            1.0,
+            0.0,
+            t.cos_theta[5],
+            t.cos_theta[t.cos_theta.len() - 2],
+        ] {
             assert_eq!(g.pdf(x).to_bits(), direct.pdf(x).to_bits());
         }
         for &u in &[0.0, t.cdf[3], 0.999_999_999] {
-            assert_eq!(g.sample_cos_theta(u).to_bits(), direct.sample_cos_theta(u).to_bits());
+            assert_eq!(
+                g.sample_cos_theta(u).to_bits(),
+                direct.sample_cos_theta(u).to_bits()
+            );
         }
     }
 }

@@ -44,7 +44,12 @@ impl SourceSampler {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
-        Self { shape: model.shape, emission: model.emission, cdf, pdf }
+        Self {
+            shape: model.shape,
+            emission: model.emission,
+            cdf,
+            pdf,
+        }
     }
 
     /// The normalised photon-number spectrum (a poly packet's start spectrum).
@@ -56,9 +61,11 @@ impl SourceSampler {
     #[inline]
     pub fn sample_position(&self, rng: &mut Rng) -> DVec3 {
         match self.shape {
-            SourceShape::Square { width_mm, depth_mm } => {
-                DVec3::new((rng.uniform() - 0.5) * width_mm, (rng.uniform() - 0.5) * depth_mm, 0.0)
-            }
+            SourceShape::Square { width_mm, depth_mm } => DVec3::new(
+                (rng.uniform() - 0.5) * width_mm,
+                (rng.uniform() - 0.5) * depth_mm,
+                0.0,
+            ),
             SourceShape::Disk { radius_mm } => {
                 let r = radius_mm * rng.uniform().sqrt();
                 let (c, s) = uniform_azimuth(rng);
@@ -96,12 +103,17 @@ pub fn validate_model(model: &SourceModel) -> Result<(), String> {
             ));
         }
         SourceShape::Disk { radius_mm } if !ok(radius_mm) => {
-            return Err(format!("source disk radius must be positive and finite (got {radius_mm} mm)"));
+            return Err(format!(
+                "source disk radius must be positive and finite (got {radius_mm} mm)"
+            ));
         }
         _ => {}
     }
     if !(model.power_w.is_finite() && model.power_w >= 0.0) {
-        return Err(format!("source power_w must be finite and non-negative (got {})", model.power_w));
+        return Err(format!(
+            "source power_w must be finite and non-negative (got {})",
+            model.power_w
+        ));
     }
     Ok(())
 }
@@ -111,7 +123,11 @@ mod tests {
     use super::*;
 
     fn model(shape: SourceShape) -> SourceModel {
-        SourceModel { shape, emission: Emission::Lambertian, power_w: 1.0 }
+        SourceModel {
+            shape,
+            emission: Emission::Lambertian,
+            power_w: 1.0,
+        }
     }
 
     #[test]
@@ -139,7 +155,13 @@ mod tests {
     #[test]
     fn positions_cover_the_shape_uniformly() {
         let mut rng = Rng::for_batch(3, 0);
-        let sq = SourceSampler::new(&model(SourceShape::Square { width_mm: 2.0, depth_mm: 1.0 }), &[1.0, 1.0]);
+        let sq = SourceSampler::new(
+            &model(SourceShape::Square {
+                width_mm: 2.0,
+                depth_mm: 1.0,
+            }),
+            &[1.0, 1.0],
+        );
         let disk = SourceSampler::new(&model(SourceShape::Disk { radius_mm: 0.5 }), &[1.0, 1.0]);
         let n = 100_000;
         let mut inner = 0;
@@ -159,8 +181,15 @@ mod tests {
 
     #[test]
     fn bad_models_are_refused() {
-        assert!(validate_model(&model(SourceShape::Square { width_mm: 0.0, depth_mm: 1.0 })).is_err());
-        assert!(validate_model(&model(SourceShape::Disk { radius_mm: f64::NAN })).is_err());
+        assert!(validate_model(&model(SourceShape::Square {
+            width_mm: 0.0,
+            depth_mm: 1.0
+        }))
+        .is_err());
+        assert!(validate_model(&model(SourceShape::Disk {
+            radius_mm: f64::NAN
+        }))
+        .is_err());
         assert!(validate_model(&model(SourceShape::Point)).is_ok());
     }
 }

@@ -60,6 +60,24 @@
 //! interface (n(λ) not constant) the packet collapses to one bin drawn
 //! ∝ w_k and continues as a one-bin packet until a re-emission spreads it.
 //!
+//! # Speed (what makes the inner loops cheap, none of it approximate)
+//! - All per-bin data are flat arrays; poly arrays are zero-padded to a
+//!   multiple of four bins, and the one spectral pass runs in AVX2 registers
+//!   where the CPU has them — the same products in the same lane order as
+//!   the scalar pass (no FMA), so tallies are bitwise identical either way.
+//! - Flights that end inside a convex analytic cap skip the surface test;
+//!   the geometry crate's analytic cylinder is traced as the transport's
+//!   exact [`CapGeometry::Cylinder`].
+//! - The scattering-bin draw is skipped when one component has the same
+//!   phase function in every bin, the excitation-row draw when every row of
+//!   the only fluorescing component is the same (Kasha's rule): the draws
+//!   could not change the outcome.
+//! - Tabulated (Mie) phase functions are sampled and evaluated through
+//!   guide tables ([`crate::kernels::GuidedTable`]): the same density and
+//!   inversion formula as `medium`'s tables, bit for bit, without a binary
+//!   search over thousands of nodes. Even so a poly real collision on per-bin
+//!   Mie tables evaluates 81 tables and costs microseconds: see `stokes bench`.
+//!
 //! # Accounting
 //! Every photon ends in exactly one bucket. Events counted: `Scatter`
 //! (elastic scattering; in poly a real collision whose direction came from a
@@ -186,7 +204,9 @@ fn check_bins(name: &str, v: &[f64], n: usize, max: Option<f64>) -> Result<(), T
                 Some(m) => format!("finite and in [0, {m}]"),
                 None => "finite and non-negative".to_string(),
             };
-            return Err(TraceError::InvalidSetup(format!("{name}[{k}] = {x} must be {range}")));
+            return Err(TraceError::InvalidSetup(format!(
+                "{name}[{k}] = {x} must be {range}"
+            )));
         }
     }
     Ok(())
@@ -218,17 +238,34 @@ impl Transport {
     /// non-negative, reflectances and yields ≤ 1, emission rows summing to 1)
     /// and flattens it for tracing.
     pub fn from_setup(setup: TransportSetup) -> Result<Self, TraceError> {
-        let TransportSetup { optics, source: source_model, cap, die, tally_layout: layout, max_events } = setup;
+        let TransportSetup {
+            optics,
+            source: source_model,
+            cap,
+            die,
+            tally_layout: layout,
+            max_events,
+        } = setup;
         let n = optics.grid.len();
         let bad = |m: String| Err(TraceError::InvalidSetup(m));
         if layout.n_bins != n {
-            return bad(format!("tally layout has {} bins but the grid has {n}", layout.n_bins));
+            return bad(format!(
+                "tally layout has {} bins but the grid has {n}",
+                layout.n_bins
+            ));
         }
         if layout.pixels == 0 || layout.angle_bins == 0 {
             return bad("tally pixels and angle_bins must be at least 1".into());
         }
-        if !layout.image_half_extent_mm.iter().all(|h| h.is_finite() && *h > 0.0) {
-            return bad(format!("tally image half extents must be positive (got {:?})", layout.image_half_extent_mm));
+        if !layout
+            .image_half_extent_mm
+            .iter()
+            .all(|h| h.is_finite() && *h > 0.0)
+        {
+            return bad(format!(
+                "tally image half extents must be positive (got {:?})",
+                layout.image_half_extent_mm
+            ));
         }
         if max_events == 0 {
             return bad("max_events must be at least 1".into());
@@ -237,7 +274,10 @@ impl Transport {
         cap.validate().map_err(TraceError::InvalidSetup)?;
         if let Some(d) = &die {
             if !d.size_mm.iter().all(|s| s.is_finite() && *s > 0.0) {
-                return bad(format!("die size_mm must be positive (got {:?})", d.size_mm));
+                return bad(format!(
+                    "die size_mm must be positive (got {:?})",
+                    d.size_mm
+                ));
             }
         }
         check_bins("source_photon_pdf", &optics.source_photon_pdf, n, None)?;
@@ -252,7 +292,12 @@ impl Transport {
         if optics.cap_index.iter().any(|&x| x < 1e-3) {
             return bad("cap_index must be positive in every bin".into());
         }
-        check_bins("cap_absorption_per_mm", &optics.cap_absorption_per_mm, n, None)?;
+        check_bins(
+            "cap_absorption_per_mm",
+            &optics.cap_absorption_per_mm,
+            n,
+            None,
+        )?;
 
         let n_comp = optics.components.len();
         let mut mu_s_c = Vec::with_capacity(n_comp);
@@ -267,12 +312,17 @@ impl Transport {
             check_bins(&format!("{l}: scattering coefficient"), &mu_s, n, None)?;
             check_bins(&format!("{l}: absorption coefficient"), &mu_a, n, None)?;
             if comp.phase.len() != n {
-                return bad(format!("{l}: {} phase functions for {n} bins", comp.phase.len()));
+                return bad(format!(
+                    "{l}: {} phase functions for {n} bins",
+                    comp.phase.len()
+                ));
             }
             for (k, p) in comp.phase.iter().enumerate() {
                 match p {
                     PhaseFunction::HenyeyGreenstein { g } if !(g.is_finite() && g.abs() < 1.0) => {
-                        return bad(format!("{l}: Henyey–Greenstein g = {g} in bin {k} must be in (−1, 1)"));
+                        return bad(format!(
+                            "{l}: Henyey–Greenstein g = {g} in bin {k} must be in (−1, 1)"
+                        ));
                     }
                     PhaseFunction::Tabulated(t)
                         if t.cos_theta.len() < 2
@@ -292,7 +342,12 @@ impl Transport {
                 Some(f) => {
                     // Yields computed as row integrals may exceed 1 by rounding:
                     // accept 1 + 1e-6 and clamp.
-                    check_bins(&format!("{l}: quantum_yield"), &f.quantum_yield, n, Some(1.0 + 1e-6))?;
+                    check_bins(
+                        &format!("{l}: quantum_yield"),
+                        &f.quantum_yield,
+                        n,
+                        Some(1.0 + 1e-6),
+                    )?;
                     let qy: Vec<f64> = f.quantum_yield.iter().map(|q| q.min(1.0)).collect();
                     check_bins(&format!("{l}: emission_pdf"), &f.emission_pdf, n * n, None)
                         .map_err(|_| TraceError::InvalidSetup(format!(
@@ -378,8 +433,12 @@ impl Transport {
                 }
             }
         }
-        let s_k: Vec<f64> = (0..n).map(|k| (0..n_comp).map(|c| s_ck[c * n + k]).sum()).collect();
-        let f_k: Vec<f64> = (0..n).map(|k| (0..n_comp).map(|c| f_ck[c * n + k]).sum()).collect();
+        let s_k: Vec<f64> = (0..n)
+            .map(|k| (0..n_comp).map(|c| s_ck[c * n + k]).sum())
+            .collect();
+        let f_k: Vec<f64> = (0..n)
+            .map(|k| (0..n_comp).map(|c| f_ck[c * n + k]).sum())
+            .collect();
 
         // The poly arrays are padded with zeros to a multiple of four bins,
         // so the spectral pass runs in whole 4-lane chunks.
@@ -395,14 +454,21 @@ impl Transport {
         let die_refl = pad(&optics.die_reflectance);
         let die_uniform = uniform_value(&optics.die_reflectance);
         let substrate = optics.substrate_reflectance.as_deref().map(pad);
-        let substrate_uniform = optics.substrate_reflectance.as_deref().and_then(uniform_value);
+        let substrate_uniform = optics
+            .substrate_reflectance
+            .as_deref()
+            .and_then(uniform_value);
         let source = SourceSampler::new(&source_model, &optics.source_photon_pdf);
         let shared_phase = n_comp == 1 && matches!(banks[0], PhaseBank::Shared(_));
         let fixed_row = {
-            let fl: Vec<usize> = (0..n_comp).filter(|&c| (0..n).any(|k| f_ck[c * n + k] > 0.0)).collect();
+            let fl: Vec<usize> = (0..n_comp)
+                .filter(|&c| (0..n).any(|k| f_ck[c * n + k] > 0.0))
+                .collect();
             match fl.as_slice() {
                 [c] => {
-                    let fb = fluor[*c].as_ref().expect("f > 0 only for fluorescing components");
+                    let fb = fluor[*c]
+                        .as_ref()
+                        .expect("f > 0 only for fluorescing components");
                     let used: Vec<usize> = (0..n).filter(|&k| f_ck[c * n + k] > 0.0).collect();
                     let row = |k: usize| &fb.emission_pad[k * np..(k + 1) * np];
                     let k0 = used[0];
@@ -552,7 +618,11 @@ impl Transport {
         let mut pos = self.source.sample_position(rng);
         let mut dir = self.source.sample_direction(rng);
         let mut bin = self.source.sample_bin(rng);
-        let mut region = if self.cap.is_unbounded() { Region::Cap } else { Region::Air };
+        let mut region = if self.cap.is_unbounded() {
+            Region::Cap
+        } else {
+            Region::Air
+        };
         let mut last_face = ExitFace::Bottom;
         let mut top_exit = DVec3::ZERO;
         let mut events: u64 = 0;
@@ -564,11 +634,21 @@ impl Transport {
             match region {
                 Region::Cap => {
                     let mu_t = self.mu_t[bin];
-                    let dist = if mu_t > 0.0 { -rng.uniform_open0().ln() / mu_t } else { f64::INFINITY };
+                    let dist = if mu_t > 0.0 {
+                        -rng.uniform_open0().ln() / mu_t
+                    } else {
+                        f64::INFINITY
+                    };
                     if let Some(hit) = self.cap.exit(pos, dir, dist) {
                         events += 1;
                         out.count_event(EventKind::Interface);
-                        match fresnel::interact(dir, hit.normal, self.cap_index[bin], 1.0, rng.uniform()) {
+                        match fresnel::interact(
+                            dir,
+                            hit.normal,
+                            self.cap_index[bin],
+                            1.0,
+                            rng.uniform(),
+                        ) {
                             Interaction::Reflected(d) => dir = d,
                             Interaction::Refracted(d) => {
                                 dir = d;
@@ -614,7 +694,11 @@ impl Transport {
                     }
                 }
                 Region::Air => {
-                    let t_plane = if dir.z < 0.0 { -pos.z / dir.z } else { f64::INFINITY };
+                    let t_plane = if dir.z < 0.0 {
+                        -pos.z / dir.z
+                    } else {
+                        f64::INFINITY
+                    };
                     if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
                         if hit.normal.dot(dir) > 0.0 {
                             // Leaving without having entered: the photon started
@@ -624,7 +708,13 @@ impl Transport {
                         }
                         events += 1;
                         out.count_event(EventKind::Interface);
-                        match fresnel::interact(dir, hit.normal, 1.0, self.cap_index[bin], rng.uniform()) {
+                        match fresnel::interact(
+                            dir,
+                            hit.normal,
+                            1.0,
+                            self.cap_index[bin],
+                            rng.uniform(),
+                        ) {
                             Interaction::Reflected(d) => dir = d,
                             Interaction::Refracted(d) => {
                                 dir = d;
@@ -635,7 +725,12 @@ impl Transport {
                         continue;
                     }
                     if !t_plane.is_finite() {
-                        out.record_escape(last_face, top_exit, dir, Carried::Bin { bin, weight: 1.0 });
+                        out.record_escape(
+                            last_face,
+                            top_exit,
+                            dir,
+                            Carried::Bin { bin, weight: 1.0 },
+                        );
                         return;
                     }
                     let p = DVec3::new(pos.x + t_plane * dir.x, pos.y + t_plane * dir.y, 0.0);
@@ -645,7 +740,12 @@ impl Transport {
                         (sub[bin], Bucket::AbsorbedSubstrate)
                     } else {
                         // Nothing at z = 0 here: lost downward.
-                        out.record_escape(last_face, top_exit, dir, Carried::Bin { bin, weight: 1.0 });
+                        out.record_escape(
+                            last_face,
+                            top_exit,
+                            dir,
+                            Carried::Bin { bin, weight: 1.0 },
+                        );
                         return;
                     };
                     events += 1;
@@ -702,7 +802,12 @@ impl Transport {
         let mut acc = 0.0;
         let mut i = 0;
         while i < n4 {
-            let v = [w[i] * x[i], w[i + 1] * x[i + 1], w[i + 2] * x[i + 2], w[i + 3] * x[i + 3]];
+            let v = [
+                w[i] * x[i],
+                w[i + 1] * x[i + 1],
+                w[i + 2] * x[i + 2],
+                w[i + 3] * x[i + 3],
+            ];
             let c = (v[0] + v[1]) + (v[2] + v[3]);
             if acc + c > target {
                 let mut a = acc;
@@ -775,7 +880,13 @@ impl Transport {
     /// accepted as real: roulette, direction, new spectrum (SPEC §2.3 2–5).
     /// Returns the new direction, or None if the packet was absorbed.
     #[inline]
-    fn poly_real_collision(&self, p: &mut Packet, dir: DVec3, rng: &mut Rng, out: &mut BatchTally) -> Option<DVec3> {
+    fn poly_real_collision(
+        &self,
+        p: &mut Packet,
+        dir: DVec3,
+        rng: &mut Rng,
+        out: &mut BatchTally,
+    ) -> Option<DVec3> {
         let n = self.n;
         let (a, b) = (p.a, p.b);
         // 2. survival (A + B)/T by roulette.
@@ -812,12 +923,18 @@ impl Transport {
         let cos = dir.dot(new_dir).clamp(-1.0, 1.0);
         // 4. w'_m = w_m Σ_c s_cm p_cm(cos) + B E(m|kk)/4π, fused with the sums.
         let bq = b * INV_4PI;
-        let shared = if self.n_comp == 1 { self.banks[0].shared_value(cos) } else { None };
+        let shared = if self.n_comp == 1 {
+            self.banks[0].shared_value(cos)
+        } else {
+            None
+        };
         let e: &[f64] = if b > 0.0 {
             p.one_hot = None;
             let np = self.np;
-            &self.fluor[fc].as_ref().expect("f > 0 only for fluorescing components").emission_pad
-                [kk * np..(kk + 1) * np]
+            &self.fluor[fc]
+                .as_ref()
+                .expect("f > 0 only for fluorescing components")
+                .emission_pad[kk * np..(kk + 1) * np]
         } else {
             &self.zeros
         };
@@ -850,7 +967,13 @@ impl Transport {
     /// A poly packet hits a Lambertian reflector of per-bin reflectance
     /// `refl` (uniform value `uniform`): survives with Σ w R / S by roulette.
     #[inline]
-    fn poly_reflector(&self, p: &mut Packet, refl: &[f64], uniform: Option<f64>, rng: &mut Rng) -> bool {
+    fn poly_reflector(
+        &self,
+        p: &mut Packet,
+        refl: &[f64],
+        uniform: Option<f64>,
+        rng: &mut Rng,
+    ) -> bool {
         match uniform {
             Some(r) => rng.uniform() < r,
             None => {
@@ -866,13 +989,25 @@ impl Transport {
         let mut pos = self.source.sample_position(rng);
         let mut dir = self.source.sample_direction(rng);
         self.start_packet(p);
-        let mut region = if self.cap.is_unbounded() { Region::Cap } else { Region::Air };
+        let mut region = if self.cap.is_unbounded() {
+            Region::Cap
+        } else {
+            Region::Air
+        };
         let mut last_face = ExitFace::Bottom;
         let mut top_exit = DVec3::ZERO;
         let mut events: u64 = 0;
         let n_bins = self.n;
         let escape = |out: &mut BatchTally, p: &Packet, face: ExitFace, top: DVec3, d: DVec3| {
-            out.record_escape(face, top, d, Carried::Spectrum { spectrum: &p.w[..n_bins], weight: 1.0 / p.s });
+            out.record_escape(
+                face,
+                top,
+                d,
+                Carried::Spectrum {
+                    spectrum: &p.w[..n_bins],
+                    weight: 1.0 / p.s,
+                },
+            );
         };
         loop {
             if events > self.max_events {
@@ -881,8 +1016,11 @@ impl Transport {
             }
             match region {
                 Region::Cap => {
-                    let dist =
-                        if self.mu_bar > 0.0 { -rng.uniform_open0().ln() / self.mu_bar } else { f64::INFINITY };
+                    let dist = if self.mu_bar > 0.0 {
+                        -rng.uniform_open0().ln() / self.mu_bar
+                    } else {
+                        f64::INFINITY
+                    };
                     if let Some(hit) = self.cap.exit(pos, dir, dist) {
                         events += 1;
                         out.count_event(EventKind::Interface);
@@ -921,7 +1059,11 @@ impl Transport {
                     }
                 }
                 Region::Air => {
-                    let t_plane = if dir.z < 0.0 { -pos.z / dir.z } else { f64::INFINITY };
+                    let t_plane = if dir.z < 0.0 {
+                        -pos.z / dir.z
+                    } else {
+                        f64::INFINITY
+                    };
                     if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
                         if hit.normal.dot(dir) > 0.0 {
                             // Leaving without having entered: the photon started
@@ -1010,7 +1152,14 @@ fn fused_update_body(tr: &Transport, p: &mut Packet, g: &[f64], scale: f64, e: &
 /// the same order (no FMA), so the results are bitwise identical.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn fused_update_avx2(tr: &Transport, p: &mut Packet, g: &[f64], scale: f64, e: &[f64], c: f64) {
+unsafe fn fused_update_avx2(
+    tr: &Transport,
+    p: &mut Packet,
+    g: &[f64],
+    scale: f64,
+    e: &[f64],
+    c: f64,
+) {
     use std::arch::x86_64::*;
     let np = tr.np;
     assert!(p.w.len() >= np && g.len() >= np && e.len() >= np && tr.t_k.len() >= np);
@@ -1018,13 +1167,20 @@ unsafe fn fused_update_avx2(tr: &Transport, p: &mut Packet, g: &[f64], scale: f6
     let (w, g, e) = (p.w.as_mut_ptr(), g.as_ptr(), e.as_ptr());
     let (tk, sk, fk) = (tr.t_k.as_ptr(), tr.s_k.as_ptr(), tr.f_k.as_ptr());
     let (vs, vc) = (_mm256_set1_pd(scale), _mm256_set1_pd(c));
-    let (mut s4, mut t4, mut a4, mut b4) =
-        (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
+    let (mut s4, mut t4, mut a4, mut b4) = (
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+    );
     let mut i = 0;
     while i < np {
         // SAFETY: i + 4 ≤ np ≤ every slice's length (asserted above).
         let x = _mm256_add_pd(
-            _mm256_mul_pd(_mm256_mul_pd(_mm256_loadu_pd(w.add(i)), _mm256_loadu_pd(g.add(i))), vs),
+            _mm256_mul_pd(
+                _mm256_mul_pd(_mm256_loadu_pd(w.add(i)), _mm256_loadu_pd(g.add(i))),
+                vs,
+            ),
             _mm256_mul_pd(vc, _mm256_loadu_pd(e.add(i))),
         );
         _mm256_storeu_pd(w.add(i), x);
@@ -1108,7 +1264,9 @@ mod tests {
     #[test]
     fn pick_bin_follows_its_weights() {
         let n = 13;
-        let w: Vec<f64> = (0..n).map(|k| if k == 4 { 0.0 } else { 1.0 + k as f64 }).collect();
+        let w: Vec<f64> = (0..n)
+            .map(|k| if k == 4 { 0.0 } else { 1.0 + k as f64 })
+            .collect();
         let x: Vec<f64> = (0..n).map(|k| 0.5 + (k % 3) as f64).collect();
         let total: f64 = w.iter().zip(&x).map(|(a, b)| a * b).sum();
         let mut rng = Rng::for_batch(12, 0);

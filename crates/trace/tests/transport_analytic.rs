@@ -21,7 +21,10 @@ use transport_support::*;
 const SLAB_T_MM: f64 = 0.2;
 
 fn slab() -> CapGeometry {
-    CapGeometry::Slab { z_bottom_mm: GAP_MM, z_top_mm: GAP_MM + SLAB_T_MM }
+    CapGeometry::Slab {
+        z_bottom_mm: GAP_MM,
+        z_top_mm: GAP_MM + SLAB_T_MM,
+    }
 }
 
 /// Top transmission, bottom (total) reflectance of a slab of index n and
@@ -33,7 +36,10 @@ fn slab_rt(mu: f64, n: f64, mua_t: f64) -> (f64, f64) {
     let (r, cos_t) = reflectance(mu, 1.0, n);
     let tau = (-mua_t / cos_t).exp();
     let d = 1.0 - r * r * tau * tau;
-    ((1.0 - r).powi(2) * tau / d, r + (1.0 - r).powi(2) * r * tau * tau / d)
+    (
+        (1.0 - r).powi(2) * tau / d,
+        r + (1.0 - r).powi(2) * r * tau * tau / d,
+    )
 }
 
 /// ∫₀¹ f(μ) 2μ dμ (Lambertian incidence), midpoint rule with 200 000 nodes.
@@ -51,7 +57,10 @@ fn lambertian_average(f: impl Fn(f64) -> (f64, f64)) -> (f64, f64) {
 
 fn check(name: &str, got: f64, want: f64, sigma: f64, k: f64) {
     let z = (got - want) / sigma;
-    assert!(z.abs() < k, "{name}: got {got:.6}, expected {want:.6} ± {sigma:.2e} ({z:.2}σ, limit {k}σ)");
+    assert!(
+        z.abs() < k,
+        "{name}: got {got:.6}, expected {want:.6} ± {sigma:.2e} ({z:.2}σ, limit {k}σ)"
+    );
     eprintln!("{name}: {got:.6} vs {want:.6} ({z:+.2}σ)");
 }
 
@@ -61,7 +70,13 @@ fn clear_slab_matches_the_fresnel_series() {
     assert!((t_exp + r_exp - 1.0).abs() < 1e-9);
     let t = Transport::from_setup(setup(
         grey_optics(1.5, 0.0, 0.0, 0.0, 0.0),
-        source(SourceShape::Square { width_mm: 1.0, depth_mm: 1.0 }, Emission::Lambertian),
+        source(
+            SourceShape::Square {
+                width_mm: 1.0,
+                depth_mm: 1.0,
+            },
+            Emission::Lambertian,
+        ),
         slab(),
         None,
         1.0,
@@ -72,8 +87,18 @@ fn clear_slab_matches_the_fresnel_series() {
         let n = 1_000_000;
         let top = fraction(&ts, Bucket::ExitTop);
         let bottom = fraction(&ts, Bucket::ExitBottom);
-        check(&format!("{mode:?} clear T"), top, t_exp, binomial_sigma(t_exp, n), 4.0);
-        assert_eq!(top + bottom, 1.0, "a clear slab without die only transmits or reflects");
+        check(
+            &format!("{mode:?} clear T"),
+            top,
+            t_exp,
+            binomial_sigma(t_exp, n),
+            4.0,
+        );
+        assert_eq!(
+            top + bottom,
+            1.0,
+            "a clear slab without die only transmits or reflects"
+        );
     }
 }
 
@@ -93,9 +118,27 @@ fn absorbing_slab_matches_beer_lambert_with_fresnel() {
     for mode in [Mode::Mono, Mode::Poly] {
         let ts = run_batches(&t, mode, 2, 10, 100_000);
         let n = 1_000_000;
-        check(&format!("{mode:?} absorbing T"), fraction(&ts, Bucket::ExitTop), t_exp, binomial_sigma(t_exp, n), 4.0);
-        check(&format!("{mode:?} absorbing R"), fraction(&ts, Bucket::ExitBottom), r_exp, binomial_sigma(r_exp, n), 4.0);
-        check(&format!("{mode:?} absorbing A"), fraction(&ts, Bucket::AbsorbedMedium), a_exp, binomial_sigma(a_exp, n), 4.0);
+        check(
+            &format!("{mode:?} absorbing T"),
+            fraction(&ts, Bucket::ExitTop),
+            t_exp,
+            binomial_sigma(t_exp, n),
+            4.0,
+        );
+        check(
+            &format!("{mode:?} absorbing R"),
+            fraction(&ts, Bucket::ExitBottom),
+            r_exp,
+            binomial_sigma(r_exp, n),
+            4.0,
+        );
+        check(
+            &format!("{mode:?} absorbing A"),
+            fraction(&ts, Bucket::AbsorbedMedium),
+            a_exp,
+            binomial_sigma(a_exp, n),
+            4.0,
+        );
     }
 }
 
@@ -108,8 +151,13 @@ fn spectrally_varying_absorption_per_band() {
     let n = optics.grid.len();
     let mu_a: Vec<f64> = (0..n).map(|k| 6.0 * k as f64 / (n - 1) as f64).collect();
     optics.source_photon_pdf = vec![1.0 / n as f64; n];
-    optics.components =
-        vec![bulk(n, vec![0.0; n], mu_a.clone(), vec![PhaseFunction::Isotropic; n], None)];
+    optics.components = vec![bulk(
+        n,
+        vec![0.0; n],
+        mu_a.clone(),
+        vec![PhaseFunction::Isotropic; n],
+        None,
+    )];
     let expected: Vec<f64> = (0..n)
         .map(|k| lambertian_average(|mu| slab_rt(mu, 1.5, mu_a[k] * SLAB_T_MM)).0 / n as f64)
         .collect();
@@ -127,8 +175,10 @@ fn spectrally_varying_absorption_per_band() {
         let per_batch = 50_000;
         let ts = run_batches(&t, mode, 3, 20, per_batch);
         for (i, e) in exp_bands.iter().enumerate() {
-            let vals: Vec<f64> =
-                ts.iter().map(|b| bands(&b.face_spectra[0], band)[i] / per_batch as f64).collect();
+            let vals: Vec<f64> = ts
+                .iter()
+                .map(|b| bands(&b.face_spectra[0], band)[i] / per_batch as f64)
+                .collect();
             let (m, se) = batch_mean(&vals);
             check(&format!("{mode:?} band {i} T"), m, *e, se, 4.0);
         }
@@ -153,8 +203,20 @@ fn matched_slab_pencil_beam_matches_van_de_hulst() {
         let n = 2_000_000;
         let r = fraction(&ts, Bucket::ExitBottom);
         let tt = fraction(&ts, Bucket::ExitTop);
-        check(&format!("{mode:?} R_d"), r, 0.09734, binomial_sigma(0.09734, n), 3.0);
-        check(&format!("{mode:?} T_t"), tt, 0.66096, binomial_sigma(0.66096, n), 3.0);
+        check(
+            &format!("{mode:?} R_d"),
+            r,
+            0.09734,
+            binomial_sigma(0.09734, n),
+            3.0,
+        );
+        check(
+            &format!("{mode:?} T_t"),
+            tt,
+            0.66096,
+            binomial_sigma(0.66096, n),
+            3.0,
+        );
         // Every event recorded: scattering happened, no fluorescence here.
         let ev: u64 = ts.iter().map(|b| b.events[0]).sum();
         assert!(ev > n, "scatter events {ev}");
@@ -167,15 +229,24 @@ fn truncation_is_counted_and_batches_replay() {
     let mut s = setup(
         grey_optics(1.5, 50.0, 0.0, 0.0, 0.6),
         source(SourceShape::Point, Emission::Lambertian),
-        CapGeometry::Cylinder { radius_mm: 1.25, z_bottom_mm: GAP_MM, z_top_mm: 1.0 },
-        Some(trace::setup::DieModel { size_mm: [1.0, 1.0] }),
+        CapGeometry::Cylinder {
+            radius_mm: 1.25,
+            z_bottom_mm: GAP_MM,
+            z_top_mm: 1.0,
+        },
+        Some(trace::setup::DieModel {
+            size_mm: [1.0, 1.0],
+        }),
         1.25,
     );
     s.max_events = 20;
     let t = Transport::from_setup(s).unwrap();
     for mode in [Mode::Mono, Mode::Poly] {
         let ts = run_batches(&t, mode, 5, 2, 20_000);
-        assert!(fraction(&ts, Bucket::Truncated) > 0.1, "a thick white cap with 20 events must truncate");
+        assert!(
+            fraction(&ts, Bucket::Truncated) > 0.1,
+            "a thick white cap with 20 events must truncate"
+        );
         let mut again = BatchTally::new(t.tally_layout().clone());
         t.trace_batch(mode, &mut Rng::for_batch(5, 1), 20_000, &mut again);
         assert_eq!(again, ts[1], "the same stream must give the same tally");
@@ -215,4 +286,46 @@ fn bad_optics_are_refused_with_a_message() {
     s.optics.source_photon_pdf.fill(0.0);
     assert!(Transport::from_setup(s).is_err());
     assert!(Transport::from_setup(base()).is_ok());
+}
+
+/// A dispersive binder (index 1.3 … 1.9 over the grid): a poly packet must
+/// collapse to one wavelength at the first interface, and each band must see
+/// its own Fresnel series. Flat source spectrum, clear slab.
+#[test]
+fn dispersive_slab_collapses_and_matches_per_band() {
+    let mut optics = grey_optics(1.5, 0.0, 0.0, 0.0, 0.0);
+    let n = optics.grid.len();
+    let index: Vec<f64> = (0..n)
+        .map(|k| 1.3 + 0.6 * k as f64 / (n - 1) as f64)
+        .collect();
+    optics.cap_index = index.clone();
+    optics.source_photon_pdf = vec![1.0 / n as f64; n];
+    let expected: Vec<f64> = (0..n)
+        .map(|k| lambertian_average(|mu| slab_rt(mu, index[k], 0.0)).0 / n as f64)
+        .collect();
+    let exp_bands = bands(&expected, 10);
+    let t = Transport::from_setup(setup(
+        optics,
+        source(SourceShape::Point, Emission::Lambertian),
+        slab(),
+        None,
+        1.0,
+    ))
+    .unwrap();
+    assert!(t.is_dispersive());
+    for mode in [Mode::Mono, Mode::Poly] {
+        let per_batch = 50_000;
+        // Separate streams: with a flat spectrum the poly collapse draws the
+        // bin from the same uniform mono's source draw would use.
+        let seed = if mode == Mode::Mono { 6 } else { 7 };
+        let ts = run_batches(&t, mode, seed, 20, per_batch);
+        for (i, e) in exp_bands.iter().enumerate() {
+            let vals: Vec<f64> = ts
+                .iter()
+                .map(|b| bands(&b.face_spectra[0], 10)[i] / per_batch as f64)
+                .collect();
+            let (m, se) = batch_mean(&vals);
+            check(&format!("{mode:?} dispersive band {i} T"), m, *e, se, 4.0);
+        }
+    }
 }

@@ -20,49 +20,91 @@ fn optics() -> medium::OpticalData {
     let n = g.len();
     let mu_a = absorption_band(&g, 3.0);
     let fl = spec_eem(&g, &mu_a);
-    o.components = vec![bulk(n, vec![20.0; n], mu_a, vec![PhaseFunction::HenyeyGreenstein { g: 0.8 }; n], Some(fl))];
+    o.components = vec![bulk(
+        n,
+        vec![20.0; n],
+        mu_a,
+        vec![PhaseFunction::HenyeyGreenstein { g: 0.8 }; n],
+        Some(fl),
+    )];
     o
 }
 
 fn transport(cap: CapGeometry) -> Transport {
     Transport::from_setup(setup(
         optics(),
-        source(SourceShape::Square { width_mm: 1.0, depth_mm: 1.0 }, Emission::Lambertian),
+        source(
+            SourceShape::Square {
+                width_mm: 1.0,
+                depth_mm: 1.0,
+            },
+            Emission::Lambertian,
+        ),
         cap,
-        Some(DieModel { size_mm: [1.0, 1.0] }),
+        Some(DieModel {
+            size_mm: [1.0, 1.0],
+        }),
         1.25,
     ))
     .unwrap()
 }
 
 fn body(shape: CapShape) -> Body {
-    Body::analytic(Cap { shape, gap_mm: GAP_MM }).unwrap()
+    Body::analytic(Cap {
+        shape,
+        gap_mm: GAP_MM,
+    })
+    .unwrap()
 }
 
 #[test]
 fn geometry_body_cylinder_agrees_with_the_transport_cylinder() {
-    let cyl = CapShape::Cylinder { radius_mm: 1.25, height_mm: 0.25 };
+    let cyl = CapShape::Cylinder {
+        radius_mm: 1.25,
+        height_mm: 0.25,
+    };
     // Forced through Body::intersect (no conversion to the transport's own shape).
     let via_body = transport(CapGeometry::Body(body(cyl)));
-    let exact = transport(CapGeometry::Cylinder { radius_mm: 1.25, z_bottom_mm: GAP_MM, z_top_mm: GAP_MM + 0.25 });
-    assert!(matches!(CapGeometry::from_body(body(cyl)), CapGeometry::Cylinder { .. }));
+    let exact = transport(CapGeometry::Cylinder {
+        radius_mm: 1.25,
+        z_bottom_mm: GAP_MM,
+        z_top_mm: GAP_MM + 0.25,
+    });
+    assert!(matches!(
+        CapGeometry::from_body(body(cyl)),
+        CapGeometry::Cylinder { .. }
+    ));
     let n = 400_000;
     let a = run_batches(&via_body, Mode::Mono, 21, 20, n / 20);
     let b = run_batches(&exact, Mode::Mono, 22, 20, n / 20);
-    for bk in [Bucket::ExitTop, Bucket::ExitSide, Bucket::ExitBottom, Bucket::AbsorbedDie] {
+    for bk in [
+        Bucket::ExitTop,
+        Bucket::ExitSide,
+        Bucket::ExitBottom,
+        Bucket::AbsorbedDie,
+    ] {
         let (fa, fb) = (fraction(&a, bk), fraction(&b, bk));
         let sigma = (2.0f64).sqrt() * binomial_sigma(0.5 * (fa + fb), n);
         let z = (fa - fb) / sigma;
         eprintln!("{}: body {fa:.5} vs exact {fb:.5} ({z:+.2}σ)", bk.key());
-        assert!(z.abs() < 4.0, "{}: body {fa} vs exact {fb} ({z:.2}σ)", bk.key());
+        assert!(
+            z.abs() < 4.0,
+            "{}: body {fa} vs exact {fb} ({z:.2}σ)",
+            bk.key()
+        );
     }
 }
 
 #[test]
 fn dome_and_box_bodies_balance_their_books() {
     for shape in [
-        CapShape::Dome { radius_mm: 1.25, height_mm: 0.6 },
-        CapShape::Box { size_mm: [2.0, 2.0, 0.3] },
+        CapShape::Dome {
+            radius_mm: 1.25,
+            height_mm: 0.6,
+        },
+        CapShape::Box {
+            size_mm: [2.0, 2.0, 0.3],
+        },
     ] {
         let t = transport(CapGeometry::Body(body(shape)));
         for mode in [Mode::Mono, Mode::Poly] {

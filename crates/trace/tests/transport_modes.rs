@@ -41,7 +41,9 @@ fn led_optics(f: f64, phases: Phases) -> OpticalData {
     let hg_per_bin: Vec<PhaseFunction> = g
         .centers_nm()
         .iter()
-        .map(|l| PhaseFunction::HenyeyGreenstein { g: 0.85 + 0.06 * (l - 580.0) / 200.0 })
+        .map(|l| PhaseFunction::HenyeyGreenstein {
+            g: 0.85 + 0.06 * (l - 580.0) / 200.0,
+        })
         .collect();
     o.components = match phases {
         Phases::SharedHg => vec![bulk(
@@ -55,20 +57,42 @@ fn led_optics(f: f64, phases: Phases) -> OpticalData {
         Phases::TwoComponents => vec![
             // A clear forward scatterer plus a weakly, isotropically scattering phosphor.
             bulk(n, vec![20.0 * scale; n], vec![0.0; n], hg_per_bin, None),
-            bulk(n, vec![5.0 * scale; n], mu_a, vec![PhaseFunction::Isotropic; n], Some(fl)),
+            bulk(
+                n,
+                vec![5.0 * scale; n],
+                mu_a,
+                vec![PhaseFunction::Isotropic; n],
+                Some(fl),
+            ),
         ],
     };
     // A little binder absorption in the red, so `absorbed.medium` has a non-fluorescent part.
-    o.cap_absorption_per_mm = g.centers_nm().iter().map(|l| if *l > 650.0 { 0.2 } else { 0.0 }).collect();
+    o.cap_absorption_per_mm = g
+        .centers_nm()
+        .iter()
+        .map(|l| if *l > 650.0 { 0.2 } else { 0.0 })
+        .collect();
     o
 }
 
 fn led_transport(f: f64, phases: Phases) -> Transport {
     Transport::from_setup(setup(
         led_optics(f, phases),
-        source(SourceShape::Square { width_mm: 1.0, depth_mm: 1.0 }, Emission::Lambertian),
-        CapGeometry::Cylinder { radius_mm: 1.25, z_bottom_mm: GAP_MM, z_top_mm: GAP_MM + 0.25 },
-        Some(DieModel { size_mm: [1.0, 1.0] }),
+        source(
+            SourceShape::Square {
+                width_mm: 1.0,
+                depth_mm: 1.0,
+            },
+            Emission::Lambertian,
+        ),
+        CapGeometry::Cylinder {
+            radius_mm: 1.25,
+            z_bottom_mm: GAP_MM,
+            z_top_mm: GAP_MM + 0.25,
+        },
+        Some(DieModel {
+            size_mm: [1.0, 1.0],
+        }),
         1.25,
     ))
     .unwrap()
@@ -78,7 +102,13 @@ fn led_transport(f: f64, phases: Phases) -> Transport {
 fn observables(b: &BatchTally, cmf: &Colorimetry) -> Vec<(String, f64)> {
     let np = b.photons as f64;
     let mut v = Vec::new();
-    for bk in [Bucket::ExitTop, Bucket::ExitSide, Bucket::ExitBottom, Bucket::AbsorbedDie, Bucket::AbsorbedMedium] {
+    for bk in [
+        Bucket::ExitTop,
+        Bucket::ExitSide,
+        Bucket::ExitBottom,
+        Bucket::AbsorbedDie,
+        Bucket::AbsorbedMedium,
+    ] {
         v.push((bk.key().to_string(), b.buckets[bk as usize] as f64 / np));
     }
     for (face, name) in [(0, "top"), (1, "side")] {
@@ -88,7 +118,12 @@ fn observables(b: &BatchTally, cmf: &Colorimetry) -> Vec<(String, f64)> {
     }
     // Photon numbers → power (∝ 1/λ) → XYZ.
     let lam = cmf.grid().centers_nm();
-    let power: Vec<f64> = b.center_spectrum.iter().zip(lam).map(|(p, l)| p * 500.0 / l / np).collect();
+    let power: Vec<f64> = b
+        .center_spectrum
+        .iter()
+        .zip(lam)
+        .map(|(p, l)| p * 500.0 / l / np)
+        .collect();
     let xyz = cmf.xyz(&power);
     v.push(("center X".into(), xyz.x));
     v.push(("center Y".into(), xyz.y));
@@ -100,7 +135,13 @@ fn compare_modes(f: f64, phases: Phases, mono_per_batch: u64, poly_per_batch: u6
     compare_modes_seeded(f, phases, mono_per_batch, poly_per_batch, 10)
 }
 
-fn compare_modes_seeded(f: f64, phases: Phases, mono_per_batch: u64, poly_per_batch: u64, seed: u64) {
+fn compare_modes_seeded(
+    f: f64,
+    phases: Phases,
+    mono_per_batch: u64,
+    poly_per_batch: u64,
+    seed: u64,
+) {
     let t = led_transport(f, phases);
     let cmf = Colorimetry::new(&t.optics().grid);
     let mono = run_batches(&t, Mode::Mono, seed, 20, mono_per_batch);
@@ -124,13 +165,21 @@ fn compare_modes_seeded(f: f64, phases: Phases, mono_per_batch: u64, poly_per_ba
         }
         let z = (mp - mm) / sigma;
         worst = worst.max(z.abs());
-        eprintln!("f = {f}: {name:>16}: mono {mm:.5} ± {sm:.1e}, poly {mp:.5} ± {sp:.1e}, {z:+.2}σ");
+        eprintln!(
+            "f = {f}: {name:>16}: mono {mm:.5} ± {sm:.1e}, poly {mp:.5} ± {sp:.1e}, {z:+.2}σ"
+        );
         if z.abs() >= 4.0 {
-            failures.push(format!("{name}: mono {mm:.5} ± {sm:.1e} vs poly {mp:.5} ± {sp:.1e} ({z:+.2}σ)"));
+            failures.push(format!(
+                "{name}: mono {mm:.5} ± {sm:.1e} vs poly {mp:.5} ± {sp:.1e} ({z:+.2}σ)"
+            ));
         }
     }
     eprintln!("f = {f}: worst |z| = {worst:.2}");
-    assert!(failures.is_empty(), "poly and mono disagree at f = {f}:\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "poly and mono disagree at f = {f}:\n{}",
+        failures.join("\n")
+    );
     // Conversion really happened, and the books balance exactly (run_batches).
     let fl: u64 = mono.iter().map(|b| b.events[1]).sum();
     assert!(fl > 0, "no fluorescence events in mono");

@@ -63,20 +63,31 @@ fn line(name: &str, t: &Throughput, limit: f64) -> String {
 
 pub fn run(args: Args) -> Result<()> {
     if args.batches < 20 {
-        anyhow::bail!("--batches must be at least 20 (Var(d) by batch means), got {}", args.batches);
+        anyhow::bail!(
+            "--batches must be at least 20 (Var(d) by batch means), got {}",
+            args.batches
+        );
     }
     if args.photons < args.batches {
-        anyhow::bail!("--photons ({}) must be at least --batches ({})", args.photons, args.batches);
+        anyhow::bail!(
+            "--photons ({}) must be at least --batches ({})",
+            args.photons,
+            args.batches
+        );
     }
     let reference = match &args.scene {
-        None => Transport::from_setup(bench::reference_like_setup(0.12)).context("built-in reference scene")?,
+        None => Transport::from_setup(bench::reference_like_setup(0.12))
+            .context("built-in reference scene")?,
         Some(path) => {
             let loaded = scene::load_scene(&SceneArgs {
                 scene: path.clone(),
                 set: args.set.clone(),
                 concentration: args.concentration,
             })?;
-            let spectra_path = args.spectra.clone().unwrap_or_else(|| trace_setup::with_extension(path, "spectra"));
+            let spectra_path = args
+                .spectra
+                .clone()
+                .unwrap_or_else(|| trace_setup::with_extension(path, "spectra"));
             let mesh_path = trace_setup::with_extension(path, "ply");
             let prepared = trace_setup::prepare(&TraceInputs {
                 loaded: &loaded,
@@ -87,7 +98,8 @@ pub fn run(args: Args) -> Result<()> {
             Transport::new(prepared.scene).context("cannot set up the transport")?
         }
     };
-    let infinite = Transport::from_setup(bench::infinite_medium_setup()).context("unbounded-medium scene")?;
+    let infinite =
+        Transport::from_setup(bench::infinite_medium_setup()).context("unbounded-medium scene")?;
 
     let repeat = args.repeat.max(1);
     // The fastest of `repeat` identical runs (same seeds: same work).
@@ -112,8 +124,10 @@ pub fn run(args: Args) -> Result<()> {
     // (c) the reference scene, both modes, same photons.
     let per_batch = args.photons / args.batches;
     let cmf = Colorimetry::new(&reference.optics().grid);
-    let (ref_mono, bm) = best(&|| bench::timed_batches(&reference, Mode::Mono, 4, args.batches, per_batch));
-    let (ref_poly, bp) = best(&|| bench::timed_batches(&reference, Mode::Poly, 5, args.batches, per_batch));
+    let (ref_mono, bm) =
+        best(&|| bench::timed_batches(&reference, Mode::Mono, 4, args.batches, per_batch));
+    let (ref_poly, bp) =
+        best(&|| bench::timed_batches(&reference, Mode::Poly, 5, args.batches, per_batch));
     let (d_mono, var_mono) = bench::center_d_with_variance(&cmf, &bm);
     let (d_poly, var_poly) = bench::center_d_with_variance(&cmf, &bp);
     let eff_mono = 1.0 / (var_mono * ref_mono.seconds);
@@ -150,8 +164,14 @@ pub fn run(args: Args) -> Result<()> {
         return Ok(());
     }
     println!("stokes bench — one thread, fastest of {repeat} runs; reference scene: {scene_name}");
-    println!("{:<34} {:>12} {:>14} {:>8}", "", "photons/s", "events/s", "÷ limit");
-    println!("{:<34} {:>12} {:>14.0} {:>8.3}", "(a) bare random walk (limit)", "-", limit, 1.0);
+    println!(
+        "{:<34} {:>12} {:>14} {:>8}",
+        "", "photons/s", "events/s", "÷ limit"
+    );
+    println!(
+        "{:<34} {:>12} {:>14.0} {:>8.3}",
+        "(a) bare random walk (limit)", "-", limit, 1.0
+    );
     println!("{}", line("(b) unbounded medium, mono", &inf_mono, limit));
     println!("{}", line("(b) unbounded medium, poly", &inf_poly, limit));
     println!("{}", line("(c) reference scene, mono", &ref_mono, limit));

@@ -113,10 +113,27 @@ pub fn run(args: Args) -> Result<()> {
     };
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("cannot create {}", args.output.display()))?;
+    // A concentration changes neither the optical data per particle nor the
+    // mesh (trace rescales the number density), so make them once.
+    let (mut spectra, mut mesh) = (args.spectra.clone(), args.mesh.clone());
+    if args.param == "concentration" {
+        for (stage, slot, name) in [
+            ("spectra", &mut spectra, "scene.spectra"),
+            ("mesh", &mut mesh, "scene.ply"),
+        ] {
+            if slot.is_none() {
+                let p = args.output.join(name);
+                let mut a = crate::cmd::run::scene_args(&args.scene);
+                a.extend(["-o".into(), p.clone().into()]);
+                crate::cmd::run::stage(stage, a, true)?;
+                *slot = Some(p);
+            }
+        }
+    }
     let mut n_eval = 0usize;
     println!(
-        "{:>4} {:>12} {:>14} {:>12} {:>25}",
-        "eval", args.param, objective, "stderr", "bracket"
+        "{:>4} {:>12} {:>14} {:>12}",
+        "eval", args.param, objective, "stderr"
     );
     let opts = analyze::search::SearchOptions {
         lo,
@@ -138,8 +155,8 @@ pub fn run(args: Args) -> Result<()> {
             &scene,
             &dir,
             &args.trace,
-            args.spectra.as_deref(),
-            args.mesh.as_deref(),
+            spectra.as_deref(),
+            mesh.as_deref(),
             true,
         )
         .with_context(|| format!("evaluation {n_eval} at {} = {x}", args.param))?;
@@ -159,6 +176,10 @@ pub fn run(args: Args) -> Result<()> {
         "{} = {:.6} ± {:.6} (bracket {:.6} … {:.6}, stopped by {:?}); best evaluated {:.6} → {:.6} ± {:.6}",
         args.param, result.x, result.x_halfwidth, result.bracket_lo, result.bracket_hi, result.stop, result.best_x, result.best_value, result.best_stderr
     );
+    let edge = 0.02 * (hi - lo);
+    if result.bracket_lo - lo < edge || hi - result.bracket_hi < edge {
+        println!("note: the answer is at the edge of --range {}: the optimum may lie outside it; widen the range", args.range);
+    }
     if let Some(p) = &result.parabola {
         println!(
             "parabola through the evaluations near the best: {} = {:.6} ± {:.6}",

@@ -95,7 +95,7 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-fn scene_args(s: &SceneArgs) -> Vec<OsString> {
+pub(crate) fn scene_args(s: &SceneArgs) -> Vec<OsString> {
     let mut a: Vec<OsString> = vec![s.scene.clone().into()];
     for kv in &s.set {
         a.push("--set".into());
@@ -110,7 +110,7 @@ fn scene_args(s: &SceneArgs) -> Vec<OsString> {
 
 /// Runs `stokes <args>` as a child process: stdio inherited, or, when
 /// `quiet`, captured and shown only if the stage fails.
-fn stage(name: &str, args: Vec<OsString>, quiet: bool) -> Result<()> {
+pub(crate) fn stage(name: &str, args: Vec<OsString>, quiet: bool) -> Result<()> {
     let exe = std::env::current_exe().context("cannot find the stokes executable")?;
     let mut cmd = Command::new(&exe);
     cmd.arg(name).args(&args);

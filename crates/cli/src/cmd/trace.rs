@@ -218,6 +218,9 @@ pub fn run(args: Args) -> Result<()> {
             nb * batch_photons
         );
     }
+    if let Some(dir) = out_path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create the directory {}", dir.display()))?;
+    }
     if todo.is_empty() {
         if !resumed {
             tally_file::write_tally_file(&out_path, &tally)?;

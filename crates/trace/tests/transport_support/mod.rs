@@ -44,11 +44,20 @@ pub fn gaussian_pdf(g: &WavelengthGrid, peak_nm: f64, fwhm_nm: f64) -> Vec<f64> 
 }
 
 /// A bulk component (constant coefficients in every bin).
-pub fn bulk(n: usize, mu_s: Vec<f64>, mu_a: Vec<f64>, phase: Vec<PhaseFunction>, fl: Option<Fluorescence>) -> ComponentOptics {
+pub fn bulk(
+    n: usize,
+    mu_s: Vec<f64>,
+    mu_a: Vec<f64>,
+    phase: Vec<PhaseFunction>,
+    fl: Option<Fluorescence>,
+) -> ComponentOptics {
     assert!(mu_s.len() == n && mu_a.len() == n && phase.len() == n);
     ComponentOptics {
         label: "bulk #1".into(),
-        extinction: Extinction::Bulk { mu_s_per_mm: mu_s, mu_a_per_mm: mu_a },
+        extinction: Extinction::Bulk {
+            mu_s_per_mm: mu_s,
+            mu_a_per_mm: mu_a,
+        },
         phase,
         fluorescence: fl,
     }
@@ -59,7 +68,13 @@ pub fn grey_optics(index: f64, mu_s: f64, mu_a: f64, g: f64, die_reflectance: f6
     let gr = grid();
     let n = gr.len();
     let comps = if mu_s > 0.0 || mu_a > 0.0 {
-        vec![bulk(n, vec![mu_s; n], vec![mu_a; n], vec![PhaseFunction::HenyeyGreenstein { g }; n], None)]
+        vec![bulk(
+            n,
+            vec![mu_s; n],
+            vec![mu_a; n],
+            vec![PhaseFunction::HenyeyGreenstein { g }; n],
+            None,
+        )]
     } else {
         vec![]
     };
@@ -81,7 +96,13 @@ pub fn absorption_band(g: &WavelengthGrid, peak_per_mm: f64) -> Vec<f64> {
     let sigma = 60.0 / 2.354_820_045;
     g.centers_nm()
         .iter()
-        .map(|&l| if (380.0..=540.0).contains(&l) { peak_per_mm * (-(l - 455.0).powi(2) / (2.0 * sigma * sigma)).exp() } else { 0.0 })
+        .map(|&l| {
+            if (380.0..=540.0).contains(&l) {
+                peak_per_mm * (-(l - 455.0).powi(2) / (2.0 * sigma * sigma)).exp()
+            } else {
+                0.0
+            }
+        })
         .collect()
 }
 
@@ -109,29 +130,60 @@ pub fn spec_eem(g: &WavelengthGrid, absorbs: &[f64]) -> Fluorescence {
         let sum: f64 = row.iter().sum();
         row.iter_mut().for_each(|x| *x /= sum);
     }
-    Fluorescence { quantum_yield: vec![1.0; n], emission_pdf: e }
+    Fluorescence {
+        quantum_yield: vec![1.0; n],
+        emission_pdf: e,
+    }
 }
 
 /// A source on the die top.
 pub fn source(shape: SourceShape, emission: Emission) -> SourceModel {
-    SourceModel { shape, emission, power_w: 1.0 }
+    SourceModel {
+        shape,
+        emission,
+        power_w: 1.0,
+    }
 }
 
-pub fn setup(optics: OpticalData, src: SourceModel, cap: CapGeometry, die: Option<DieModel>, half_extent_mm: f64) -> TransportSetup {
+pub fn setup(
+    optics: OpticalData,
+    src: SourceModel,
+    cap: CapGeometry,
+    die: Option<DieModel>,
+    half_extent_mm: f64,
+) -> TransportSetup {
     let n = optics.grid.len();
-    TransportSetup { optics, source: src, cap, die, tally_layout: layout(n, half_extent_mm), max_events: 100_000 }
+    TransportSetup {
+        optics,
+        source: src,
+        cap,
+        die,
+        tally_layout: layout(n, half_extent_mm),
+        max_events: 100_000,
+    }
 }
 
 /// Runs `batches` batches of `per_batch` photons (seed, batch index streams)
 /// and returns every batch's tally; asserts the books balance in each.
-pub fn run_batches(t: &Transport, mode: Mode, seed: u64, batches: u64, per_batch: u64) -> Vec<BatchTally> {
+pub fn run_batches(
+    t: &Transport,
+    mode: Mode,
+    seed: u64,
+    batches: u64,
+    per_batch: u64,
+) -> Vec<BatchTally> {
     (0..batches)
         .map(|b| {
             let mut out = BatchTally::new(t.tally_layout().clone());
             let mut rng = Rng::for_batch(seed, b);
             t.trace_batch(mode, &mut rng, per_batch, &mut out);
             assert_eq!(out.photons, per_batch);
-            assert_eq!(out.buckets.iter().sum::<u64>(), per_batch, "buckets must sum to the photon count: {:?}", out.buckets);
+            assert_eq!(
+                out.buckets.iter().sum::<u64>(),
+                per_batch,
+                "buckets must sum to the photon count: {:?}",
+                out.buckets
+            );
             out
         })
         .collect()
