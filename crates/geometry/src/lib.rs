@@ -56,7 +56,7 @@ pub use mesh::{mesh_cap, mesh_die, MeshResolution, TaggedMesh};
 pub use ply::{
     read_scene_meshes, write_scene_meshes, write_scene_meshes_with, PlyEncoding, SceneMeshes,
 };
-pub use shape::{Cap, CapShape, Die};
+pub use shape::{floor_hit, Cap, CapShape, Die};
 
 /// Which surface of the scene a face (or a hit) belongs to. The numeric value
 /// is the per-face `tag` property in our PLY files.

@@ -513,6 +513,44 @@ impl Die {
     }
 }
 
+/// The floor z = 0 seen from above: the die top inside the die's footprint
+/// (|x| ≤ w/2, |y| ≤ d/2, tag `DieTop`), the optional substrate plane around
+/// it (tag `Substrate`). Returns the crossing of a downward ray started at
+/// z > 0 with t in (0, t_max], normal +z; None for rays going up or level,
+/// or when the point is off the die and there is no substrate.
+pub fn floor_hit(
+    ray: &crate::Ray,
+    t_max: f64,
+    die: Option<&Die>,
+    substrate: bool,
+) -> Option<crate::Hit> {
+    if !(ray.dir.z < 0.0 && ray.origin.z > 0.0) {
+        return None;
+    }
+    let t = -ray.origin.z / ray.dir.z;
+    if !(t > 0.0 && t <= t_max) {
+        return None;
+    }
+    let mut point = ray.origin + ray.dir * t;
+    point.z = 0.0;
+    let on_die = die.is_some_and(|d| {
+        point.x.abs() <= d.size_mm[0] / 2.0 && point.y.abs() <= d.size_mm[1] / 2.0
+    });
+    let tag = if on_die {
+        SurfaceTag::DieTop
+    } else if substrate {
+        SurfaceTag::Substrate
+    } else {
+        return None;
+    };
+    Some(crate::Hit {
+        t,
+        point,
+        normal: DVec3::Z,
+        tag,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -568,6 +606,33 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("cap.height_mm"), "{e}");
+    }
+
+    #[test]
+    fn floor_hits_die_then_substrate() {
+        let die = Die::new([1.0, 1.0], None).unwrap();
+        let down = |x: f64| crate::Ray {
+            origin: DVec3::new(x, 0.0, 0.5),
+            dir: DVec3::new(0.6, 0.0, -0.8),
+        };
+        let h = floor_hit(&down(0.0), f64::INFINITY, Some(&die), false).unwrap();
+        assert_eq!(h.tag, SurfaceTag::DieTop);
+        assert!(
+            (h.t - 0.625).abs() < 1e-15 && (h.point.x - 0.375).abs() < 1e-15 && h.point.z == 0.0
+        );
+        assert!(floor_hit(&down(0.2), f64::INFINITY, Some(&die), false).is_none()); // x = 0.575 > 0.5
+        assert_eq!(
+            floor_hit(&down(0.2), f64::INFINITY, Some(&die), true)
+                .unwrap()
+                .tag,
+            SurfaceTag::Substrate
+        );
+        assert!(floor_hit(&down(0.0), 0.6, Some(&die), true).is_none());
+        let up = crate::Ray {
+            origin: DVec3::new(0.0, 0.0, 0.5),
+            dir: DVec3::Z,
+        };
+        assert!(floor_hit(&up, f64::INFINITY, Some(&die), true).is_none());
     }
 
     #[test]

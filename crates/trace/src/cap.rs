@@ -106,7 +106,7 @@ impl CapGeometry {
                     }
                 }
                 let t = best.max(0.0);
-                if !(t <= t_max) {
+                if t.is_nan() || t > t_max {
                     return None;
                 }
                 let p = origin + t * dir;

@@ -305,13 +305,13 @@ pub enum KeyMap {
 
 impl KeyMap {
     #[inline]
-    fn to_unit(self, key: f64) -> f64 {
+    fn key_to_unit(self, key: f64) -> f64 {
         match self {
             KeyMap::Unit => key,
             KeyMap::ForwardPeak => 1.0 - (0.5 * (1.0 - key)).max(0.0).sqrt(),
         }
     }
-    fn from_unit(self, v: f64) -> f64 {
+    fn unit_to_key(self, v: f64) -> f64 {
         match self {
             KeyMap::Unit => v,
             KeyMap::ForwardPeak => {
@@ -325,7 +325,7 @@ impl KeyMap {
 impl Guide {
     pub fn new(x: &[f64], cells: usize, map: KeyMap) -> Self {
         let mut bounds: Vec<f64> = (0..=cells)
-            .map(|j| map.from_unit(j as f64 / cells as f64))
+            .map(|j| map.unit_to_key(j as f64 / cells as f64))
             .collect();
         bounds[0] = f64::NEG_INFINITY;
         bounds[cells] = f64::INFINITY;
@@ -340,7 +340,7 @@ impl Guide {
     #[inline]
     pub fn find(&self, x: &[f64], key: f64) -> usize {
         let cells = self.bounds.len() - 1;
-        let mut j = ((self.map.to_unit(key) * cells as f64) as usize).min(cells - 1);
+        let mut j = ((self.map.key_to_unit(key) * cells as f64) as usize).min(cells - 1);
         // Exactness: move to the cell whose bounds hold the key.
         while j > 0 && key < self.bounds[j] {
             j -= 1;

@@ -54,6 +54,7 @@
 //! 5. **Normalisation** (the paper's eq. 4): Σ_m w′_m = (A + B) p̄(s′)
 //!    exactly, so the estimator P′/(p̄ · survival) has photon number 1: the
 //!    weight stays 1 and S′ = Σ w′ is the spectrum's normaliser.
+//!
 //! Every update of w is a single fused pass over the bins that also
 //! produces S, T, A and B for the next event. The die and substrate reflect a
 //! packet with survival Σ w R / S by roulette (w ← w R). At a **dispersive**
@@ -360,7 +361,7 @@ impl Transport {
                         let row = &mut pdf[k * n..(k + 1) * n];
                         let sum: f64 = row.iter().sum();
                         let used = qy[k] > 0.0 && mu_a[k] > 0.0;
-                        if used && !((sum - 1.0).abs() < 1e-6) {
+                        if used && (sum.is_nan() || (sum - 1.0).abs() >= 1e-6) {
                             return bad(format!(
                                 "{l}: emission row of excitation bin {k} ({} nm) sums to {sum}, not 1",
                                 optics.grid.centers_nm()[k]
@@ -955,7 +956,7 @@ impl Transport {
                 p.lobe = lobe;
             }
         }
-        if !(p.s > 0.0) {
+        if p.s.is_nan() || p.s <= 0.0 {
             // Every bin's lobe vanished at s' (a phase table with exact zeros):
             // the sampled direction has density zero, which happens with
             // probability zero; count it as a loss rather than divide by 0.

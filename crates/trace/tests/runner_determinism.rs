@@ -218,3 +218,27 @@ fn overhead_per_batch_reference_layout() {
         bytes.len()
     );
 }
+
+/// Batches really run side by side: with a batch function that waits
+/// instead of computing (so the test does not depend on free cores), two
+/// threads take about half the time of one. Serialising the workers (e.g.
+/// holding the tally lock while tracing) would fail this.
+#[test]
+fn two_threads_trace_two_batches_at_once() {
+    let waiting = |rng: &mut Rng, n: u64, out: &mut BatchTally| {
+        std::thread::sleep(Duration::from_millis(25));
+        fake_batch(rng, n, out);
+    };
+    let mut wall = Vec::new();
+    for threads in [1, 2] {
+        let todo: Vec<u64> = (0..16).collect();
+        let stop = AtomicBool::new(false);
+        let out =
+            runner::run_batches(Tally::new(header(3, 10)), &todo, waiting, &opts(threads), &stop, &mut runner::Silent)
+                .unwrap();
+        assert_eq!(out.threads, threads);
+        wall.push(out.elapsed.as_secs_f64());
+    }
+    // Ideal ratio 0.5; 16 × 25 ms = 0.4 s for one thread.
+    assert!(wall[1] < 0.7 * wall[0], "1 thread {:.3} s, 2 threads {:.3} s", wall[0], wall[1]);
+}
