@@ -22,7 +22,7 @@ pub struct SceneArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Volume fraction of the first `particles` component (0.12 = 12 %).
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", allow_negative_numbers = true)]
     pub concentration: Option<f64>,
 }
 
@@ -192,12 +192,41 @@ pub struct BulkSpec {
     pub fluorescence: Option<FluorescenceSpec>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum FluorescenceSpec {
     Eem(EemSpec),
     Kasha(KashaSpec),
 }
+
+/// Chooses the form by its keys (`eem` → [`EemSpec`], `emission` /
+/// `quantum_yield` → [`KashaSpec`]) so that an unknown or missing key is
+/// named, instead of serde's "did not match any variant of untagged enum".
+impl<'de> Deserialize<'de> for FluorescenceSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::Error;
+        let value = toml::Value::deserialize(d)?;
+        let Some(table) = value.as_table() else {
+            return Err(D::Error::custom(format!(
+                "fluorescence must be a table, {FLUORESCENCE_FORMS}; got {value}"
+            )));
+        };
+        let msg = |e: toml::de::Error| D::Error::custom(format!("fluorescence: {}", e.message().trim_end()));
+        if table.contains_key("eem") {
+            EemSpec::deserialize(value).map(FluorescenceSpec::Eem).map_err(msg)
+        } else if table.contains_key("emission") || table.contains_key("quantum_yield") {
+            KashaSpec::deserialize(value).map(FluorescenceSpec::Kasha).map_err(msg)
+        } else {
+            let keys: Vec<&str> = table.keys().map(String::as_str).collect();
+            Err(D::Error::custom(format!(
+                "fluorescence has neither `eem` nor `emission` (keys given: {keys:?}); write {FLUORESCENCE_FORMS}"
+            )))
+        }
+    }
+}
+
+const FLUORESCENCE_FORMS: &str =
+    "{ eem = \"file.csv\" } or { emission = SPECTRUM, quantum_yield = 0.9 } (optional: anti_stokes = true)";
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -293,29 +322,359 @@ impl LoadedScene {
     }
 }
 
-/// Reads a scene, applies `--set` and `--concentration`, and checks the keys.
+/// Reads a scene, applies `--set` and `--concentration`, checks the keys
+/// and then the values ([`validate`]).
 pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
     let path = &args.scene;
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read scene file {}", path.display()))?;
-    let mut value: toml::Table = toml::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: not a valid TOML scene: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path).with_context(|| {
+        format!("cannot read scene file {} (check the path; a scene is a TOML file, SPEC §5)", path.display())
+    })?;
+    let mut value: toml::Table = toml::from_str(&text).map_err(|e| {
+        anyhow::anyhow!("{}: not a valid TOML scene: {}", path.display(), e.to_string().trim_end())
+    })?;
     for s in &args.set {
-        apply_set(&mut value, s).with_context(|| format!("--set {s}"))?;
+        apply_set(&mut value, s).with_context(|| format!("{}: --set {s}", path.display()))?;
     }
     if let Some(f) = args.concentration {
-        set_concentration(&mut value, f)
-            .with_context(|| format!("--concentration {f} on {}", path.display()))?;
+        set_concentration(&mut value, f).with_context(|| format!("--concentration {f} on {}", path.display()))?;
     }
     let spec: SceneSpec = SceneSpec::deserialize(toml::Value::Table(value)).map_err(|e| {
+        // The same error in the file as written carries its line: show that one.
+        let located = toml::from_str::<SceneSpec>(&text)
+            .err()
+            .filter(|t| t.message() == e.message() && t.span().is_some());
+        let shown = match located {
+            Some(t) => t.to_string(),
+            None => e.to_string(),
+        };
         anyhow::anyhow!(
-            "{}: {e}\n(see SPEC §5 for the scene keys; `--set` values are included in this check)",
-            path.display()
+            "{}: {}\n(see SPEC §5 for the scene keys; `--set` values are included in this check)",
+            path.display(),
+            shown.trim_end()
         )
     })?;
-    let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
-    let base_dir = if base_dir.as_os_str().is_empty() { PathBuf::from(".") } else { base_dir };
-    Ok(LoadedScene { spec, path: path.clone(), base_dir })
+    validate(&spec, path)?;
+    Ok(LoadedScene { spec, path: path.clone(), base_dir: base_dir_of(path) })
+}
+
+/// The directory that relative paths in the scene file at `path` are resolved against.
+fn base_dir_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Most image cells (`tally.pixels`² × grid bins) a tally may hold: 2²⁷
+/// (1 GiB of f64), far above the reference 128² × 81.
+pub const MAX_IMAGE_CELLS: u64 = 1 << 27;
+/// Most far-field angle bins a tally may hold.
+pub const MAX_ANGLE_BINS: u32 = 3600;
+
+/// Checks every value of a scene that its serde types cannot: finite numbers,
+/// positive lengths, non-negative coefficients, fractions in range, the grid
+/// (the spectra crate's constructor), every spectrum (resolved on the grid
+/// with the rules `stokes spectra` applies, so CSV files are read and
+/// checked), the names of the string options, and that every file the scene
+/// names exists. Runs in [`load_scene`], so every stage refuses a bad scene
+/// the same way, before it writes anything. Each problem is reported as
+/// `FILE: KEY = VALUE …` with the fix; all problems are listed at once.
+///
+/// What needs more than the scene (an EEM's contents, a mesh being closed,
+/// the `.spectra` file matching) stays with the stage that reads it.
+pub fn validate(spec: &SceneSpec, path: &Path) -> Result<()> {
+    let mut v = Validator { base_dir: base_dir_of(path), problems: Vec::new(), grid: None };
+    v.scene(spec);
+    match v.problems.len() {
+        0 => Ok(()),
+        1 => bail!("{}: {}", path.display(), v.problems[0]),
+        n => bail!(
+            "{}: {n} problems:\n  {}",
+            path.display(),
+            v.problems.join("\n  ")
+        ),
+    }
+}
+
+struct Validator {
+    base_dir: PathBuf,
+    problems: Vec<String>,
+    grid: Option<spectra::WavelengthGrid>,
+}
+
+/// How a spectrum-valued key is checked (the rules of `cmd/spectra.rs`).
+#[derive(Clone, Copy)]
+enum SpecRule {
+    Values(spectra::ValueRules),
+    /// Non-negative and at most 1 (a diffuse reflectance).
+    Reflectance,
+}
+
+impl Validator {
+    fn problem(&mut self, p: String) {
+        self.problems.push(p);
+    }
+
+    /// A positive finite length in mm.
+    fn length(&mut self, key: &str, x: f64) {
+        if !(x.is_finite() && x > 0.0) {
+            self.problem(format!("{key} = {x} must be a positive length in mm"));
+        }
+    }
+
+    fn lengths<const N: usize>(&mut self, key: &str, xs: &[f64; N]) {
+        for (i, x) in xs.iter().enumerate() {
+            if !(x.is_finite() && *x > 0.0) {
+                self.problem(format!("{key}[{i}] = {x} must be a positive length in mm"));
+            }
+        }
+    }
+
+    fn file(&mut self, key: &str, file: &str) {
+        let p = self.base_dir.join(file);
+        if !p.is_file() {
+            self.problem(format!(
+                "{key} = \"{file}\": no such file {} (paths are relative to the scene file)",
+                p.display()
+            ));
+        }
+    }
+
+    fn spectrum(&mut self, key: &str, s: &SpectrumSpec, rule: SpecRule) {
+        let rules = match rule {
+            SpecRule::Values(r) => r,
+            SpecRule::Reflectance => spectra::ValueRules::non_negative(),
+        };
+        let Some(grid) = &self.grid else {
+            // No valid grid to resolve on: check what can be checked without one.
+            match s {
+                SpectrumSpec::Constant(x) => {
+                    if let Some(m) = rules.check_value(*x) {
+                        self.problem(format!("{key} = {x} {m}"));
+                    }
+                }
+                SpectrumSpec::File(f) => self.file(key, f),
+                _ => {}
+            }
+            return;
+        };
+        match s.resolve(&self.base_dir, grid, key, rules) {
+            Err(e) => self.problem(e.to_string()),
+            Ok(values) => {
+                if let SpecRule::Reflectance = rule {
+                    if let Some((i, r)) = values.iter().enumerate().find(|(_, r)| **r > 1.0 + 1e-12) {
+                        let l = grid.centers_nm()[i];
+                        self.problem(format!("{key}: reflectance {r} at {l} nm exceeds 1; give a value in [0, 1]"));
+                    }
+                }
+            }
+        }
+    }
+
+    fn scene(&mut self, spec: &SceneSpec) {
+        use spectra::ValueRules;
+        let g = &spec.grid;
+        match spectra::WavelengthGrid::uniform(g.min_nm, g.max_nm, g.step_nm) {
+            Ok(grid) => self.grid = Some(grid),
+            Err(e) => self.problem(format!(
+                "[grid] min_nm = {}, max_nm = {}, step_nm = {}: {e}",
+                g.min_nm, g.max_nm, g.step_nm
+            )),
+        }
+
+        let s = &spec.source;
+        if let Some(sz) = &s.size_mm {
+            self.lengths("source.size_mm", sz);
+        }
+        if let Some(r) = s.radius_mm {
+            self.length("source.radius_mm", r);
+        }
+        match s.shape {
+            SourceShapeSpec::Square if s.size_mm.is_none() => {
+                self.problem("source.shape = \"square\" needs source.size_mm = [w, d]".into())
+            }
+            SourceShapeSpec::Disk if s.radius_mm.is_none() => {
+                self.problem("source.shape = \"disk\" needs source.radius_mm".into())
+            }
+            _ => {}
+        }
+        if !(s.power_w.is_finite() && s.power_w > 0.0) {
+            self.problem(format!("source.power_w = {} must be a positive power in W", s.power_w));
+        }
+        self.spectrum("source.spectrum", &s.spectrum, SpecRule::Values(ValueRules::emission()));
+
+        if let Some(d) = &spec.die {
+            self.lengths("die.size_mm", &d.size_mm);
+            if let Some(t) = d.thickness_mm {
+                self.length("die.thickness_mm", t);
+            }
+            self.spectrum("die.reflectance", &d.reflectance, SpecRule::Reflectance);
+        }
+        if let Some(sub) = &spec.substrate {
+            self.spectrum("substrate.reflectance", &sub.reflectance, SpecRule::Reflectance);
+        }
+
+        let c = &spec.cap;
+        if let Some(r) = c.radius_mm {
+            self.length("cap.radius_mm", r);
+        }
+        if let Some(h) = c.height_mm {
+            self.length("cap.height_mm", h);
+        }
+        if let Some(sz) = &c.size_mm {
+            self.lengths("cap.size_mm", sz);
+        }
+        let shape = format!("{:?}", c.shape).to_lowercase();
+        match c.shape {
+            CapShapeSpec::Cylinder | CapShapeSpec::Dome => {
+                for (key, v) in [("radius_mm", c.radius_mm), ("height_mm", c.height_mm)] {
+                    if v.is_none() {
+                        self.problem(format!("cap.shape = \"{shape}\" needs cap.{key}"));
+                    }
+                }
+            }
+            CapShapeSpec::Box if c.size_mm.is_none() => {
+                self.problem("cap.shape = \"box\" needs cap.size_mm = [x, y, z]".into())
+            }
+            CapShapeSpec::Mesh => match &c.file {
+                Some(f) => self.file("cap.file", f),
+                None => self.problem("cap.shape = \"mesh\" needs cap.file = \"cap.ply\"".into()),
+            },
+            _ => {}
+        }
+        if !(c.gap_mm.is_finite() && c.gap_mm >= 0.0) {
+            self.problem(format!("cap.gap_mm = {} must be a length ≥ 0 in mm", c.gap_mm));
+        }
+        if let Some(n) = c.segments {
+            if !(3..=1 << 16).contains(&n) {
+                self.problem(format!("cap.segments = {n} must be between 3 and 65536"));
+            }
+        }
+        if let Some(n) = c.rings {
+            if !(1..=1 << 14).contains(&n) {
+                self.problem(format!("cap.rings = {n} must be between 1 and 16384"));
+            }
+        }
+        self.spectrum("cap.index", &c.index, SpecRule::Values(ValueRules::positive()));
+        self.spectrum("cap.absorption_per_mm", &c.absorption_per_mm, SpecRule::Values(ValueRules::non_negative()));
+
+        for (i, comp) in c.components.iter().enumerate() {
+            let key = format!("cap.components[{i}]");
+            match comp {
+                ComponentSpec::Particles(p) => self.particles(&key, p),
+                ComponentSpec::Bulk(b) => {
+                    self.spectrum(
+                        &format!("{key}.scattering_per_mm"),
+                        &b.scattering_per_mm,
+                        SpecRule::Values(ValueRules::non_negative()),
+                    );
+                    if !(b.anisotropy.is_finite() && b.anisotropy > -1.0 && b.anisotropy < 1.0) {
+                        self.problem(format!(
+                            "{key}.anisotropy = {} must be a Henyey–Greenstein g in (−1, 1)",
+                            b.anisotropy
+                        ));
+                    }
+                    self.spectrum(
+                        &format!("{key}.absorption_per_mm"),
+                        &b.absorption_per_mm,
+                        SpecRule::Values(ValueRules::non_negative()),
+                    );
+                    if let Some(f) = &b.fluorescence {
+                        self.fluorescence(&key, f);
+                    }
+                }
+            }
+        }
+
+        let t = &spec.tally;
+        let bins = self.grid.as_ref().map_or(1, |g| g.len() as u64);
+        if t.pixels == 0 {
+            self.problem("tally.pixels = 0 must be ≥ 1 (the image is pixels × pixels)".into());
+        } else if u64::from(t.pixels).pow(2) * bins > MAX_IMAGE_CELLS {
+            self.problem(format!(
+                "tally.pixels = {} is too many: pixels² × {bins} grid bins exceeds {MAX_IMAGE_CELLS} image cells;                  use at most {}",
+                t.pixels,
+                ((MAX_IMAGE_CELLS / bins) as f64).sqrt().floor()
+            ));
+        }
+        self.lengths("tally.central_zone_mm", &t.central_zone_mm);
+        if !(1..=MAX_ANGLE_BINS).contains(&t.angle_bins) {
+            self.problem(format!("tally.angle_bins = {} must be between 1 and {MAX_ANGLE_BINS}", t.angle_bins));
+        }
+
+        let r = &spec.run;
+        if r.photons == 0 {
+            self.problem("run.photons = 0 must be ≥ 1".into());
+        }
+        if let Some(m) = &r.mode {
+            if m != "poly" && m != "mono" {
+                self.problem(format!("run.mode = \"{m}\": expected \"poly\" or \"mono\""));
+            }
+        }
+    }
+
+    fn particles(&mut self, key: &str, p: &ParticlesSpec) {
+        use spectra::ValueRules;
+        match (&p.diameter_um, &p.size) {
+            (Some(d), None) => {
+                if !(d.is_finite() && *d > 0.0) {
+                    self.problem(format!("{key}.diameter_um = {d} must be a positive diameter in µm"));
+                }
+            }
+            (None, Some(SizeSpec::Lognormal { median_um, sigma })) => {
+                if !(median_um.is_finite() && *median_um > 0.0) {
+                    self.problem(format!("{key}.size.lognormal.median_um = {median_um} must be a positive diameter in µm"));
+                }
+                if !(sigma.is_finite() && *sigma >= 0.0 && *sigma <= 1.5) {
+                    self.problem(format!("{key}.size.lognormal.sigma = {sigma} must be in [0, 1.5] (σ of ln d)"));
+                }
+            }
+            (None, Some(SizeSpec::Histogram(f))) => self.file(&format!("{key}.size.histogram"), f),
+            (Some(_), Some(_)) => self.problem(format!("{key}: give either diameter_um or size, not both")),
+            (None, None) => self.problem(format!(
+                "{key}: the particle size is missing: give diameter_um = 15.0 or \
+                 size = {{ lognormal = {{ median_um = 15, sigma = 0.35 }} }}"
+            )),
+        }
+        self.spectrum(&format!("{key}.index"), &p.index, SpecRule::Values(ValueRules::positive()));
+        self.spectrum(&format!("{key}.k"), &p.k, SpecRule::Values(ValueRules::non_negative().zero_extend()));
+        let f = p.volume_fraction;
+        if !(f.is_finite() && (0.0..1.0).contains(&f)) {
+            self.problem(format!("{key}.volume_fraction = {f} must be in [0, 1) (0.12 = 12 %)"));
+        }
+        // The option names of `cmd/spectra.rs`.
+        if let Some(o) = p.dependent_scattering.as_deref() {
+            if o != "none" && o != "percus-yevick" {
+                self.problem(format!(
+                    "{key}.dependent_scattering = \"{o}\": expected \"none\" or \"percus-yevick\""
+                ));
+            }
+        }
+        if let Some(o) = p.phase.as_deref() {
+            if o != "mie" && o != "henyey-greenstein" {
+                self.problem(format!("{key}.phase = \"{o}\": expected \"mie\" or \"henyey-greenstein\""));
+            }
+        }
+        if let Some(fl) = &p.fluorescence {
+            self.fluorescence(key, fl);
+        }
+    }
+
+    fn fluorescence(&mut self, key: &str, f: &FluorescenceSpec) {
+        use spectra::ValueRules;
+        let fkey = format!("{key}.fluorescence");
+        match f {
+            FluorescenceSpec::Eem(e) => self.file(&format!("{fkey}.eem"), &e.eem),
+            FluorescenceSpec::Kasha(k) => {
+                self.spectrum(&format!("{fkey}.emission"), &k.emission, SpecRule::Values(ValueRules::emission()));
+                self.spectrum(
+                    &format!("{fkey}.quantum_yield"),
+                    &k.quantum_yield,
+                    SpecRule::Values(ValueRules::non_negative().zero_extend()),
+                );
+            }
+        }
+    }
 }
 
 /// `KEY=VALUE` with a dotted key; VALUE is parsed as a TOML value (number,

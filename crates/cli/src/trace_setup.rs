@@ -19,7 +19,11 @@ use crate::scene::{CapShapeSpec, ComponentSpec, EmissionSpec, LoadedScene, Scene
 /// Which cap body to trace in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum GeometryChoice {
-    /// The closed triangle mesh of the `.ply` file (what `stokes mesh` wrote).
+    /// The `.ply` file: the exact cylinder, dome or box it declares (its
+    /// `comment analytic_cap` line, which the reader checks against the
+    /// triangles), else its triangles — a user mesh.
+    Auto,
+    /// The closed triangle mesh of the `.ply` file, always.
     Mesh,
     /// The exact analytic cylinder, dome or box of the scene (no `.ply` needed).
     Analytic,
@@ -107,15 +111,15 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
     clamp_rounding_of_quantum_yields(&mut optics);
 
     let (cap, hash) = match inputs.geometry {
-        GeometryChoice::Mesh => {
+        GeometryChoice::Mesh | GeometryChoice::Auto => {
             let ply = read(
                 inputs.mesh_path,
                 ".ply mesh",
                 "write it with `stokes mesh SCENE -o FILE.ply`, pass --mesh, or use --geometry analytic",
             )?;
-            let body = mesh_body(&ply, inputs.mesh_path)?;
-            let h = scene_hash(&canonical_scene_json(spec), &spectra_bytes, GeometrySource::Mesh(&ply));
-            (body, h)
+            let (body, exact) = mesh_body(&ply, inputs.mesh_path, inputs.geometry == GeometryChoice::Auto)?;
+            let source = if exact { GeometrySource::MeshExact(&ply) } else { GeometrySource::Mesh(&ply) };
+            (body, scene_hash(&canonical_scene_json(spec), &spectra_bytes, source))
         }
         GeometryChoice::Analytic => {
             let body = analytic_body(spec, &inputs.loaded.path)?;
@@ -162,13 +166,17 @@ fn clamp_rounding_of_quantum_yields(optics: &mut OpticalData) {
 }
 
 /// Reads the cap out of a `.ply` scene mesh (warnings go to stderr).
-fn mesh_body(bytes: &[u8], path: &Path) -> Result<Body> {
+/// The cap body of a `.ply` file and whether it is the exact shape the file
+/// declares (`prefer_exact`) rather than its triangles.
+fn mesh_body(bytes: &[u8], path: &Path, prefer_exact: bool) -> Result<(Body, bool)> {
     let name = path.display().to_string();
     let meshes = geometry::read_scene_meshes(bytes, &name).map_err(|e| anyhow::anyhow!("{e}"))?;
     for w in &meshes.warnings {
         eprintln!("warning: {name}: {w}");
     }
-    Body::from_mesh(&meshes.cap).map_err(|e| anyhow::anyhow!("{name}: the cap mesh: {e}"))
+    let exact = prefer_exact && meshes.analytic_cap.is_some();
+    let body = if exact { meshes.cap_body() } else { Body::from_mesh(&meshes.cap) };
+    Ok((body.map_err(|e| anyhow::anyhow!("{name}: the cap mesh: {e}"))?, exact))
 }
 
 /// The scene's grid must be the grid of the `.spectra` file.

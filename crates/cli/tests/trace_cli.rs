@@ -223,7 +223,7 @@ fn trace_refuses_a_tally_of_another_run_by_name() {
     let before = std::fs::read(d.join("a.tally")).unwrap();
     for (extra, needle) in [
         (&["--photons", "800", "--seed", "2"][..], "seed (1 vs 2)"),
-        (&["--photons", "800", "--mode", "mono"][..], "mode (poly vs mono)"),
+        (&["--photons", "800", "--mode", "poly"][..], "mode (mono vs poly)"),
         (&["--photons", "800", "--set", "cap.height_mm=0.3"][..], "scene hash"),
         (&["--photons", "800", "--batch-photons", "50"][..], "photons per batch"),
     ] {
@@ -306,10 +306,11 @@ fn trace_in_the_mesh_of_stokes_mesh_with_default_paths() {
     let d = dir.path();
     ok(stokes(&["mesh", "scene.toml", "-o", "scene.ply"], d));
     // -o defaults to scene.tally here; --spectra and --mesh to scene.spectra / scene.ply.
-    ok(stokes(&["trace", "scene.toml", "--photons", "2000", "--threads", "2"], d));
+    // 3200 photons = 32 default batches of 100.
+    ok(stokes(&["trace", "scene.toml", "--photons", "3200", "--threads", "2"], d));
     let t = read_tally_file(&d.join("scene.tally")).unwrap();
-    assert_eq!(t.photons(), 2000);
-    assert_eq!(t.totals.buckets.iter().sum::<u64>(), 2000);
+    assert_eq!(t.photons(), 3200);
+    assert_eq!(t.totals.buckets.iter().sum::<u64>(), 3200);
     // The image spans the cap's top face (radius 1.25 mm), from the mesh.
     for h in t.header.layout.image_half_extent_mm {
         assert!((h - 1.25).abs() < 1e-9, "{h}");

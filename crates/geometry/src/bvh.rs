@@ -59,6 +59,10 @@ pub struct TriHit {
     pub triangle: u32,
 }
 
+/// Depth below which SAH and surface splits are used.
+const SAH_DEPTH: usize = 48;
+/// Traversal stack size (≥ SAH_DEPTH + 32 + 1).
+const STACK: usize = 96;
 const LEAF_MAX: usize = 4;
 const BINS: usize = 16;
 /// pbrt's 1 + 2γ₃ for f64, rounded up generously.
@@ -118,7 +122,15 @@ impl Bvh {
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_MAX + 1);
         if !tris.is_empty() {
             let tag_values: Vec<u8> = tags.iter().map(|t| t.value()).collect();
-            build_node(&mut nodes, &mut order, 0, &boxes, &centroids, &tag_values);
+            build_node(
+                &mut nodes,
+                &mut order,
+                0,
+                &boxes,
+                &centroids,
+                &tag_values,
+                0,
+            );
         }
         tris = order.iter().map(|&i| tris[i as usize]).collect();
         Bvh { tris, nodes }
@@ -160,7 +172,7 @@ impl Bvh {
         let mut best: Option<(f64, u32, [f64; 3])> = None;
         let mut t_best = t_max;
         // (node, entry distance of its box)
-        let mut stack = [(0u32, 0.0f64); 64];
+        let mut stack = [(0u32, 0.0f64); STACK];
         let mut sp = 0usize;
         let mut idx = 0u32;
         box_hit(&self.nodes[0], origin, inv, t_best, tau)?;
@@ -267,6 +279,7 @@ fn build_node(
     boxes: &[Aabb],
     cents: &[DVec3],
     tags: &[u8],
+    depth: usize,
 ) -> usize {
     let mut bb = Aabb::EMPTY;
     let mut cb = Aabb::EMPTY;
@@ -292,7 +305,7 @@ fn build_node(
     // off the rest. Rays from inside a flat cap then descend into one flat
     // sub-tree per surface instead of boxes that span top and bottom.
     let t0 = tags[order[0] as usize];
-    if order.iter().any(|&i| tags[i as usize] != t0) {
+    if depth < SAH_DEPTH && order.iter().any(|&i| tags[i as usize] != t0) {
         let low = order.iter().map(|&i| tags[i as usize]).min().unwrap_or(0);
         let mut m = 0;
         for k in 0..order.len() {
@@ -302,8 +315,8 @@ fn build_node(
             }
         }
         let (left, right) = order.split_at_mut(m);
-        build_node(nodes, left, first, boxes, cents, tags);
-        let second = build_node(nodes, right, first + m, boxes, cents, tags);
+        build_node(nodes, left, first, boxes, cents, tags, depth + 1);
+        let second = build_node(nodes, right, first + m, boxes, cents, tags, depth + 1);
         nodes[me].offset = second as u32;
         nodes[me].count = 0;
         return me;
@@ -346,6 +359,9 @@ fn build_node(
         }
     }
     let leaf_cost = bb.area() * order.len() as f64;
+    // Below SAH_DEPTH only median splits: the depth (and the traversal
+    // stack) stays ≤ SAH_DEPTH + log2(n) < STACK.
+    let best = if depth < SAH_DEPTH { best } else { None };
     let mid = match best {
         Some((cost, axis, split)) if cost < leaf_cost => {
             let scale = BINS as f64 / ext[axis];
@@ -380,8 +396,8 @@ fn build_node(
         }
     };
     let (left, right) = order.split_at_mut(mid);
-    build_node(nodes, left, first, boxes, cents, tags);
-    let second = build_node(nodes, right, first + mid, boxes, cents, tags);
+    build_node(nodes, left, first, boxes, cents, tags, depth + 1);
+    let second = build_node(nodes, right, first + mid, boxes, cents, tags, depth + 1);
     nodes[me].offset = second as u32;
     nodes[me].count = 0;
     me
@@ -458,6 +474,45 @@ impl WatertightRay {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn deep_pathological_trees_stay_within_the_stack() {
+        // Squares facing +x at x = 1.2^-k: SAH peels them off a few at a
+        // time, which would make the tree ~k deep without the depth limit.
+        let mut v = Vec::new();
+        let mut t = Vec::new();
+        for k in 0..400u32 {
+            let x = 1.2f64.powi(-(k as i32));
+            let b = v.len() as u32;
+            v.extend([
+                DVec3::new(x, -1.0, -1.0),
+                DVec3::new(x, 1.0, -1.0),
+                DVec3::new(x, 1.0, 1.0),
+                DVec3::new(x, -1.0, 1.0),
+            ]);
+            t.push([b, b + 1, b + 2]);
+            t.push([b, b + 2, b + 3]);
+        }
+        let tags = vec![SurfaceTag::Surface; t.len()];
+        let bvh = Bvh::build(&v, &t, &tags);
+        for k in [0i32, 10, 100, 399] {
+            let x = 1.2f64.powi(-k);
+            let h = bvh
+                .intersect(
+                    DVec3::new(x * 1.1, 0.1, 0.2),
+                    DVec3::NEG_X,
+                    f64::INFINITY,
+                    0.0,
+                )
+                .unwrap();
+            assert!((h.point.x - x).abs() <= 1e-9 * x, "k={k}: {h:?}");
+        }
+        let h = bvh
+            .intersect(DVec3::new(-1.0, 0.3, 0.3), DVec3::X, f64::INFINITY, 0.0)
+            .unwrap();
+        // All planes below x ≈ 1e-16 are at t = 1 to rounding: any of them.
+        assert!(h.t == 1.0 && h.point.x < 1e-15, "{h:?}");
+    }
 
     #[test]
     fn finds_the_nearest_of_many() {

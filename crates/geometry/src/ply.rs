@@ -578,8 +578,33 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
     let mut bodies: Vec<u8> = Vec::new();
     let mut polygons = 0usize;
     for (ei, el) in elements.iter().enumerate() {
+        if el.props.is_empty() && el.count > 0 {
+            return Err(format!(
+                "element `{}` has {} records but no properties",
+                el.name, el.count
+            ));
+        }
+        // Each record takes at least this many bytes (binary) or one line.
+        let min_record: usize = match enc {
+            Encoding::Ascii => 2,
+            _ => el
+                .props
+                .iter()
+                .map(|p| p.list.map_or(p.ty.size(), |c| c.size()))
+                .sum(),
+        };
+        let left = bytes.len().saturating_sub(data.pos);
+        if el.count.saturating_mul(min_record) > left {
+            return Err(format!(
+                "the data is truncated: the header announces {} `{}` records (at least {} bytes) \
+                 but only {left} bytes are left",
+                el.count,
+                el.name,
+                el.count.saturating_mul(min_record)
+            ));
+        }
         if ei == vertex_el {
-            vertices.reserve(el.count.min(bytes.len() / 12));
+            vertices.reserve(el.count);
         }
         for rec in 0..el.count {
             if enc == Encoding::Ascii {
@@ -883,6 +908,40 @@ mod tests {
             "the message must name the file: {e}"
         );
         e
+    }
+
+    #[test]
+    fn corrupted_files_never_panic() {
+        // Every truncation point and 3000 random byte corruptions of a small
+        // binary and ASCII file: an error or a valid mesh, never a panic.
+        let (cap, die) = scene();
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for enc in [PlyEncoding::BinaryLittleEndian, PlyEncoding::Ascii] {
+            let good = write_scene_meshes(&cap, Some(&die), enc, "t");
+            for cut in (0..good.len()).step_by(7) {
+                let _ = read_scene_meshes(&good[..cut], "cut.ply");
+            }
+            for _ in 0..3000 {
+                let mut b = good.clone();
+                for _ in 0..1 + next() % 4 {
+                    let i = (next() % b.len() as u64) as usize;
+                    b[i] = (next() & 0xff) as u8;
+                }
+                let _ = read_scene_meshes(&b, "noise.ply");
+            }
+        }
+        let e = err(
+            b"ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\nproperty float x\n\
+                      property float y\nproperty float z\nelement face 1\n\
+                      property list uchar uint vertex_indices\nend_header\n",
+        );
+        assert!(e.contains("truncated"), "{e}");
     }
 
     #[test]

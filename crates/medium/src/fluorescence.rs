@@ -348,7 +348,10 @@ impl Eem {
             }
             let kept: f64 = avg.iter().sum();
             if kept > 0.0 {
-                qy[k] = y;
+                // Rows were checked against 1 + YIELD_TOLERANCE when parsed; what is
+                // left above 1 here is rounding of the resampling: clamp it so the
+                // transport never sees a photon yield above 1.
+                qy[k] = y.min(1.0);
                 for m in 0..n {
                     pdf[k * n + m] = avg[m] / kept;
                 }

@@ -197,7 +197,7 @@ impl ValueRules {
     /// None if `v` obeys the rules, else what is wrong.
     pub fn check_value(&self, v: f64) -> Option<String> {
         if !v.is_finite() {
-            Some(format!("{v} is not a finite number"))
+            Some("is not a finite number; give a finite value".to_string())
         } else if self.positive && v <= 0.0 {
             Some("must be positive (> 0)".to_string())
         } else if self.non_negative && v < 0.0 {

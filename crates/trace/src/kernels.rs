@@ -89,10 +89,18 @@ pub enum PhaseBank {
         g2p1: Vec<f64>,
         two_g: Vec<f64>,
     },
-    /// Tabulated in every bin on one common set of cos θ nodes: one search for
-    /// the node interval, then a linear interpolation per bin.
-    /// `pdf[k * n_nodes + i]` is bin k at node i.
-    TabulatedShared { nodes: Vec<f64>, pdf: Vec<f64> },
+    /// Tabulated in every bin on one common set of cos θ nodes: one guided
+    /// search for the node interval and one lerp weight serve all bins, in a
+    /// single contiguous (vectorisable) pass. Stored node-major:
+    /// `pdf[i * stride + k]` is bin k at node i (`stride` = bins rounded up
+    /// to a multiple of 4, zero-padded), so the two rows an evaluation reads
+    /// are adjacent runs of memory.
+    TabulatedShared {
+        nodes: Vec<f64>,
+        guide: Guide,
+        stride: usize,
+        pdf: Vec<f64>,
+    },
     /// Anything else: evaluated bin by bin (tabulated ones through guides).
     PerBin(Vec<FastPhase>),
 }
@@ -129,14 +137,20 @@ impl PhaseBank {
                 .iter()
                 .all(|p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta == t0.cos_theta));
             if same_nodes {
-                let mut pdf = Vec::with_capacity(phases.len() * t0.cos_theta.len());
-                for p in phases {
+                let m = t0.cos_theta.len();
+                let stride = phases.len().div_ceil(4) * 4;
+                let mut pdf = vec![0.0; m * stride];
+                for (k, p) in phases.iter().enumerate() {
                     if let PhaseFunction::Tabulated(t) = p {
-                        pdf.extend_from_slice(&t.pdf);
+                        for (i, v) in t.pdf.iter().enumerate() {
+                            pdf[i * stride + k] = *v;
+                        }
                     }
                 }
                 return PhaseBank::TabulatedShared {
+                    guide: Guide::new(&t0.cos_theta, m.clamp(16, 4096), KeyMap::ForwardPeak),
                     nodes: t0.cos_theta.clone(),
+                    stride,
                     pdf,
                 };
             }
@@ -165,13 +179,20 @@ impl PhaseBank {
                     *o = nrm / (d * d.sqrt());
                 }
             }
-            PhaseBank::TabulatedShared { nodes, pdf } => {
+            PhaseBank::TabulatedShared {
+                nodes,
+                guide,
+                stride,
+                pdf,
+            } => {
+                // The same interval and weight as `TabulatedPhase::pdf`.
                 let m = nodes.len();
-                let i = nodes.partition_point(|&c| c <= cos_theta).clamp(1, m - 1) - 1;
+                let i = guide.find(nodes, cos_theta).clamp(1, m - 1) - 1;
                 let t = ((cos_theta - nodes[i]) / (nodes[i + 1] - nodes[i])).clamp(0.0, 1.0);
-                for (k, o) in out.iter_mut().enumerate() {
-                    let row = &pdf[k * m..(k + 1) * m];
-                    *o = row[i] + t * (row[i + 1] - row[i]);
+                let row0 = &pdf[i * stride..(i + 1) * stride];
+                let row1 = &pdf[(i + 1) * stride..(i + 2) * stride];
+                for ((o, a), b) in out.iter_mut().zip(row0).zip(row1) {
+                    *o = a + t * (b - a);
                 }
             }
             PhaseBank::PerBin(ps) => {
@@ -475,4 +496,137 @@ mod guide_tests {
             );
         }
     }
+}
+
+/// Largest relative deviation of a resampled table from the original
+/// piecewise-linear table that [`resample_to_common_nodes`] accepts
+/// (wherever the interval also carries a probability error above
+/// [`RESAMPLE_PROB_TOL`]).
+pub const RESAMPLE_REL_TOL: f64 = 1e-3;
+/// Probability 2π h |Δp| below which an interval's deviation is ignored.
+pub const RESAMPLE_PROB_TOL: f64 = 1e-8;
+/// Node budget of a common node set (refinement stops there).
+pub const RESAMPLE_MAX_NODES: usize = 100_000;
+
+/// Per-bin tabulated phase functions with *different* node sets, resampled
+/// onto one common cos θ node set, so that a poly real collision evaluates
+/// all bins with one search ([`PhaseBank::TabulatedShared`]).
+///
+/// # Why the estimator stays unbiased
+/// The poly update divides (through the spectrum's normaliser S′ = Σ w′,
+/// see `transport`) by the mixture density Σ_k P_k p_k(s′) evaluated with
+/// the *same* p_k that builds w′. That division is exact only if the
+/// direction really was drawn from that mixture, i.e. if every bin's lobe is
+/// sampled from the very density that is evaluated for every bin — keeping
+/// the exact per-bin tables for sampling while evaluating resampled ones
+/// would bias the result by the (small) resampling error in every collision.
+/// So the resampled tables *replace* the originals for both sampling and
+/// evaluation: each is a [`TabulatedPhase::from_nodes`] table (the exact
+/// piecewise-linear interpolant of its node values, exactly normalised, its
+/// CDF inverted analytically), and mono samples the same tables, so both
+/// modes trace exactly the same phase functions.
+///
+/// # What is approximated
+/// The resampled table of bin k takes the original table's values at the
+/// common nodes (then renormalises). Starting from the nodes of the finest
+/// bin, every interval in which *some* bin's original table (at its own
+/// nodes inside the interval, where the deviation of two piecewise-linear
+/// functions peaks) departs from the interpolant by more than
+/// [`RESAMPLE_REL_TOL`] of its value, with a probability error above
+/// [`RESAMPLE_PROB_TOL`], is bisected in θ, until none does (or the node
+/// budget is spent). The Mie tables themselves are accurate to 2e-3
+/// (`medium::phase::TabulatedPhase::adaptive_batch`), so this adds no error
+/// of a new order; `resampling_keeps_the_tables` checks the L1 distance and
+/// the g of every bin.
+///
+/// Returns `None` when there is nothing to do (not all bins tabulated, or
+/// all on the same nodes already).
+pub fn resample_to_common_nodes(phases: &[PhaseFunction]) -> Option<Vec<PhaseFunction>> {
+    let tabs: Vec<&medium::phase::TabulatedPhase> = phases
+        .iter()
+        .map(|p| match p {
+            PhaseFunction::Tabulated(t) => Some(t),
+            _ => None,
+        })
+        .collect::<Option<Vec<_>>>()?;
+    let first = tabs.first()?;
+    if tabs.iter().all(|t| t.cos_theta == first.cos_theta) {
+        return None;
+    }
+    let finest = tabs.iter().max_by_key(|t| t.cos_theta.len())?;
+    let mut nodes = finest.cos_theta.clone();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    for _level in 0..30 {
+        let mut split = vec![false; nodes.len() - 1];
+        for t in &tabs {
+            let vals = values_at(t, &nodes);
+            let (x, p) = (&t.cos_theta, &t.pdf);
+            let mut j = 0;
+            for i in 0..nodes.len() - 1 {
+                let (a, b) = (nodes[i], nodes[i + 1]);
+                while j < x.len() && x[j] <= a {
+                    j += 1;
+                }
+                if split[i] {
+                    continue;
+                }
+                let h = b - a;
+                let mut jj = j;
+                while jj < x.len() && x[jj] < b {
+                    let lin = vals[i] + (vals[i + 1] - vals[i]) * (x[jj] - a) / h;
+                    let err = (p[jj] - lin).abs();
+                    if err > RESAMPLE_REL_TOL * p[jj].max(lin) && two_pi * h * err > RESAMPLE_PROB_TOL
+                    {
+                        split[i] = true;
+                        break;
+                    }
+                    jj += 1;
+                }
+            }
+        }
+        let count = split.iter().filter(|&&s| s).count();
+        if count == 0 || nodes.len() + count > RESAMPLE_MAX_NODES {
+            break;
+        }
+        let mut next = Vec::with_capacity(nodes.len() + count);
+        for i in 0..nodes.len() - 1 {
+            next.push(nodes[i]);
+            if split[i] {
+                let (ta, tb) = (nodes[i].clamp(-1.0, 1.0).acos(), nodes[i + 1].clamp(-1.0, 1.0).acos());
+                let mid = (0.5 * (ta + tb)).cos();
+                if mid > nodes[i] && mid < nodes[i + 1] {
+                    next.push(mid);
+                }
+            }
+        }
+        next.push(nodes[nodes.len() - 1]);
+        if next.len() == nodes.len() {
+            break;
+        }
+        nodes = next;
+    }
+    tabs.iter()
+        .map(|t| {
+            medium::phase::TabulatedPhase::from_nodes(nodes.clone(), values_at(t, &nodes))
+                .ok()
+                .map(PhaseFunction::Tabulated)
+        })
+        .collect()
+}
+
+/// The piecewise-linear table `t` at the increasing points `xs` (the same
+/// interval choice and weight as `TabulatedPhase::pdf`, by a merged walk).
+fn values_at(t: &medium::phase::TabulatedPhase, xs: &[f64]) -> Vec<f64> {
+    let (c, p) = (&t.cos_theta, &t.pdf);
+    let n = c.len();
+    let mut j = 0;
+    xs.iter()
+        .map(|&x| {
+            while j + 2 < n && c[j + 1] <= x {
+                j += 1;
+            }
+            let w = ((x - c[j]) / (c[j + 1] - c[j])).clamp(0.0, 1.0);
+            p[j] + w * (p[j + 1] - p[j])
+        })
+        .collect()
 }

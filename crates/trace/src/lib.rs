@@ -42,6 +42,13 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The mode used when neither `--mode` nor `run.mode` says: the one the
+    /// efficiency benchmark (`stokes bench`, 1 / (Var(d) × time) of the
+    /// central-zone d on the reference scene) shows more efficient (SPEC §2.3).
+    /// Measured 2026-12-14 on the 2-core CI-class machine: poly/mono = 0.11 on
+    /// the real Mie scene, so mono.
+    pub const DEFAULT: Mode = Mode::Mono;
+
     pub fn as_str(self) -> &'static str {
         match self {
             Mode::Poly => "poly",

@@ -37,11 +37,12 @@ use std::time::{Duration, Instant};
 use crate::rng::Rng;
 use crate::tally::{BatchTally, Tally, TallyError};
 
-/// Photons per batch when a new tally does not say: 10 000, or a tenth of
-/// the run (rounded up) for runs under 100 000 photons, so that even small
-/// runs have ~10 batches for standard errors by batch means.
+/// Photons per batch when a new tally does not say: 10 000, or a 32nd of
+/// the run (rounded up) for runs under 320 000 photons, so that even small
+/// runs have 32 batches — the number of groups `analyze` uses for standard
+/// errors by batch means.
 pub fn default_batch_photons(photons: u64) -> u64 {
-    photons.div_ceil(10).clamp(1, 10_000)
+    photons.div_ceil(32).clamp(1, 10_000)
 }
 
 /// Batches of a run of `photons` photons: ceil(photons / batch_photons).

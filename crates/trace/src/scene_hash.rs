@@ -19,8 +19,10 @@ use sha2::{Digest, Sha256};
 /// The geometry a scene is traced with.
 #[derive(Debug, Clone, Copy)]
 pub enum GeometrySource<'a> {
-    /// The bytes of the `.ply` file.
+    /// The bytes of the `.ply` file, traced as its triangles.
     Mesh(&'a [u8]),
+    /// The bytes of the `.ply` file, traced as the exact shape it declares.
+    MeshExact(&'a [u8]),
     /// Exact analytic shapes from the scene.
     Analytic,
 }
@@ -39,6 +41,10 @@ pub fn scene_hash(canonical_scene_json: &[u8], spectra_bytes: &[u8], geometry: G
     match geometry {
         GeometrySource::Mesh(b) => {
             feed(&mut h, b"mesh");
+            feed(&mut h, b);
+        }
+        GeometrySource::MeshExact(b) => {
+            feed(&mut h, b"mesh-exact");
             feed(&mut h, b);
         }
         GeometrySource::Analytic => feed(&mut h, b"analytic"),

@@ -92,7 +92,10 @@ use medium::{OpticalData, PhaseFunction};
 
 use crate::cap::CapGeometry;
 use crate::fresnel::{self, Interaction};
-use crate::kernels::{cosine_hemisphere_up, deflect, isotropic_direction, FastPhase, PhaseBank};
+use crate::kernels::{
+    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, FastPhase,
+    PhaseBank,
+};
 use crate::rng::Rng;
 use crate::setup::{DieModel, SourceModel, TraceScene, TransportSetup};
 use crate::source::{self, SourceSampler};
@@ -133,8 +136,14 @@ pub struct Transport {
     /// mono event choice: row k holds the cumulative probabilities of
     /// (scatter c = 0…C−1, absorb c = 0…C−1, binder), stride 2C + 1.
     mono_cdf: Vec<f64>,
-    /// Phase functions (tabulated ones with guides), `phases[c * n + k]`.
+    /// Phase functions (tabulated ones with guides), `phases[c * n + k]`:
+    /// what mono samples (the tables of the optical data as they are).
     phases: Vec<FastPhase>,
+    /// What poly samples, `poly_phases[c * n + k]`: the same as `phases`,
+    /// except for a component whose per-bin tables have different nodes,
+    /// which poly samples (and evaluates, `banks`) on one common node set
+    /// ([`crate::kernels::resample_to_common_nodes`]).
+    poly_phases: Vec<FastPhase>,
     banks: Vec<PhaseBank>,
     fluor: Vec<Option<FluorBins>>,
     // poly
@@ -304,6 +313,7 @@ impl Transport {
         let mut mu_s_c = Vec::with_capacity(n_comp);
         let mut mu_a_c = Vec::with_capacity(n_comp);
         let mut phases = Vec::with_capacity(n_comp * n);
+        let mut poly_phases = Vec::with_capacity(n_comp * n);
         let mut banks = Vec::with_capacity(n_comp);
         let mut fluor = Vec::with_capacity(n_comp);
         for comp in &optics.components {
@@ -337,7 +347,16 @@ impl Transport {
                 }
             }
             phases.extend(comp.phase.iter().map(FastPhase::new));
-            banks.push(PhaseBank::new(&comp.phase));
+            match resample_to_common_nodes(&comp.phase) {
+                Some(common) => {
+                    poly_phases.extend(common.iter().map(FastPhase::new));
+                    banks.push(PhaseBank::new(&common));
+                }
+                None => {
+                    poly_phases.extend(comp.phase.iter().map(FastPhase::new));
+                    banks.push(PhaseBank::new(&comp.phase));
+                }
+            }
             let fb = match &comp.fluorescence {
                 None => None,
                 Some(f) => {
@@ -495,6 +514,7 @@ impl Transport {
             mu_t,
             mono_cdf,
             phases,
+            poly_phases,
             banks,
             fluor,
             mu_bar,
@@ -918,7 +938,7 @@ impl Transport {
                 let k = Self::pick_bin(&p.w, &self.s_k, a, rng.uniform());
                 (self.pick_component(&self.s_ck, k, rng.uniform()), k)
             };
-            let cos = self.phases[c * n + k].sample_cos_theta(rng.uniform());
+            let cos = self.poly_phases[c * n + k].sample_cos_theta(rng.uniform());
             deflect(dir, cos, rng)
         };
         let cos = dir.dot(new_dir).clamp(-1.0, 1.0);

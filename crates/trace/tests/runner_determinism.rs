@@ -176,7 +176,7 @@ fn shard_syntax() {
         assert!(e.contains("I/N"), "{e}");
     }
     assert_eq!(runner::default_batch_photons(1_000_000), 10_000);
-    assert_eq!(runner::default_batch_photons(2_000), 200);
+    assert_eq!(runner::default_batch_photons(2_000), 63);
     assert_eq!(runner::n_batches(2_001, 200), 11);
 }
 

@@ -111,6 +111,20 @@ pub fn run(args: Args) -> Result<()> {
         (_, Some(d)) => format!("|top.duv - {d}|"),
         _ => "center.d".to_string(),
     };
+    // Refuse a bad scene or --param before anything is created in the output
+    // directory: check the scene with the parameter at the range's midpoint
+    // (the search evaluates interior points only).
+    {
+        let x = 0.5 * (lo + hi);
+        let mut scene = args.scene.clone();
+        if args.param == "concentration" {
+            scene.concentration = Some(x);
+        } else {
+            scene.set.push(format!("{}={x}", args.param));
+        }
+        crate::scene::load_scene(&scene)
+            .with_context(|| format!("--param {} at the middle of --range {} ({x})", args.param, args.range))?;
+    }
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("cannot create {}", args.output.display()))?;
     // A concentration changes neither the optical data per particle nor the

@@ -145,6 +145,8 @@ pub fn run_pipeline(
     mesh: Option<&Path>,
     quiet: bool,
 ) -> Result<analyze::Analysis> {
+    // Refuse a bad scene before anything is created in `dir`.
+    crate::scene::load_scene(scene)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let spectra_path = match spectra {
         Some(p) => p.to_path_buf(),

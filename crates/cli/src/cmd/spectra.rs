@@ -29,7 +29,7 @@ pub struct Args {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Volume fraction of the first `particles` component (0.12 = 12 %).
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", allow_negative_numbers = true)]
     pub concentration: Option<f64>,
     /// Output file (`.spectra`).
     #[arg(

@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE.ply")]
     pub mesh: Option<PathBuf>,
     /// Cap geometry to trace in.
-    #[arg(long, value_enum, default_value_t = GeometryChoice::Mesh)]
+    #[arg(long, value_enum, default_value_t = GeometryChoice::Auto)]
     pub geometry: GeometryChoice,
     /// Photons in the finished tally [default: run.photons of the scene].
     #[arg(long, value_name = "N")]
@@ -57,7 +57,7 @@ pub struct Args {
     /// Seed of the random streams [default: run.seed of the scene].
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
-    /// Transport mode, poly or mono [default: run.mode of the scene, else poly].
+    /// Transport mode, poly or mono [default: run.mode of the scene, else mono — the more efficient for d, see `stokes bench`].
     #[arg(long, value_name = "MODE")]
     pub mode: Option<Mode>,
     /// Worker threads [default: 0 = all cores].
@@ -150,8 +150,8 @@ pub fn run(args: Args) -> Result<()> {
         (None, Some(s)) => {
             s.parse::<Mode>().map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?
         }
-        // TODO: the default is the mode the efficiency benchmark favours (SPEC §2.3).
-        (None, None) => Mode::Poly,
+        // The mode the efficiency benchmark favours (SPEC §2.3; see Mode::DEFAULT).
+        (None, None) => Mode::DEFAULT,
     };
     let shard = args.shard.unwrap_or(Shard::ALL);
     if !(args.checkpoint_s.is_finite() && args.checkpoint_s >= 0.0) {
@@ -240,7 +240,7 @@ pub fn run(args: Args) -> Result<()> {
             "cannot trace {} with {}{}",
             loaded.path.display(),
             spectra_path.display(),
-            if args.geometry == GeometryChoice::Mesh { format!(" and {}", mesh_path.display()) } else { String::new() }
+            if args.geometry != GeometryChoice::Analytic { format!(" and {}", mesh_path.display()) } else { String::new() }
         )
     })?;
     install_ctrlc();
@@ -289,7 +289,7 @@ pub fn run(args: Args) -> Result<()> {
     tally_file::write_run_sidecar(&out_path, &info)?;
     if !args.quiet {
         eprintln!(
-            "{}: traced {} photons{shard_note} in {:.2} s ({:.0} photons/s, {} threads, {} mode); the tally holds {} photons{}",
+            "{}: traced {} photons{shard_note} in {:.2} s ({:.0} photons/s, {} thread(s), {} mode); the tally holds {} photons{}",
             out_path.display(),
             outcome.photons_traced,
             elapsed,
