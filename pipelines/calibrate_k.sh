@@ -30,7 +30,7 @@
 # Environment:
 #   SCENE=data/scenes/white-led.toml  (or white-led-kasha.toml; its CSVs are copied too)
 #   CONCENTRATIONS="4 6 8 10 12 14 16 18 20"   PHOTONS=50000   THREADS=1   SEED=1
-#   OUT=out/calibrate_k       results: $OUT/k<K>/{scene,sweep}/; report in sweep/report
+#   OUT=out/calibrate_k       results: $OUT/<scene name>-k<K>/{scene,sweep}/ (report in sweep/report)
 #   TARGET=0.12 TOL=0.01      exit status 1 if any fitted optimum is outside TARGET ± TOL
 #   NO_BUILD=1                do not let make rebuild the workspace (use the built binary)
 #   STOKES=…                  the stokes binary [target/release/stokes]
@@ -64,7 +64,7 @@ name=$(basename "$SCENE" .toml)
 summary=()
 status=0
 for K in "$@"; do
-  dir="$OUT/k$K"
+  dir="$OUT/$name-k$K"
   mkdir -p "$dir/scene"
   cp "$(dirname "$SCENE")"/*.csv "$dir/scene/" 2>/dev/null || true
   # Write the copy with peak = K (temp + rename, so an interrupted run leaves no half file).
@@ -96,6 +96,6 @@ EOF
   summary+=("$line")
 done
 echo
-echo "== calibration of the peak k of $name (report: $OUT/k<K>/sweep/report/optimum.json)"
+echo "== calibration of the peak k of $name (reports: $OUT/$name-k<K>/sweep/report/optimum.json)"
 printf '%s\n' "${summary[@]}"
 exit $status
