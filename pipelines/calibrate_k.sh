@@ -9,40 +9,52 @@
 # report` fits (weighted parabola through the 5 runs around the smallest d,
 # optimum.json) with its standard error and d at the minimum.
 #
-# How the value was found (2026-12-14, stokes 0.1.0, poly mode, 1 thread, seed 1,
-# 4 6 … 20 % unless noted; "fine" = 8 9 … 16 %):
-#   k = 2e-4 (old value): d falls monotonically to 0.96 at 20 %, minimum beyond the sweep
-#   k = 8e-4    30 k photons/run: optimum 16.7 %,  d_min 0.21
-#   k = 1.6e-3  30 k:             optimum 12.8 %,  d_min 0.25
-#   k = 2.2e-3  30 k:             optimum 11.7 %,  d_min 0.34
-#   k = 2.0e-3  30 k / 50 k:      12.0 % / 12.0 %;  fine 50 k: 11.5 %
-#   k = 1.9e-3  30 k / 50 k:      12.3 % / 12.3 %;  seeds 2, 3 (50 k): 12.3 %, 12.3 %;
-#                                 fine 50 k: 11.9 %;  d_min 0.24–0.27
-#   k = 1.8e-3  50 k:             12.4 %;          fine 50 k: 12.0 %
-# (the optimum moves roughly as k^-0.4.) Chosen: k = 1.9e-3, centred between the
-# 2 %-grid fit (12.3 %) and the 1 %-grid fit (11.9 %). The fit's quoted standard
-# error (±0.02–0.05 %) is statistical only: d has a near-V-shaped minimum, so the
-# parabola's optimum depends on the grid by ~0.4 %, more than the photon noise.
+# How the value was found (2026-12-14, stokes 0.1.0, 1 thread, seed 1). Optimum =
+# the fitted x_opt of optimum.json, in % by volume, on three grids: "2 %" = 4 6 … 20
+# (the reference sweep's spacing), "1 %" = 8 9 … 16, "0.5 %" = 10 10.5 … 14.
+#   k        photons/run, mode        2 % grid   1 % grid   0.5 % grid   d_min (fit, per grid)
+#   2e-4     (old value)              d falls monotonically to 0.96 at 20 %: no minimum
+#   8e-4     30 k poly                16.7                               0.21
+#   1.6e-3   30 k poly                12.8                               0.25
+#   2.2e-3   30 k poly                11.7                               0.34
+#   2.0e-3   30 k / 50 k poly         12.0/12.0  11.5                    0.28 / 0.26
+#   2.0e-3   1 M mono                 12.06      11.53                   0.30 / 0.25
+#   1.9e-3   50 k poly (seeds 1,2,3)  12.3 ×3    11.9                    0.24-0.27
+#   1.9e-3   1 M mono                 12.25      11.85      11.68        0.28 / 0.25 / 0.23
+#   1.8e-3   50 k poly                12.4       12.0                    0.25 / 0.23
+#   1.8e-3   1 M mono                 12.39      12.04      11.94        0.27 / 0.24 / 0.23
+#   1.8e-3   200 k poly                                     11.95        0.23
+# The optimum moves roughly as k^-0.4. d has a near-V-shaped minimum, so the
+# parabola through 5 runs depends on the grid (chi2/dof ~500 on the 2 % grid, ~0.05
+# on the 0.5 % grid): the 0.5 % grid locates the minimum, the 2 % grid reads it
+# ~0.45 % high. The quoted standard error (±0.01 %) is statistical only.
+# Chosen: k = 1.8e-3 (minimum at 11.9 %; the reference 2 % sweep fits 12.4 %).
+# The Kasha scene at the same k: minimum 12.2 % (0.5 % grid), d_min 0.148
+# (2 % grid: 12.55 %), 1 M photons mono.
 #
 # Usage (from anywhere; the sweep runs from the repository root):
 #   pipelines/calibrate_k.sh                  check the k that is in the scene
 #   pipelines/calibrate_k.sh 1.6e-3 1.9e-3    one sweep per k (a search by hand)
 # Environment:
 #   SCENE=data/scenes/white-led.toml  (or white-led-kasha.toml; its CSVs are copied too)
-#   CONCENTRATIONS="4 6 8 10 12 14 16 18 20"   PHOTONS=50000   THREADS=1   SEED=1
+#   CONCENTRATIONS="10 10.5 11 11.5 12 12.5 13 13.5 14"   (the reference grid: "4 6 8 … 20")
+#   PHOTONS=1000000   THREADS=1   SEED=1
 #   OUT=out/calibrate_k       results: $OUT/<scene name>-k<K>/{scene,sweep}/ (report in sweep/report)
+#   MODE=poly|mono            transport mode [empty: the scene's run.mode / trace's default]
 #   TARGET=0.12 TOL=0.01      exit status 1 if any fitted optimum is outside TARGET ± TOL
 #   NO_BUILD=1                do not let make rebuild the workspace (use the built binary)
 #   STOKES=…                  the stokes binary [target/release/stokes]
-# Cost on the 2-core machine (1 thread, 2026-12-14): ~55–60 s per k at 50 k photons/run.
+# Cost (2-core machine, 1 thread, 2026-12-14): ~40-50 s per k at 1 M photons/run in
+# mono mode (trace's default), ~60 s at 50 k photons/run in poly mode.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 SCENE=${SCENE:-data/scenes/white-led.toml}
-CONCENTRATIONS=${CONCENTRATIONS:-4 6 8 10 12 14 16 18 20}
-PHOTONS=${PHOTONS:-50000}
+CONCENTRATIONS=${CONCENTRATIONS:-10 10.5 11 11.5 12 12.5 13 13.5 14}
+PHOTONS=${PHOTONS:-1000000}
 THREADS=${THREADS:-1}
+MODE=${MODE:-}
 SEED=${SEED:-1}
 OUT=${OUT:-out/calibrate_k}
 TARGET=${TARGET:-0.12}
@@ -71,10 +83,10 @@ for K in "$@"; do
   awk -v k="$K" '/^k = .*peak = / { sub(/peak = [0-9.eE+-]+/, "peak = " k) } { print }' "$SCENE" > "$dir/scene/$name.toml.tmp"
   mv "$dir/scene/$name.toml.tmp" "$dir/scene/$name.toml"
   [ "$(scene_k "$dir/scene/$name.toml")" = "$K" ] || { echo "calibrate_k.sh: could not set peak = $K in the copy of $SCENE" >&2; exit 2; }
-  echo "== k = $K: $name, concentrations $CONCENTRATIONS %, $PHOTONS photons/run, $THREADS thread(s), seed $SEED"
+  echo "== k = $K: $name, concentrations $CONCENTRATIONS %, $PHOTONS photons/run, $THREADS thread(s), seed $SEED, mode ${MODE:-default}"
   start=$(date +%s)
   make "${MAKE_FLAGS[@]}" sweep STOKES="$STOKES" SCENE="$dir/scene/$name.toml" \
-    CONCENTRATIONS="$CONCENTRATIONS" PHOTONS="$PHOTONS" THREADS="$THREADS" \
+    CONCENTRATIONS="$CONCENTRATIONS" PHOTONS="$PHOTONS" THREADS="$THREADS" MODE="$MODE" \
     TRACE_FLAGS="--seed $SEED" OUT="$dir/sweep"
   wall=$(( $(date +%s) - start ))
   line=$(python3 - "$dir/sweep/report/optimum.json" "$K" "$wall" "$TARGET" "$TOL" <<'EOF'

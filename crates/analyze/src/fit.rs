@@ -145,6 +145,11 @@ impl Normal {
     }
 }
 
+/// χ²/dof above which the fit is taken as a poor model of the points and its
+/// covariance is scaled by χ²/dof. A correct parabola with 2 degrees of
+/// freedom exceeds 4 with probability e⁻⁴ ≈ 2 %, so honest fits are left alone.
+pub const BIRGE_THRESHOLD: f64 = 4.0;
+
 /// Fits the optimum (module docs). `points` need not be sorted.
 pub fn fit_minimum(
     points: &[Point],
@@ -189,6 +194,13 @@ pub fn fit_minimum(
         if dof == 0 {
             return Err(AnalyzeError::Insufficient("without standard errors the optimum fit needs at least 4 points around the minimum".into()));
         }
+        let s2 = chi2 / dof as f64;
+        cov.iter_mut().flatten().for_each(|v| *v *= s2);
+    } else if dof > 0 && chi2 / dof as f64 > BIRGE_THRESHOLD {
+        // The parabola does not describe the points within their errors (d has
+        // a nearly V-shaped minimum, and a coarse grid sees it): inflate the
+        // covariance by the Birge ratio χ²/dof, so the stated uncertainty
+        // covers the model error too instead of quoting only the noise.
         let s2 = chi2 / dof as f64;
         cov.iter_mut().flatten().for_each(|v| *v *= s2);
     }
@@ -339,5 +351,22 @@ mod tests {
         let o = fit_minimum(&mixed, 2, 0, 1).unwrap();
         assert!((o.x_opt - 0.16).abs() < 1e-5, "{o:?}");
         assert!(o.inside);
+    }
+
+    /// A V-shaped minimum on a coarse grid: the parabola is the wrong model,
+    /// χ²/dof is large, and the stated error must then cover the model error
+    /// (the offset of the fitted vertex from the true minimum).
+    #[test]
+    fn a_poor_fit_states_an_error_that_covers_its_model_error() {
+        let truth = 0.1247;
+        let pts: Vec<Point> = (2..=10)
+            .map(|i| {
+                let x = 0.02 * i as f64;
+                Point { x, y: 0.23 + 5.0 * (x - truth).abs(), sigma: 0.002 }
+            })
+            .collect();
+        let o = fit_minimum(&pts, 2, 0, 1).unwrap();
+        assert!(o.chi2 / o.dof as f64 > BIRGE_THRESHOLD, "{o:?}");
+        assert!((o.x_opt - truth).abs() < 3.0 * o.x_opt_stderr, "{o:?}");
     }
 }

@@ -1,7 +1,9 @@
 //! The scene file (SPEC §5): TOML → `--set` / `--concentration` overrides →
-//! [`SceneSpec`] (plain structs, unknown keys refused). Converting the spec
-//! into validated physics types is each stage's job (`cmd/*.rs`), using the
-//! library crates' constructors.
+//! [`SceneSpec`] (plain structs, unknown keys refused) → [`validate`]
+//! (finite numbers, signs, ranges, the grid, every spectrum, the files named),
+//! so every stage refuses a bad scene alike, before writing anything.
+//! Converting the spec into physics types is each stage's job (`cmd/*.rs`),
+//! using the library crates' constructors.
 //!
 //! These keys are a contract with scripts outside the project: add keys,
 //! never change the meaning of one.
@@ -175,7 +177,10 @@ pub struct ParticlesSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "lowercase")]
 pub enum SizeSpec {
-    Lognormal { median_um: f64, sigma: f64 },
+    Lognormal {
+        median_um: f64,
+        sigma: f64,
+    },
     /// CSV `diameter_um,weight` (number weights).
     Histogram(String),
 }
@@ -211,11 +216,17 @@ impl<'de> Deserialize<'de> for FluorescenceSpec {
                 "fluorescence must be a table, {FLUORESCENCE_FORMS}; got {value}"
             )));
         };
-        let msg = |e: toml::de::Error| D::Error::custom(format!("fluorescence: {}", e.message().trim_end()));
+        let msg = |e: toml::de::Error| {
+            D::Error::custom(format!("fluorescence: {}", e.message().trim_end()))
+        };
         if table.contains_key("eem") {
-            EemSpec::deserialize(value).map(FluorescenceSpec::Eem).map_err(msg)
+            EemSpec::deserialize(value)
+                .map(FluorescenceSpec::Eem)
+                .map_err(msg)
         } else if table.contains_key("emission") || table.contains_key("quantum_yield") {
-            KashaSpec::deserialize(value).map(FluorescenceSpec::Kasha).map_err(msg)
+            KashaSpec::deserialize(value)
+                .map(FluorescenceSpec::Kasha)
+                .map_err(msg)
         } else {
             let keys: Vec<&str> = table.keys().map(String::as_str).collect();
             Err(D::Error::custom(format!(
@@ -261,7 +272,11 @@ pub struct TallySpec {
 
 impl Default for TallySpec {
     fn default() -> Self {
-        Self { pixels: default_pixels(), central_zone_mm: default_central_zone(), angle_bins: default_angle_bins() }
+        Self {
+            pixels: default_pixels(),
+            central_zone_mm: default_central_zone(),
+            angle_bins: default_angle_bins(),
+        }
     }
 }
 
@@ -289,7 +304,11 @@ pub struct RunSpec {
 
 impl Default for RunSpec {
     fn default() -> Self {
-        Self { photons: default_photons(), seed: default_seed(), mode: None }
+        Self {
+            photons: default_photons(),
+            seed: default_seed(),
+            mode: None,
+        }
     }
 }
 
@@ -327,16 +346,24 @@ impl LoadedScene {
 pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
     let path = &args.scene;
     let text = std::fs::read_to_string(path).with_context(|| {
-        format!("cannot read scene file {} (check the path; a scene is a TOML file, SPEC §5)", path.display())
+        format!(
+            "cannot read scene file {} (check the path; a scene is a TOML file, SPEC §5)",
+            path.display()
+        )
     })?;
     let mut value: toml::Table = toml::from_str(&text).map_err(|e| {
-        anyhow::anyhow!("{}: not a valid TOML scene: {}", path.display(), e.to_string().trim_end())
+        anyhow::anyhow!(
+            "{}: not a valid TOML scene: {}",
+            path.display(),
+            e.to_string().trim_end()
+        )
     })?;
     for s in &args.set {
         apply_set(&mut value, s).with_context(|| format!("{}: --set {s}", path.display()))?;
     }
     if let Some(f) = args.concentration {
-        set_concentration(&mut value, f).with_context(|| format!("--concentration {f} on {}", path.display()))?;
+        set_concentration(&mut value, f)
+            .with_context(|| format!("--concentration {f} on {}", path.display()))?;
     }
     let spec: SceneSpec = SceneSpec::deserialize(toml::Value::Table(value)).map_err(|e| {
         // The same error in the file as written carries its line: show that one.
@@ -354,7 +381,11 @@ pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
         )
     })?;
     validate(&spec, path)?;
-    Ok(LoadedScene { spec, path: path.clone(), base_dir: base_dir_of(path) })
+    Ok(LoadedScene {
+        spec,
+        path: path.clone(),
+        base_dir: base_dir_of(path),
+    })
 }
 
 /// The directory that relative paths in the scene file at `path` are resolved against.
@@ -383,7 +414,11 @@ pub const MAX_ANGLE_BINS: u32 = 3600;
 /// What needs more than the scene (an EEM's contents, a mesh being closed,
 /// the `.spectra` file matching) stays with the stage that reads it.
 pub fn validate(spec: &SceneSpec, path: &Path) -> Result<()> {
-    let mut v = Validator { base_dir: base_dir_of(path), problems: Vec::new(), grid: None };
+    let mut v = Validator {
+        base_dir: base_dir_of(path),
+        problems: Vec::new(),
+        grid: None,
+    };
     v.scene(spec);
     match v.problems.len() {
         0 => Ok(()),
@@ -462,9 +497,12 @@ impl Validator {
             Err(e) => self.problem(e.to_string()),
             Ok(values) => {
                 if let SpecRule::Reflectance = rule {
-                    if let Some((i, r)) = values.iter().enumerate().find(|(_, r)| **r > 1.0 + 1e-12) {
+                    if let Some((i, r)) = values.iter().enumerate().find(|(_, r)| **r > 1.0 + 1e-12)
+                    {
                         let l = grid.centers_nm()[i];
-                        self.problem(format!("{key}: reflectance {r} at {l} nm exceeds 1; give a value in [0, 1]"));
+                        self.problem(format!(
+                            "{key}: reflectance {r} at {l} nm exceeds 1; give a value in [0, 1]"
+                        ));
                     }
                 }
             }
@@ -499,9 +537,16 @@ impl Validator {
             _ => {}
         }
         if !(s.power_w.is_finite() && s.power_w > 0.0) {
-            self.problem(format!("source.power_w = {} must be a positive power in W", s.power_w));
+            self.problem(format!(
+                "source.power_w = {} must be a positive power in W",
+                s.power_w
+            ));
         }
-        self.spectrum("source.spectrum", &s.spectrum, SpecRule::Values(ValueRules::emission()));
+        self.spectrum(
+            "source.spectrum",
+            &s.spectrum,
+            SpecRule::Values(ValueRules::emission()),
+        );
 
         if let Some(d) = &spec.die {
             self.lengths("die.size_mm", &d.size_mm);
@@ -511,7 +556,11 @@ impl Validator {
             self.spectrum("die.reflectance", &d.reflectance, SpecRule::Reflectance);
         }
         if let Some(sub) = &spec.substrate {
-            self.spectrum("substrate.reflectance", &sub.reflectance, SpecRule::Reflectance);
+            self.spectrum(
+                "substrate.reflectance",
+                &sub.reflectance,
+                SpecRule::Reflectance,
+            );
         }
 
         let c = &spec.cap;
@@ -543,7 +592,10 @@ impl Validator {
             _ => {}
         }
         if !(c.gap_mm.is_finite() && c.gap_mm >= 0.0) {
-            self.problem(format!("cap.gap_mm = {} must be a length ≥ 0 in mm", c.gap_mm));
+            self.problem(format!(
+                "cap.gap_mm = {} must be a length ≥ 0 in mm",
+                c.gap_mm
+            ));
         }
         if let Some(n) = c.segments {
             if !(3..=1 << 16).contains(&n) {
@@ -555,8 +607,16 @@ impl Validator {
                 self.problem(format!("cap.rings = {n} must be between 1 and 16384"));
             }
         }
-        self.spectrum("cap.index", &c.index, SpecRule::Values(ValueRules::positive()));
-        self.spectrum("cap.absorption_per_mm", &c.absorption_per_mm, SpecRule::Values(ValueRules::non_negative()));
+        self.spectrum(
+            "cap.index",
+            &c.index,
+            SpecRule::Values(ValueRules::positive()),
+        );
+        self.spectrum(
+            "cap.absorption_per_mm",
+            &c.absorption_per_mm,
+            SpecRule::Values(ValueRules::non_negative()),
+        );
 
         for (i, comp) in c.components.iter().enumerate() {
             let key = format!("cap.components[{i}]");
@@ -599,7 +659,10 @@ impl Validator {
         }
         self.lengths("tally.central_zone_mm", &t.central_zone_mm);
         if !(1..=MAX_ANGLE_BINS).contains(&t.angle_bins) {
-            self.problem(format!("tally.angle_bins = {} must be between 1 and {MAX_ANGLE_BINS}", t.angle_bins));
+            self.problem(format!(
+                "tally.angle_bins = {} must be between 1 and {MAX_ANGLE_BINS}",
+                t.angle_bins
+            ));
         }
 
         let r = &spec.run;
@@ -618,7 +681,9 @@ impl Validator {
         match (&p.diameter_um, &p.size) {
             (Some(d), None) => {
                 if !(d.is_finite() && *d > 0.0) {
-                    self.problem(format!("{key}.diameter_um = {d} must be a positive diameter in µm"));
+                    self.problem(format!(
+                        "{key}.diameter_um = {d} must be a positive diameter in µm"
+                    ));
                 }
             }
             (None, Some(SizeSpec::Lognormal { median_um, sigma })) => {
@@ -626,21 +691,35 @@ impl Validator {
                     self.problem(format!("{key}.size.lognormal.median_um = {median_um} must be a positive diameter in µm"));
                 }
                 if !(sigma.is_finite() && *sigma >= 0.0 && *sigma <= 1.5) {
-                    self.problem(format!("{key}.size.lognormal.sigma = {sigma} must be in [0, 1.5] (σ of ln d)"));
+                    self.problem(format!(
+                        "{key}.size.lognormal.sigma = {sigma} must be in [0, 1.5] (σ of ln d)"
+                    ));
                 }
             }
             (None, Some(SizeSpec::Histogram(f))) => self.file(&format!("{key}.size.histogram"), f),
-            (Some(_), Some(_)) => self.problem(format!("{key}: give either diameter_um or size, not both")),
+            (Some(_), Some(_)) => {
+                self.problem(format!("{key}: give either diameter_um or size, not both"))
+            }
             (None, None) => self.problem(format!(
                 "{key}: the particle size is missing: give diameter_um = 15.0 or \
                  size = {{ lognormal = {{ median_um = 15, sigma = 0.35 }} }}"
             )),
         }
-        self.spectrum(&format!("{key}.index"), &p.index, SpecRule::Values(ValueRules::positive()));
-        self.spectrum(&format!("{key}.k"), &p.k, SpecRule::Values(ValueRules::non_negative().zero_extend()));
+        self.spectrum(
+            &format!("{key}.index"),
+            &p.index,
+            SpecRule::Values(ValueRules::positive()),
+        );
+        self.spectrum(
+            &format!("{key}.k"),
+            &p.k,
+            SpecRule::Values(ValueRules::non_negative().zero_extend()),
+        );
         let f = p.volume_fraction;
         if !(f.is_finite() && (0.0..1.0).contains(&f)) {
-            self.problem(format!("{key}.volume_fraction = {f} must be in [0, 1) (0.12 = 12 %)"));
+            self.problem(format!(
+                "{key}.volume_fraction = {f} must be in [0, 1) (0.12 = 12 %)"
+            ));
         }
         // The option names of `cmd/spectra.rs`.
         if let Some(o) = p.dependent_scattering.as_deref() {
@@ -652,7 +731,9 @@ impl Validator {
         }
         if let Some(o) = p.phase.as_deref() {
             if o != "mie" && o != "henyey-greenstein" {
-                self.problem(format!("{key}.phase = \"{o}\": expected \"mie\" or \"henyey-greenstein\""));
+                self.problem(format!(
+                    "{key}.phase = \"{o}\": expected \"mie\" or \"henyey-greenstein\""
+                ));
             }
         }
         if let Some(fl) = &p.fluorescence {
@@ -666,7 +747,11 @@ impl Validator {
         match f {
             FluorescenceSpec::Eem(e) => self.file(&format!("{fkey}.eem"), &e.eem),
             FluorescenceSpec::Kasha(k) => {
-                self.spectrum(&format!("{fkey}.emission"), &k.emission, SpecRule::Values(ValueRules::emission()));
+                self.spectrum(
+                    &format!("{fkey}.emission"),
+                    &k.emission,
+                    SpecRule::Values(ValueRules::emission()),
+                );
                 self.spectrum(
                     &format!("{fkey}.quantum_yield"),
                     &k.quantum_yield,
@@ -708,15 +793,17 @@ fn set_in(root: &mut toml::Value, assignment: &str) -> Result<()> {
                     t.insert(part.to_string(), value);
                     return Ok(());
                 }
-                t.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                t.entry(part.to_string())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()))
             }
             toml::Value::Array(a) => {
-                let idx: usize =
-                    part.parse().map_err(|_| anyhow::anyhow!("`{here}` is an array: index it by number"))?;
+                let idx: usize = part
+                    .parse()
+                    .map_err(|_| anyhow::anyhow!("`{here}` is an array: index it by number"))?;
                 let len = a.len();
-                let slot = a
-                    .get_mut(idx)
-                    .ok_or_else(|| anyhow::anyhow!("`{here}` has {len} elements, index {idx} is out of range"))?;
+                let slot = a.get_mut(idx).ok_or_else(|| {
+                    anyhow::anyhow!("`{here}` has {len} elements, index {idx} is out of range")
+                })?;
                 if last {
                     *slot = value;
                     return Ok(());
@@ -732,7 +819,9 @@ fn set_in(root: &mut toml::Value, assignment: &str) -> Result<()> {
 fn parse_toml_value(raw: &str) -> toml::Value {
     let doc = format!("v = {raw}");
     match toml::from_str::<toml::Table>(&doc) {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.to_string())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(raw.to_string())),
         Err(_) => toml::Value::String(raw.to_string()),
     }
 }
@@ -767,14 +856,26 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("s.toml");
         std::fs::write(&p, text).unwrap();
-        load_scene(&SceneArgs { scene: p, set: set.iter().map(|s| s.to_string()).collect(), concentration: conc })
+        // The EEM the reference scene names (validation checks that it exists).
+        std::fs::write(dir.path().join("white-led-eem.csv"), REFERENCE_EEM).unwrap();
+        load_scene(&SceneArgs {
+            scene: p,
+            set: set.iter().map(|s| s.to_string()).collect(),
+            concentration: conc,
+        })
     }
 
     const REFERENCE: &str = include_str!("../../../data/scenes/white-led.toml");
+    const REFERENCE_EEM: &str = include_str!("../../../data/scenes/white-led-eem.csv");
 
     #[test]
     fn reference_scene_parses_with_overrides() {
-        let s = load(REFERENCE, &["cap.height_mm=0.3", "run.mode=mono"], Some(0.04)).unwrap();
+        let s = load(
+            REFERENCE,
+            &["cap.height_mm=0.3", "run.mode=mono"],
+            Some(0.04),
+        )
+        .unwrap();
         assert_eq!(s.spec.cap.height_mm, Some(0.3));
         assert_eq!(s.spec.run.mode.as_deref(), Some("mono"));
         match &s.spec.cap.components[0] {
@@ -786,7 +887,9 @@ mod tests {
             other => panic!("expected particles, got {other:?}"),
         }
         let s = load(REFERENCE, &["cap.components.0.volume_fraction=0.2"], None).unwrap();
-        let ComponentSpec::Particles(p) = &s.spec.cap.components[0] else { panic!() };
+        let ComponentSpec::Particles(p) = &s.spec.cap.components[0] else {
+            panic!()
+        };
         assert_eq!(p.volume_fraction, 0.2);
     }
 
@@ -799,5 +902,114 @@ mod tests {
         let e = load(REFERENCE, &["cap.components.3.volume_fraction=0.1"], None).unwrap_err();
         assert!(format!("{e:#}").contains("out of range"), "{e:#}");
         assert!(load(REFERENCE, &[], Some(1.5)).is_err());
+    }
+
+    #[test]
+    fn both_reference_scenes_validate_and_kasha_parses() {
+        for name in ["white-led.toml", "white-led-kasha.toml"] {
+            let scene =
+                PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/scenes")).join(name);
+            let s = load_scene(&SceneArgs {
+                scene,
+                set: vec![],
+                concentration: None,
+            })
+            .unwrap();
+            let ComponentSpec::Particles(p) = &s.spec.cap.components[0] else {
+                panic!("{name}")
+            };
+            let want_kasha = name.contains("kasha");
+            assert_eq!(
+                matches!(p.fluorescence, Some(FluorescenceSpec::Kasha(_))),
+                want_kasha,
+                "{name}"
+            );
+        }
+    }
+
+    #[test]
+    fn validation_names_the_file_the_key_and_the_value() {
+        let e = format!(
+            "{:#}",
+            load(REFERENCE, &["cap.height_mm=-0.25"], None).unwrap_err()
+        );
+        assert!(
+            e.contains("s.toml: cap.height_mm = -0.25 must be a positive length in mm"),
+            "{e}"
+        );
+        let e = format!(
+            "{:#}",
+            load(REFERENCE, &["source.power_w=nan", "tally.pixels=0"], None).unwrap_err()
+        );
+        assert!(
+            e.contains("2 problems")
+                && e.contains("source.power_w = NaN")
+                && e.contains("tally.pixels = 0"),
+            "{e}"
+        );
+        let e = format!(
+            "{:#}",
+            load(REFERENCE, &["run.mode=fast"], None).unwrap_err()
+        );
+        assert!(e.contains("run.mode = \"fast\""), "{e}");
+        let e = format!(
+            "{:#}",
+            load(
+                REFERENCE,
+                &["cap.components.0.fluorescence.eem=nope.csv"],
+                None
+            )
+            .unwrap_err()
+        );
+        assert!(
+            e.contains("cap.components[0].fluorescence.eem") && e.contains("nope.csv"),
+            "{e}"
+        );
+        // Values that are merely unusual stay accepted.
+        load(
+            REFERENCE,
+            &[
+                "cap.gap_mm=0",
+                "cap.components.0.volume_fraction=0",
+                "tally.pixels=1",
+            ],
+            None,
+        )
+        .unwrap();
+    }
+
+    #[test]
+    fn fluorescence_forms_name_the_bad_key() {
+        let e = load(
+            REFERENCE,
+            &["cap.components.0.fluorescence={ eem = \"white-led-eem.csv\", qy = 1 }"],
+            None,
+        );
+        let e = format!("{:#}", e.unwrap_err());
+        assert!(e.contains("unknown field `qy`"), "{e}");
+        let e = load(
+            REFERENCE,
+            &["cap.components.0.fluorescence={ emission = 1.0 }"],
+            None,
+        );
+        let e = format!("{:#}", e.unwrap_err());
+        assert!(e.contains("missing field `quantum_yield`"), "{e}");
+        let e = load(
+            REFERENCE,
+            &["cap.components.0.fluorescence={ yield = 1.0 }"],
+            None,
+        );
+        let e = format!("{:#}", e.unwrap_err());
+        assert!(e.contains("neither `eem` nor `emission`"), "{e}");
+        let ok = load(
+            REFERENCE,
+            &["cap.components.0.fluorescence={ emission = { blackbody_k = 3000 }, quantum_yield = 0.9, anti_stokes = true }"],
+            None,
+        )
+        .unwrap();
+        let ComponentSpec::Particles(p) = &ok.spec.cap.components[0] else {
+            panic!()
+        };
+        assert!(matches!(&p.fluorescence, Some(FluorescenceSpec::Kasha(k)) if k.anti_stokes));
     }
 }

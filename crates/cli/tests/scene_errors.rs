@@ -44,6 +44,17 @@ fn broken(from: &str, to: &str) -> tempfile::TempDir {
     dir
 }
 
+/// "line N" of the first line of the scene in `dir` that contains `text`.
+fn line_of(dir: &Path, text: &str) -> String {
+    let s = std::fs::read_to_string(dir.join(SCENE)).unwrap();
+    let n = s
+        .lines()
+        .position(|l| l.contains(text))
+        .expect("text in the scene")
+        + 1;
+    format!("line {n}")
+}
+
 /// Every file name under `dir`, recursively (hidden temp files included).
 fn listing(dir: &Path) -> BTreeSet<PathBuf> {
     let mut out = BTreeSet::new();
@@ -179,7 +190,7 @@ fn unknown_keys_are_named_with_their_line() {
         (
             "name = \"white-led\"\n",
             "name = \"white-led\"\nfoo = 1\n",
-            &["unknown field `foo`", "line 6"],
+            &["unknown field `foo`", "line "],
         ),
         (
             "gap_mm = 0.005\n",
@@ -206,6 +217,13 @@ fn unknown_keys_are_named_with_their_line() {
         let dir = broken(from, to);
         all_stages_refuse(dir.path(), &[], words);
     }
+    // The line shown is the offending key's own line.
+    let dir = broken("name = \"white-led\"\n", "name = \"white-led\"\nfoo = 1\n");
+    all_stages_refuse(
+        dir.path(),
+        &[],
+        &[&line_of(dir.path(), "foo = 1"), "foo = 1"],
+    );
 }
 
 #[test]
@@ -241,7 +259,11 @@ fn wrong_types_are_named_with_their_line() {
     all_stages_refuse(
         dir.path(),
         &[],
-        &["height_mm = \"tall\"", "line 26", "expected f64"],
+        &[
+            "height_mm = \"tall\"",
+            &line_of(dir.path(), "height_mm = \"tall\""),
+            "expected f64",
+        ],
     );
     let dir = broken("photons = 1_000_000", "photons = 1.5e6");
     all_stages_refuse(dir.path(), &[], &["photons", "line "]);

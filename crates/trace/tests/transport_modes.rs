@@ -4,8 +4,10 @@
 //! EEM with re-absorption) they must agree within 4σ on the buckets, the
 //! top- and side-face spectra in 8 bands and the central-zone XYZ, at weak,
 //! medium and strong conversion. σ combines both modes' batch-means errors
-//! (20 batches each). The three scenes also exercise the three phase paths of
-//! a poly collision: one shared HG, HG with g per bin, and two components.
+//! (20 batches each). The four scenes also exercise the phase paths of a
+//! poly collision: one shared HG, HG with g per bin, two components, and
+//! per-bin tables on different nodes (poly resamples them onto one common
+//! node set, mono samples them as they are).
 //!
 //! This is the test that catches the subtle poly bugs (FIELD-NOTES: a missed
 //! real-collision reweight, a phase density per unit cos θ instead of per
@@ -13,6 +15,7 @@
 
 mod transport_support;
 
+use medium::phase::TabulatedPhase;
 use medium::{OpticalData, PhaseFunction};
 use spectra::color::Colorimetry;
 use trace::cap::CapGeometry;
@@ -27,6 +30,9 @@ enum Phases {
     SharedHg,
     HgPerBin,
     TwoComponents,
+    /// Rippled, forward-peaked tables on different nodes per bin (as per-bin
+    /// Mie tables are): poly resamples them onto one common node set.
+    TabulatedPerBin,
 }
 
 /// The white-LED-like optics at volume fraction `f` (12 % = the reference):
@@ -45,7 +51,31 @@ fn led_optics(f: f64, phases: Phases) -> OpticalData {
             g: 0.85 + 0.06 * (l - 580.0) / 200.0,
         })
         .collect();
+    let tabulated_per_bin: Vec<PhaseFunction> = g
+        .centers_nm()
+        .iter()
+        .map(|l| {
+            let hg = PhaseFunction::HenyeyGreenstein {
+                g: 0.85 + 0.06 * (l - 580.0) / 200.0,
+            };
+            let x = 20_000.0 / l;
+            PhaseFunction::Tabulated(
+                TabulatedPhase::adaptive(
+                    |mu| hg.pdf(mu) * (1.0 + 0.3 * (x * mu.clamp(-1.0, 1.0).acos()).cos()),
+                    x,
+                )
+                .unwrap(),
+            )
+        })
+        .collect();
     o.components = match phases {
+        Phases::TabulatedPerBin => vec![bulk(
+            n,
+            vec![25.0 * scale; n],
+            mu_a,
+            tabulated_per_bin,
+            Some(fl),
+        )],
         Phases::SharedHg => vec![bulk(
             n,
             vec![25.0 * scale; n],
@@ -204,4 +234,9 @@ fn poly_agrees_with_mono_reference_conversion_shared_hg() {
 #[test]
 fn poly_agrees_with_mono_strong_conversion_two_components() {
     compare_modes(0.20, Phases::TwoComponents, 20_000, 20_000);
+}
+
+#[test]
+fn poly_agrees_with_mono_reference_conversion_tabulated_per_bin() {
+    compare_modes(0.12, Phases::TabulatedPerBin, 20_000, 20_000);
 }

@@ -86,7 +86,14 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
     let dir = if path.is_dir() {
         path.to_path_buf()
     } else {
+        if path.file_name().is_some_and(|n| n != "metrics.json") {
+            return Err(io_err(
+                path,
+                "is neither a run directory nor a metrics.json: give the directory `stokes analyze` wrote",
+            ));
+        }
         path.parent()
+            .filter(|p| !p.as_os_str().is_empty())
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from("."))
     };

@@ -122,8 +122,12 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             scene.set.push(format!("{}={x}", args.param));
         }
-        crate::scene::load_scene(&scene)
-            .with_context(|| format!("--param {} at the middle of --range {} ({x})", args.param, args.range))?;
+        crate::scene::load_scene(&scene).with_context(|| {
+            format!(
+                "--param {} at the middle of --range {} ({x})",
+                args.param, args.range
+            )
+        })?;
     }
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("cannot create {}", args.output.display()))?;

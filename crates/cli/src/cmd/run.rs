@@ -146,7 +146,11 @@ pub fn run_pipeline(
     quiet: bool,
 ) -> Result<analyze::Analysis> {
     // Refuse a bad scene before anything is created in `dir`.
-    crate::scene::load_scene(scene)?;
+    crate::scene::load_scene(scene).map_err(|e| {
+        anyhow::anyhow!(
+            "{e:#}\n(refused before the first stage, `stokes spectra`, ran: nothing was written)"
+        )
+    })?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let spectra_path = match spectra {
         Some(p) => p.to_path_buf(),
