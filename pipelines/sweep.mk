@@ -30,13 +30,10 @@
 
 SCENE          ?= data/scenes/white-led.toml
 CONCENTRATIONS ?= 0 2 4 6 8 10 12 14 16 18 20
-# Photons per run. Measured on 2 cores (2026-12-14, poly mode): the reference
-# scene traces ~3.8 k photons/s at 12 % (34 events/photon), the time per
-# photon growing about linearly with concentration (~0.5 M/s at 0 %), so the
-# 11-run sweep costs ~9 × the 12 % run: 400 k photons ≈ 15 minutes today.
-# Raise it as the transport gets faster; the study's photon count for the
-# README is chosen separately (PHOTONS=… on the command line).
-PHOTONS        ?= 400000
+# Photons per run: the study of the README (d to about ±0.003 near the
+# minimum, mono mode). The whole 11-run sweep takes a few minutes on 2 cores
+# (see the README for the measured time).
+PHOTONS        ?= 2000000
 # Transport mode (poly | mono); empty = the scene's run.mode / trace's default.
 MODE           ?=
 # stokes | trimesh
