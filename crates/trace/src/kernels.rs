@@ -95,11 +95,15 @@ pub enum PhaseBank {
     /// `pdf[i * stride + k]` is bin k at node i (`stride` = bins rounded up
     /// to a multiple of 4, zero-padded), so the two rows an evaluation reads
     /// are adjacent runs of memory.
+    ///
+    /// It also samples: `alias[k * (m − 1) ..]` is bin k's Walker alias table
+    /// over its m − 1 intervals (see [`PhaseBank::sample_cos_theta`]).
     TabulatedShared {
         nodes: Vec<f64>,
         guide: Guide,
         stride: usize,
         pdf: Vec<f64>,
+        alias: Vec<AliasSlot>,
     },
     /// Anything else: evaluated bin by bin (tabulated ones through guides).
     PerBin(Vec<FastPhase>),
@@ -147,11 +151,18 @@ impl PhaseBank {
                         }
                     }
                 }
+                let mut alias = Vec::with_capacity(phases.len() * (m - 1));
+                for p in phases {
+                    if let PhaseFunction::Tabulated(t) = p {
+                        alias.extend(alias_slots(&t.cos_theta, &t.pdf));
+                    }
+                }
                 return PhaseBank::TabulatedShared {
                     guide: Guide::new(&t0.cos_theta, m.clamp(16, 4096), KeyMap::ForwardPeak),
                     nodes: t0.cos_theta.clone(),
                     stride,
                     pdf,
+                    alias,
                 };
             }
         }
@@ -163,6 +174,44 @@ impl PhaseBank {
     pub fn shared_value(&self, cos_theta: f64) -> Option<f64> {
         match self {
             PhaseBank::Shared(p) => Some(p.pdf(cos_theta)),
+            _ => None,
+        }
+    }
+
+    /// For [`PhaseBank::TabulatedShared`], cos θ drawn from bin k's
+    /// table in O(1): the interval i by Walker's alias method (Vose 1991,
+    /// "A linear algorithm for generating random numbers with a given
+    /// distribution", IEEE TSE 17(9)) over the interval probabilities
+    /// P_i = 2π h_i (p_i + p_{i+1})/2 (one slot, one cache line), then the
+    /// position in the interval by inverting the linear density exactly
+    /// (the same root as `TabulatedPhase::sample_cos_theta`), reading p_i,
+    /// p_{i+1} from the node-major rows that [`Self::eval_all`] reads next.
+    /// So the density drawn is exactly the piecewise-linear one `eval_all`
+    /// evaluates (to rounding). `None` for the other banks.
+    #[inline]
+    pub fn sample_cos_theta(&self, k: usize, rng: &mut Rng) -> Option<f64> {
+        match self {
+            PhaseBank::TabulatedShared {
+                nodes,
+                stride,
+                pdf,
+                alias,
+                ..
+            } => {
+                let m1 = nodes.len() - 1;
+                let slots = &alias[k * m1..(k + 1) * m1];
+                let x = rng.uniform() * m1 as f64;
+                let j = (x as usize).min(m1 - 1);
+                let slot = slots[j];
+                let i = if (x - j as f64) * TWO_32 < slot.threshold as f64 {
+                    j
+                } else {
+                    slot.alias as usize
+                };
+                let (c0, c1) = (nodes[i], nodes[i + 1]);
+                let (p0, p1) = (pdf[i * stride + k], pdf[(i + 1) * stride + k]);
+                Some(invert_linear(c0, c1, p0, p1, rng.uniform()))
+            }
             _ => None,
         }
     }
@@ -184,6 +233,7 @@ impl PhaseBank {
                 guide,
                 stride,
                 pdf,
+                ..
             } => {
                 // The same interval and weight as `TabulatedPhase::pdf`.
                 let m = nodes.len();
@@ -424,11 +474,60 @@ impl GuidedTable {
     }
 }
 
-/// A phase function prepared for the inner loop: tabulated ones get guides.
+/// A phase function prepared for the inner loop: tabulated ones get guides
+/// (or, for sampling only, an alias table: [`FastPhase::sampler`]).
 #[derive(Debug, Clone)]
 pub enum FastPhase {
     Plain(PhaseFunction),
     Guided(Box<GuidedTable>),
+    Alias(Box<AliasTable>),
+}
+
+/// A tabulated phase function prepared for O(1) sampling: a Walker alias
+/// table over its intervals and the intervals' data packed in one record
+/// each, so a draw reads two cache lines (slot, interval) instead of the
+/// guide, the CDF, the nodes and the values. It draws exactly the
+/// piecewise-linear density of the table (the interval by its exact
+/// probability to the 2⁻³³ of [`AliasSlot`], the position by the exact
+/// inverse of the linear density in it).
+#[derive(Debug, Clone)]
+pub struct AliasTable {
+    table: medium::phase::TabulatedPhase,
+    slots: Vec<AliasSlot>,
+    /// (μ_i, μ_{i+1}, p_i, p_{i+1}) per interval.
+    cells: Vec<[f64; 4]>,
+}
+
+impl AliasTable {
+    pub fn new(t: &medium::phase::TabulatedPhase) -> Self {
+        let (x, p) = (&t.cos_theta, &t.pdf);
+        Self {
+            table: t.clone(),
+            slots: alias_slots(x, p),
+            cells: (0..x.len() - 1)
+                .map(|i| [x[i], x[i + 1], p[i], p[i + 1]])
+                .collect(),
+        }
+    }
+
+    /// cos θ from one uniform u: the slot from u·m, the choice within the
+    /// slot and the position within the interval from the rest of u·m.
+    #[inline]
+    pub fn sample_cos_theta(&self, u: f64) -> f64 {
+        let m = self.slots.len();
+        let x = u * m as f64;
+        let j = (x as usize).min(m - 1);
+        let frac = ((x - j as f64) * TWO_32).clamp(0.0, TWO_32);
+        let slot = self.slots[j];
+        let thr = slot.threshold as f64;
+        let (i, v) = if frac < thr {
+            (j, frac / thr)
+        } else {
+            (slot.alias as usize, (frac - thr) / (TWO_32 - thr))
+        };
+        let [c0, c1, p0, p1] = self.cells[i];
+        invert_linear(c0, c1, p0, p1, v.clamp(0.0, 1.0))
+    }
 }
 
 impl FastPhase {
@@ -439,11 +538,20 @@ impl FastPhase {
         }
     }
 
+    /// For sampling only (mono): tabulated ones get an [`AliasTable`].
+    pub fn sampler(p: &PhaseFunction) -> Self {
+        match p {
+            PhaseFunction::Tabulated(t) => FastPhase::Alias(Box::new(AliasTable::new(t))),
+            other => FastPhase::Plain(other.clone()),
+        }
+    }
+
     #[inline]
     pub fn sample_cos_theta(&self, u: f64) -> f64 {
         match self {
             FastPhase::Plain(p) => p.sample_cos_theta(u),
             FastPhase::Guided(g) => g.sample_cos_theta(u),
+            FastPhase::Alias(a) => a.sample_cos_theta(u),
         }
     }
 
@@ -452,6 +560,7 @@ impl FastPhase {
         match self {
             FastPhase::Plain(p) => p.pdf(cos_theta),
             FastPhase::Guided(g) => g.pdf(cos_theta),
+            FastPhase::Alias(a) => a.table.pdf(cos_theta),
         }
     }
 }
@@ -520,11 +629,17 @@ pub const RESAMPLE_MAX_NODES: usize = 100_000;
 /// sampled from the very density that is evaluated for every bin — keeping
 /// the exact per-bin tables for sampling while evaluating resampled ones
 /// would bias the result by the (small) resampling error in every collision.
-/// So the resampled tables *replace* the originals for both sampling and
-/// evaluation: each is a [`TabulatedPhase::from_nodes`] table (the exact
-/// piecewise-linear interpolant of its node values, exactly normalised, its
-/// CDF inverted analytically), and mono samples the same tables, so both
-/// modes trace exactly the same phase functions.
+/// So in poly the resampled tables *replace* the originals for both
+/// sampling and evaluation: each is a `TabulatedPhase::from_nodes` table
+/// (the exact piecewise-linear interpolant of its node values, exactly
+/// normalised), evaluated by [`PhaseBank::eval_all`] and sampled by
+/// [`PhaseBank::sample_cos_theta`] (alias table over the same intervals,
+/// exact inverse of the same linear pieces). (The other unbiased option —
+/// sample the exact per-bin tables and evaluate them exactly — needs the
+/// exact density of *every* bin at s′, i.e. the 81 searches this avoids.)
+/// Mono samples the original tables (faster there: they are smaller); the
+/// modes' phase functions then differ by the resampling error below, which
+/// `transport_modes` cannot resolve at 4σ.
 ///
 /// # What is approximated
 /// The resampled table of bin k takes the original table's values at the
@@ -575,7 +690,8 @@ pub fn resample_to_common_nodes(phases: &[PhaseFunction]) -> Option<Vec<PhaseFun
                 while jj < x.len() && x[jj] < b {
                     let lin = vals[i] + (vals[i + 1] - vals[i]) * (x[jj] - a) / h;
                     let err = (p[jj] - lin).abs();
-                    if err > RESAMPLE_REL_TOL * p[jj].max(lin) && two_pi * h * err > RESAMPLE_PROB_TOL
+                    if err > RESAMPLE_REL_TOL * p[jj].max(lin)
+                        && two_pi * h * err > RESAMPLE_PROB_TOL
                     {
                         split[i] = true;
                         break;
@@ -592,7 +708,10 @@ pub fn resample_to_common_nodes(phases: &[PhaseFunction]) -> Option<Vec<PhaseFun
         for i in 0..nodes.len() - 1 {
             next.push(nodes[i]);
             if split[i] {
-                let (ta, tb) = (nodes[i].clamp(-1.0, 1.0).acos(), nodes[i + 1].clamp(-1.0, 1.0).acos());
+                let (ta, tb) = (
+                    nodes[i].clamp(-1.0, 1.0).acos(),
+                    nodes[i + 1].clamp(-1.0, 1.0).acos(),
+                );
                 let mid = (0.5 * (ta + tb)).cos();
                 if mid > nodes[i] && mid < nodes[i + 1] {
                     next.push(mid);
@@ -629,4 +748,226 @@ fn values_at(t: &medium::phase::TabulatedPhase, xs: &[f64]) -> Vec<f64> {
             p[j] + w * (p[j + 1] - p[j])
         })
         .collect()
+}
+
+/// One slot of a Walker alias table (8 bytes: eight slots per cache line):
+/// keep the slot's own interval if the fractional part of u·m is below
+/// `threshold` · 2⁻³², else take `alias`. The fixed-point threshold moves at
+/// most 2⁻³³ of each slot's 1/m share of probability between the slot's two
+/// intervals, so the distribution drawn differs from the exact one by a
+/// total variation below 2⁻³³ ≈ 1.2e-10 (far below any Monte Carlo error).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AliasSlot {
+    pub threshold: u32,
+    pub alias: u32,
+}
+
+/// 2³² as f64 (fixed-point scale of [`AliasSlot::threshold`]).
+const TWO_32: f64 = 4_294_967_296.0;
+
+/// The alias table (Vose 1991) of the intervals of a piecewise-linear
+/// density with nodes `x` and values `p`: interval i has probability
+/// ∝ (x_{i+1} − x_i)(p_i + p_{i+1}) (the exact integral of the linear pdf).
+pub fn alias_slots(x: &[f64], p: &[f64]) -> Vec<AliasSlot> {
+    let m = x.len() - 1;
+    let mass: Vec<f64> = (0..m)
+        .map(|i| (x[i + 1] - x[i]) * (p[i] + p[i + 1]))
+        .collect();
+    let total: f64 = mass.iter().sum();
+    let mut q: Vec<f64> = mass.iter().map(|v| v * m as f64 / total).collect();
+    // A threshold of 1 (u32::MAX + 1) is stored as the slot aliasing itself.
+    let mut slots: Vec<AliasSlot> = (0..m)
+        .map(|i| AliasSlot {
+            threshold: u32::MAX,
+            alias: i as u32,
+        })
+        .collect();
+    let (mut small, mut large): (Vec<usize>, Vec<usize>) = (0..m).partition(|&i| q[i] < 1.0);
+    while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+        small.pop();
+        slots[s] = AliasSlot {
+            threshold: (q[s].max(0.0) * TWO_32).round().min(u32::MAX as f64) as u32,
+            alias: l as u32,
+        };
+        q[l] = (q[l] + q[s]) - 1.0;
+        if q[l] < 1.0 {
+            large.pop();
+            small.push(l);
+        }
+    }
+    // Whatever is left holds (to rounding) probability exactly one slot.
+    slots
+}
+
+/// cos θ at fraction v of the probability of the interval [c0, c1] of a
+/// linear density p0 → p1: with T = v (p0 + p1)/2 the root of
+/// p0 t + (p1 − p0) t²/2 = T is t = 2T / (p0 + √(p0² + 2 (p1 − p0) T)).
+#[inline]
+pub fn invert_linear(c0: f64, c1: f64, p0: f64, p1: f64, v: f64) -> f64 {
+    let h = c1 - c0;
+    let target = v * 0.5 * (p0 + p1);
+    let disc = (p0 * p0 + 2.0 * (p1 - p0) * target).max(0.0);
+    let den = p0 + disc.sqrt();
+    let t = if den > 0.0 { 2.0 * target / den } else { 0.5 };
+    (c0 + t.clamp(0.0, 1.0) * h).clamp(-1.0, 1.0)
+}
+
+#[cfg(test)]
+mod common_node_tests {
+    use super::*;
+    use medium::phase::TabulatedPhase;
+
+    /// Forward-peaked, rippled tables on different adaptive node sets (as
+    /// per-bin Mie tables are): HG g_k times (1 + 0.3 cos(x_k θ)).
+    fn rippled_tables() -> Vec<PhaseFunction> {
+        (0..9)
+            .map(|k| {
+                let g = 0.8 + 0.015 * k as f64;
+                let x = 40.0 + 7.0 * k as f64;
+                let hg = PhaseFunction::HenyeyGreenstein { g };
+                PhaseFunction::Tabulated(
+                    TabulatedPhase::adaptive(
+                        |mu| hg.pdf(mu) * (1.0 + 0.3 * (x * mu.clamp(-1.0, 1.0).acos()).cos()),
+                        x,
+                    )
+                    .unwrap(),
+                )
+            })
+            .collect()
+    }
+
+    fn table(p: &PhaseFunction) -> &TabulatedPhase {
+        match p {
+            PhaseFunction::Tabulated(t) => t,
+            _ => panic!("not a table"),
+        }
+    }
+
+    /// The resampled tables stay within the stated tolerance of the
+    /// originals (L1 distance over the sphere, g), share one node set, and
+    /// the node-major bank evaluates exactly them.
+    #[test]
+    fn resampling_keeps_the_tables() {
+        let orig = rippled_tables();
+        assert!(table(&orig[0]).cos_theta != table(&orig[1]).cos_theta);
+        let res = resample_to_common_nodes(&orig).expect("different nodes: resampled");
+        let nodes = &table(&res[0]).cos_theta;
+        for (a, b) in orig.iter().zip(&res) {
+            let (a, b) = (table(a), table(b));
+            assert_eq!(&b.cos_theta, nodes);
+            // |a − b| is piecewise linear on the union of both node sets.
+            let mut xs: Vec<f64> = a.cos_theta.iter().chain(nodes).cloned().collect();
+            xs.sort_by(|x, y| x.partial_cmp(y).unwrap());
+            xs.dedup();
+            let d: Vec<f64> = xs.iter().map(|&x| (a.pdf(x) - b.pdf(x)).abs()).collect();
+            let l1: f64 = 2.0
+                * std::f64::consts::PI
+                * xs.windows(2)
+                    .zip(d.windows(2))
+                    .map(|(x, d)| 0.5 * (x[1] - x[0]) * (d[0] + d[1]))
+                    .sum::<f64>();
+            // Pointwise relative deviation ≤ 1e-3 where it matters bounds L1 by ~1e-3.
+            assert!(l1 < 1e-3, "L1 = {l1}");
+            assert!((a.g - b.g).abs() < 1e-4, "g {} vs {}", a.g, b.g);
+        }
+        let bank = PhaseBank::new(&res);
+        assert!(matches!(bank, PhaseBank::TabulatedShared { .. }));
+        let mut out = vec![0.0; res.len()];
+        let mut rng = Rng::for_batch(41, 0);
+        for _ in 0..20_000 {
+            let mu = 1.0 - 2.0 * rng.uniform().powi(3);
+            bank.eval_all(mu, &mut out);
+            for (o, p) in out.iter().zip(&res) {
+                assert!((o - p.pdf(mu)).abs() <= 1e-13 * p.pdf(mu), "μ = {mu}");
+            }
+        }
+        assert!(resample_to_common_nodes(&res).is_none(), "already common");
+    }
+
+    /// The alias sampler of the bank draws the density the bank evaluates:
+    /// chi-square over 20 cells of equal probability of each bin's table.
+    #[test]
+    fn alias_sampler_draws_the_evaluated_density() {
+        let res = resample_to_common_nodes(&rippled_tables()).unwrap();
+        let bank = PhaseBank::new(&res);
+        let mut rng = Rng::for_batch(42, 0);
+        let n = 200_000;
+        for k in [0, 4, 8] {
+            let t = table(&res[k]);
+            let mut cells = [0u32; 20];
+            for _ in 0..n {
+                let mu = bank.sample_cos_theta(k, &mut rng).unwrap();
+                assert!((-1.0..=1.0).contains(&mu));
+                cells[((t.cdf_at(mu) * 20.0) as usize).min(19)] += 1;
+            }
+            let e = n as f64 / 20.0;
+            let chi2: f64 = cells.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
+            // 19 degrees of freedom: the 0.9999 quantile is 50.8.
+            assert!(chi2 < 50.8, "bin {k}: chi2 = {chi2}, {cells:?}");
+        }
+        // The forward peak in detail: P(μ > 0.99) against the table.
+        let t = table(&res[8]);
+        let p = 1.0 - t.cdf_at(0.99);
+        let hits = (0..n)
+            .filter(|_| bank.sample_cos_theta(8, &mut rng).unwrap() > 0.99)
+            .count() as f64;
+        let sigma = (n as f64 * p * (1.0 - p)).sqrt();
+        assert!(
+            (hits - n as f64 * p).abs() < 4.0 * sigma,
+            "{hits} vs {}",
+            n as f64 * p
+        );
+    }
+
+    /// The one-uniform alias sampler of mono draws its table's density:
+    /// chi-square over 20 cells of equal probability, and the forward peak.
+    #[test]
+    fn alias_table_draws_its_table() {
+        for p in rippled_tables().iter().step_by(4) {
+            let t = table(p);
+            let a = AliasTable::new(t);
+            let mut rng = Rng::for_batch(43, 0);
+            let n = 200_000;
+            let mut cells = [0u32; 20];
+            let mut fwd = 0u32;
+            for _ in 0..n {
+                let mu = a.sample_cos_theta(rng.uniform());
+                assert!((-1.0..=1.0).contains(&mu));
+                cells[((t.cdf_at(mu) * 20.0) as usize).min(19)] += 1;
+                fwd += (mu > 0.995) as u32;
+            }
+            let e = n as f64 / 20.0;
+            let chi2: f64 = cells.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
+            // 19 degrees of freedom: the 0.9999 quantile is 50.8.
+            assert!(chi2 < 50.8, "chi2 = {chi2}, {cells:?}");
+            let q = 1.0 - t.cdf_at(0.995);
+            let sigma = (n as f64 * q * (1.0 - q)).sqrt();
+            assert!((fwd as f64 - n as f64 * q).abs() < 4.0 * sigma);
+            assert!(a.sample_cos_theta(0.0) >= -1.0 && a.sample_cos_theta(1.0 - 1e-16) <= 1.0);
+        }
+    }
+
+    /// Alias tables reproduce their interval probabilities exactly (to the
+    /// fixed-point threshold), zero-probability intervals included.
+    #[test]
+    fn alias_slots_carry_the_interval_masses() {
+        let x = [-1.0, -0.5, 0.0, 0.2, 0.9, 1.0];
+        let p = [0.0, 0.0, 0.3, 2.0, 0.1, 5.0];
+        let slots = alias_slots(&x, &p);
+        let m = slots.len();
+        let mut got = vec![0.0; m];
+        for (j, s) in slots.iter().enumerate() {
+            let keep = s.threshold as f64 / TWO_32;
+            got[j] += keep / m as f64;
+            got[s.alias as usize] += (1.0 - keep) / m as f64;
+        }
+        let mass: Vec<f64> = (0..m)
+            .map(|i| (x[i + 1] - x[i]) * (p[i] + p[i + 1]))
+            .collect();
+        let total: f64 = mass.iter().sum();
+        for i in 0..m {
+            assert!((got[i] - mass[i] / total).abs() < 1e-9, "{i}: {got:?}");
+        }
+        assert_eq!(got[0], 0.0);
+    }
 }

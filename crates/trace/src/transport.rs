@@ -73,11 +73,27 @@
 //!   phase function in every bin, the excitation-row draw when every row of
 //!   the only fluorescing component is the same (Kasha's rule): the draws
 //!   could not change the outcome.
-//! - Tabulated (Mie) phase functions are sampled and evaluated through
-//!   guide tables ([`crate::kernels::GuidedTable`]): the same density and
-//!   inversion formula as `medium`'s tables, bit for bit, without a binary
-//!   search over thousands of nodes. Even so a poly real collision on per-bin
-//!   Mie tables evaluates 81 tables and costs microseconds: see `stokes bench`.
+//! - Tabulated (Mie) phase functions are sampled in mono by an alias table
+//!   per bin ([`crate::kernels::AliasTable`]): exactly the table's
+//!   piecewise-linear density, in O(1) and two cache lines (a mono run is
+//!   bound by cache misses in these tables); other per-bin evaluations use
+//!   guide tables ([`crate::kernels::GuidedTable`]).
+//! - A poly real collision needs every bin's phase function at s′. Per-bin
+//!   Mie tables have per-bin adaptive nodes, so `from_setup` resamples each
+//!   such component onto one common node set
+//!   ([`crate::kernels::resample_to_common_nodes`]: deviation ≤ 1e-3 of the
+//!   value wherever it carries probability; on the white-LED scene 20 214
+//!   nodes for 81 bins, L1 distance ≤ 1.1e-4 and |Δg| ≤ 7e-6 per bin),
+//!   stored node-major, so one guided search and one lerp weight serve all
+//!   bins in one contiguous pass ([`PhaseBank::TabulatedShared`]). Poly
+//!   also *samples* its lobe from those resampled tables (an O(1) alias
+//!   table per bin, [`PhaseBank::sample_cos_theta`]): the mixture density
+//!   that the spectrum update divides by must be the one sampled, bin for
+//!   bin, or every collision is biased by the resampling error. Mono keeps
+//!   the tables as they are (its speed is bound by cache misses, and the
+//!   larger common tables were slower there); the two modes' phase
+//!   functions then differ by the resampling error above, far below any
+//!   statistical error (`transport_modes` compares them at 4σ).
 //!
 //! # Accounting
 //! Every photon ends in exactly one bucket. Events counted: `Scatter`
@@ -346,7 +362,7 @@ impl Transport {
                     _ => {}
                 }
             }
-            phases.extend(comp.phase.iter().map(FastPhase::new));
+            phases.extend(comp.phase.iter().map(FastPhase::sampler));
             match resample_to_common_nodes(&comp.phase) {
                 Some(common) => {
                     poly_phases.extend(common.iter().map(FastPhase::new));
@@ -938,7 +954,10 @@ impl Transport {
                 let k = Self::pick_bin(&p.w, &self.s_k, a, rng.uniform());
                 (self.pick_component(&self.s_ck, k, rng.uniform()), k)
             };
-            let cos = self.poly_phases[c * n + k].sample_cos_theta(rng.uniform());
+            let cos = match self.banks[c].sample_cos_theta(k, rng) {
+                Some(cos) => cos,
+                None => self.poly_phases[c * n + k].sample_cos_theta(rng.uniform()),
+            };
             deflect(dir, cos, rng)
         };
         let cos = dir.dot(new_dir).clamp(-1.0, 1.0);
