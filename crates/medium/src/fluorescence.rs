@@ -358,8 +358,9 @@ impl Eem {
             }
         }
         let mut note = None;
-        if missed_abs > 0.0 {
-            let share = missed_abs / total_abs.max(1e-300);
+        // Shares below 1e-9 are the rounding of σ_abs = σ_ext − σ_sca where k = 0: no note.
+        let share = missed_abs / total_abs.max(1e-300);
+        if missed_abs > 0.0 && share > 1e-9 {
             let (a, b) = (missed_bins[0], missed_bins[missed_bins.len() - 1]);
             if share > MAX_UNCOVERED_ABSORPTION {
                 return Err(MediumError::Data {

@@ -43,10 +43,12 @@ pub enum Mode {
 
 impl Mode {
     /// The mode used when neither `--mode` nor `run.mode` says: the one the
-    /// efficiency benchmark (`stokes bench`, 1 / (Var(d) × time) of the
+    /// efficiency benchmark (`stokes bench SCENE`, 1 / (Var(d) × time) of the
     /// central-zone d on the reference scene) shows more efficient (SPEC §2.3).
-    /// Measured 2026-12-14 on the 2-core CI-class machine: poly/mono = 0.11 on
-    /// the real Mie scene, so mono.
+    /// Measured 2026-12-14 on the 2-core machine (one thread, 4·10⁵ photons
+    /// per mode in 200 batches, machine loaded by builds): poly/mono = 0.57 on
+    /// the calibrated white-LED scene — poly's Var(d) is ~3.5× lower but an
+    /// event costs ~6× more — so mono.
     pub const DEFAULT: Mode = Mode::Mono;
 
     pub fn as_str(self) -> &'static str {
