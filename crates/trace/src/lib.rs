@@ -46,9 +46,9 @@ impl Mode {
     /// efficiency benchmark (`stokes bench SCENE`, 1 / (Var(d) × time) of the
     /// central-zone d on the reference scene) shows more efficient (SPEC §2.3).
     /// Measured 2026-12-14 on the 2-core machine (one thread, 4·10⁵ photons
-    /// per mode in 200 batches, machine loaded by builds): poly/mono = 0.57 on
-    /// the calibrated white-LED scene — poly's Var(d) is ~3.5× lower but an
-    /// event costs ~6× more — so mono.
+    /// per mode in 200 batches, idle and loaded alike): poly/mono = 0.57 on
+    /// the calibrated white-LED scene — poly's Var(d) is ~3.5× lower but it
+    /// takes ~6.4× longer — so mono.
     pub const DEFAULT: Mode = Mode::Mono;
 
     pub fn as_str(self) -> &'static str {
