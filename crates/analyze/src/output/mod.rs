@@ -21,7 +21,6 @@ pub mod plot;
 pub mod png;
 pub mod report;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::metrics::Analysis;
@@ -34,33 +33,11 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> AnalyzeError {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temp file in the same directory,
-/// fsync, rename.
+/// Writes `bytes` to `path` atomically (temp file in the same directory,
+/// fsync, rename): the project's one atomic writer,
+/// `trace::tally_file::write_atomic`, with our error type.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), AnalyzeError> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| io_err(path, "not a file path"))?;
-    let mut tmp = PathBuf::from(dir);
-    tmp.push(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let r = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = r {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(path, format!("cannot write: {e}")));
-    }
-    Ok(())
+    trace::tally_file::write_atomic(path, bytes).map_err(|e| io_err(path, format!("cannot write: {e}")))
 }
 
 /// A float for CSV: empty when not finite.
