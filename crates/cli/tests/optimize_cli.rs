@@ -4,50 +4,12 @@
 //! with holds the best point of an independent coarse grid of runs with the
 //! same seed, and the JSON it prints.
 
-use std::process::{Command, Output};
+mod common;
 
-/// The tiny bulk-phosphor scene (same as run_cli.rs).
-const TINY: &str = r#"
-name = "tiny"
-[grid]
-min_nm = 380
-max_nm = 780
-step_nm = 10
-[source]
-shape = "square"
-size_mm = [1.0, 1.0]
-emission = "lambertian"
-spectrum = { gaussian = { peak_nm = 450, fwhm_nm = 20 } }
-power_w = 1.0
-[die]
-size_mm = [1.0, 1.0]
-reflectance = 0.6
-[cap]
-shape = "cylinder"
-radius_mm = 1.25
-height_mm = 0.25
-gap_mm = 0.005
-index = 1.5
-[[cap.components]]
-kind = "bulk"
-scattering_per_mm = 10.0
-anisotropy = 0.5
-absorption_per_mm = { gaussian = { peak_nm = 455, fwhm_nm = 60, peak = 4.0 } }
-fluorescence = { emission = { gaussian = { peak_nm = 567, fwhm_nm = 120 } }, quantum_yield = 0.9 }
-[tally]
-pixels = 16
-angle_bins = 9
-[run]
-photons = 20000
-seed = 3
-"#;
+use common::{stokes, TINY};
 
-fn stokes<I: IntoIterator<Item = S>, S: AsRef<std::ffi::OsStr>>(args: I) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(args)
-        .output()
-        .expect("run stokes")
-}
+
+
 
 #[test]
 fn golden_section_over_a_scene_key_with_common_random_numbers() {

@@ -2,49 +2,12 @@
 //! scene written here (a few thousand photons, well under a second).
 
 use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
-pub const TINY: &str = r#"
-name = "tiny"
-[grid]
-min_nm = 380
-max_nm = 780
-step_nm = 10
-[source]
-shape = "square"
-size_mm = [1.0, 1.0]
-emission = "lambertian"
-spectrum = { gaussian = { peak_nm = 450, fwhm_nm = 20 } }
-power_w = 1.0
-[die]
-size_mm = [1.0, 1.0]
-reflectance = 0.6
-[cap]
-shape = "cylinder"
-radius_mm = 1.25
-height_mm = 0.25
-gap_mm = 0.005
-index = 1.5
-[[cap.components]]
-kind = "bulk"
-scattering_per_mm = 10.0
-anisotropy = 0.5
-absorption_per_mm = { gaussian = { peak_nm = 455, fwhm_nm = 60, peak = 4.0 } }
-fluorescence = { emission = { gaussian = { peak_nm = 567, fwhm_nm = 120 } }, quantum_yield = 0.9 }
-[tally]
-pixels = 16
-angle_bins = 9
-[run]
-photons = 20000
-seed = 3
-"#;
+use common::{stokes, TINY};
 
-fn stokes<I: IntoIterator<Item = S>, S: AsRef<std::ffi::OsStr>>(args: I) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(args)
-        .output()
-        .expect("run stokes")
-}
+
+
 
 fn metrics(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap()
