@@ -13,6 +13,10 @@
 
 use geometry::{Body, CapShape, DVec3, Hit, Ray, SurfaceTag};
 
+/// How close to z = 0 (mm) a cap bottom, or a point on it, counts as lying on
+/// the floor plane of the die and the substrate.
+pub const FLOOR_TOLERANCE_MM: f64 = 1e-9;
+
 /// The cap as the transport sees it. All shapes are centred on the z axis.
 #[derive(Debug, Clone)]
 pub enum CapGeometry {
@@ -38,8 +42,29 @@ impl CapGeometry {
     /// Flights that end inside are answered without a surface test: every
     /// analytic cap is convex, so a segment whose both ends are inside stays
     /// inside (the start is inside by the caller's bookkeeping).
-    #[inline]
+    #[inline(always)]
     pub fn exit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<Hit> {
+        // The common case (most flights end inside), inlined into the
+        // transport loop; the surface test stays out of line.
+        if let CapGeometry::Cylinder {
+            radius_mm,
+            z_bottom_mm,
+            z_top_mm,
+        } = self
+        {
+            let end = origin + t_max * dir;
+            if end.z < *z_top_mm
+                && end.z > *z_bottom_mm
+                && end.x * end.x + end.y * end.y < radius_mm * radius_mm
+            {
+                return None;
+            }
+        }
+        self.exit_test(origin, dir, t_max)
+    }
+
+    #[inline(never)]
+    fn exit_test(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<Hit> {
         match self {
             CapGeometry::Body(b) => {
                 if t_max.is_finite()
@@ -226,13 +251,11 @@ impl CapGeometry {
                 height_mm,
             } = cap.shape
             {
-                if cap.gap_mm > 0.0 {
-                    return CapGeometry::Cylinder {
-                        radius_mm,
-                        z_bottom_mm: cap.gap_mm,
-                        z_top_mm: cap.gap_mm + height_mm,
-                    };
-                }
+                return CapGeometry::Cylinder {
+                    radius_mm,
+                    z_bottom_mm: cap.gap_mm,
+                    z_top_mm: cap.gap_mm + height_mm,
+                };
             }
         }
         CapGeometry::Body(body)
@@ -247,6 +270,39 @@ impl CapGeometry {
         match self {
             CapGeometry::Body(_) => geometry::offset_ray_origin(p, n, dir),
             _ => p,
+        }
+    }
+
+    /// Whether `p` is inside the cap (boundary included).
+    pub fn contains(&self, p: DVec3) -> bool {
+        match self {
+            CapGeometry::Body(b) => b.contains(p),
+            CapGeometry::Slab {
+                z_bottom_mm,
+                z_top_mm,
+            } => p.z >= *z_bottom_mm && p.z <= *z_top_mm,
+            CapGeometry::Cylinder {
+                radius_mm,
+                z_bottom_mm,
+                z_top_mm,
+            } => {
+                p.z >= *z_bottom_mm
+                    && p.z <= *z_top_mm
+                    && p.x * p.x + p.y * p.y <= radius_mm * radius_mm
+            }
+            CapGeometry::Unbounded => true,
+        }
+    }
+
+    /// Whether the cap's bottom lies on the plane z = 0 of the die and the
+    /// substrate (a gap of 0): there the binder touches them directly.
+    pub fn sits_on_floor(&self) -> bool {
+        match self {
+            CapGeometry::Body(b) => b.bounds().0.z.abs() <= FLOOR_TOLERANCE_MM,
+            CapGeometry::Slab { z_bottom_mm, .. } | CapGeometry::Cylinder { z_bottom_mm, .. } => {
+                z_bottom_mm.abs() <= FLOOR_TOLERANCE_MM
+            }
+            CapGeometry::Unbounded => false,
         }
     }
 
@@ -265,13 +321,13 @@ impl CapGeometry {
             } => {
                 if z_bottom_mm.is_finite()
                     && z_top_mm.is_finite()
-                    && *z_bottom_mm > 0.0
+                    && *z_bottom_mm >= 0.0
                     && z_top_mm > z_bottom_mm
                 {
                     Ok(())
                 } else {
                     Err(format!(
-                        "slab cap needs 0 < z_bottom_mm < z_top_mm (got {z_bottom_mm}, {z_top_mm})"
+                        "slab cap needs 0 ≤ z_bottom_mm < z_top_mm (got {z_bottom_mm}, {z_top_mm})"
                     ))
                 }
             }
@@ -284,13 +340,13 @@ impl CapGeometry {
                     && *radius_mm > 0.0
                     && z_bottom_mm.is_finite()
                     && z_top_mm.is_finite()
-                    && *z_bottom_mm > 0.0
+                    && *z_bottom_mm >= 0.0
                     && z_top_mm > z_bottom_mm
                 {
                     Ok(())
                 } else {
                     Err(format!(
-                        "cylinder cap needs radius_mm > 0 and 0 < z_bottom_mm < z_top_mm (got {radius_mm}, {z_bottom_mm}, {z_top_mm})"
+                        "cylinder cap needs radius_mm > 0 and 0 ≤ z_bottom_mm < z_top_mm (got {radius_mm}, {z_bottom_mm}, {z_top_mm})"
                     ))
                 }
             }

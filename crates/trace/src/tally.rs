@@ -124,8 +124,14 @@ pub struct BatchTally {
     pub events: [u64; N_EVENTS],
     pub face_spectra: [Vec<f64>; 3],
     pub center_spectrum: Vec<f64>,
-    pub image: Vec<f64>,
+    /// `pixels² × n_bins`, pixel-major; written only through
+    /// [`Self::image_row_mut`], which keeps the list of touched pixels.
+    image: Vec<f64>,
     pub angular: Vec<f64>,
+    /// Pixels with a nonzero row this batch, in first-touch order.
+    touched_pixels: Vec<u32>,
+    /// `pixel_touched[p]`: p is in `touched_pixels`.
+    pixel_touched: Vec<bool>,
 }
 
 impl BatchTally {
@@ -139,8 +145,41 @@ impl BatchTally {
             center_spectrum: vec![0.0; n],
             image: vec![0.0; layout.pixels * layout.pixels * n],
             angular: vec![0.0; layout.angle_bins * n],
+            touched_pixels: Vec::new(),
+            pixel_touched: vec![false; layout.pixels * layout.pixels],
             layout,
         }
+    }
+
+    /// The top-face image, `pixels² × n_bins` (pixel-major).
+    pub fn image(&self) -> &[f64] {
+        &self.image
+    }
+
+    /// Pixel `pixel`'s spectrum row of the image, for adding to. A batch
+    /// touches a few thousand of the 16 384 pixels (a mono photon one bin of
+    /// one), so the batch remembers which: clearing, checking and adding
+    /// the image into the run's total then cost per touched pixel, not per
+    /// pixel × bin of the whole image (which took a sixth of a mono run).
+    #[inline]
+    pub fn image_row_mut(&mut self, pixel: usize) -> &mut [f64] {
+        if !self.pixel_touched[pixel] {
+            self.pixel_touched[pixel] = true;
+            self.touched_pixels.push(pixel as u32);
+        }
+        let n = self.layout.n_bins;
+        &mut self.image[pixel * n..(pixel + 1) * n]
+    }
+
+    /// The pixels touched this batch with their rows, in pixel order.
+    pub fn touched_image_rows(&self) -> impl Iterator<Item = (usize, &[f64])> + '_ {
+        let n = self.layout.n_bins;
+        let mut pixels = self.touched_pixels.clone();
+        pixels.sort_unstable();
+        pixels.into_iter().map(move |p| {
+            let p = p as usize;
+            (p, &self.image[p * n..(p + 1) * n])
+        })
     }
 
     /// Zero everything, keeping the allocation.
@@ -152,7 +191,13 @@ impl BatchTally {
             f.fill(0.0);
         }
         self.center_spectrum.fill(0.0);
-        self.image.fill(0.0);
+        let n = self.layout.n_bins;
+        for &p in &self.touched_pixels {
+            let p = p as usize;
+            self.image[p * n..(p + 1) * n].fill(0.0);
+            self.pixel_touched[p] = false;
+        }
+        self.touched_pixels.clear();
         self.angular.fill(0.0);
     }
 
@@ -188,7 +233,7 @@ impl BatchTally {
                 self.face_spectra[f][bin] += weight;
                 self.angular[angle_bin * n + bin] += weight;
                 if let Some(p) = pixel {
-                    self.image[p * n + bin] += weight;
+                    self.image_row_mut(p)[bin] += weight;
                 }
                 if in_center {
                     self.center_spectrum[bin] += weight;
@@ -199,7 +244,7 @@ impl BatchTally {
                 add_scaled(&mut self.face_spectra[f], spectrum, weight);
                 add_scaled(&mut self.angular[angle_bin * n..(angle_bin + 1) * n], spectrum, weight);
                 if let Some(p) = pixel {
-                    add_scaled(&mut self.image[p * n..(p + 1) * n], spectrum, weight);
+                    add_scaled(self.image_row_mut(p), spectrum, weight);
                 }
                 if in_center {
                     add_scaled(&mut self.center_spectrum, spectrum, weight);
@@ -293,7 +338,10 @@ impl TallyTotals {
             add_fixed(&mut self.face_spectra[f], &b.face_spectra[f]);
         }
         add_fixed(&mut self.center_spectrum, &b.center_spectrum);
-        add_fixed(&mut self.image, &b.image);
+        let n = b.layout.n_bins;
+        for (p, row) in b.touched_image_rows() {
+            add_fixed(&mut self.image[p * n..(p + 1) * n], row);
+        }
         add_fixed(&mut self.angular, &b.angular);
     }
 
@@ -435,10 +483,16 @@ impl TallyHeader {
 }
 
 fn check_values(batch: u64, name: &str, v: &[f64]) -> Result<(), TallyError> {
+    check_values_at(batch, name, 0, v)
+}
+
+/// [`check_values`] of `v`, the part of array `name` that starts at `offset`.
+fn check_values_at(batch: u64, name: &str, offset: usize, v: &[f64]) -> Result<(), TallyError> {
     // Fixed point holds values up to 2^32 per entry and batch.
     // Written so that NaN fails the test.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(**x >= 0.0 && **x < 4.0e9)) {
+        let i = offset + i;
         return Err(TallyError::BadBatch { batch, what: format!("{name}[{i}] = {x} (must be finite, ≥ 0)") });
     }
     Ok(())
@@ -489,7 +543,10 @@ impl Tally {
             check_values(index, ["face_spectra.top", "face_spectra.side", "face_spectra.bottom"][f], s)?;
         }
         check_values(index, "center_spectrum", &b.center_spectrum)?;
-        check_values(index, "image", &b.image)?;
+        let n = b.layout.n_bins;
+        for (p, row) in b.touched_image_rows() {
+            check_values_at(index, "image", p * n, row)?;
+        }
         check_values(index, "angular", &b.angular)?;
         self.totals.add_batch(b);
         self.batches.insert(pos, BatchSummary::of(index, b));

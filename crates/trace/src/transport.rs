@@ -109,7 +109,7 @@ use medium::{OpticalData, PhaseFunction};
 use crate::cap::CapGeometry;
 use crate::fresnel::{self, Interaction};
 use crate::kernels::{
-    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, FastPhase,
+    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, FastPhase, PendingDraw, PhaseSamplers,
     PhaseBank,
 };
 use crate::rng::Rng;
@@ -152,10 +152,10 @@ pub struct Transport {
     /// mono event choice: row k holds the cumulative probabilities of
     /// (scatter c = 0…C−1, absorb c = 0…C−1, binder), stride 2C + 1.
     mono_cdf: Vec<f64>,
-    /// Phase functions (tabulated ones with guides), `phases[c * n + k]`:
-    /// what mono samples (the tables of the optical data as they are).
-    phases: Vec<FastPhase>,
-    /// What poly samples, `poly_phases[c * n + k]`: the same as `phases`,
+    /// What mono samples, slot `c * n + k`: the phase functions of the
+    /// optical data as they are.
+    mono_phases: PhaseSamplers,
+    /// What poly samples, `poly_phases[c * n + k]`: the same functions,
     /// except for a component whose per-bin tables have different nodes,
     /// which poly samples (and evaluates, `banks`) on one common node set
     /// ([`crate::kernels::resample_to_common_nodes`]).
@@ -176,6 +176,9 @@ pub struct Transport {
     dispersive: bool,
     die_refl: Vec<f64>,
     die_uniform: Option<f64>,
+    /// The cap's bottom lies on z = 0 (gap 0): binder touches die and
+    /// substrate, and the source emits straight into the binder.
+    cap_on_floor: bool,
     substrate: Option<Vec<f64>>,
     substrate_uniform: Option<f64>,
     /// 1 in every bin (drawing a bin ∝ w).
@@ -210,11 +213,42 @@ struct Packet {
     one_hot: Option<usize>,
 }
 
+/// What the binder touches at the floor (gap 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FloorContact {
+    Die,
+    Substrate,
+}
+
 /// Where a photon is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Region {
     Cap,
     Air,
+}
+
+/// A mono photon in flight.
+#[derive(Debug, Clone, Copy)]
+struct MonoPhoton {
+    pos: DVec3,
+    dir: DVec3,
+    bin: usize,
+    region: Region,
+    /// The face it last left the cap by, and where (top face only).
+    last_face: ExitFace,
+    top_exit: DVec3,
+    events: u64,
+    /// The outcome of its next real collision, drawn ahead
+    /// ([`Transport::draw_mono_collision`]): valid until the bin changes.
+    next: MonoCollision,
+}
+
+/// A mono photon's pre-drawn next collision ([`Transport::draw_mono_collision`]).
+#[derive(Debug, Clone, Copy)]
+struct MonoCollision {
+    outcome: usize,
+    /// For a scattering, its deflection angle, half drawn.
+    angle: PendingDraw,
 }
 
 fn check_bins(name: &str, v: &[f64], n: usize, max: Option<f64>) -> Result<(), TraceError> {
@@ -328,7 +362,7 @@ impl Transport {
         let n_comp = optics.components.len();
         let mut mu_s_c = Vec::with_capacity(n_comp);
         let mut mu_a_c = Vec::with_capacity(n_comp);
-        let mut phases = Vec::with_capacity(n_comp * n);
+        let mut all_phases = Vec::with_capacity(n_comp * n);
         let mut poly_phases = Vec::with_capacity(n_comp * n);
         let mut banks = Vec::with_capacity(n_comp);
         let mut fluor = Vec::with_capacity(n_comp);
@@ -362,7 +396,7 @@ impl Transport {
                     _ => {}
                 }
             }
-            phases.extend(comp.phase.iter().map(FastPhase::sampler));
+            all_phases.extend(comp.phase.iter().cloned());
             match resample_to_common_nodes(&comp.phase) {
                 Some(common) => {
                     poly_phases.extend(common.iter().map(FastPhase::new));
@@ -517,6 +551,7 @@ impl Transport {
         let sp = source.photon_pdf();
         let dotp = |x: &[f64]| sp.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
         let source_sums = (sp.iter().sum::<f64>(), dotp(&t_k), dotp(&s_k), dotp(&f_k));
+        let cap_on_floor = cap.sits_on_floor();
 
         Ok(Self {
             n,
@@ -529,7 +564,8 @@ impl Transport {
             max_events,
             mu_t,
             mono_cdf,
-            phases,
+            mono_phases: PhaseSamplers::new(&all_phases)
+                .map_err(|e| TraceError::InvalidSetup(e.to_string()))?,
             poly_phases,
             banks,
             fluor,
@@ -543,6 +579,7 @@ impl Transport {
             dispersive,
             die_refl,
             die_uniform,
+            cap_on_floor,
             substrate,
             substrate_uniform,
             ones: vec![1.0; np],
@@ -591,11 +628,7 @@ impl Transport {
     pub fn trace_batch(&self, mode: Mode, rng: &mut Rng, photons: u64, out: &mut BatchTally) {
         debug_assert_eq!(out.layout.n_bins, self.n);
         match mode {
-            Mode::Mono => {
-                for _ in 0..photons {
-                    self.trace_mono(rng, out);
-                }
-            }
+            Mode::Mono => self.trace_mono_batch(rng, photons, out),
             Mode::Poly => {
                 let mut p = Packet {
                     w: vec![0.0; self.np],
@@ -623,6 +656,46 @@ impl Transport {
         }
     }
 
+    /// What a photon inside the cap meets where it reaches the cap's bottom
+    /// face on the floor plane z = 0 (gap 0): the die or the substrate,
+    /// which the binder touches (no interface in between). `None` where the
+    /// face is not on the floor, or nothing is under it (binder over air:
+    /// an ordinary interface).
+    #[inline]
+    fn floor_under(&self, hit: &Hit) -> Option<FloorContact> {
+        if !self.cap_on_floor
+            || hit.normal.z > -0.5
+            || hit.point.z.abs() > crate::cap::FLOOR_TOLERANCE_MM
+        {
+            return None;
+        }
+        if self.in_die(hit.point) {
+            Some(FloorContact::Die)
+        } else if self.substrate.is_some() {
+            Some(FloorContact::Substrate)
+        } else {
+            None
+        }
+    }
+
+    /// Where a photon starts: emitted from z = 0 into the air gap, or, when
+    /// the cap sits on the floor over the emitting point, straight into the
+    /// binder (with its origin moved off the bottom face for a mesh cap).
+    #[inline]
+    fn start_region(&self, pos: DVec3, dir: DVec3) -> (Region, DVec3) {
+        if self.cap.is_unbounded() {
+            return (Region::Cap, pos);
+        }
+        if self.cap_on_floor
+            && self
+                .cap
+                .contains(pos + DVec3::new(0.0, 0.0, crate::cap::FLOOR_TOLERANCE_MM))
+        {
+            return (Region::Cap, self.cap.restart_origin(pos, DVec3::NEG_Z, dir));
+        }
+        (Region::Air, pos)
+    }
+
     #[inline]
     fn face_of(hit: &Hit) -> ExitFace {
         match hit.tag {
@@ -648,152 +721,212 @@ impl Transport {
         row.partition_point(|&c| c <= u).min(n - 1)
     }
 
-    /// One analog single-wavelength photon from the source to its bucket.
-    fn trace_mono(&self, rng: &mut Rng, out: &mut BatchTally) {
-        let n = self.n;
+    /// The outcome of a mono photon's next real collision in bin `bin`:
+    /// which entry of the bin's collision row (scatter by component c,
+    /// absorption by component c, binder absorption) and, for a scatter, the
+    /// deflection cos θ from that component's phase function.
+    ///
+    /// Drawn right after the previous collision (or the photon's start, or a
+    /// re-emission), *before* the flight to the next one, so that the table
+    /// lookups of a tabulated (Mie) phase function — cache misses in tables
+    /// of thousands of nodes per bin — overlap the flight and the surface
+    /// test instead of stalling the collision. Exact: the outcome depends
+    /// only on the bin, its random numbers are used for nothing else, and
+    /// interfaces do not change the bin; a re-emission draws a new one, and
+    /// one left unused when the photon escapes is simply dropped.
+    #[inline(always)]
+    fn draw_mono_collision(&self, bin: usize, rng: &mut Rng) -> MonoCollision {
         let stride = 2 * self.n_comp + 1;
-        let mut pos = self.source.sample_position(rng);
-        let mut dir = self.source.sample_direction(rng);
-        let mut bin = self.source.sample_bin(rng);
-        let mut region = if self.cap.is_unbounded() {
-            Region::Cap
+        let row = &self.mono_cdf[bin * stride..(bin + 1) * stride];
+        let u = rng.uniform();
+        let outcome = row.iter().position(|&c| u < c).unwrap_or(stride - 1);
+        let angle = if outcome < self.n_comp {
+            self.mono_phases.begin(outcome * self.n + bin, rng)
         } else {
-            Region::Air
+            PendingDraw::NONE
         };
-        let mut last_face = ExitFace::Bottom;
-        let mut top_exit = DVec3::ZERO;
-        let mut events: u64 = 0;
-        loop {
-            if events > self.max_events {
-                out.record_end(Bucket::Truncated);
-                return;
-            }
-            match region {
-                Region::Cap => {
-                    let mu_t = self.mu_t[bin];
-                    let dist = if mu_t > 0.0 {
-                        -rng.uniform_open0().ln() / mu_t
-                    } else {
-                        f64::INFINITY
-                    };
-                    if let Some(hit) = self.cap.exit(pos, dir, dist) {
-                        events += 1;
-                        out.count_event(EventKind::Interface);
-                        match fresnel::interact(
-                            dir,
-                            hit.normal,
-                            self.cap_index[bin],
-                            1.0,
-                            rng.uniform(),
-                        ) {
-                            Interaction::Reflected(d) => dir = d,
-                            Interaction::Refracted(d) => {
-                                dir = d;
-                                region = Region::Air;
-                                last_face = Self::face_of(&hit);
-                                if last_face == ExitFace::Top {
-                                    top_exit = hit.point;
-                                }
-                            }
-                        }
-                        pos = self.cap.restart_origin(hit.point, hit.normal, dir);
-                        continue;
-                    }
-                    if !dist.is_finite() {
-                        out.record_end(Bucket::Truncated);
-                        return;
-                    }
-                    pos += dist * dir;
-                    events += 1;
-                    let row = &self.mono_cdf[bin * stride..(bin + 1) * stride];
-                    let u = rng.uniform();
-                    let j = row.iter().position(|&c| u < c).unwrap_or(stride - 1);
-                    if j < self.n_comp {
-                        let cos = self.phases[j * n + bin].sample_cos_theta(rng.uniform());
-                        dir = deflect(dir, cos, rng);
-                        out.count_event(EventKind::Scatter);
-                    } else if j < 2 * self.n_comp {
-                        let c = j - self.n_comp;
-                        match &self.fluor[c] {
-                            Some(fb) if rng.uniform() < fb.qy[bin] => {
-                                bin = Self::sample_emission(fb, n, bin, rng.uniform());
-                                dir = isotropic_direction(rng);
-                                out.count_event(EventKind::Fluoresce);
-                            }
-                            _ => {
-                                out.record_end(Bucket::AbsorbedMedium);
-                                return;
-                            }
-                        }
-                    } else {
-                        out.record_end(Bucket::AbsorbedMedium);
-                        return;
-                    }
-                }
-                Region::Air => {
-                    let t_plane = if dir.z < 0.0 {
-                        -pos.z / dir.z
-                    } else {
-                        f64::INFINITY
-                    };
-                    if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
-                        if hit.normal.dot(dir) > 0.0 {
-                            // Leaving without having entered: the photon started
-                            // inside (a cap touching the die, gap 0).
-                            region = Region::Cap;
-                            continue;
-                        }
-                        events += 1;
-                        out.count_event(EventKind::Interface);
-                        match fresnel::interact(
-                            dir,
-                            hit.normal,
-                            1.0,
-                            self.cap_index[bin],
-                            rng.uniform(),
-                        ) {
-                            Interaction::Reflected(d) => dir = d,
-                            Interaction::Refracted(d) => {
-                                dir = d;
-                                region = Region::Cap;
-                            }
-                        }
-                        pos = self.cap.restart_origin(hit.point, hit.normal, dir);
-                        continue;
-                    }
-                    if !t_plane.is_finite() {
-                        out.record_escape(
-                            last_face,
-                            top_exit,
-                            dir,
-                            Carried::Bin { bin, weight: 1.0 },
-                        );
-                        return;
-                    }
-                    let p = DVec3::new(pos.x + t_plane * dir.x, pos.y + t_plane * dir.y, 0.0);
-                    let (refl, absorbed) = if self.in_die(p) {
-                        (self.die_refl[bin], Bucket::AbsorbedDie)
-                    } else if let Some(sub) = &self.substrate {
-                        (sub[bin], Bucket::AbsorbedSubstrate)
-                    } else {
-                        // Nothing at z = 0 here: lost downward.
-                        out.record_escape(
-                            last_face,
-                            top_exit,
-                            dir,
-                            Carried::Bin { bin, weight: 1.0 },
-                        );
-                        return;
-                    };
-                    events += 1;
+        MonoCollision { outcome, angle }
+    }
+
+    /// A new mono photon at the source.
+    #[inline]
+    fn start_mono(&self, rng: &mut Rng) -> MonoPhoton {
+        let pos = self.source.sample_position(rng);
+        let dir = self.source.sample_direction(rng);
+        let bin = self.source.sample_bin(rng);
+        let (region, pos) = self.start_region(pos, dir);
+        MonoPhoton {
+            pos,
+            dir,
+            bin,
+            region,
+            last_face: ExitFace::Bottom,
+            top_exit: DVec3::ZERO,
+            events: 0,
+            next: self.draw_mono_collision(bin, rng),
+        }
+    }
+
+    /// The mono photons of one batch, one after the other. (Tracing a few
+    /// side by side, so that one photon's lookups overlap another's
+    /// arithmetic, was measured slower: the lost branch prediction costs
+    /// more than the overlap gains.)
+    fn trace_mono_batch(&self, rng: &mut Rng, photons: u64, out: &mut BatchTally) {
+        for _ in 0..photons {
+            let mut p = self.start_mono(rng);
+            while self.step_mono(&mut p, rng, out) {}
+        }
+    }
+
+    /// Advances a mono photon by one step; `false` once it has ended in its
+    /// bucket.
+    #[inline]
+    fn step_mono(&self, p: &mut MonoPhoton, rng: &mut Rng, out: &mut BatchTally) -> bool {
+        let n = self.n;
+        if p.events > self.max_events {
+            out.record_end(Bucket::Truncated);
+            return false;
+        }
+        let bin = p.bin;
+        match p.region {
+            Region::Cap => {
+                let mu_t = self.mu_t[bin];
+                let dist = if mu_t > 0.0 {
+                    -rng.uniform_open0().ln() / mu_t
+                } else {
+                    f64::INFINITY
+                };
+                if let Some(hit) = self.cap.exit(p.pos, p.dir, dist) {
+                    p.events += 1;
                     out.count_event(EventKind::Interface);
-                    if rng.uniform() < refl {
-                        pos = p;
-                        dir = cosine_hemisphere_up(rng);
-                    } else {
+                    if let Some(floor) = self.floor_under(&hit) {
+                        let (refl, absorbed) = match floor {
+                            FloorContact::Die => (self.die_refl[bin], Bucket::AbsorbedDie),
+                            FloorContact::Substrate => (
+                                self.substrate.as_ref().map_or(0.0, |r| r[bin]),
+                                Bucket::AbsorbedSubstrate,
+                            ),
+                        };
+                        if rng.uniform() < refl {
+                            p.dir = cosine_hemisphere_up(rng);
+                            p.pos = self.cap.restart_origin(hit.point, hit.normal, p.dir);
+                            return true;
+                        }
                         out.record_end(absorbed);
-                        return;
+                        return false;
                     }
+                    match fresnel::interact(
+                        p.dir,
+                        hit.normal,
+                        self.cap_index[bin],
+                        1.0,
+                        rng.uniform(),
+                    ) {
+                        Interaction::Reflected(d) => p.dir = d,
+                        Interaction::Refracted(d) => {
+                            p.dir = d;
+                            p.region = Region::Air;
+                            p.last_face = Self::face_of(&hit);
+                            if p.last_face == ExitFace::Top {
+                                p.top_exit = hit.point;
+                            }
+                        }
+                    }
+                    p.pos = self.cap.restart_origin(hit.point, hit.normal, p.dir);
+                    return true;
+                }
+                if !dist.is_finite() {
+                    out.record_end(Bucket::Truncated);
+                    return false;
+                }
+                p.pos += dist * p.dir;
+                p.events += 1;
+                let MonoCollision { outcome: j, angle } = p.next;
+                if j < self.n_comp {
+                    p.dir = deflect(p.dir, self.mono_phases.finish(&angle), rng);
+                    out.count_event(EventKind::Scatter);
+                    p.next = self.draw_mono_collision(bin, rng);
+                    true
+                } else if j < 2 * self.n_comp {
+                    let c = j - self.n_comp;
+                    match &self.fluor[c] {
+                        Some(fb) if rng.uniform() < fb.qy[bin] => {
+                            p.bin = Self::sample_emission(fb, n, bin, rng.uniform());
+                            p.dir = isotropic_direction(rng);
+                            out.count_event(EventKind::Fluoresce);
+                            p.next = self.draw_mono_collision(p.bin, rng);
+                            true
+                        }
+                        _ => {
+                            out.record_end(Bucket::AbsorbedMedium);
+                            false
+                        }
+                    }
+                } else {
+                    out.record_end(Bucket::AbsorbedMedium);
+                    false
+                }
+            }
+            Region::Air => {
+                let (pos, dir) = (p.pos, p.dir);
+                let t_plane = if dir.z < 0.0 {
+                    -pos.z / dir.z
+                } else {
+                    f64::INFINITY
+                };
+                if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
+                    if hit.normal.dot(dir) > 0.0 {
+                        // Leaving without having entered: the photon started
+                        // inside (a cap touching the die, gap 0).
+                        p.region = Region::Cap;
+                        return true;
+                    }
+                    p.events += 1;
+                    out.count_event(EventKind::Interface);
+                    match fresnel::interact(dir, hit.normal, 1.0, self.cap_index[bin], rng.uniform())
+                    {
+                        Interaction::Reflected(d) => p.dir = d,
+                        Interaction::Refracted(d) => {
+                            p.dir = d;
+                            p.region = Region::Cap;
+                        }
+                    }
+                    p.pos = self.cap.restart_origin(hit.point, hit.normal, p.dir);
+                    return true;
+                }
+                if !t_plane.is_finite() {
+                    out.record_escape(
+                        p.last_face,
+                        p.top_exit,
+                        dir,
+                        Carried::Bin { bin, weight: 1.0 },
+                    );
+                    return false;
+                }
+                let q = DVec3::new(pos.x + t_plane * dir.x, pos.y + t_plane * dir.y, 0.0);
+                let (refl, absorbed) = if self.in_die(q) {
+                    (self.die_refl[bin], Bucket::AbsorbedDie)
+                } else if let Some(sub) = &self.substrate {
+                    (sub[bin], Bucket::AbsorbedSubstrate)
+                } else {
+                    // Nothing at z = 0 here: lost downward.
+                    out.record_escape(
+                        p.last_face,
+                        p.top_exit,
+                        dir,
+                        Carried::Bin { bin, weight: 1.0 },
+                    );
+                    return false;
+                };
+                p.events += 1;
+                out.count_event(EventKind::Interface);
+                if rng.uniform() < refl {
+                    p.pos = q;
+                    p.dir = cosine_hemisphere_up(rng);
+                    true
+                } else {
+                    out.record_end(absorbed);
+                    false
                 }
             }
         }
@@ -1026,14 +1159,10 @@ impl Transport {
 
     /// One polychromatic packet from the source to its bucket.
     fn trace_poly(&self, rng: &mut Rng, out: &mut BatchTally, p: &mut Packet) {
-        let mut pos = self.source.sample_position(rng);
+        let pos = self.source.sample_position(rng);
         let mut dir = self.source.sample_direction(rng);
         self.start_packet(p);
-        let mut region = if self.cap.is_unbounded() {
-            Region::Cap
-        } else {
-            Region::Air
-        };
+        let (mut region, mut pos) = self.start_region(pos, dir);
         let mut last_face = ExitFace::Bottom;
         let mut top_exit = DVec3::ZERO;
         let mut events: u64 = 0;
@@ -1064,6 +1193,30 @@ impl Transport {
                     if let Some(hit) = self.cap.exit(pos, dir, dist) {
                         events += 1;
                         out.count_event(EventKind::Interface);
+                        if let Some(floor) = self.floor_under(&hit) {
+                            let survived = match (floor, &self.substrate) {
+                                (FloorContact::Substrate, Some(sub)) => {
+                                    let ok = self.poly_reflector(p, sub, self.substrate_uniform, rng);
+                                    if !ok {
+                                        out.record_end(Bucket::AbsorbedSubstrate);
+                                    }
+                                    ok
+                                }
+                                _ => {
+                                    let ok = self.poly_reflector(p, &self.die_refl, self.die_uniform, rng);
+                                    if !ok {
+                                        out.record_end(Bucket::AbsorbedDie);
+                                    }
+                                    ok
+                                }
+                            };
+                            if !survived {
+                                return;
+                            }
+                            dir = cosine_hemisphere_up(rng);
+                            pos = self.cap.restart_origin(hit.point, hit.normal, dir);
+                            continue;
+                        }
                         let n1 = self.poly_index(p, rng);
                         match fresnel::interact(dir, hit.normal, n1, 1.0, rng.uniform()) {
                             Interaction::Reflected(d) => dir = d,

@@ -160,7 +160,7 @@ fn a_failing_batch_is_an_error_not_a_panic() {
     // A NaN in a spectrum is refused with its array and index.
     let nan = |rng: &mut Rng, n: u64, out: &mut BatchTally| {
         fake_batch(rng, n, out);
-        out.image[5] = f64::NAN;
+        out.image_row_mut(0)[5] = f64::NAN;
     };
     let e =
         runner::run_batches(Tally::new(header(1, 100)), &todo, nan, &opts(1), &stop, &mut runner::Silent).unwrap_err();

@@ -329,3 +329,79 @@ fn dispersive_slab_collapses_and_matches_per_band() {
         }
     }
 }
+
+/// A cap sitting on the die (gap 0): the source emits straight into the
+/// binder and the binder touches the die, so the only interface is the top
+/// face. A clear slab of index 1.5 on a die of diffuse reflectance R
+/// covering the floor: each arrival at the top escapes with the
+/// Lambertian-averaged Fresnel transmittance T_d (TIR included), the rest
+/// returns to the die, which re-emits Lambertian with probability R, so
+/// exit.top = T_d / (1 − (1 − T_d) R) and absorbed.die is the rest; nothing
+/// leaves by the bottom.
+#[test]
+fn cap_on_the_die_has_no_bottom_interface() {
+    let r_die = 0.6;
+    // Fresnel from inside (n = 1.5 → 1) averaged over the cosine
+    // distribution; `reflectance` gives 1 beyond the critical angle.
+    let (t_d, _) = lambertian_average(|mu| (1.0 - reflectance(mu, 1.5, 1.0).0, 0.0));
+    let top_exp = t_d / (1.0 - (1.0 - t_d) * r_die);
+    let cap = CapGeometry::Slab {
+        z_bottom_mm: 0.0,
+        z_top_mm: SLAB_T_MM,
+    };
+    let die = trace::setup::DieModel {
+        size_mm: [1.0e4, 1.0e4],
+    };
+    let t = Transport::from_setup(setup(
+        grey_optics(1.5, 0.0, 0.0, 0.0, r_die),
+        source(
+            SourceShape::Square {
+                width_mm: 1.0,
+                depth_mm: 1.0,
+            },
+            Emission::Lambertian,
+        ),
+        cap,
+        Some(die),
+        1.0,
+    ))
+    .unwrap();
+    for mode in [Mode::Mono, Mode::Poly] {
+        let ts = run_batches(&t, mode, 3, 10, 50_000);
+        let n = 500_000;
+        let top = fraction(&ts, Bucket::ExitTop);
+        check(
+            &format!("{mode:?} gap-0 top"),
+            top,
+            top_exp,
+            binomial_sigma(top_exp, n),
+            4.0,
+        );
+        assert_eq!(fraction(&ts, Bucket::ExitBottom), 0.0, "{mode:?}: no bottom interface");
+        assert_eq!(top + fraction(&ts, Bucket::AbsorbedDie), 1.0);
+    }
+    // The same slab over a 5 µm air gap loses light at the bottom interface
+    // and returns less to the top: the two set-ups must differ clearly.
+    let gap = Transport::from_setup(setup(
+        grey_optics(1.5, 0.0, 0.0, 0.0, r_die),
+        source(
+            SourceShape::Square {
+                width_mm: 1.0,
+                depth_mm: 1.0,
+            },
+            Emission::Lambertian,
+        ),
+        slab(),
+        Some(trace::setup::DieModel {
+            size_mm: [1.0e4, 1.0e4],
+        }),
+        1.0,
+    ))
+    .unwrap();
+    let ts = run_batches(&gap, Mode::Mono, 3, 10, 50_000);
+    let top_gap = fraction(&ts, Bucket::ExitTop);
+    assert!(
+        (top_gap - top_exp).abs() > 20.0 * binomial_sigma(top_exp, 500_000),
+        "gap 5 µm {top_gap} vs gap 0 {top_exp}"
+    );
+}

@@ -50,6 +50,10 @@ pub struct Args {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Time only this mode on the reference scene and the unbounded medium
+    /// (no efficiency comparison): a quicker speed check.
+    #[arg(long, value_name = "MODE")]
+    pub mode: Option<Mode>,
 }
 
 fn line(name: &str, t: &Throughput, limit: f64) -> String {
@@ -59,6 +63,61 @@ fn line(name: &str, t: &Throughput, limit: f64) -> String {
         t.events_per_s(),
         t.events_per_s() / limit
     )
+}
+
+fn scene_label(args: &Args) -> String {
+    match &args.scene {
+        Some(p) => p.display().to_string(),
+        None => "built-in white-LED-like (12 %)".to_string(),
+    }
+}
+
+fn throughput_json(t: &Throughput, limit: f64) -> serde_json::Value {
+    serde_json::json!({
+        "photons": t.photons, "events": t.events, "seconds": t.seconds,
+        "photons_per_s": t.photons_per_s(), "events_per_s": t.events_per_s(),
+        "fraction_of_limit": t.events_per_s() / limit,
+    })
+}
+
+/// The `--mode` report: speeds only.
+fn print_one_mode(
+    args: &Args,
+    mode: Mode,
+    limit: f64,
+    walk: &Throughput,
+    inf: &Throughput,
+    reference: &Throughput,
+) -> Result<()> {
+    if args.json {
+        let v = serde_json::json!({
+            "threads": 1,
+            "reference_scene": scene_label(args),
+            "mode": mode.as_str(),
+            "bare_walk": throughput_json(walk, limit),
+            "infinite": throughput_json(inf, limit),
+            "reference": throughput_json(reference, limit),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "stokes bench — one thread, fastest of {} runs; reference scene: {}",
+        args.repeat.max(1),
+        scene_label(args)
+    );
+    println!(
+        "{:<34} {:>12} {:>14} {:>8}",
+        "", "photons/s", "events/s", "÷ limit"
+    );
+    println!(
+        "{:<34} {:>12} {:>14.0} {:>8.3}",
+        "(a) bare random walk (limit)", "-", limit, 1.0
+    );
+    let m = mode.as_str();
+    println!("{}", line(&format!("(b) unbounded medium, {m}"), inf, limit));
+    println!("{}", line(&format!("(c) reference scene, {m}"), reference, limit));
+    Ok(())
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -119,6 +178,13 @@ pub fn run(args: Args) -> Result<()> {
     // (b) the kernel in an unbounded medium.
     let ib = 20u64;
     let ip = args.infinite_photons.div_ceil(ib);
+    if let Some(mode) = args.mode {
+        let per_batch = args.photons / args.batches;
+        let (inf, _) = best(&|| bench::timed_batches(&infinite, mode, 2, ib, ip));
+        let (reference_t, _) =
+            best(&|| bench::timed_batches(&reference, mode, 4, args.batches, per_batch));
+        return print_one_mode(&args, mode, limit, &walk, &inf, &reference_t);
+    }
     let (inf_mono, _) = best(&|| bench::timed_batches(&infinite, Mode::Mono, 2, ib, ip));
     let (inf_poly, _) = best(&|| bench::timed_batches(&infinite, Mode::Poly, 3, ib, ip));
     // (c) the reference scene, both modes, same photons.
@@ -134,19 +200,10 @@ pub fn run(args: Args) -> Result<()> {
     let eff_poly = 1.0 / (var_poly * ref_poly.seconds);
     let ratio = eff_poly / eff_mono;
     let favoured = if ratio > 1.0 { "poly" } else { "mono" };
-    let scene_name = match &args.scene {
-        Some(p) => p.display().to_string(),
-        None => "built-in white-LED-like (12 %)".to_string(),
-    };
+    let scene_name = scene_label(&args);
 
     if args.json {
-        let t = |t: &Throughput| {
-            serde_json::json!({
-                "photons": t.photons, "events": t.events, "seconds": t.seconds,
-                "photons_per_s": t.photons_per_s(), "events_per_s": t.events_per_s(),
-                "fraction_of_limit": t.events_per_s() / limit,
-            })
-        };
+        let t = |t: &Throughput| throughput_json(t, limit);
         let v = serde_json::json!({
             "threads": 1,
             "reference_scene": scene_name,
