@@ -552,7 +552,7 @@ impl PendingDraw {
 /// Asks the CPU to bring the cache lines of `records[0]` and `records[1]`
 /// (12-byte records straddle lines) into cache; no effect elsewhere.
 #[inline(always)]
-fn prefetch<T>(records: &[T]) {
+pub(crate) fn prefetch<T>(records: &[T]) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
@@ -1046,7 +1046,59 @@ pub fn alias_slots(x: &[f64], p: &[f64]) -> Vec<AliasSlot> {
     let mass: Vec<f64> = (0..m)
         .map(|i| (x[i + 1] - x[i]) * (p[i] + p[i + 1]))
         .collect();
+    discrete_alias(&mass)
+}
+
+/// A discrete distribution ∝ `weights` (non-negative, finite) drawn in O(1)
+/// and without a data-dependent branch: Walker's alias method (Vose 1991),
+/// the slot from the high 32 bits of one 64-bit random number, the choice
+/// within it from the low 32 ([`DiscreteAlias::draw`]). Entries of weight 0
+/// are never drawn; all-zero weights give the uniform distribution (a row
+/// that is never used).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiscreteAlias {
+    slots: Vec<AliasSlot>,
+}
+
+impl DiscreteAlias {
+    pub fn new(weights: &[f64]) -> Self {
+        Self {
+            slots: discrete_alias(weights),
+        }
+    }
+
+    /// An index drawn ∝ the weights.
+    #[inline(always)]
+    pub fn draw(&self, rng: &mut Rng) -> usize {
+        draw_alias(&self.slots, rng.next_u64())
+    }
+}
+
+/// Index drawn from alias `slots` with the 64 random bits `r`.
+#[inline(always)]
+pub fn draw_alias(slots: &[AliasSlot], r: u64) -> usize {
+    let m = slots.len() as u64;
+    let j = (((r >> 32) * m) >> 32) as usize;
+    let s = slots[j];
+    if (r as u32) < s.threshold {
+        j
+    } else {
+        s.alias as usize
+    }
+}
+
+/// The alias slots of a discrete distribution ∝ `mass`.
+pub fn discrete_alias(mass: &[f64]) -> Vec<AliasSlot> {
+    let m = mass.len();
     let total: f64 = mass.iter().sum();
+    if !(total > 0.0) {
+        return (0..m)
+            .map(|i| AliasSlot {
+                threshold: u32::MAX,
+                alias: i as u32,
+            })
+            .collect();
+    }
     let mut q: Vec<f64> = mass.iter().map(|v| v * m as f64 / total).collect();
     // A threshold of 1 (u32::MAX + 1) is stored as the slot aliasing itself.
     let mut slots: Vec<AliasSlot> = (0..m)

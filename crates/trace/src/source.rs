@@ -12,7 +12,7 @@
 
 use geometry::DVec3;
 
-use crate::kernels::{cosine_hemisphere_up, uniform_azimuth};
+use crate::kernels::{cosine_hemisphere_up, uniform_azimuth, DiscreteAlias};
 use crate::rng::Rng;
 use crate::setup::{Emission, SourceModel, SourceShape};
 
@@ -21,8 +21,8 @@ use crate::setup::{Emission, SourceModel, SourceShape};
 pub struct SourceSampler {
     pub shape: SourceShape,
     pub emission: Emission,
-    /// Cumulative photon pdf: `cdf[k] = Σ_{j≤k} P_j`, last = 1.
-    cdf: Vec<f64>,
+    /// The photon pdf as an alias table (bins drawn in O(1), no branch).
+    bins: DiscreteAlias,
     /// The normalised photon pdf (Σ = 1).
     pdf: Vec<f64>,
 }
@@ -33,21 +33,10 @@ impl SourceSampler {
     pub fn new(model: &SourceModel, photon_pdf: &[f64]) -> Self {
         let total: f64 = photon_pdf.iter().sum();
         let pdf: Vec<f64> = photon_pdf.iter().map(|p| p / total).collect();
-        let mut acc = 0.0;
-        let mut cdf: Vec<f64> = pdf
-            .iter()
-            .map(|p| {
-                acc += p;
-                acc
-            })
-            .collect();
-        if let Some(last) = cdf.last_mut() {
-            *last = 1.0;
-        }
         Self {
             shape: model.shape,
             emission: model.emission,
-            cdf,
+            bins: DiscreteAlias::new(&pdf),
             pdf,
         }
     }
@@ -84,12 +73,10 @@ impl SourceSampler {
         }
     }
 
-    /// A wavelength bin by inverse CDF, skipping empty bins.
+    /// A wavelength bin ∝ the photon pdf (empty bins never).
     #[inline]
     pub fn sample_bin(&self, rng: &mut Rng) -> usize {
-        let u = rng.uniform();
-        let k = self.cdf.partition_point(|&c| c <= u);
-        k.min(self.cdf.len() - 1)
+        self.bins.draw(rng)
     }
 }
 
@@ -131,7 +118,7 @@ mod tests {
     }
 
     #[test]
-    fn inverse_cdf_follows_the_pdf() {
+    fn bins_follow_the_pdf() {
         let pdf = [0.0, 0.1, 0.0, 0.6, 0.3];
         let s = SourceSampler::new(&model(SourceShape::Point), &pdf);
         let mut rng = Rng::for_batch(2, 0);

@@ -132,6 +132,8 @@ pub struct BatchTally {
     touched_pixels: Vec<u32>,
     /// `pixel_touched[p]`: p is in `touched_pixels`.
     pixel_touched: Vec<bool>,
+    /// cos(jπ/A) for j = 1 … A−1: the polar-angle bin edges.
+    angle_edges_cos: Vec<f64>,
 }
 
 impl BatchTally {
@@ -147,6 +149,9 @@ impl BatchTally {
             angular: vec![0.0; layout.angle_bins * n],
             touched_pixels: Vec::new(),
             pixel_touched: vec![false; layout.pixels * layout.pixels],
+            angle_edges_cos: (1..layout.angle_bins)
+                .map(|j| (j as f64 * std::f64::consts::PI / layout.angle_bins as f64).cos())
+                .collect(),
             layout,
         }
     }
@@ -218,11 +223,13 @@ impl BatchTally {
     pub fn record_escape(&mut self, face: ExitFace, top_exit_point: DVec3, direction: DVec3, carried: Carried<'_>) {
         self.buckets[face.bucket() as usize] += 1;
         let n = self.layout.n_bins;
-        let angle_bin = {
-            let theta = direction.z.clamp(-1.0, 1.0).acos();
-            let a = (theta / std::f64::consts::PI * self.layout.angle_bins as f64) as usize;
-            a.min(self.layout.angle_bins - 1)
-        };
+        // θ = acos(z) in bin a = ⌊θ/π · A⌋: the number of bin edges
+        // cos(jπ/A), j = 1 … A−1, above z (no acos, no branch).
+        let angle_bin = self
+            .angle_edges_cos
+            .iter()
+            .filter(|&&c| direction.z < c)
+            .count();
         let pixel = if face == ExitFace::Top { self.pixel_of(top_exit_point) } else { None };
         let in_center = face == ExitFace::Top
             && top_exit_point.x.abs() <= 0.5 * self.layout.central_zone_mm[0]
@@ -250,6 +257,18 @@ impl BatchTally {
                     add_scaled(&mut self.center_spectrum, spectrum, weight);
                 }
             }
+        }
+    }
+
+    /// Asks the CPU to fetch the image entry (pixel of `p`, bin `bin`) that
+    /// a mono photon leaving the top face at `p` will add to when it
+    /// escapes: a hint (the 10 MB image is mostly not in cache, and the
+    /// photon has a step or two to go).
+    #[inline]
+    pub fn prefetch_top_exit(&self, p: DVec3, bin: usize) {
+        if let Some(px) = self.pixel_of(p) {
+            let n = self.layout.n_bins;
+            crate::kernels::prefetch(&self.image[px * n + bin..]);
         }
     }
 
@@ -567,5 +586,57 @@ impl Tally {
         self.batches.extend(other.batches.iter().cloned());
         self.batches.sort_by_key(|b| b.batch_index);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn layout() -> TallyLayout {
+        TallyLayout {
+            n_bins: 3,
+            pixels: 8,
+            angle_bins: 18,
+            central_zone_mm: [1.0, 1.0],
+            image_half_extent_mm: [1.0, 1.0],
+        }
+    }
+
+    /// The polar-angle bin of an escape is ⌊acos(z)/π · A⌋ (edges counted,
+    /// not acos), and an image pixel's row is what the batch adds and clears.
+    #[test]
+    fn escapes_land_in_their_angle_bin_and_pixel() {
+        let mut t = BatchTally::new(layout());
+        let mut rng = Rng::for_batch(9, 0);
+        for _ in 0..20_000 {
+            let z = 2.0 * rng.uniform() - 1.0;
+            let s = (1.0 - z * z).sqrt();
+            let dir = DVec3::new(s, 0.0, z);
+            let expect = ((z.acos() / std::f64::consts::PI * 18.0) as usize).min(17);
+            t.clear();
+            t.record_escape(ExitFace::Side, DVec3::ZERO, dir, Carried::Bin { bin: 1, weight: 1.0 });
+            let got = (0..18).find(|a| t.angular[a * 3 + 1] == 1.0).unwrap();
+            assert_eq!(got, expect, "z = {z}");
+        }
+        for (z, a) in [(1.0, 0), (-1.0, 17), (0.0, 9)] {
+            t.clear();
+            t.record_escape(ExitFace::Side, DVec3::ZERO, DVec3::new(0.0, 0.0, z), Carried::Bin { bin: 0, weight: 1.0 });
+            assert_eq!(t.angular[a * 3], 1.0, "z = {z}");
+        }
+        // A top escape at (0.3, −0.6) mm: pixel (5, 1) of 8 × 8 over ±1 mm.
+        t.clear();
+        let p = DVec3::new(0.3, -0.6, 0.25);
+        t.record_escape(ExitFace::Top, p, DVec3::Z, Carried::Bin { bin: 2, weight: 1.0 });
+        t.record_escape(ExitFace::Top, p, DVec3::Z, Carried::Bin { bin: 2, weight: 1.0 });
+        let px = 8 + 5;
+        assert_eq!(t.image()[px * 3 + 2], 2.0);
+        assert_eq!(t.image().iter().sum::<f64>(), 2.0);
+        let rows: Vec<usize> = t.touched_image_rows().map(|(p, _)| p).collect();
+        assert_eq!(rows, vec![px]);
+        t.clear();
+        assert!(t.image().iter().all(|&v| v == 0.0));
+        assert_eq!(t.touched_image_rows().count(), 0);
     }
 }

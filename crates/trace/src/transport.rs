@@ -15,6 +15,13 @@
 //! as `exit.bottom`). Every cap boundary is a smooth dielectric interface
 //! ([`crate::fresnel`]), reflect-or-refract chosen with probability R.
 //!
+//! A cap whose bottom lies on z = 0 (gap 0) **touches** the die and the
+//! substrate: the source emits straight into the binder, and where the
+//! bottom face lies over the die (or the substrate) the binder meets it
+//! without an interface — the photon is reflected into a Lambertian
+//! direction inside the binder with probability R_die(λ) (R_sub(λ)), else
+//! absorbed. Over nothing, the bottom is an ordinary binder/air interface.
+//!
 //! # Medium
 //! μ_t(k) = Σ_c (μ_s,c(k) + μ_a,c(k)) + μ_a,binder(k). Scattering picks
 //! component c ∝ μ_s,c(k) and deflects by its phase function p_c,k.
@@ -73,11 +80,22 @@
 //!   phase function in every bin, the excitation-row draw when every row of
 //!   the only fluorescing component is the same (Kasha's rule): the draws
 //!   could not change the outcome.
-//! - Tabulated (Mie) phase functions are sampled in mono by an alias table
-//!   per bin ([`crate::kernels::AliasTable`]): exactly the table's
-//!   piecewise-linear density, in O(1) and two cache lines (a mono run is
-//!   bound by cache misses in these tables); other per-bin evaluations use
-//!   guide tables ([`crate::kernels::GuidedTable`]).
+//! - Tabulated (Mie) phase functions are sampled in mono from one compact
+//!   structure for all bins ([`crate::kernels::PhaseSamplers`]): a cutpoint
+//!   guide of 2 bytes and a node record of 12 bytes per table node, so the
+//!   tables of the bins in use stay in cache, and within the chosen
+//!   interval an exact draw of the linear density as a mixture of two
+//!   ramps (min or max of two uniforms): no square root or division. The
+//!   density drawn is the table's to ~1e-7 (f32 nodes and values,
+//!   fixed-point probabilities).
+//! - A mono photon draws the outcome of its next collision (event and
+//!   deflection angle) right after the previous one, so the table lookups
+//!   overlap the flight to it; its hot path has no branch that the
+//!   predictor would miss half the time (measured: the choice between the
+//!   two ramps alone cost a fifth of the run as a branch).
+//! - A batch tally remembers the image pixels it touched: clearing it,
+//!   checking it and adding it into the run cost per touched pixel, not per
+//!   pixel × bin of the 128² × 81 image (a sixth of a mono run before).
 //! - A poly real collision needs every bin's phase function at s′. Per-bin
 //!   Mie tables have per-bin adaptive nodes, so `from_setup` resamples each
 //!   such component onto one common node set
@@ -90,10 +108,9 @@
 //!   table per bin, [`PhaseBank::sample_cos_theta`]): the mixture density
 //!   that the spectrum update divides by must be the one sampled, bin for
 //!   bin, or every collision is biased by the resampling error. Mono keeps
-//!   the tables as they are (its speed is bound by cache misses, and the
-//!   larger common tables were slower there); the two modes' phase
-//!   functions then differ by the resampling error above, far below any
-//!   statistical error (`transport_modes` compares them at 4σ).
+//!   the per-bin tables as they are (smaller, so faster to sample); the two
+//!   modes' phase functions then differ by the resampling error above, far
+//!   below any statistical error (`transport_modes` compares them at 4σ).
 //!
 //! # Accounting
 //! Every photon ends in exactly one bucket. Events counted: `Scatter`
@@ -109,7 +126,7 @@ use medium::{OpticalData, PhaseFunction};
 use crate::cap::CapGeometry;
 use crate::fresnel::{self, Interaction};
 use crate::kernels::{
-    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, FastPhase, PendingDraw, PhaseSamplers,
+    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, DiscreteAlias, FastPhase, PendingDraw, PhaseSamplers,
     PhaseBank,
 };
 use crate::rng::Rng;
@@ -128,8 +145,8 @@ const RESCALE: f64 = 1e100;
 struct FluorBins {
     /// QY(k).
     qy: Vec<f64>,
-    /// Row-wise cumulative E, last of each used row exactly 1.
-    emission_cdf: Vec<f64>,
+    /// Row k of E(m|k) as an alias table (mono's re-emission bin).
+    emission_rows: Vec<DiscreteAlias>,
     /// E(m|k), rows normalised to 1 where used, padded to `np` bins (zeros)
     /// for the poly pass: entry (k, m) at k · np + m.
     emission_pad: Vec<f64>,
@@ -425,7 +442,6 @@ impl Transport {
                             f.emission_pdf.len()
                         )))?;
                     let mut pdf = f.emission_pdf.clone();
-                    let mut cdf = vec![0.0; n * n];
                     for k in 0..n {
                         let row = &mut pdf[k * n..(k + 1) * n];
                         let sum: f64 = row.iter().sum();
@@ -438,14 +454,6 @@ impl Transport {
                         }
                         if sum > 0.0 {
                             row.iter_mut().for_each(|x| *x /= sum);
-                            let mut acc = 0.0;
-                            for (c, x) in cdf[k * n..(k + 1) * n].iter_mut().zip(row.iter()) {
-                                acc += x;
-                                *c = acc;
-                            }
-                            // The last non-empty bin closes the row at exactly 1.
-                            let last = row.iter().rposition(|&x| x > 0.0).unwrap_or(n - 1);
-                            cdf[k * n + last..(k + 1) * n].fill(1.0);
                         }
                     }
                     let np = n.div_ceil(4) * 4;
@@ -455,7 +463,9 @@ impl Transport {
                     }
                     Some(FluorBins {
                         qy,
-                        emission_cdf: cdf,
+                        emission_rows: (0..n)
+                            .map(|k| DiscreteAlias::new(&pdf[k * n..(k + 1) * n]))
+                            .collect(),
                         emission_pad: pad,
                     })
                 }
@@ -716,9 +726,8 @@ impl Transport {
 
     /// Samples the new bin of a mono re-emission after absorption in bin k.
     #[inline]
-    fn sample_emission(fb: &FluorBins, n: usize, k: usize, u: f64) -> usize {
-        let row = &fb.emission_cdf[k * n..(k + 1) * n];
-        row.partition_point(|&c| c <= u).min(n - 1)
+    fn sample_emission(fb: &FluorBins, k: usize, rng: &mut Rng) -> usize {
+        fb.emission_rows[k].draw(rng)
     }
 
     /// The outcome of a mono photon's next real collision in bin `bin`:
@@ -782,7 +791,6 @@ impl Transport {
     /// bucket.
     #[inline]
     fn step_mono(&self, p: &mut MonoPhoton, rng: &mut Rng, out: &mut BatchTally) -> bool {
-        let n = self.n;
         if p.events > self.max_events {
             out.record_end(Bucket::Truncated);
             return false;
@@ -829,6 +837,7 @@ impl Transport {
                             p.last_face = Self::face_of(&hit);
                             if p.last_face == ExitFace::Top {
                                 p.top_exit = hit.point;
+                                out.prefetch_top_exit(hit.point, bin);
                             }
                         }
                     }
@@ -851,7 +860,7 @@ impl Transport {
                     let c = j - self.n_comp;
                     match &self.fluor[c] {
                         Some(fb) if rng.uniform() < fb.qy[bin] => {
-                            p.bin = Self::sample_emission(fb, n, bin, rng.uniform());
+                            p.bin = Self::sample_emission(fb, bin, rng);
                             p.dir = isotropic_direction(rng);
                             out.count_event(EventKind::Fluoresce);
                             p.next = self.draw_mono_collision(p.bin, rng);
