@@ -644,7 +644,10 @@ impl PhaseSamplers {
         Ok(out)
     }
 
-    fn push_table(&mut self, t: &medium::phase::TabulatedPhase) -> Result<SamplerSlot, SamplerError> {
+    fn push_table(
+        &mut self,
+        t: &medium::phase::TabulatedPhase,
+    ) -> Result<SamplerSlot, SamplerError> {
         let n = t.cdf.len();
         if n > usize::from(u16::MAX) + 1 {
             return Err(SamplerError::TooManyNodes(n));
@@ -1264,8 +1267,14 @@ mod common_node_tests {
                 let exact = t.cdf[i + 1] - t.cdf[i];
                 assert!((mass - exact).abs() <= 1.0 / TWO_32, "bin {k} interval {i}");
                 assert!((m0 - t.cos_theta[i]).abs() <= 1e-7 * (1.0 - t.cos_theta[i]).max(1e-300));
-                assert!((m1 - t.cos_theta[i + 1]).abs() <= 1e-7 * (1.0 - t.cos_theta[i + 1]).max(1e-300) + 1e-300);
-                assert!((q0 - t.pdf[i]).abs() <= 1e-7 * t.pdf[i] && (q1 - t.pdf[i + 1]).abs() <= 1e-7 * t.pdf[i + 1]);
+                assert!(
+                    (m1 - t.cos_theta[i + 1]).abs()
+                        <= 1e-7 * (1.0 - t.cos_theta[i + 1]).max(1e-300) + 1e-300
+                );
+                assert!(
+                    (q0 - t.pdf[i]).abs() <= 1e-7 * t.pdf[i]
+                        && (q1 - t.pdf[i + 1]).abs() <= 1e-7 * t.pdf[i + 1]
+                );
                 // Within the interval both densities are linear with the
                 // same mass; their shapes differ by the f32 rounding of the
                 // end values: a TV bound of the relative error of the ratio.
@@ -1290,16 +1299,26 @@ mod common_node_tests {
             assert!(chi2 < 50.8, "bin {k}: chi2 = {chi2}, {cells:?}");
             let q = 1.0 - t.cdf_at(0.995);
             let sigma = (n as f64 * q * (1.0 - q)).sqrt();
-            assert!((fwd as f64 - n as f64 * q).abs() < 4.0 * sigma, "bin {k}: {fwd} vs {}", n as f64 * q);
+            assert!(
+                (fwd as f64 - n as f64 * q).abs() < 4.0 * sigma,
+                "bin {k}: {fwd} vs {}",
+                n as f64 * q
+            );
         }
         // The closed-form slot draws Henyey–Greenstein: its mean cosine.
         let hg = tabs.len();
         assert!(s.interval(hg, 0).is_none());
         let mut rng = Rng::for_batch(44, 0);
         let n = 200_000;
-        let mean: f64 = (0..n).map(|_| s.sample_cos_theta(hg, &mut rng)).sum::<f64>() / n as f64;
+        let mean: f64 = (0..n)
+            .map(|_| s.sample_cos_theta(hg, &mut rng))
+            .sum::<f64>()
+            / n as f64;
         // Var(μ) ≤ 1: 4σ of the mean is below 4/√n.
-        assert!((mean - 0.6).abs() < 4.0 / (n as f64).sqrt(), "HG mean {mean}");
+        assert!(
+            (mean - 0.6).abs() < 4.0 / (n as f64).sqrt(),
+            "HG mean {mean}"
+        );
     }
 
     /// A table whose whole mass lies in its last interval, and one with
@@ -1322,7 +1341,10 @@ mod common_node_tests {
         let n = 100_000;
         // p ∝ 1 + (μ + 1): mean of μ is 1/6 for the density (2 + μ)/4.
         let mean: f64 = (0..n).map(|_| s.sample_cos_theta(0, &mut rng)).sum::<f64>() / n as f64;
-        assert!((mean - 1.0 / 6.0).abs() < 4.0 * (1.0 / n as f64).sqrt(), "{mean}");
+        assert!(
+            (mean - 1.0 / 6.0).abs() < 4.0 * (1.0 / n as f64).sqrt(),
+            "{mean}"
+        );
         for _ in 0..n {
             assert!(s.sample_cos_theta(1, &mut rng) >= 0.0);
         }

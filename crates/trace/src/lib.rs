@@ -45,10 +45,10 @@ impl Mode {
     /// The mode used when neither `--mode` nor `run.mode` says: the one the
     /// efficiency benchmark (`stokes bench SCENE`, 1 / (Var(d) × time) of the
     /// central-zone d on the reference scene) shows more efficient (SPEC §2.3).
-    /// Measured 2026-12-14 on the 2-core machine (one thread, 4·10⁵ photons
-    /// per mode in 200 batches, idle and loaded alike): poly/mono = 0.57 on
-    /// the calibrated white-LED scene — poly's Var(d) is ~3.5× lower but it
-    /// takes ~6.4× longer — so mono.
+    /// Measured 2026-12-15 on the 2-core machine (one thread, idle, 4·10⁵
+    /// photons per mode in 200 batches): poly/mono = 0.40 on the calibrated
+    /// white-LED scene — poly's Var(d) is ~3.7× lower but it takes ~9.5×
+    /// longer — so mono. (0.57 the day before, with a slower mono.)
     pub const DEFAULT: Mode = Mode::Mono;
 
     pub fn as_str(self) -> &'static str {

@@ -126,8 +126,8 @@ use medium::{OpticalData, PhaseFunction};
 use crate::cap::CapGeometry;
 use crate::fresnel::{self, Interaction};
 use crate::kernels::{
-    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, DiscreteAlias, FastPhase, PendingDraw, PhaseSamplers,
-    PhaseBank,
+    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, DiscreteAlias,
+    FastPhase, PendingDraw, PhaseBank, PhaseSamplers,
 };
 use crate::rng::Rng;
 use crate::setup::{DieModel, SourceModel, TraceScene, TransportSetup};
@@ -892,8 +892,13 @@ impl Transport {
                     }
                     p.events += 1;
                     out.count_event(EventKind::Interface);
-                    match fresnel::interact(dir, hit.normal, 1.0, self.cap_index[bin], rng.uniform())
-                    {
+                    match fresnel::interact(
+                        dir,
+                        hit.normal,
+                        1.0,
+                        self.cap_index[bin],
+                        rng.uniform(),
+                    ) {
                         Interaction::Reflected(d) => p.dir = d,
                         Interaction::Refracted(d) => {
                             p.dir = d;
@@ -1205,14 +1210,20 @@ impl Transport {
                         if let Some(floor) = self.floor_under(&hit) {
                             let survived = match (floor, &self.substrate) {
                                 (FloorContact::Substrate, Some(sub)) => {
-                                    let ok = self.poly_reflector(p, sub, self.substrate_uniform, rng);
+                                    let ok =
+                                        self.poly_reflector(p, sub, self.substrate_uniform, rng);
                                     if !ok {
                                         out.record_end(Bucket::AbsorbedSubstrate);
                                     }
                                     ok
                                 }
                                 _ => {
-                                    let ok = self.poly_reflector(p, &self.die_refl, self.die_uniform, rng);
+                                    let ok = self.poly_reflector(
+                                        p,
+                                        &self.die_refl,
+                                        self.die_uniform,
+                                        rng,
+                                    );
                                     if !ok {
                                         out.record_end(Bucket::AbsorbedDie);
                                     }

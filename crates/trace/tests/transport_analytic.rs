@@ -377,7 +377,11 @@ fn cap_on_the_die_has_no_bottom_interface() {
             binomial_sigma(top_exp, n),
             4.0,
         );
-        assert_eq!(fraction(&ts, Bucket::ExitBottom), 0.0, "{mode:?}: no bottom interface");
+        assert_eq!(
+            fraction(&ts, Bucket::ExitBottom),
+            0.0,
+            "{mode:?}: no bottom interface"
+        );
         assert_eq!(top + fraction(&ts, Bucket::AbsorbedDie), 1.0);
     }
     // The same slab over a 5 µm air gap loses light at the bottom interface

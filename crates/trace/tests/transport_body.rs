@@ -134,7 +134,8 @@ fn cap_on_the_die_agrees_across_geometries() {
     };
     let exact = CapGeometry::from_body(Body::analytic(touching).unwrap());
     assert!(matches!(exact, CapGeometry::Cylinder { z_bottom_mm, .. } if z_bottom_mm == 0.0));
-    let mesh = geometry::mesh::mesh_cap(&touching, geometry::mesh::MeshResolution::default()).unwrap();
+    let mesh =
+        geometry::mesh::mesh_cap(&touching, geometry::mesh::MeshResolution::default()).unwrap();
     let caps = [
         ("exact", exact),
         ("body", CapGeometry::Body(Body::analytic(touching).unwrap())),
@@ -148,20 +149,42 @@ fn cap_on_the_die_agrees_across_geometries() {
             .enumerate()
             .map(|(i, (name, c))| (*name, per(&transport(c.clone()), mode, 30 + i as u64)))
             .collect();
-        for bk in [Bucket::ExitTop, Bucket::ExitSide, Bucket::ExitBottom, Bucket::AbsorbedDie] {
+        for bk in [
+            Bucket::ExitTop,
+            Bucket::ExitSide,
+            Bucket::ExitBottom,
+            Bucket::AbsorbedDie,
+        ] {
             let f0 = fraction(&runs[0].1, bk);
             for (name, r) in &runs[1..] {
                 let f = fraction(r, bk);
                 let sigma = (2.0f64).sqrt() * binomial_sigma(0.5 * (f + f0), n).max(1e-12);
                 let z = (f - f0) / sigma;
-                eprintln!("{mode:?} gap 0 {}: {name} {f:.5} vs exact {f0:.5} ({z:+.2}σ)", bk.key());
-                assert!(z.abs() < 4.0, "{mode:?} {}: {name} {f} vs exact {f0} ({z:.2}σ)", bk.key());
+                eprintln!(
+                    "{mode:?} gap 0 {}: {name} {f:.5} vs exact {f0:.5} ({z:+.2}σ)",
+                    bk.key()
+                );
+                assert!(
+                    z.abs() < 4.0,
+                    "{mode:?} {}: {name} {f} vs exact {f0} ({z:.2}σ)",
+                    bk.key()
+                );
             }
         }
     }
-    let gap = per(&transport(CapGeometry::from_body(body(cyl))), Mode::Mono, 40);
+    let gap = per(
+        &transport(CapGeometry::from_body(body(cyl))),
+        Mode::Mono,
+        40,
+    );
     let touching_runs = per(&transport(caps[0].1.clone()), Mode::Mono, 41);
-    let (die_gap, die_0) = (fraction(&gap, Bucket::AbsorbedDie), fraction(&touching_runs, Bucket::AbsorbedDie));
+    let (die_gap, die_0) = (
+        fraction(&gap, Bucket::AbsorbedDie),
+        fraction(&touching_runs, Bucket::AbsorbedDie),
+    );
     let sigma = (2.0f64).sqrt() * binomial_sigma(die_0, n);
-    assert!(die_0 - die_gap > 10.0 * sigma, "absorbed.die: gap 0 {die_0} vs gap 5 µm {die_gap}");
+    assert!(
+        die_0 - die_gap > 10.0 * sigma,
+        "absorbed.die: gap 0 {die_0} vs gap 5 µm {die_gap}"
+    );
 }

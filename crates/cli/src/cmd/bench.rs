@@ -115,8 +115,14 @@ fn print_one_mode(
         "(a) bare random walk (limit)", "-", limit, 1.0
     );
     let m = mode.as_str();
-    println!("{}", line(&format!("(b) unbounded medium, {m}"), inf, limit));
-    println!("{}", line(&format!("(c) reference scene, {m}"), reference, limit));
+    println!(
+        "{}",
+        line(&format!("(b) unbounded medium, {m}"), inf, limit)
+    );
+    println!(
+        "{}",
+        line(&format!("(c) reference scene, {m}"), reference, limit)
+    );
     Ok(())
 }
 
