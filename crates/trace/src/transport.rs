@@ -885,8 +885,9 @@ impl Transport {
                 };
                 if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
                     if hit.normal.dot(dir) > 0.0 {
-                        // Leaving without having entered: the photon started
-                        // inside (a cap touching the die, gap 0).
+                        // Leaving without having entered: the photon is in
+                        // fact inside (a safety net: a start inside a cap on
+                        // the floor is decided by `start_region`).
                         p.region = Region::Cap;
                         return true;
                     }
@@ -1279,8 +1280,9 @@ impl Transport {
                     };
                     if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
                         if hit.normal.dot(dir) > 0.0 {
-                            // Leaving without having entered: the photon started
-                            // inside (a cap touching the die, gap 0).
+                            // Leaving without having entered: the photon is in
+                            // fact inside (a safety net: a start inside a cap on
+                            // the floor is decided by `start_region`).
                             region = Region::Cap;
                             continue;
                         }

@@ -70,13 +70,7 @@ fn clear_slab_matches_the_fresnel_series() {
     assert!((t_exp + r_exp - 1.0).abs() < 1e-9);
     let t = Transport::from_setup(setup(
         grey_optics(1.5, 0.0, 0.0, 0.0, 0.0),
-        source(
-            SourceShape::Square {
-                width_mm: 1.0,
-                depth_mm: 1.0,
-            },
-            Emission::Lambertian,
-        ),
+        lambertian_square(),
         slab(),
         None,
         1.0,
@@ -354,13 +348,7 @@ fn cap_on_the_die_has_no_bottom_interface() {
     };
     let t = Transport::from_setup(setup(
         grey_optics(1.5, 0.0, 0.0, 0.0, r_die),
-        source(
-            SourceShape::Square {
-                width_mm: 1.0,
-                depth_mm: 1.0,
-            },
-            Emission::Lambertian,
-        ),
+        lambertian_square(),
         cap,
         Some(die),
         1.0,
@@ -388,13 +376,7 @@ fn cap_on_the_die_has_no_bottom_interface() {
     // and returns less to the top: the two set-ups must differ clearly.
     let gap = Transport::from_setup(setup(
         grey_optics(1.5, 0.0, 0.0, 0.0, r_die),
-        source(
-            SourceShape::Square {
-                width_mm: 1.0,
-                depth_mm: 1.0,
-            },
-            Emission::Lambertian,
-        ),
+        lambertian_square(),
         slab(),
         Some(trace::setup::DieModel {
             size_mm: [1.0e4, 1.0e4],

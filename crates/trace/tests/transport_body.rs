@@ -8,7 +8,7 @@ mod transport_support;
 use geometry::{Body, Cap, CapShape};
 use medium::PhaseFunction;
 use trace::cap::CapGeometry;
-use trace::setup::{DieModel, Emission, SourceShape};
+use trace::setup::DieModel;
 use trace::tally::Bucket;
 use trace::transport::Transport;
 use trace::Mode;
@@ -33,13 +33,7 @@ fn optics() -> medium::OpticalData {
 fn transport(cap: CapGeometry) -> Transport {
     Transport::from_setup(setup(
         optics(),
-        source(
-            SourceShape::Square {
-                width_mm: 1.0,
-                depth_mm: 1.0,
-            },
-            Emission::Lambertian,
-        ),
+        lambertian_square(),
         cap,
         Some(DieModel {
             size_mm: [1.0, 1.0],

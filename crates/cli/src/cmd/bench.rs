@@ -80,6 +80,19 @@ fn throughput_json(t: &Throughput, limit: f64) -> serde_json::Value {
     })
 }
 
+/// The table's title, column heads and the speed-limit row.
+fn print_header(repeat: u32, scene: &str, limit: f64) {
+    println!("stokes bench — one thread, fastest of {repeat} runs; reference scene: {scene}");
+    println!(
+        "{:<34} {:>12} {:>14} {:>8}",
+        "", "photons/s", "events/s", "÷ limit"
+    );
+    println!(
+        "{:<34} {:>12} {:>14.0} {:>8.3}",
+        "(a) bare random walk (limit)", "-", limit, 1.0
+    );
+}
+
 /// The `--mode` report: speeds only.
 fn print_one_mode(
     args: &Args,
@@ -101,19 +114,7 @@ fn print_one_mode(
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!(
-        "stokes bench — one thread, fastest of {} runs; reference scene: {}",
-        args.repeat.max(1),
-        scene_label(args)
-    );
-    println!(
-        "{:<34} {:>12} {:>14} {:>8}",
-        "", "photons/s", "events/s", "÷ limit"
-    );
-    println!(
-        "{:<34} {:>12} {:>14.0} {:>8.3}",
-        "(a) bare random walk (limit)", "-", limit, 1.0
-    );
+    print_header(args.repeat.max(1), &scene_label(args), limit);
     let m = mode.as_str();
     println!(
         "{}",
@@ -226,15 +227,7 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!("stokes bench — one thread, fastest of {repeat} runs; reference scene: {scene_name}");
-    println!(
-        "{:<34} {:>12} {:>14} {:>8}",
-        "", "photons/s", "events/s", "÷ limit"
-    );
-    println!(
-        "{:<34} {:>12} {:>14.0} {:>8.3}",
-        "(a) bare random walk (limit)", "-", limit, 1.0
-    );
+    print_header(repeat, &scene_name, limit);
     println!("{}", line("(b) unbounded medium, mono", &inf_mono, limit));
     println!("{}", line("(b) unbounded medium, poly", &inf_poly, limit));
     println!("{}", line("(c) reference scene, mono", &ref_mono, limit));

@@ -145,6 +145,17 @@ pub fn source(shape: SourceShape, emission: Emission) -> SourceModel {
     }
 }
 
+/// The 1 × 1 mm Lambertian square source of the tests.
+pub fn lambertian_square() -> SourceModel {
+    source(
+        SourceShape::Square {
+            width_mm: 1.0,
+            depth_mm: 1.0,
+        },
+        Emission::Lambertian,
+    )
+}
+
 pub fn setup(
     optics: OpticalData,
     src: SourceModel,
