@@ -102,13 +102,7 @@ impl CapGeometry {
                 z_bottom_mm,
                 z_top_mm,
             } => {
-                let end = origin + t_max * dir;
-                if end.z < *z_top_mm
-                    && end.z > *z_bottom_mm
-                    && end.x * end.x + end.y * end.y < radius_mm * radius_mm
-                {
-                    return None;
-                }
+                // (A flight ending inside was answered by `exit`.)
                 let mut best = f64::INFINITY;
                 let mut tag = SurfaceTag::CapSide;
                 if dir.z > 0.0 {

@@ -593,14 +593,8 @@ struct SamplerSlot {
     node_offset: u32,
     /// Index of the last interval (nodes − 2).
     last_interval: u32,
-    /// The closed-form slot's function.
-    closed: ClosedForm,
-}
-
-#[derive(Debug, Clone, Copy)]
-enum ClosedForm {
-    Isotropic,
-    HenyeyGreenstein { g: f64 },
+    /// A closed-form slot's Henyey–Greenstein g (0: isotropic).
+    hg_g: f64,
 }
 
 /// Why a phase function cannot be prepared for mono sampling.
@@ -622,21 +616,19 @@ impl std::fmt::Display for SamplerError {
 }
 
 impl PhaseSamplers {
-    pub fn new(phases: &[PhaseFunction]) -> Result<Self, SamplerError> {
+    /// The samplers of `phases`, slot i for the i-th function.
+    pub fn new<'a>(
+        phases: impl IntoIterator<Item = &'a PhaseFunction>,
+    ) -> Result<Self, SamplerError> {
         let mut out = Self {
-            slots: Vec::with_capacity(phases.len()),
+            slots: Vec::new(),
             guide: Vec::new(),
             nodes: Vec::new(),
         };
         for p in phases {
             let slot = match p {
-                PhaseFunction::Isotropic => Self::closed_slot(ClosedForm::Isotropic),
-                PhaseFunction::HenyeyGreenstein { g } if g.abs() < 1e-4 => {
-                    Self::closed_slot(ClosedForm::Isotropic)
-                }
-                PhaseFunction::HenyeyGreenstein { g } => {
-                    Self::closed_slot(ClosedForm::HenyeyGreenstein { g: *g })
-                }
+                PhaseFunction::Isotropic => Self::closed_slot(0.0),
+                PhaseFunction::HenyeyGreenstein { g } => Self::closed_slot(*g),
                 PhaseFunction::Tabulated(t) => out.push_table(t)?,
             };
             out.slots.push(slot);
@@ -669,7 +661,7 @@ impl PhaseSamplers {
             guide_offset: self.guide.len() as u32,
             node_offset: self.nodes.len() as u32,
             last_interval: (n - 2) as u32,
-            closed: ClosedForm::Isotropic,
+            hg_g: 0.0,
         };
         // guide[j]: the interval holding every u whose fixed-point value is
         // at least ⌈j·2³²/G⌉ (the smallest value that maps to cell j).
@@ -685,13 +677,13 @@ impl PhaseSamplers {
         Ok(slot)
     }
 
-    fn closed_slot(closed: ClosedForm) -> SamplerSlot {
+    fn closed_slot(hg_g: f64) -> SamplerSlot {
         SamplerSlot {
             cells: 0,
             guide_offset: 0,
             node_offset: 0,
             last_interval: 0,
-            closed,
+            hg_g,
         }
     }
 
@@ -721,14 +713,8 @@ impl PhaseSamplers {
     pub fn begin(&self, slot: usize, rng: &mut Rng) -> PendingDraw {
         let s = self.slots[slot];
         if s.cells == 0 {
-            let u = rng.uniform();
-            let cos = match s.closed {
-                ClosedForm::Isotropic => 1.0 - 2.0 * u,
-                ClosedForm::HenyeyGreenstein { g } => {
-                    let q = (1.0 - g * g) / (1.0 - g + 2.0 * g * u);
-                    ((1.0 + g * g - q * q) / (2.0 * g)).clamp(-1.0, 1.0)
-                }
-            };
+            // g = 0 is the isotropic case of the same closed form.
+            let cos = PhaseFunction::HenyeyGreenstein { g: s.hg_g }.sample_cos_theta(rng.uniform());
             return PendingDraw {
                 node: u32::MAX,
                 last: 0,

@@ -176,12 +176,11 @@ impl BatchTally {
         &mut self.image[pixel * n..(pixel + 1) * n]
     }
 
-    /// The pixels touched this batch with their rows, in pixel order.
+    /// The pixels touched this batch with their rows, in first-touch order
+    /// (a fixed order for a batch: its random stream decides it).
     pub fn touched_image_rows(&self) -> impl Iterator<Item = (usize, &[f64])> + '_ {
         let n = self.layout.n_bins;
-        let mut pixels = self.touched_pixels.clone();
-        pixels.sort_unstable();
-        pixels.into_iter().map(move |p| {
+        self.touched_pixels.iter().map(move |&p| {
             let p = p as usize;
             (p, &self.image[p * n..(p + 1) * n])
         })

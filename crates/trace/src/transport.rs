@@ -379,7 +379,6 @@ impl Transport {
         let n_comp = optics.components.len();
         let mut mu_s_c = Vec::with_capacity(n_comp);
         let mut mu_a_c = Vec::with_capacity(n_comp);
-        let mut all_phases = Vec::with_capacity(n_comp * n);
         let mut poly_phases = Vec::with_capacity(n_comp * n);
         let mut banks = Vec::with_capacity(n_comp);
         let mut fluor = Vec::with_capacity(n_comp);
@@ -413,7 +412,6 @@ impl Transport {
                     _ => {}
                 }
             }
-            all_phases.extend(comp.phase.iter().cloned());
             match resample_to_common_nodes(&comp.phase) {
                 Some(common) => {
                     poly_phases.extend(common.iter().map(FastPhase::new));
@@ -574,7 +572,7 @@ impl Transport {
             max_events,
             mu_t,
             mono_cdf,
-            mono_phases: PhaseSamplers::new(&all_phases)
+            mono_phases: PhaseSamplers::new(optics.components.iter().flat_map(|c| &c.phase))
                 .map_err(|e| TraceError::InvalidSetup(e.to_string()))?,
             poly_phases,
             banks,
