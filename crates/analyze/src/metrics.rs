@@ -156,6 +156,28 @@ pub struct Top {
     pub luminous_lm_stderr: f64,
     /// Luminous efficacy of the radiation, lm/W.
     pub ler_lm_per_w: f64,
+    /// Colour rendering of the top-face light (see [`colour_quality`]):
+    /// CIE 13.3 general index Ra and special index R9, ANSI/IES TM-30-18
+    /// fidelity Rf and gamut Rg. NaN (null in JSON) where the CCT is
+    /// undefined (light far from the Planckian locus, e.g. the bare blue die).
+    pub ra: f64,
+    pub ra_stderr: f64,
+    pub r9: f64,
+    pub r9_stderr: f64,
+    pub tm30_rf: f64,
+    pub tm30_rf_stderr: f64,
+    pub tm30_rg: f64,
+    pub tm30_rg_stderr: f64,
+}
+
+/// [Ra, R9, Rf, Rg] of a spectral power distribution (power per bin), NaN
+/// each where the method is undefined for it (no CCT: far from the locus).
+/// The same `spectra::color` functions as `stokes color`.
+pub fn colour_quality(grid: &WavelengthGrid, power_per_bin: &[f64]) -> [f64; 4] {
+    let (ra, r9) = cie::color_rendering_index(grid, power_per_bin)
+        .map_or((f64::NAN, f64::NAN), |c| (c.ra, c.r[8]));
+    let (rf, rg) = cie::tm30(grid, power_per_bin).map_or((f64::NAN, f64::NAN), |t| (t.rf, t.rg));
+    [ra, r9, rf, rg]
 }
 
 /// Power balance, W.
@@ -380,6 +402,13 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let mut tv = [0.0; 11];
     top_vals(&full, &mut tv);
     let te = groups.delta_stderrs(11, top_vals);
+    // Colour quality of the top face, errors by the same batch means.
+    let quality_vals = |s: &[f64], out: &mut [f64]| {
+        out[..4].copy_from_slice(&colour_quality(&grid, &power_of(&s[..n])));
+    };
+    let mut qv = [0.0; 4];
+    quality_vals(&full, &mut qv);
+    let qe = groups.delta_stderrs(4, quality_vals);
     let top = Top {
         X: tv[0],
         X_stderr: te[0],
@@ -404,6 +433,14 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
         luminous_lm: tv[10],
         luminous_lm_stderr: te[10],
         ler_lm_per_w: tv[10] / tv[9],
+        ra: qv[0],
+        ra_stderr: qe[0],
+        r9: qv[1],
+        r9_stderr: qe[1],
+        tm30_rf: qv[2],
+        tm30_rf_stderr: qe[2],
+        tm30_rg: qv[3],
+        tm30_rg_stderr: qe[3],
     };
 
     // --- power ---

@@ -5,8 +5,11 @@
 //!
 //! # Format
 //! - `metrics.json`: [`crate::metrics::Metrics`] as pretty JSON (NaN → null).
-//! - `spectra.csv`: header `wavelength_nm,top,side,bottom`, one row per grid
-//!   bin; values are photons per nm per launched photon leaving each face.
+//! - `spectra.csv`: header `wavelength_nm,top,side,bottom,top_w_per_nm,
+//!   side_w_per_nm,bottom_w_per_nm`, one row per grid bin: `top`, `side`,
+//!   `bottom` are photons per nm per launched photon leaving each face, the
+//!   `*_w_per_nm` columns the same light as power, W/nm per W of source
+//!   power (see [`spectra_csv`]).
 //! - `angular.csv`: header `theta_min_deg,theta_max_deg,power_w,x,y,u_prime,
 //!   v_prime,cct_k,duv,delta_uv_prime`, one row per polar-angle bin of the
 //!   escaping light (θ against +z, 0–180°); power-weighted colour per bin;
@@ -49,15 +52,27 @@ fn csv_f(v: f64) -> String {
     }
 }
 
-/// `spectra.csv` text.
+/// `spectra.csv` text: the photon columns `top,side,bottom` (photons per nm
+/// per launched photon, as they always were) and beside them the power
+/// columns `*_w_per_nm` (W/nm per W of source power): a bin's photons carry
+/// E(λ) = hc/λ each against the source's mean photon energy ⟨E⟩, so
+/// power = photons · E(λ)/⟨E⟩ — the scale `top.radiant_w` is computed on.
 pub fn spectra_csv(a: &Analysis) -> String {
-    let mut s = String::from("wavelength_nm,top,side,bottom\n");
-    for (k, l) in a.wavelengths_nm.iter().enumerate() {
+    let mean_e = a.metrics.power.mean_source_photon_energy_j;
+    let mut s = String::from(
+        "wavelength_nm,top,side,bottom,top_w_per_nm,side_w_per_nm,bottom_w_per_nm\n",
+    );
+    for (k, &l) in a.wavelengths_nm.iter().enumerate() {
+        let photons = [0, 1, 2].map(|f| a.face_spectra_per_nm[f][k]);
+        let w_per_photon = crate::cie::photon_energy_j(l) / mean_e;
         s += &format!(
-            "{l},{},{},{}\n",
-            csv_f(a.face_spectra_per_nm[0][k]),
-            csv_f(a.face_spectra_per_nm[1][k]),
-            csv_f(a.face_spectra_per_nm[2][k])
+            "{l},{},{},{},{},{},{}\n",
+            csv_f(photons[0]),
+            csv_f(photons[1]),
+            csv_f(photons[2]),
+            csv_f(photons[0] * w_per_photon),
+            csv_f(photons[1] * w_per_photon),
+            csv_f(photons[2] * w_per_photon)
         );
     }
     s

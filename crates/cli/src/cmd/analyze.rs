@@ -142,6 +142,18 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
         pm(t.luminous_lm, t.luminous_lm_stderr, 2),
         pm(t.radiant_w, t.radiant_w_stderr, 4)
     );
+    s += &if t.ra.is_finite() || t.tm30_rf.is_finite() {
+        let q = |v: f64, e: f64| if v.is_finite() { pm(v, e, 1) } else { "-".into() };
+        format!(
+            "  rendering Ra {}  R9 {}  TM-30 Rf {}  Rg {}\n",
+            q(t.ra, t.ra_stderr),
+            q(t.r9, t.r9_stderr),
+            q(t.tm30_rf, t.tm30_rf_stderr),
+            q(t.tm30_rg, t.tm30_rg_stderr)
+        )
+    } else {
+        "  rendering Ra, R9, TM-30: undefined (the top light has no CCT)\n".into()
+    };
     let p = &m.power;
     s += &format!(
         "  power     in {:.4} W  out {:.4} W  Stokes loss {:.4} W  efficiency {:.4}\n",
