@@ -97,7 +97,9 @@ def test_spectra_csv_integrates_to_buckets(run):
     d, _ = run
     m = json.loads((d / "out" / "metrics.json").read_text())
     rows = list(csv.DictReader(open(d / "out" / "spectra.csv")))
-    assert list(rows[0].keys()) == ["wavelength_nm", "top", "side", "bottom"]
+    # the photon columns stay first (a contract); the power columns follow
+    assert list(rows[0].keys())[:4] == ["wavelength_nm", "top", "side", "bottom"]
+    assert list(rows[0].keys())[4:] == ["top_w_per_nm", "side_w_per_nm", "bottom_w_per_nm"]
     wl = np.array([float(r["wavelength_nm"]) for r in rows])
     edges = np.concatenate([[wl[0]], 0.5 * (wl[1:] + wl[:-1]), [wl[-1]]])
     for face in ["top", "side", "bottom"]:

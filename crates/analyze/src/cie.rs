@@ -4,8 +4,8 @@
 //! these names, so this is the one place that knows where they come from.
 
 pub use spectra::color::{
-    color_rendering_index, deviation_from_white, linear_srgb_from_xyz, planck_uv_prime, srgb_encode, Colorimetry, Xyz,
-    tm30, KM_LM_PER_W,
+    color_rendering_index, deviation_from_white, linear_srgb_from_xyz, planck_uv_prime,
+    srgb_encode, tm30, Colorimetry, Xyz, KM_LM_PER_W,
 };
 pub use spectra::photon_energy_j;
 

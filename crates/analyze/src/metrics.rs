@@ -21,7 +21,11 @@
 //! Buckets: binomial, √(p(1−p)/N). Everything computed from a spectrum: batch
 //! means over ≥ 20 groups of batches with the delta method ([`crate::stats`]);
 //! `stderr_groups` in the output says how many groups were used (fewer than
-//! 20 only when the tally has fewer batches). Spot-shape measures and the
+//! 20 only when the tally has fewer batches). Ra, R9, Rf and Rg use the
+//! same groups with the delete-one-group jackknife
+//! ([`crate::stats::Groups::jackknife_stderrs`]): CIE 13.3 rounds its
+//! daylight coefficients, so the delta method's fine steps would see steps
+//! (measured: SEs 30–40 % too large against replicates). Spot-shape measures and the
 //! angular table have no error (the tally keeps no per-batch image).
 
 use serde::Serialize;
@@ -402,13 +406,14 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let mut tv = [0.0; 11];
     top_vals(&full, &mut tv);
     let te = groups.delta_stderrs(11, top_vals);
-    // Colour quality of the top face, errors by the same batch means.
+    // Colour quality of the top face: batch means with the jackknife (the
+    // indices are only piecewise smooth at the delta method's fine steps).
     let quality_vals = |s: &[f64], out: &mut [f64]| {
         out[..4].copy_from_slice(&colour_quality(&grid, &power_of(&s[..n])));
     };
     let mut qv = [0.0; 4];
     quality_vals(&full, &mut qv);
-    let qe = groups.delta_stderrs(4, quality_vals);
+    let qe = groups.jackknife_stderrs(4, quality_vals);
     let top = Top {
         X: tv[0],
         X_stderr: te[0],
@@ -670,6 +675,77 @@ mod tests {
             (mean - truth).abs() < 4.0 * sd / (reps as f64).sqrt(),
             "mean d {mean} vs exact {truth} (sd {sd})"
         );
+    }
+
+    /// Ra, R9, Rf, Rg of the top face against those of the model's exact
+    /// spectrum, and their batch-means standard errors against the spread of
+    /// independent replicates (as for d above).
+    #[test]
+    fn colour_quality_and_its_standard_errors_are_right() {
+        let base = SyntheticLed {
+            photons: 40_000,
+            batch_photons: 1_000,
+            pixels: 4,
+            ..Default::default()
+        };
+        let t0 = base.tally();
+        let grid = WavelengthGrid::from_centers(t0.header.grid_nm.clone()).unwrap();
+        let mean_e: f64 = t0
+            .header
+            .source_photon_pdf
+            .iter()
+            .zip(&t0.header.grid_nm)
+            .map(|(p, &l)| p * cie::photon_energy_j(l))
+            .sum();
+        // The model's top spectrum as power (any scale: the indices are scale-free).
+        let exact: Vec<f64> = base
+            .expected_spectrum_per_bin()
+            .iter()
+            .zip(&t0.header.grid_nm)
+            .map(|(n, &l)| n * cie::photon_energy_j(l) / mean_e)
+            .collect();
+        let truth = colour_quality(&grid, &exact);
+        assert!(truth.iter().all(|v| v.is_finite()), "{truth:?}");
+        let reps = 60;
+        let mut vals = vec![Vec::new(); 4];
+        let mut ses = vec![Vec::new(); 4];
+        for r in 0..reps {
+            let t = SyntheticLed {
+                seed: 2000 + r,
+                ..base.clone()
+            }
+            .tally();
+            let top = analyze(&t, None).unwrap().metrics.top;
+            for (j, (v, e)) in [
+                (top.ra, top.ra_stderr),
+                (top.r9, top.r9_stderr),
+                (top.tm30_rf, top.tm30_rf_stderr),
+                (top.tm30_rg, top.tm30_rg_stderr),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                vals[j].push(v);
+                ses[j].push(e);
+            }
+        }
+        for j in 0..4 {
+            let n = reps as f64;
+            let mean = vals[j].iter().sum::<f64>() / n;
+            let sd = (vals[j].iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+            let mean_se = ses[j].iter().sum::<f64>() / n;
+            // Replicate SD: ~9 % relative error (1/√(2·59)); mean of 60 SEs: a few %.
+            assert!(
+                (mean_se / sd - 1.0).abs() < 0.3,
+                "index {j}: batch-means SE {mean_se} vs replicate SD {sd}"
+            );
+            // The indices are smooth functions of the spectrum: bias O(1/N).
+            assert!(
+                (mean - truth[j]).abs() < 4.0 * sd / n.sqrt(),
+                "index {j}: mean {mean} vs exact {} (sd {sd})",
+                truth[j]
+            );
+        }
     }
 
     #[test]

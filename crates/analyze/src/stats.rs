@@ -132,6 +132,51 @@ impl Groups {
     }
 }
 
+impl Groups {
+    /// Standard errors of `m` functions of s̄ by the delete-one-group
+    /// jackknife over the groups: with s̄_(g) = (Σ S − S_g)/(N − n_g) the mean
+    /// without group g, Var f ≈ (G − 1)/G · Σ_g (f(s̄_(g)) − f̄_(·))², f̄_(·)
+    /// the mean of the G leave-one-out values (Efron & Tibshirani, *An
+    /// Introduction to the Bootstrap*, §11.2). For a linear f and equal
+    /// groups it equals [`Groups::delta_stderrs`]; unlike the delta method's
+    /// infinitesimal steps it perturbs s̄ by a whole group's weight, so it
+    /// stays right for functions that are only piecewise smooth at fine
+    /// scale (CIE 13.3's rounded daylight coefficients, the Planck/daylight
+    /// switch of a colour-rendering reference). NaN with fewer than two
+    /// groups or where f is not finite for some s̄_(g).
+    pub fn jackknife_stderrs(&self, m: usize, f: impl Fn(&[f64], &mut [f64])) -> Vec<f64> {
+        let g = self.len();
+        if g < 2 {
+            return vec![f64::NAN; m];
+        }
+        let n: f64 = self.photons.iter().sum();
+        let len = self.sums[0].len();
+        let mut total = vec![0.0; len];
+        for s in &self.sums {
+            for (t, v) in total.iter_mut().zip(s) {
+                *t += v;
+            }
+        }
+        let mut loo = vec![0.0; len];
+        let mut values = vec![vec![0.0; m]; g];
+        for gi in 0..g {
+            let rest = n - self.photons[gi];
+            for k in 0..len {
+                loo[k] = (total[k] - self.sums[gi][k]) / rest;
+            }
+            f(&loo, &mut values[gi]);
+        }
+        let gf = g as f64;
+        (0..m)
+            .map(|j| {
+                let mean = values.iter().map(|v| v[j]).sum::<f64>() / gf;
+                let ss: f64 = values.iter().map(|v| (v[j] - mean).powi(2)).sum();
+                ((gf - 1.0) / gf * ss).sqrt()
+            })
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,6 +212,23 @@ mod tests {
         let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 7.0;
         let expect = 2.0 * (var / 8.0).sqrt();
         assert!((se - expect).abs() < 1e-12 * expect, "{se} vs {expect}");
+    }
+
+    /// For a linear f and equal groups the jackknife is the delta method.
+    #[test]
+    fn jackknife_equals_the_delta_method_for_linear_f() {
+        let vals = [3.0, 5.0, 4.0, 6.0, 2.0, 4.5, 5.5, 3.5];
+        let batches: Vec<_> = vals
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| batch(i as u64, 10, vec![v * 10.0]))
+            .collect();
+        let g = Groups::from_batches(&batches, 32, |b, out| {
+            out.extend_from_slice(&b.face_spectra[0])
+        });
+        let jack = g.jackknife_stderrs(1, |s, out| out[0] = 2.0 * s[0] + 1.0)[0];
+        let delta = g.delta_stderr(|s| 2.0 * s[0] + 1.0);
+        assert!((jack - delta).abs() < 1e-12 * delta, "{jack} vs {delta}");
     }
 
     #[test]

@@ -223,10 +223,14 @@ fn every_scene_key_the_parser_accepts_is_documented_and_no_other() {
         }
         let documented = documented_keys(&doc, heading);
         for k in accepted.difference(&documented) {
-            problems.push(format!("`{heading}`: the parser accepts `{k}`, the reference does not document it"));
+            problems.push(format!(
+                "`{heading}`: the parser accepts `{k}`, the reference does not document it"
+            ));
         }
         for k in documented.difference(&accepted) {
-            problems.push(format!("`{heading}`: the reference documents `{k}`, the parser refuses it"));
+            problems.push(format!(
+                "`{heading}`: the reference documents `{k}`, the parser refuses it"
+            ));
         }
     }
     // Enumerated values: (heading, key, probe).
@@ -266,7 +270,10 @@ fn every_scene_key_the_parser_accepts_is_documented_and_no_other() {
         }
     }
     // The forms of `size`: each variant the parser knows appears as `{ NAME = … }`.
-    let sizes = expected_after_probe(&refusal(dir.path(), "cap.components.0.size={ __probe = 1 }"));
+    let sizes = expected_after_probe(&refusal(
+        dir.path(),
+        "cap.components.0.size={ __probe = 1 }",
+    ));
     let heading = "### `[[cap.components]]` kind = \"particles\"";
     let rows = table_rows(&section(&doc, heading), "key");
     let allowed = rows
@@ -283,7 +290,11 @@ fn every_scene_key_the_parser_accepts_is_documented_and_no_other() {
             "`size`: the parser knows the forms {sizes:?}, the reference lists {documented:?}"
         ));
     }
-    assert!(problems.is_empty(), "docs/reference.md is out of date:\n  {}", problems.join("\n  "));
+    assert!(
+        problems.is_empty(),
+        "docs/reference.md is out of date:\n  {}",
+        problems.join("\n  ")
+    );
 }
 
 /// Dotted paths of every leaf of a JSON object (`buckets` keys keep their dots).
@@ -365,7 +376,11 @@ fn every_metrics_key_and_csv_column_is_documented_and_no_other() {
             .collect();
         problems.extend(set_diff(file, &csv_header(&out.join(file)), &documented));
     }
-    assert!(problems.is_empty(), "docs/reference.md is out of date:\n  {}", problems.join("\n  "));
+    assert!(
+        problems.is_empty(),
+        "docs/reference.md is out of date:\n  {}",
+        problems.join("\n  ")
+    );
 }
 
 /// Long options (`--name`) in a text.
@@ -374,7 +389,9 @@ fn long_options(text: &str) -> BTreeSet<String> {
     let b = text.as_bytes();
     let mut i = 0;
     while i + 2 < b.len() {
-        let starts = b[i] == b'-' && b[i + 1] == b'-' && (i == 0 || !(b[i - 1] as char).is_alphanumeric() && b[i - 1] != b'-');
+        let starts = b[i] == b'-'
+            && b[i + 1] == b'-'
+            && (i == 0 || !(b[i - 1] as char).is_alphanumeric() && b[i - 1] != b'-');
         if starts && b[i + 2].is_ascii_lowercase() {
             let mut j = i + 2;
             while j < b.len() && (b[j].is_ascii_alphanumeric() || b[j] == b'-') {
@@ -426,22 +443,35 @@ fn every_subcommand_and_option_is_documented_and_no_other() {
         let mut mentioned = long_options(&body);
         // `-o DIR` in the reference stands for `--output DIR` (`-o, --output` in the help).
         for l in text.lines().map(str::trim_start) {
-            if let (Some(short), Some(long)) = (l.get(..2), l.get(2..).and_then(|r| r.strip_prefix(", "))) {
+            if let (Some(short), Some(long)) =
+                (l.get(..2), l.get(2..).and_then(|r| r.strip_prefix(", ")))
+            {
                 if short.starts_with('-') && short != "--" && body.contains(&format!("{short} ")) {
-                    if let Some(long) = long_options(long.split(' ').next().unwrap_or("")).into_iter().next() {
+                    if let Some(long) = long_options(long.split(' ').next().unwrap_or(""))
+                        .into_iter()
+                        .next()
+                    {
                         mentioned.insert(long);
                     }
                 }
             }
         }
         for o in defined.difference(&mentioned) {
-            problems.push(format!("`stokes {c}` has {o}, its section does not mention it"));
+            problems.push(format!(
+                "`stokes {c}` has {o}, its section does not mention it"
+            ));
         }
         for o in mentioned.difference(&defined) {
-            problems.push(format!("`stokes {c}`'s section mentions {o}, the command has no such option"));
+            problems.push(format!(
+                "`stokes {c}`'s section mentions {o}, the command has no such option"
+            ));
         }
     }
-    assert!(problems.is_empty(), "docs/reference.md is out of date:\n  {}", problems.join("\n  "));
+    assert!(
+        problems.is_empty(),
+        "docs/reference.md is out of date:\n  {}",
+        problems.join("\n  ")
+    );
 }
 
 /// Whether a line points outside the repository (the project's
@@ -493,7 +523,9 @@ fn the_reference_and_the_examples_point_to_nothing_outside_the_repository() {
     let found: Vec<String> = files.iter().flat_map(|f| outside_references(f)).collect();
     assert!(found.is_empty(), "{}", found.join("\n"));
     // The check itself: it sees what it must and not what it must not.
-    assert!(points_outside("(see SPEC §5 for the scene keys)") && points_outside("../shared/SPEC.md"));
+    assert!(
+        points_outside("(see SPEC §5 for the scene keys)") && points_outside("../shared/SPEC.md")
+    );
     assert!(!points_outside("stokes color SPECTRUM.csv"));
 }
 
@@ -504,7 +536,11 @@ fn the_reference_and_the_examples_point_to_nothing_outside_the_repository() {
 #[ignore = "enable once every old reference to the outside specification is rewritten"]
 fn nothing_in_the_repository_points_outside_it() {
     let r = root();
-    let mut files = vec![r.join("README.md"), r.join("ARCHITECTURE.md"), r.join("Makefile")];
+    let mut files = vec![
+        r.join("README.md"),
+        r.join("ARCHITECTURE.md"),
+        r.join("Makefile"),
+    ];
     for d in ["crates", "docs", "data", "tests", "pipelines"] {
         files_under(&r.join(d), &mut files);
     }
@@ -514,5 +550,10 @@ fn nothing_in_the_repository_points_outside_it() {
         .filter(|f| f.file_name() != Some(&this))
         .flat_map(|f| outside_references(f))
         .collect();
-    assert!(found.is_empty(), "{} lines:\n{}", found.len(), found.join("\n"));
+    assert!(
+        found.is_empty(),
+        "{} lines:\n{}",
+        found.len(),
+        found.join("\n")
+    );
 }

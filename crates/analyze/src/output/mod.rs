@@ -59,9 +59,8 @@ fn csv_f(v: f64) -> String {
 /// power = photons · E(λ)/⟨E⟩ — the scale `top.radiant_w` is computed on.
 pub fn spectra_csv(a: &Analysis) -> String {
     let mean_e = a.metrics.power.mean_source_photon_energy_j;
-    let mut s = String::from(
-        "wavelength_nm,top,side,bottom,top_w_per_nm,side_w_per_nm,bottom_w_per_nm\n",
-    );
+    let mut s =
+        String::from("wavelength_nm,top,side,bottom,top_w_per_nm,side_w_per_nm,bottom_w_per_nm\n");
     for (k, &l) in a.wavelengths_nm.iter().enumerate() {
         let photons = [0, 1, 2].map(|f| a.face_spectra_per_nm[f][k]);
         let w_per_photon = crate::cie::photon_energy_j(l) / mean_e;

@@ -143,7 +143,13 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
         pm(t.radiant_w, t.radiant_w_stderr, 4)
     );
     s += &if t.ra.is_finite() || t.tm30_rf.is_finite() {
-        let q = |v: f64, e: f64| if v.is_finite() { pm(v, e, 1) } else { "-".into() };
+        let q = |v: f64, e: f64| {
+            if v.is_finite() {
+                pm(v, e, 1)
+            } else {
+                "-".into()
+            }
+        };
         format!(
             "  rendering Ra {}  R9 {}  TM-30 Rf {}  Rg {}\n",
             q(t.ra, t.ra_stderr),

@@ -127,23 +127,40 @@ fn read_column(
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {shown}"))?;
     let Some((header_line, names)) = header_of(&text) else {
         // Empty file: let the reader say so in its words.
-        return Err(spectra::io::parse_spectrum_csv(&text, path, rules).unwrap_err().into());
+        return Err(spectra::io::parse_spectrum_csv(&text, path, rules)
+            .unwrap_err()
+            .into());
     };
     let is_number = names[0].parse::<f64>().is_ok();
     let index = match column {
         _ if is_number || names.len() < 2 => None,
-        Some(c) => Some(names.iter().skip(1).position(|n| n == c).map(|i| i + 1).with_context(|| {
-            format!(
-                "{shown}: no column `{c}`; the header has {}",
-                names[1..].iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
-            )
-        })?),
+        Some(c) => Some(
+            names
+                .iter()
+                .skip(1)
+                .position(|n| n == c)
+                .map(|i| i + 1)
+                .with_context(|| {
+                    format!(
+                        "{shown}: no column `{c}`; the header has {}",
+                        names[1..]
+                            .iter()
+                            .map(|n| format!("`{n}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                })?,
+        ),
         None if names.len() == 2 => Some(1),
         None => bail!(
             "{shown} has {} value columns ({}): choose one with --column NAME \
              (for stokes analyze's spectra.csv: --column top_w_per_nm)",
             names.len() - 1,
-            names[1..].iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+            names[1..]
+                .iter()
+                .map(|n| format!("`{n}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     let tab = match index {
@@ -201,12 +218,16 @@ pub fn color_json(
 ) -> Result<Value> {
     let shown = path.display().to_string();
     let rules = ValueRules::non_negative();
+    // A bad --grid is refused before the file is read.
+    let asked = match grid {
+        Some((lo, hi, step)) => Some(WavelengthGrid::uniform(lo, hi, step).with_context(|| {
+            format!("--grid {lo}:{hi}:{step}: fix MIN < MAX and a STEP that divides MAX − MIN")
+        })?),
+        None => None,
+    };
     let (tab, column, unit) = read_column(path, column, unit, &rules)?;
-    let (grid, density) = match grid {
-        Some((lo, hi, step)) => {
-            let grid = WavelengthGrid::uniform(lo, hi, step).with_context(|| {
-                format!("--grid {lo}:{hi}:{step}: fix MIN < MAX and a STEP that divides MAX − MIN")
-            })?;
+    let (grid, density) = match asked {
+        Some(grid) => {
             if !tab.covers(grid.min_nm(), grid.max_nm()) {
                 eprintln!(
                     "note: {shown} covers {}–{} nm; the grid {}–{} nm is taken as zero outside it",
