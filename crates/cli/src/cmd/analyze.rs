@@ -8,9 +8,10 @@ use anyhow::{Context, Result};
 
 const LONG_HELP: &str = "\
 Outputs (all written atomically; metrics.json last):
-  metrics.json  every number of SPEC section 4, each headline value with a _stderr
-                (batch means over >= 20 groups of batches, delta method)
-  spectra.csv   wavelength_nm,top,side,bottom: photons per nm per launched photon
+  metrics.json  every number (keys and units: docs/reference.md), each headline
+                value with a _stderr (batch means over >= 20 groups of batches)
+  spectra.csv   wavelength_nm,top,side,bottom: photons per nm per launched photon;
+                top_w_per_nm,side_w_per_nm,bottom_w_per_nm: W/nm per W of source
   angular.csv   colour over polar angle: power_w, x, y, u', v', CCT, Duv, delta u'v'
   image.exr     the top face: OpenEXR spectral layout (S0.<lambda>nm channels,
                 per-nm spectral radiance W.m^-2.sr^-1.nm^-1) + linear sRGB R,G,B + X,Y,Z
