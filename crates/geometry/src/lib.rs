@@ -172,7 +172,7 @@ pub enum GeometryError {
 /// surface (analytic: projected onto the plane / cylinder / sphere; mesh: the
 /// barycentric combination of the triangle's vertices, error ≲ 7 ε |p|,
 /// Woop et al. 2013), and the offset uses a bound far above that:
-/// δ_i = OFFSET_REL · |p_i| + OFFSET_ABS_MM per axis, projected on |n|. With
+/// δ = OFFSET_REL · max_i |p_i| + OFFSET_ABS_MM along the normal. With
 /// f64 (ε ≈ 1.1e-16) this leaves a margin of about 10⁵ over the rounding of the
 /// intersection code, while 1e-10 relative of a 1 mm part (0.1 pm) is far
 /// below every physical length of the scene (the 5 µm gap, the wavelength).
@@ -193,14 +193,21 @@ pub fn exit_tolerance(origin: DVec3) -> f64 {
 }
 
 /// Moves a surface point `p` with unit normal `n` (either orientation) off
-/// the surface, to the side that `dir` goes (pbrt-v4 `OffsetRayOrigin`): by the
-/// error bound δ = Σ_i |n_i| (OFFSET_REL |p_i| + OFFSET_ABS_MM) along ±n, then
-/// each coordinate one ulp further away. A ray from the returned origin in
-/// `dir` does not hit the surface it left (for a convex body; for a user mesh,
-/// not the face it left) and [`Body::intersect`] needs no t_min.
+/// the surface, to the side that `dir` goes (after pbrt-v4 `OffsetRayOrigin`):
+/// by δ = OFFSET_REL · max_i |p_i| + OFFSET_ABS_MM along ±n, then each
+/// coordinate one ulp further away. A ray from the returned origin in `dir`
+/// does not hit the surface it left (for a convex body; for a user mesh, not
+/// the face it left) and [`Body::intersect`] needs no t_min.
+///
+/// δ scales with the largest coordinate, not with the coordinates along the
+/// normal alone: [`Body::intersect`] counts a face within the exit tolerance
+/// τ = [`exit_tolerance`] (also scaled by the largest coordinate) of the
+/// origin as left at t = 0, so δ must exceed τ wherever the point lies. With
+/// a per-axis bound Σ |n_i| |p_i|, a point on the 5 µm-high bottom face of a
+/// 100 mm box at x = 25 mm moved by 1e-12 mm while τ there is 2.5e-12 mm: the
+/// ray that had just left the face was told it was leaving again, forever.
 pub fn offset_ray_origin(p: DVec3, n: DVec3, dir: DVec3) -> DVec3 {
-    let err = p.abs() * OFFSET_REL + DVec3::splat(OFFSET_ABS_MM);
-    let d = n.abs().dot(err);
+    let d = p.abs().max_element() * OFFSET_REL + OFFSET_ABS_MM;
     let mut offset = n * d;
     if dir.dot(n) < 0.0 {
         offset = -offset;
