@@ -341,21 +341,52 @@ impl LoadedScene {
     }
 }
 
+/// Reads a text input file (scene, CSV) through the one input reader,
+/// `spectra::io::read_input_text`: a regular file of at most
+/// `spectra::io::MAX_TEXT_INPUT_BYTES`, UTF-8 without NUL bytes.
+pub fn read_text_input(path: &Path) -> Result<String> {
+    spectra::io::read_input_text(path, spectra::io::MAX_TEXT_INPUT_BYTES)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// Reads a binary stage file (`.spectra`, `.ply`) through the one input
+/// reader: a regular file of at most `spectra::io::MAX_DATA_INPUT_BYTES`.
+pub fn read_data_input(path: &Path) -> Result<Vec<u8>> {
+    spectra::io::read_input_file(path, spectra::io::MAX_DATA_INPUT_BYTES)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// A TOML error as `line L, column C: message`, quoting at most a short,
+/// escaped excerpt of the line (never the file's text whole: a scene path
+/// may name any file).
+fn toml_error(text: &str, message: &str, span: Option<std::ops::Range<usize>>) -> String {
+    let message = spectra::io::excerpt_lines(message.trim_end());
+    let Some(span) = span else { return message };
+    let start = span.start.min(text.len());
+    let before = &text.as_bytes()[..start];
+    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+    let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let col = String::from_utf8_lossy(&before[line_start..]).chars().count() + 1;
+    let rest = String::from_utf8_lossy(&text.as_bytes()[line_start..]);
+    let src = rest.lines().next().unwrap_or("");
+    format!(
+        "line {line}, column {col}: {message} (the line begins `{}`)",
+        spectra::io::excerpt(src)
+    )
+}
+
 /// Reads a scene, applies `--set` and `--concentration`, checks the keys
 /// and then the values ([`validate`]).
 pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
     let path = &args.scene;
-    let text = std::fs::read_to_string(path).with_context(|| {
-        format!(
-            "cannot read scene file {} (check the path; a scene is a TOML file, SPEC §5)",
-            path.display()
-        )
-    })?;
+    let text = read_text_input(path).context(
+        "cannot read the scene file (check the path; a scene is a TOML file)",
+    )?;
     let mut value: toml::Table = toml::from_str(&text).map_err(|e| {
         anyhow::anyhow!(
             "{}: not a valid TOML scene: {}",
             path.display(),
-            e.to_string().trim_end()
+            toml_error(&text, e.message(), e.span())
         )
     })?;
     for s in &args.set {
@@ -371,13 +402,13 @@ pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
             .err()
             .filter(|t| t.message() == e.message() && t.span().is_some());
         let shown = match located {
-            Some(t) => t.to_string(),
-            None => e.to_string(),
+            Some(t) => toml_error(&text, t.message(), t.span()),
+            None => spectra::io::excerpt_lines(e.message().trim_end()),
         };
         anyhow::anyhow!(
-            "{}: {}\n(see SPEC §5 for the scene keys; `--set` values are included in this check)",
+            "{}: {}\n(see the scene keys in the reference docs; `--set` values are included in this check)",
             path.display(),
-            shown.trim_end()
+            shown
         )
     })?;
     validate(&spec, path)?;
@@ -399,6 +430,9 @@ fn base_dir_of(path: &Path) -> PathBuf {
 /// Most image cells (`tally.pixels`² × grid bins) a tally may hold: 2²⁷
 /// (1 GiB of f64), far above the reference 128² × 81.
 pub const MAX_IMAGE_CELLS: u64 = 1 << 27;
+/// Largest total volume fraction of particles: random close packing of
+/// equal spheres (≈ 0.64).
+pub const MAX_PACKING_FRACTION: f64 = 0.64;
 /// Most far-field angle bins a tally may hold.
 pub const MAX_ANGLE_BINS: u32 = 3600;
 
@@ -420,6 +454,10 @@ pub fn validate(spec: &SceneSpec, path: &Path) -> Result<()> {
         grid: None,
     };
     v.scene(spec);
+    // Values quoted in the problems are the user's: no raw control characters.
+    for p in &mut v.problems {
+        *p = spectra::io::excerpt_lines(p);
+    }
     match v.problems.len() {
         0 => Ok(()),
         1 => bail!("{}: {}", path.display(), v.problems[0]),
@@ -511,6 +549,13 @@ impl Validator {
 
     fn scene(&mut self, spec: &SceneSpec) {
         use spectra::ValueRules;
+        if spec.name.chars().any(char::is_control) {
+            self.problem(format!(
+                "name = \"{}\" holds control characters; a scene name is a label of printable characters",
+                spectra::io::excerpt(&spec.name)
+            ));
+        }
+        self.physical_limits(spec);
         let g = &spec.grid;
         match spectra::WavelengthGrid::uniform(g.min_nm, g.max_nm, g.step_nm) {
             Ok(grid) => self.grid = Some(grid),
@@ -672,6 +717,81 @@ impl Validator {
         if let Some(m) = &r.mode {
             if m != "poly" && m != "mono" {
                 self.problem(format!("run.mode = \"{m}\": expected \"poly\" or \"mono\""));
+            }
+        }
+    }
+
+    /// Scenes that cannot exist: particles packed beyond random close
+    /// packing, a central zone larger than the cap's top, a source larger
+    /// than its die.
+    fn physical_limits(&mut self, spec: &SceneSpec) {
+        let fractions: Vec<f64> = spec
+            .cap
+            .components
+            .iter()
+            .filter_map(|c| match c {
+                ComponentSpec::Particles(p) if p.volume_fraction.is_finite() => Some(p.volume_fraction),
+                _ => None,
+            })
+            .collect();
+        let total: f64 = fractions.iter().sum();
+        if total > MAX_PACKING_FRACTION {
+            let key = if fractions.len() == 1 {
+                "the volume_fraction of cap.components".to_string()
+            } else {
+                "the sum of the volume_fraction of cap.components".to_string()
+            };
+            self.problem(format!(
+                "{key} is {total}, above random close packing of spheres ({MAX_PACKING_FRACTION}): \
+                 no suspension holds that much; give at most {MAX_PACKING_FRACTION} in total"
+            ));
+        }
+
+        let c = &spec.cap;
+        let top_half = match c.shape {
+            CapShapeSpec::Cylinder | CapShapeSpec::Dome => c.radius_mm.map(|r| [r, r]),
+            CapShapeSpec::Box => c.size_mm.map(|s| [s[0] / 2.0, s[1] / 2.0]),
+            CapShapeSpec::Mesh => None, // checked by trace against the mesh
+        };
+        let [zw, zd] = spec.tally.central_zone_mm;
+        if let Some([hx, hy]) = top_half.filter(|h| h.iter().all(|x| x.is_finite() && *x > 0.0)) {
+            if zw / 2.0 > hx * (1.0 + 1e-12) || zd / 2.0 > hy * (1.0 + 1e-12) {
+                self.problem(format!(
+                    "tally.central_zone_mm = [{zw}, {zd}] is larger than the cap's top ({} × {} mm): \
+                     give a zone inside it",
+                    2.0 * hx,
+                    2.0 * hy
+                ));
+            }
+        }
+
+        let s = &spec.source;
+        if let Some(d) = &spec.die {
+            let [dw, dd] = d.size_mm;
+            let fits = |x: f64, lim: f64| x <= lim * (1.0 + 1e-12);
+            match s.shape {
+                SourceShapeSpec::Square => {
+                    if let Some([w, h]) = s.size_mm {
+                        if !(fits(w, dw) && fits(h, dd)) {
+                            self.problem(format!(
+                                "source.size_mm = [{w}, {h}] is larger than die.size_mm = [{dw}, {dd}]: \
+                                 the source is the die's emitting top; make it at most the die"
+                            ));
+                        }
+                    }
+                }
+                SourceShapeSpec::Disk => {
+                    if let Some(r) = s.radius_mm {
+                        if !(fits(2.0 * r, dw) && fits(2.0 * r, dd)) {
+                            self.problem(format!(
+                                "source.radius_mm = {r} is larger than the die (die.size_mm = [{dw}, {dd}]): \
+                                 the source is the die's emitting top; give a radius of at most {}",
+                                dw.min(dd) / 2.0
+                            ));
+                        }
+                    }
+                }
+                SourceShapeSpec::Point => {}
             }
         }
     }

@@ -93,8 +93,324 @@ fn write_canonical(v: &serde_json::Value, out: &mut String) {
     }
 }
 
+/// The optical part of the resolved scene as canonical JSON: every key
+/// `stokes spectra` computes the `.spectra` file from — the grid,
+/// `source.spectrum`, `die.reflectance`, `substrate.reflectance`,
+/// `cap.index`, `cap.absorption_per_mm` and every key of
+/// `cap.components` except `volume_fraction` (which trace applies). Recorded
+/// in the `.spectra` file; `trace` recomputes it and refuses a mismatch.
+pub fn optical_scene_json(spec: &SceneSpec) -> String {
+    use serde_json::{json, Value};
+    let v = serde_json::to_value(spec).expect("a SceneSpec serialises to JSON");
+    let get = |path: &[&str]| -> Value {
+        let mut cur = &v;
+        for k in path {
+            match cur.get(k) {
+                Some(x) => cur = x,
+                None => return Value::Null,
+            }
+        }
+        cur.clone()
+    };
+    let die = match get(&["die"]) {
+        Value::Null => Value::Null,
+        d => json!({ "reflectance": d.get("reflectance").cloned().unwrap_or(Value::Null) }),
+    };
+    let components: Vec<Value> = match get(&["cap", "components"]) {
+        Value::Array(items) => items
+            .into_iter()
+            .map(|mut c| {
+                if let Some(o) = c.as_object_mut() {
+                    o.remove("volume_fraction");
+                }
+                c
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    let optical = json!({
+        "grid": get(&["grid"]),
+        "source": { "spectrum": get(&["source", "spectrum"]) },
+        "die": die,
+        "substrate": get(&["substrate"]),
+        "cap": {
+            "index": get(&["cap", "index"]),
+            "absorption_per_mm": get(&["cap", "absorption_per_mm"]),
+            "components": components,
+        },
+    });
+    let mut out = String::new();
+    write_canonical(&optical, &mut out);
+    out
+}
+
+/// The keys (dotted, arrays by index) where two JSON values differ, with
+/// the value in `a` and in `b` as short escaped JSON.
+fn json_differences(a: &serde_json::Value, b: &serde_json::Value) -> Vec<(String, String, String)> {
+    use serde_json::Value;
+    fn walk(a: &Value, b: &Value, key: &str, out: &mut Vec<(String, String, String)>) {
+        let sub = |k: &str| if key.is_empty() { k.to_string() } else { format!("{key}.{k}") };
+        match (a, b) {
+            (Value::Object(x), Value::Object(y)) => {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.sort();
+                keys.dedup();
+                for k in keys {
+                    let (va, vb) = (x.get(k).unwrap_or(&Value::Null), y.get(k).unwrap_or(&Value::Null));
+                    walk(va, vb, &sub(k), out);
+                }
+            }
+            (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+                for (i, (va, vb)) in x.iter().zip(y).enumerate() {
+                    walk(va, vb, &sub(&i.to_string()), out);
+                }
+            }
+            _ if same_json(a, b) => {}
+            _ => out.push((
+                if key.is_empty() { "(the whole scene)".into() } else { key.to_string() },
+                shown(a),
+                shown(b),
+            )),
+        }
+    }
+    fn same_json(a: &Value, b: &Value) -> bool {
+        match (a.as_f64(), b.as_f64()) {
+            (Some(x), Some(y)) => x == y,
+            _ => a == b,
+        }
+    }
+    fn shown(v: &Value) -> String {
+        match v {
+            Value::Null => "absent".into(),
+            v => spectra::io::excerpt(&v.to_string()),
+        }
+    }
+    let mut out = Vec::new();
+    walk(a, b, "", &mut out);
+    out
+}
+
+/// "KEY is A in FILE but B in the scene" for at most five differences.
+fn describe_differences(diffs: &[(String, String, String)], file: &str) -> String {
+    let mut parts: Vec<String> = diffs
+        .iter()
+        .take(5)
+        .map(|(k, a, b)| format!("`{k}` is {a} in {file} but {b} in the scene"))
+        .collect();
+    if diffs.len() > 5 {
+        parts.push(format!("and {} more", diffs.len() - 5));
+    }
+    parts.join("; ")
+}
+
+/// Checks that a `.spectra` file was made from the optical part of this
+/// scene (after every override): refuses another scene's file naming the
+/// keys that differ and the command that fixes it.
+pub fn check_spectra_scene(
+    loaded: &LoadedScene,
+    provenance: &medium::optics::Provenance,
+    spectra_path: &Path,
+) -> Result<()> {
+    let want = optical_scene_json(&loaded.spec);
+    if medium::optics::Provenance::optical_hash(&want) == provenance.optical_scene_sha256
+        && want == provenance.optical_scene_json
+    {
+        return Ok(());
+    }
+    let file = spectra_path.display().to_string();
+    let parse = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap_or(serde_json::Value::Null);
+    let diffs = json_differences(&parse(&provenance.optical_scene_json), &parse(&want));
+    let what = if diffs.is_empty() {
+        "its recorded optical scene does not match its hash (the file was edited)".to_string()
+    } else {
+        describe_differences(&diffs, &file)
+    };
+    bail!(
+        "{file} was made for another scene: {what}. Its optical data would be traced as this scene's. \
+         Fix: re-run `stokes spectra {} -o {file}` with the same --set / --concentration options as this trace \
+         (volume fractions may differ: trace applies them), or give the .spectra of this scene",
+        loaded.path.display()
+    )
+}
+
+/// The geometry keys of a scene as the `.ply` records them (`comment
+/// scene_geometry`, see `geometry::ply`), in order; the mesh resolution
+/// (`cap.segments`, `cap.rings`) is added by the mesh stage.
+pub fn geometry_entries(loaded: &LoadedScene) -> Result<Vec<(String, String)>> {
+    let spec = &loaded.spec;
+    let c = &spec.cap;
+    let join = |xs: &[f64]| xs.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",");
+    let shape = match c.shape {
+        CapShapeSpec::Cylinder => "cylinder",
+        CapShapeSpec::Dome => "dome",
+        CapShapeSpec::Box => "box",
+        CapShapeSpec::Mesh => "mesh",
+    };
+    let mut e = vec![("cap.shape".to_string(), shape.to_string())];
+    match c.shape {
+        CapShapeSpec::Cylinder | CapShapeSpec::Dome => {
+            if let Some(r) = c.radius_mm {
+                e.push(("cap.radius_mm".into(), r.to_string()));
+            }
+            if let Some(h) = c.height_mm {
+                e.push(("cap.height_mm".into(), h.to_string()));
+            }
+        }
+        CapShapeSpec::Box => {
+            if let Some(sz) = &c.size_mm {
+                e.push(("cap.size_mm".into(), join(sz)));
+            }
+        }
+        CapShapeSpec::Mesh => {
+            if let Some(f) = &c.file {
+                let path = loaded.resolve_path(f);
+                let bytes = crate::scene::read_data_input(&path)
+                    .with_context(|| format!("{}: cap.file", loaded.path.display()))?;
+                e.push(("cap.file_sha256".into(), trace::scene_hash::sha256_hex(&bytes)));
+            }
+        }
+    }
+    e.push(("cap.gap_mm".into(), c.gap_mm.to_string()));
+    match &spec.die {
+        None => e.push(("die".into(), "none".into())),
+        Some(d) => {
+            e.push(("die.size_mm".into(), join(&d.size_mm)));
+            let t = d.thickness_mm.unwrap_or(geometry::Die::DEFAULT_THICKNESS_MM);
+            e.push(("die.thickness_mm".into(), t.to_string()));
+        }
+    }
+    Ok(e)
+}
+
+/// Checks the meshes of a `.ply` against the scene: the geometry keys it
+/// records, its die (where trace puts the die: `die.size_mm`, top at
+/// z = 0) and its cap (the scene's exact shape, when it has one).
+fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_path: &Path) -> Result<()> {
+    let file = ply_path.display().to_string();
+    let scene = loaded.path.display().to_string();
+    let fix = format!(
+        "Fix: re-run `stokes mesh {scene} -o {file}` with the same --set options as this trace, \
+         or give the .ply of this scene (or --geometry analytic)"
+    );
+    let Some(recorded) = &meshes.scene_geometry else {
+        bail!(
+            "{file} records no scene geometry (no `comment scene_geometry` line: written by an older \
+             stokes or another program), so it cannot be checked against {scene}. {fix}"
+        );
+    };
+    let mut have: Vec<(String, String)> = Vec::new();
+    for w in recorded.split_ascii_whitespace() {
+        match w.split_once('=') {
+            Some((k, v)) => have.push((k.to_string(), v.to_string())),
+            None => bail!(
+                "{file}: `comment scene_geometry`: `{}` is not KEY=VALUE; the file is damaged. {fix}",
+                spectra::io::excerpt(w)
+            ),
+        }
+    }
+    let spec = &loaded.spec;
+    let mut want = geometry_entries(loaded)?;
+    // The resolution is checked only where the scene sets it.
+    if let Some(n) = spec.cap.segments {
+        want.push(("cap.segments".into(), n.to_string()));
+    }
+    if let Some(n) = spec.cap.rings {
+        want.push(("cap.rings".into(), n.to_string()));
+    }
+    let same = |a: &str, b: &str| {
+        let (xa, xb): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+        xa.len() == xb.len()
+            && xa.iter().zip(&xb).all(|(p, q)| match (p.parse::<f64>(), q.parse::<f64>()) {
+                (Ok(x), Ok(y)) => x == y,
+                _ => p == q,
+            })
+    };
+    let lookup = |list: &[(String, String)], k: &str| list.iter().find(|(x, _)| x == k).map(|(_, v)| v.clone());
+    let mut keys: Vec<String> = want.iter().map(|(k, _)| k.clone()).collect();
+    for (k, _) in &have {
+        if !keys.contains(k) && !matches!(k.as_str(), "cap.segments" | "cap.rings") {
+            keys.push(k.clone());
+        }
+    }
+    let mut diffs = Vec::new();
+    for k in keys {
+        let (a, b) = (lookup(&have, &k), lookup(&want, &k));
+        let ok = match (&a, &b) {
+            (Some(x), Some(y)) => same(x, y),
+            _ => false,
+        };
+        if !ok {
+            let show = |v: &Option<String>| v.as_deref().map_or("absent".to_string(), spectra::io::excerpt);
+            diffs.push((k, show(&a), show(&b)));
+        }
+    }
+    if !diffs.is_empty() {
+        bail!(
+            "{file} was made for another scene: {}. Its meshes would be traced as this scene's. {fix}",
+            describe_differences(&diffs, &file)
+        );
+    }
+
+    // The die trace uses is the scene's: the file's die must be that one.
+    match (&spec.die, &meshes.die) {
+        (None, None) => {}
+        (Some(_), None) => bail!("{file} holds no die mesh but {scene} has a [die]. {fix}"),
+        (None, Some(_)) => bail!("{file} holds a die mesh but {scene} has no [die]. {fix}"),
+        (Some(d), Some(m)) => {
+            let [w, dd] = d.size_mm;
+            let t = d.thickness_mm.unwrap_or(geometry::Die::DEFAULT_THICKNESS_MM);
+            let (lo, hi) = m.bounds();
+            let want_lo = [-w / 2.0, -dd / 2.0, -t];
+            let want_hi = [w / 2.0, dd / 2.0, 0.0];
+            let tol = 1e-9 * w.max(dd).max(t);
+            let off = (0..3).any(|i| (lo[i] - want_lo[i]).abs() > tol || (hi[i] - want_hi[i]).abs() > tol);
+            if off {
+                bail!(
+                    "{file}: its die mesh spans x {}..{}, y {}..{}, z {}..{} mm, but the die of {scene} \
+                     (die.size_mm = [{w}, {dd}], top at z = 0, centred) spans x {}..{}, y {}..{}, z {}..0 mm: \
+                     trace puts the die where the scene says. {fix}",
+                    lo.x, hi.x, lo.y, hi.y, lo.z, hi.z, want_lo[0], want_hi[0], want_lo[1], want_hi[1], -t
+                );
+            }
+        }
+    }
+
+    // The cap: the scene's exact shape, when it has one.
+    if spec.cap.shape != CapShapeSpec::Mesh {
+        let cap = crate::cmd::mesh::cap_from_spec(&spec.cap, &loaded.path)?
+            .expect("an analytic cap shape has an exact form");
+        if let Some(a) = &meshes.analytic_cap {
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-300);
+            let same_shape = match (a.shape, cap.shape) {
+                (
+                    CapShape::Cylinder { radius_mm: r1, height_mm: h1 },
+                    CapShape::Cylinder { radius_mm: r2, height_mm: h2 },
+                )
+                | (CapShape::Dome { radius_mm: r1, height_mm: h1 }, CapShape::Dome { radius_mm: r2, height_mm: h2 }) => {
+                    close(r1, r2) && close(h1, h2)
+                }
+                (CapShape::Box { size_mm: s1 }, CapShape::Box { size_mm: s2 }) => {
+                    (0..3).all(|i| close(s1[i], s2[i]))
+                }
+                _ => false,
+            };
+            if !same_shape || !(close(a.gap_mm, cap.gap_mm) || a.gap_mm == cap.gap_mm) {
+                bail!(
+                    "{file}: its `comment analytic_cap` ({:?}, gap {} mm) is not the cap of {scene} \
+                     ({:?}, gap {} mm). {fix}",
+                    a.shape, a.gap_mm, cap.shape, cap.gap_mm
+                );
+            }
+        }
+        geometry::check_mesh_fits_cap(&meshes.cap, &cap).map_err(|m| {
+            anyhow::anyhow!("{file}: its cap mesh is not the cap of {scene} ({:?}, gap {} mm): {m}. {fix}", cap.shape, cap.gap_mm)
+        })?;
+    }
+    Ok(())
+}
+
 fn read(path: &Path, what: &str, fix: &str) -> Result<Vec<u8>> {
-    std::fs::read(path).with_context(|| format!("cannot read the {what} {}: {fix}", path.display()))
+    crate::scene::read_data_input(path).with_context(|| format!("cannot read the {what}: {fix}"))
 }
 
 /// Reads the inputs, checks them against each other, and builds the scene.
@@ -105,7 +421,10 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
         ".spectra file",
         "write it with `stokes spectra SCENE -o FILE.spectra`, or pass --spectra",
     )?;
-    let mut optics = decode_spectra(&spectra_bytes, inputs.spectra_path)?;
+    let file = medium::optics::decode(&spectra_bytes)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", inputs.spectra_path.display()))?;
+    check_spectra_scene(inputs.loaded, &file.provenance, inputs.spectra_path)?;
+    let mut optics = file.optics;
     check_grid(spec, &optics, inputs.spectra_path)?;
     let volume_fraction = apply_volume_fractions(spec, &mut optics, inputs.spectra_path)?;
     clamp_rounding_of_quantum_yields(&mut optics);
@@ -117,7 +436,8 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
                 ".ply mesh",
                 "write it with `stokes mesh SCENE -o FILE.ply`, pass --mesh, or use --geometry analytic",
             )?;
-            let (body, exact) = mesh_body(&ply, inputs.mesh_path, inputs.geometry == GeometryChoice::Auto)?;
+            let (body, exact) =
+                mesh_body(inputs.loaded, &ply, inputs.mesh_path, inputs.geometry == GeometryChoice::Auto)?;
             let source = if exact { GeometrySource::MeshExact(&ply) } else { GeometrySource::Mesh(&ply) };
             (body, scene_hash(&canonical_scene_json(spec), &spectra_bytes, source))
         }
@@ -133,6 +453,16 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
     if t.pixels == 0 || t.angle_bins == 0 {
         bail!("{}: tally.pixels and tally.angle_bins must be ≥ 1", inputs.loaded.path.display());
     }
+    let [hx, hy] = cap.top_half_extent_mm();
+    let [zw, zd] = t.central_zone_mm;
+    if zw / 2.0 > hx * (1.0 + 1e-9) || zd / 2.0 > hy * (1.0 + 1e-9) {
+        bail!(
+            "{}: tally.central_zone_mm = [{zw}, {zd}] is larger than the cap's top ({} × {} mm): give a zone inside it",
+            inputs.loaded.path.display(),
+            2.0 * hx,
+            2.0 * hy
+        );
+    }
     let tally_layout = TallyLayout {
         n_bins: optics.grid.len(),
         pixels: t.pixels as usize,
@@ -142,11 +472,6 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
     };
     let scene = TraceScene { optics, source, cap, die, tally_layout, max_events: MAX_EVENTS };
     Ok(PreparedScene { scene, scene_hash: hash, volume_fraction })
-}
-
-/// Decodes a `.spectra` file with the medium crate's decoder.
-fn decode_spectra(bytes: &[u8], path: &Path) -> Result<OpticalData> {
-    medium::optics::decode_optics(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 /// Quantum yields computed as 1 can come out of the EEM integration as
@@ -168,11 +493,13 @@ fn clamp_rounding_of_quantum_yields(optics: &mut OpticalData) {
 /// Reads the cap out of a `.ply` scene mesh (warnings go to stderr).
 /// The cap body of a `.ply` file and whether it is the exact shape the file
 /// declares (`prefer_exact`) rather than its triangles.
-fn mesh_body(bytes: &[u8], path: &Path, prefer_exact: bool) -> Result<(Body, bool)> {
+/// The meshes are checked against the scene first ([`check_mesh_scene`]).
+fn mesh_body(loaded: &LoadedScene, bytes: &[u8], path: &Path, prefer_exact: bool) -> Result<(Body, bool)> {
     let name = path.display().to_string();
     let meshes = geometry::read_scene_meshes(bytes, &name).map_err(|e| anyhow::anyhow!("{e}"))?;
+    check_mesh_scene(loaded, &meshes, path)?;
     for w in &meshes.warnings {
-        eprintln!("warning: {name}: {w}");
+        eprintln!("warning: {name}: {}", spectra::io::excerpt_lines(w));
     }
     let exact = prefer_exact && meshes.analytic_cap.is_some();
     let body = if exact { meshes.cap_body() } else { Body::from_mesh(&meshes.cap) };

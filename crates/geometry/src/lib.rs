@@ -54,7 +54,8 @@ use std::sync::Arc;
 
 pub use mesh::{mesh_cap, mesh_die, MeshResolution, TaggedMesh};
 pub use ply::{
-    read_scene_meshes, write_scene_meshes, write_scene_meshes_with, PlyEncoding, SceneMeshes,
+    check_mesh_fits_cap, read_scene_meshes, write_scene_meshes, write_scene_meshes_stamped,
+    write_scene_meshes_with, PlyEncoding, SceneMeshes,
 };
 pub use shape::{floor_hit, Cap, CapShape, Die};
 

@@ -17,6 +17,7 @@
 //! comment body 0 cap
 //! comment body 1 die
 //! comment analytic_cap cylinder radius_mm=1.25 height_mm=0.25 gap_mm=0.005
+//! comment scene_geometry cap.shape=cylinder cap.radius_mm=1.25 …
 //! element vertex <N>
 //! property double x
 //! property double y
@@ -42,8 +43,18 @@
 //!   gap_mm=G`, `dome radius_mm=A height_mm=H gap_mm=G` or `box
 //!   size_mm=X,Y,Z gap_mm=G` (numbers in any float syntax). A reader may then
 //!   intersect the exact shape ([`SceneMeshes::cap_body`]); the comment is
-//!   refused if the mesh does not fit it (bounds outside the shape, or a
-//!   volume off by more than 5 %).
+//!   refused if the mesh does not fit it ([`check_mesh_fits_cap`]: a vertex
+//!   outside the shape, another z range, or a volume ratio outside [0.5, 1]).
+//! - `comment scene_geometry` (written by the mesh stage; `stokes trace`
+//!   requires it) records the scene keys the meshes were made from, as
+//!   space-separated `KEY=VALUE` words: `cap.shape`, the shape's
+//!   `cap.radius_mm`, `cap.height_mm` or `cap.size_mm` (`X,Y,Z`),
+//!   `cap.gap_mm`, `cap.file_sha256` (SHA-256 of a user's `cap.file`, hex),
+//!   `cap.segments` and `cap.rings` (the resolution used), then
+//!   `die=none`, or `die.size_mm` (`W,D`) and `die.thickness_mm`. Numbers
+//!   in any float syntax that reads back exactly (Rust `{}`, Python
+//!   `repr`). `trace` compares them with its scene and refuses a mesh of
+//!   another scene, naming the key; this module only carries the text.
 //!
 //! Reading is lenient about the encoding and strict about the geometry. It
 //! accepts `ascii`, `binary_little_endian` and `binary_big_endian`, any
@@ -86,6 +97,9 @@ pub struct SceneMeshes {
     /// The exact cap shape the mesh renders (`comment analytic_cap`), if
     /// the file declares one.
     pub analytic_cap: Option<Cap>,
+    /// The words of the `comment scene_geometry` line, if any (see the
+    /// module doc).
+    pub scene_geometry: Option<String>,
     /// Things the caller should tell the user (e.g. an untagged mesh).
     pub warnings: Vec<String>,
 }
@@ -109,6 +123,19 @@ pub fn write_scene_meshes_with(
     encoding: PlyEncoding,
     generator: &str,
 ) -> Vec<u8> {
+    write_scene_meshes_stamped(cap, die, analytic_cap, None, encoding, generator)
+}
+
+/// [`write_scene_meshes_with`] plus the `comment scene_geometry` line
+/// (`scene_geometry`: its `KEY=VALUE` words; line breaks become spaces).
+pub fn write_scene_meshes_stamped(
+    cap: &TaggedMesh,
+    die: Option<&TaggedMesh>,
+    analytic_cap: Option<&Cap>,
+    scene_geometry: Option<&str>,
+    encoding: PlyEncoding,
+    generator: &str,
+) -> Vec<u8> {
     let bodies: Vec<(&TaggedMesh, u8)> = std::iter::once((cap, BODY_CAP))
         .chain(die.map(|d| (d, BODY_DIE)))
         .collect();
@@ -129,6 +156,9 @@ pub fn write_scene_meshes_with(
     h += &format!("comment body {BODY_CAP} cap\ncomment body {BODY_DIE} die\n");
     if let Some(c) = analytic_cap {
         h += &format!("comment analytic_cap {}\n", analytic_words(c));
+    }
+    if let Some(g) = scene_geometry {
+        h += &format!("comment scene_geometry {}\n", g.replace(['\n', '\r'], " "));
     }
     h += &format!(
         "element vertex {nv}\n\
@@ -454,6 +484,7 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
     let mut elements: Vec<Element> = Vec::new();
     let mut tag_names: HashMap<i64, SurfaceTag> = HashMap::new();
     let mut analytic_cap = None;
+    let mut scene_geometry = None;
     let mut header_lines = 0usize;
     for (ln, raw) in header.lines().enumerate() {
         header_lines = ln + 1;
@@ -477,6 +508,8 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
                     tag_names.insert(v, t);
                 } else if w.len() >= 2 && w[1] == "analytic_cap" {
                     analytic_cap = Some(parse_analytic(&w[2..], lno)?);
+                } else if w.len() >= 2 && w[1] == "scene_geometry" {
+                    scene_geometry = Some(w[2..].join(" "));
                 }
             }
             Some("format") => {
@@ -792,28 +825,49 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
         Some(die)
     };
     if let Some(a) = &analytic_cap {
-        let (alo, ahi) = a.bounds();
-        let tol = 1e-9 * (ahi - alo).max_element();
-        let (worst, out) = cap.vertices.iter().map(|v| (a.outside_by(*v), *v)).fold(
-            (f64::NEG_INFINITY, DVec3::ZERO),
-            |b, x| if x.0 > b.0 { x } else { b },
-        );
-        let v = cap.volume() / a.volume_mm3();
-        if worst > tol || !(0.5..=1.0 + 1e-9).contains(&v) {
-            return Err(format!(
-                "the cap mesh does not fit its `comment analytic_cap {}`: vertex {out:?} lies \
-                 {worst:e} mm outside it, or the volume ratio {v:.6} is not in [0.5, 1] (an \
-                 inscribed mesh): remove the comment or re-mesh",
+        check_mesh_fits_cap(&cap, a).map_err(|m| {
+            format!(
+                "the cap mesh does not fit its `comment analytic_cap {}`: {m}: remove the comment or re-mesh",
                 analytic_words(a)
-            ));
-        }
+            )
+        })?;
     }
     Ok(SceneMeshes {
         cap,
         die,
         analytic_cap,
+        scene_geometry,
         warnings,
     })
+}
+
+/// Whether a closed cap mesh is a faceted rendering of the exact shape
+/// `cap`: no vertex outside it (beyond 1e-9 of its size), the same lowest
+/// and highest z, and a volume ratio in [0.5, 1] (an inscribed mesh).
+pub fn check_mesh_fits_cap(mesh: &TaggedMesh, cap: &Cap) -> Result<(), String> {
+    let (alo, ahi) = cap.bounds();
+    let tol = 1e-9 * (ahi - alo).max_element();
+    let (worst, out) = mesh.vertices.iter().map(|v| (cap.outside_by(*v), *v)).fold(
+        (f64::NEG_INFINITY, DVec3::ZERO),
+        |b, x| if x.0 > b.0 { x } else { b },
+    );
+    if worst > tol {
+        return Err(format!("vertex {out:?} lies {worst:e} mm outside the shape"));
+    }
+    let (lo, hi) = mesh.bounds();
+    if (lo.z - alo.z).abs() > tol || (hi.z - ahi.z).abs() > tol {
+        return Err(format!(
+            "the mesh spans z = {}..{} mm, the shape z = {}..{} mm",
+            lo.z, hi.z, alo.z, ahi.z
+        ));
+    }
+    let v = mesh.volume() / cap.volume_mm3();
+    if !(0.5..=1.0 + 1e-9).contains(&v) {
+        return Err(format!(
+            "the volume ratio {v:.6} is not in [0.5, 1] (an inscribed mesh)"
+        ));
+    }
+    Ok(())
 }
 
 fn strip(e: &GeometryError) -> String {

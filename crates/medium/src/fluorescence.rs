@@ -114,7 +114,7 @@ impl Eem {
                 header_line,
                 format!(
                     "header must be `excitation_nm,<λ1>,<λ2>,…` with at least two emission wavelengths (got `{}`)",
-                    header.trim()
+                    spectra::io::excerpt(header.trim())
                 ),
             ));
         }
@@ -123,7 +123,7 @@ impl Eem {
             let v: f64 = c.parse().map_err(|_| {
                 err(
                     header_line,
-                    format!("emission wavelength `{c}` in the header is not a number"),
+                    format!("emission wavelength `{}` in the header is not a number", spectra::io::excerpt(c)),
                 )
             })?;
             if !(v.is_finite() && v > 0.0) {
@@ -159,7 +159,7 @@ impl Eem {
             let lx: f64 = f[0].parse().map_err(|_| {
                 err(
                     ln,
-                    format!("excitation wavelength `{}` is not a number", f[0]),
+                    format!("excitation wavelength `{}` is not a number", spectra::io::excerpt(f[0])),
                 )
             })?;
             if !(lx.is_finite() && lx > 0.0) {
@@ -184,7 +184,8 @@ impl Eem {
                     err(
                         ln,
                         format!(
-                            "value `{s}` at emission {} nm is not a number",
+                            "value `{}` at emission {} nm is not a number",
+                            spectra::io::excerpt(s),
                             emission_nm[c]
                         ),
                     )

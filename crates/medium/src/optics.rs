@@ -17,10 +17,21 @@
 //! | L | body: [postcard 1.x](https://postcard.jamesmunns.com/wire-format) encoding of [`SpectraFile`] |
 //!
 //! [`SpectraFile`] = [`Provenance`] (producer name and version, scene name,
-//! the resolved scene as JSON) followed by the [`OpticalData`]. Nothing may
+//! the resolved scene as JSON, the optical part of the scene as canonical
+//! JSON and its SHA-256) followed by the [`OpticalData`]. Nothing may
 //! follow the body. A reader checks magic, version, length and checksum
 //! before decoding, so a foreign, truncated or corrupt file is refused with
 //! a [`FormatError`], never misread.
+//!
+//! `optical_scene_json` is every scene key the optical data is computed
+//! from (the grid, every spectrum, the components without their volume
+//! fractions, which `trace` applies), written by the CLI with object keys
+//! sorted and no whitespace; `optical_scene_sha256` is SHA-256 of those
+//! bytes. `trace` recomputes both from the scene it is given and refuses a
+//! file made for another scene, naming the keys that differ.
+//!
+//! Version 1 (before the optical scene was recorded) is refused with a
+//! message to re-run `stokes spectra`.
 
 use serde::{Deserialize, Serialize};
 use spectra::WavelengthGrid;
@@ -170,7 +181,7 @@ impl ComponentOptics {
 /// Magic bytes at the start of a `.spectra` file.
 pub const MAGIC: &[u8; 8] = b"STOKESSP";
 /// Version of the `.spectra` layout written by [`encode`].
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER_LEN: usize = 8 + 4 + 8 + 32;
 
 /// Where a `.spectra` file came from.
@@ -181,6 +192,18 @@ pub struct Provenance {
     pub scene_name: String,
     /// The scene after `--set`/`--concentration`, as JSON.
     pub scene_json: String,
+    /// The optical part of that scene as canonical JSON (see `# Format`).
+    pub optical_scene_json: String,
+    /// SHA-256 of `optical_scene_json`.
+    pub optical_scene_sha256: [u8; 32],
+}
+
+impl Provenance {
+    /// SHA-256 of the canonical optical scene JSON (the
+    /// `optical_scene_sha256` of a file made from it).
+    pub fn optical_hash(optical_scene_json: &str) -> [u8; 32] {
+        sha256(optical_scene_json.as_bytes())
+    }
 }
 
 /// The body of a `.spectra` file.

@@ -173,7 +173,7 @@ impl SizeDistribution {
                 hl + 1,
                 format!(
                     "header must be `diameter_um,weight` (got `{}`)",
-                    header.trim()
+                    spectra::io::excerpt(header.trim())
                 ),
             ));
         }
@@ -189,9 +189,9 @@ impl SizeDistribution {
             let parse = |s: &str, what: &str| -> Result<f64, MediumError> {
                 let v: f64 = s
                     .parse()
-                    .map_err(|_| err(ln + 1, format!("{what} `{s}` is not a number")))?;
+                    .map_err(|_| err(ln + 1, format!("{what} `{}` is not a number", spectra::io::excerpt(s))))?;
                 if !v.is_finite() {
-                    return Err(err(ln + 1, format!("{what} `{s}` is not finite")));
+                    return Err(err(ln + 1, format!("{what} `{}` is not finite", spectra::io::excerpt(s))));
                 }
                 Ok(v)
             };

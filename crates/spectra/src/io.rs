@@ -16,18 +16,145 @@
 //!   finite (and non-negative or positive if the caller's [`ValueRules`] say
 //!   so). At least two data lines.
 //!
-//! Every error names the file and the 1-based line number.
+//! Every error names the file and the 1-based line number, and quotes at
+//! most a short, escaped [`excerpt`] of what it read.
+//!
+//! # Reading input files
+//! [`read_input_file`] / [`read_input_text`] are the one way every stage
+//! reads an input file (scene TOML, spectrum, EEM and size-histogram CSVs,
+//! `.spectra`, `.ply`): only a regular file (after symlinks) is opened — a
+//! device (`/dev/zero`), a FIFO, a socket or a directory is refused before
+//! it can block or stream forever — and at most a size limit is read
+//! ([`MAX_TEXT_INPUT_BYTES`] for text, [`MAX_DATA_INPUT_BYTES`] for the
+//! binary stage files). Text must be UTF-8 without NUL bytes.
 
+use std::io::Read;
 use std::path::Path;
 
 use crate::{SpectraError, Tabulated, ValueRules};
 
-/// Read a spectrum CSV file (see the module's `# Format`).
-pub fn read_spectrum_csv(path: &Path, rules: &ValueRules) -> Result<Tabulated, SpectraError> {
-    let text = std::fs::read_to_string(path).map_err(|error| SpectraError::Io {
+/// Largest text input (scene, CSV) read, bytes: 64 MiB.
+pub const MAX_TEXT_INPUT_BYTES: u64 = 64 << 20;
+/// Largest binary stage file (`.spectra`, `.ply`) read, bytes: 4 GiB.
+pub const MAX_DATA_INPUT_BYTES: u64 = 4 << 30;
+/// Longest excerpt of a file's content an error message quotes, characters.
+pub const MAX_EXCERPT_CHARS: usize = 40;
+
+/// At most [`MAX_EXCERPT_CHARS`] characters of `s`, with control
+/// characters (escape sequences, NUL, line breaks) and other
+/// non-printing characters escaped, and `…` where it was cut: what an
+/// error message may quote of a file's content.
+pub fn excerpt(s: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i == MAX_EXCERPT_CHARS {
+            out.push('…');
+            break;
+        }
+        if c.is_control() || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{feff}') {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// [`excerpt`] for a message of several lines: each line escaped and cut at
+/// 200 characters, the line breaks kept.
+pub fn excerpt_lines(s: &str) -> String {
+    s.split('\n')
+        .map(|line| {
+            let mut out = String::new();
+            for (i, c) in line.chars().enumerate() {
+                if i == 200 {
+                    out.push('…');
+                    break;
+                }
+                if c.is_control() && c != '\t' {
+                    out.extend(c.escape_default());
+                } else {
+                    out.push(c);
+                }
+            }
+            out
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn input_err(path: &Path, message: String) -> SpectraError {
+    SpectraError::Input {
+        file: path.to_path_buf(),
+        message,
+    }
+}
+
+/// Reads a whole input file of at most `max_bytes` bytes: refused unless it
+/// is a regular file (see the module's `# Reading input files`).
+pub fn read_input_file(path: &Path, max_bytes: u64) -> Result<Vec<u8>, SpectraError> {
+    let io = |error| SpectraError::Io {
         file: path.to_path_buf(),
         error,
-    })?;
+    };
+    let not_regular = |ft: std::fs::FileType| -> SpectraError {
+        let kind = if ft.is_dir() { "a directory" } else { "not a regular file (a device, FIFO or socket)" };
+        input_err(path, format!("is {kind}; give the path of a file"))
+    };
+    // Checked before opening: opening a FIFO blocks until a writer comes.
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let too_big = |n: u64| {
+        input_err(
+            path,
+            format!("is {n} bytes or more, above the limit of {max_bytes} bytes for this kind of input; is it the right file?"),
+        )
+    };
+    if meta.len() > max_bytes {
+        return Err(too_big(meta.len()));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    // Files that report no size (/proc) are read up to the limit, no further.
+    file.take(max_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(too_big(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
+
+/// [`read_input_file`] for text: also refused unless UTF-8 without NUL
+/// bytes (nothing of the content is quoted).
+pub fn read_input_text(path: &Path, max_bytes: u64) -> Result<String, SpectraError> {
+    let bytes = read_input_file(path, max_bytes)?;
+    if let Some(at) = bytes.iter().position(|&b| b == 0) {
+        return Err(input_err(
+            path,
+            format!("holds a NUL byte at offset {at}: a binary file, not text; is it the right file?"),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        input_err(
+            path,
+            format!(
+                "is not UTF-8 text (invalid byte at offset {}); save it as UTF-8",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
+}
+
+/// Read a spectrum CSV file (see the module's `# Format`).
+pub fn read_spectrum_csv(path: &Path, rules: &ValueRules) -> Result<Tabulated, SpectraError> {
+    let text = read_input_text(path, MAX_TEXT_INPUT_BYTES)?;
     parse_spectrum_csv(&text, path, rules)
 }
 
@@ -63,7 +190,8 @@ pub fn parse_spectrum_csv(
                     file,
                     line_no,
                     format!(
-                        "missing header: the first line is data (`{line}`); add a header line `wavelength_nm,value` before it"
+                        "missing header: the first line is data (`{}`); add a header line `wavelength_nm,value` before it",
+                        excerpt(line)
                     ),
                 ));
             }
@@ -72,7 +200,7 @@ pub fn parse_spectrum_csv(
                     file,
                     line_no,
                     format!(
-                        "the header `{line}` has {} columns; a spectrum CSV has exactly two: `wavelength_nm,value`",
+                        "the header has {} columns; a spectrum CSV has exactly two: `wavelength_nm,value`",
                         fields.len()
                     ),
                 ));
@@ -84,18 +212,18 @@ pub fn parse_spectrum_csv(
             return Err(csv_err(
                 file,
                 line_no,
-                format!("expected two comma-separated numbers `wavelength_nm,value`, found {} fields in `{line}`", fields.len()),
+                format!("expected two comma-separated numbers `wavelength_nm,value`, found {} fields in `{}`", fields.len(), excerpt(line)),
             ));
         }
         let num = |s: &str, what: &str| -> Result<f64, SpectraError> {
             let v: f64 = s
                 .parse()
-                .map_err(|_| csv_err(file, line_no, format!("{what} `{s}` is not a number")))?;
+                .map_err(|_| csv_err(file, line_no, format!("{what} `{}` is not a number", excerpt(s))))?;
             if !v.is_finite() {
                 return Err(csv_err(
                     file,
                     line_no,
-                    format!("{what} is {s}; only finite numbers are allowed"),
+                    format!("{what} is {}; only finite numbers are allowed", excerpt(s)),
                 ));
             }
             Ok(v)

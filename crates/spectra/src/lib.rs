@@ -55,6 +55,10 @@ pub enum SpectraError {
         file: PathBuf,
         error: std::io::Error,
     },
+    /// An input file that is not a readable regular file of a sane size
+    /// (see `io::read_input_file`).
+    #[error("{}: {message}", file.display())]
+    Input { file: PathBuf, message: String },
     /// A spectrum CSV is malformed at a line (1-based).
     #[error("{}:{line}: {message}", file.display())]
     Csv {

@@ -52,6 +52,12 @@ pub fn scene_hash(canonical_scene_json: &[u8], spectra_bytes: &[u8], geometry: G
     h.finalize().into()
 }
 
+/// SHA-256 of `bytes` as 64 lowercase hex digits (the digest the `.ply`
+/// records of a user's cap file).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -84,8 +84,7 @@ pub fn die_from_spec(die: &DieSpec, scene_path: &Path) -> Result<Die> {
 /// closed, outward meshes of the cap and, if present, the die. Warnings are
 /// printed to stderr. Build the cap body with `geometry::Body::from_mesh(&m.cap)`.
 pub fn load_scene_ply(path: &Path) -> Result<SceneMeshes> {
-    let bytes =
-        std::fs::read(path).with_context(|| format!("cannot read mesh file {}", path.display()))?;
+    let bytes = crate::scene::read_data_input(path).context("cannot read the mesh file")?;
     let m = geometry::read_scene_meshes(&bytes, &path.display().to_string())?;
     for w in &m.warnings {
         eprintln!("warning: {}: {w}", path.display());
@@ -147,11 +146,18 @@ pub fn build_meshes(
         Some(d) => Some(mesh_die(&die_from_spec(d, path)?)),
         None => None,
     };
+    // What the file records of the scene (`comment scene_geometry`): the
+    // geometry keys and the resolution used.
+    let mut stamp = crate::trace_setup::geometry_entries(scene)?;
+    stamp.push(("cap.segments".into(), res.segments.to_string()));
+    stamp.push(("cap.rings".into(), res.rings.to_string()));
+    let stamp: Vec<String> = stamp.into_iter().map(|(k, v)| format!("{k}={v}")).collect();
     Ok((
         SceneMeshes {
             cap: cap_mesh,
             die: die_mesh,
             analytic_cap: analytic.or(declared),
+            scene_geometry: Some(stamp.join(" ")),
             warnings,
         },
         analytic,
@@ -212,10 +218,11 @@ pub fn run(args: Args) -> Result<()> {
         env!("CARGO_PKG_VERSION"),
         scene.path.display()
     );
-    let bytes = geometry::write_scene_meshes_with(
+    let bytes = geometry::write_scene_meshes_stamped(
         &meshes.cap,
         meshes.die.as_ref(),
         meshes.analytic_cap.as_ref(),
+        meshes.scene_geometry.as_deref(),
         enc,
         &generator,
     );

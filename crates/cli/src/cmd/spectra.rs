@@ -46,8 +46,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.show {
-        let bytes =
-            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let bytes = crate::scene::read_data_input(path)?;
         let file = decode(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         print!("{}", summary(path, bytes.len(), &file));
         return Ok(());
@@ -63,11 +62,14 @@ pub fn run(args: Args) -> Result<()> {
     for n in &notes {
         eprintln!("note: {n}");
     }
+    let optical = crate::trace_setup::optical_scene_json(&loaded.spec);
     let file = SpectraFile {
         provenance: Provenance {
             producer: format!("stokes {}", env!("CARGO_PKG_VERSION")),
             scene_name: loaded.spec.name.clone(),
             scene_json: serde_json::to_string(&loaded.spec)?,
+            optical_scene_sha256: Provenance::optical_hash(&optical),
+            optical_scene_json: optical,
         },
         optics,
     };
@@ -191,11 +193,8 @@ pub fn build_optics(loaded: &LoadedScene) -> Result<(OpticalData, Vec<String>)> 
                     }
                     (None, Some(SizeSpec::Histogram(file))) => {
                         let path = loaded.resolve_path(file);
-                        let text = std::fs::read_to_string(&path).with_context(|| {
-                            format!(
-                                "{scene}: {key}.size.histogram: cannot read {}",
-                                path.display()
-                            )
+                        let text = crate::scene::read_text_input(&path).with_context(|| {
+                            format!("{scene}: {key}.size.histogram: cannot read the histogram")
                         })?;
                         SizeDistribution::parse_histogram(&text, &path.display().to_string())
                             .map_err(|e| anyhow::anyhow!("{scene}: {key}.size.histogram: {e}"))?
@@ -304,11 +303,8 @@ fn fluorescence(
     match f {
         FluorescenceSpec::Eem(e) => {
             let path = loaded.resolve_path(&e.eem);
-            let text = std::fs::read_to_string(&path).with_context(|| {
-                format!(
-                    "{scene}: {fkey}.eem: cannot read the EEM file {}",
-                    path.display()
-                )
+            let text = crate::scene::read_text_input(&path).with_context(|| {
+                format!("{scene}: {fkey}.eem: cannot read the EEM file")
             })?;
             let eem = Eem::parse_csv(&text, &path.display().to_string(), e.anti_stokes)
                 .map_err(|err| anyhow::anyhow!("{err}\n(in {fkey}.eem of {scene})"))?;
