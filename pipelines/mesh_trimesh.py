@@ -234,7 +234,29 @@ def analytic_words(cap):
     return f"box size_mm={x},{y},{z} gap_mm={g}"
 
 
-def ply_bytes(meshes, ascii_out, generator, analytic=None):
+def scene_geometry_words(scene, segments, rings):
+    """The `comment scene_geometry` line of geometry::ply: the geometry keys
+    the meshes are made from and the resolution used, as `stokes mesh` writes
+    them (numbers by repr, which reads back exactly; trace compares values)."""
+    cap = scene["cap"]
+    num = lambda v: repr(float(v))
+    words = [f"cap.shape={cap['shape']}"]
+    if cap["shape"] in ("cylinder", "dome"):
+        words += [f"cap.radius_mm={num(cap['radius_mm'])}", f"cap.height_mm={num(cap['height_mm'])}"]
+    else:
+        words.append("cap.size_mm=" + ",".join(num(v) for v in cap["size_mm"]))
+    words.append(f"cap.gap_mm={num(cap.get('gap_mm', 0.0))}")
+    die = scene.get("die")
+    if isinstance(die, dict):
+        words.append("die.size_mm=" + ",".join(num(v) for v in die["size_mm"]))
+        words.append(f"die.thickness_mm={num(die.get('thickness_mm', DEFAULT_DIE_THICKNESS_MM))}")
+    else:
+        words.append("die=none")
+    words += [f"cap.segments={segments}", f"cap.rings={rings}"]
+    return " ".join(words)
+
+
+def ply_bytes(meshes, ascii_out, generator, analytic=None, scene_geometry=None):
     """meshes: list of (trimesh, tags array, body value). Format: geometry::ply."""
     nv = sum(len(m.vertices) for m, _, _ in meshes)
     nf = sum(len(m.faces) for m, _, _ in meshes)
@@ -244,6 +266,8 @@ def ply_bytes(meshes, ascii_out, generator, analytic=None):
     head += ["comment body 0 cap", "comment body 1 die"]
     if analytic:
         head.append(f"comment analytic_cap {analytic}")
+    if scene_geometry:
+        head.append(f"comment scene_geometry {scene_geometry}")
     head += [f"element vertex {nv}", "property double x",
              "property double y", "property double z", f"element face {nf}",
              "property list uchar uint vertex_indices", "property uchar tag", "property uchar body", "end_header"]
@@ -303,7 +327,7 @@ def main(argv=None):
             die_b = mesh_die(scene["die"], a.scene)
             meshes.append((to_trimesh(die_b, "die"), die_b.t, 1))
         data = ply_bytes(meshes, a.ascii, f"mesh_trimesh.py (trimesh {trimesh.__version__}) {a.scene}",
-                         analytic_words(cap))
+                         analytic_words(cap), scene_geometry_words(scene, segments, rings))
         out_dir = os.path.dirname(os.path.abspath(a.output))
         fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=".mesh_trimesh.", suffix=".tmp")
         try:

@@ -725,24 +725,30 @@ impl Validator {
     /// packing, a central zone larger than the cap's top, a source larger
     /// than its die.
     fn physical_limits(&mut self, spec: &SceneSpec) {
-        let fractions: Vec<f64> = spec
+        let fractions: Vec<(usize, f64)> = spec
             .cap
             .components
             .iter()
-            .filter_map(|c| match c {
-                ComponentSpec::Particles(p) if p.volume_fraction.is_finite() => Some(p.volume_fraction),
+            .enumerate()
+            .filter_map(|(i, c)| match c {
+                ComponentSpec::Particles(p) if p.volume_fraction.is_finite() => Some((i, p.volume_fraction)),
                 _ => None,
             })
             .collect();
-        let total: f64 = fractions.iter().sum();
+        let total: f64 = fractions.iter().map(|(_, f)| f).sum();
         if total > MAX_PACKING_FRACTION {
-            let key = if fractions.len() == 1 {
-                "the volume_fraction of cap.components".to_string()
-            } else {
-                "the sum of the volume_fraction of cap.components".to_string()
+            let key = match fractions.as_slice() {
+                [(i, f)] => format!("cap.components[{i}].volume_fraction = {f} is"),
+                many => format!(
+                    "the particle volume fractions ({}) add up to {total},",
+                    many.iter()
+                        .map(|(i, f)| format!("cap.components[{i}].volume_fraction = {f}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
             };
             self.problem(format!(
-                "{key} is {total}, above random close packing of spheres ({MAX_PACKING_FRACTION}): \
+                "{key} above random close packing of spheres ({MAX_PACKING_FRACTION}): \
                  no suspension holds that much; give at most {MAX_PACKING_FRACTION} in total"
             ));
         }

@@ -14,9 +14,9 @@ use trace::runner::Shard;
 use trace::tally::Tally;
 use trace::tally_file::{read_tally_file, write_tally_bytes, write_tally_file};
 
-/// A small bulk-scattering scene and its `.spectra` file, built by hand so
-/// these tests need neither `stokes spectra` nor `stokes mesh`
-/// (`--geometry analytic`).
+/// A small bulk-scattering scene; its `.spectra` file is made by `stokes
+/// spectra` (trace checks that it was made from this scene), and these
+/// tests need no `stokes mesh` (`--geometry analytic`).
 const SCENE: &str = r#"
 name = "runner-test"
 [grid]
@@ -52,39 +52,11 @@ photons = 4000
 seed = 1
 "#;
 
-fn spectra_bytes() -> Vec<u8> {
-    use medium::optics::{encode, Provenance, SpectraFile};
-    use medium::{ComponentOptics, Extinction, OpticalData, PhaseFunction};
-    let grid = spectra::WavelengthGrid::uniform(400.0, 700.0, 20.0).unwrap();
-    let n = grid.len();
-    let mut pdf: Vec<f64> = grid.centers_nm().iter().map(|l| (-(l - 450.0f64).powi(2) / 200.0).exp()).collect();
-    let s: f64 = pdf.iter().sum();
-    pdf.iter_mut().for_each(|p| *p /= s);
-    let optics = OpticalData {
-        grid,
-        source_photon_pdf: pdf,
-        source_mean_photon_energy_j: 4.4e-19,
-        die_reflectance: vec![0.6; n],
-        substrate_reflectance: None,
-        cap_index: vec![1.5; n],
-        cap_absorption_per_mm: vec![0.0; n],
-        components: vec![ComponentOptics {
-            label: "bulk #0".into(),
-            extinction: Extinction::Bulk { mu_s_per_mm: vec![10.0; n], mu_a_per_mm: vec![0.5; n] },
-            phase: vec![PhaseFunction::HenyeyGreenstein { g: 0.5 }; n],
-            fluorescence: None,
-        }],
-    };
-    let provenance =
-        Provenance { producer: "trace_cli test".into(), scene_name: "runner-test".into(), scene_json: "{}".into() };
-    encode(&SpectraFile { provenance, optics })
-}
-
 /// A temp dir holding `scene.toml` and `scene.spectra`.
 fn scene_dir() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("scene.toml"), SCENE).unwrap();
-    std::fs::write(dir.path().join("scene.spectra"), spectra_bytes()).unwrap();
+    ok(stokes(&["spectra", "scene.toml", "-o", "scene.spectra"], dir.path()));
     dir
 }
 
@@ -350,7 +322,8 @@ fn thread_scaling() {
                 .replace("scattering_per_mm = 10.0", "scattering_per_mm = 25.0")
                 .replace("anisotropy = 0.5", "anisotropy = 0.87");
             std::fs::write(d.join("bench.toml"), s).unwrap();
-            ("bench.toml".to_string(), "scene.spectra".to_string())
+            ok(stokes(&["spectra", "bench.toml", "-o", "bench.spectra"], d));
+            ("bench.toml".to_string(), "bench.spectra".to_string())
         }
     };
     let photons = std::env::var("STOKES_BENCH_PHOTONS").unwrap_or_else(|_| "200000".into());

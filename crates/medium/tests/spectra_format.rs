@@ -22,7 +22,13 @@ fn sample() -> SpectraFile {
     let p = particles("particles #0", bins, &model, Some(fl));
     let b = bulk("bulk #1", vec![2.0; n], 0.3, vec![0.01; n], None, "b").unwrap();
     SpectraFile {
-        provenance: Provenance { producer: "test".into(), scene_name: "s".into(), scene_json: "{}".into() },
+        provenance: Provenance {
+            producer: "test".into(),
+            scene_name: "s".into(),
+            scene_json: "{}".into(),
+            optical_scene_json: "{}".into(),
+            optical_scene_sha256: Provenance::optical_hash("{}"),
+        },
         optics: OpticalData {
             grid,
             source_photon_pdf: vec![0.2; 5],

@@ -112,10 +112,9 @@ pub fn run(args: Args) -> Result<()> {
         _ => "center.d".to_string(),
     };
     // Refuse a bad scene or --param before anything is created in the output
-    // directory: check the scene with the parameter at the range's midpoint
-    // (the search evaluates interior points only).
-    {
-        let x = 0.5 * (lo + hi);
+    // directory: check the scene with the parameter at both ends of the range
+    // and its midpoint (the same scene validation as every stage).
+    for x in [lo, 0.5 * (lo + hi), hi] {
         let mut scene = args.scene.clone();
         if args.param == "concentration" {
             scene.concentration = Some(x);
@@ -124,7 +123,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         crate::scene::load_scene(&scene).with_context(|| {
             format!(
-                "--param {} at the middle of --range {} ({x})",
+                "--param {} = {x} in --range {}",
                 args.param, args.range
             )
         })?;
