@@ -496,7 +496,9 @@ fn clamp_rounding_of_quantum_yields(optics: &mut OpticalData) {
 /// The meshes are checked against the scene first ([`check_mesh_scene`]).
 fn mesh_body(loaded: &LoadedScene, bytes: &[u8], path: &Path, prefer_exact: bool) -> Result<(Body, bool)> {
     let name = path.display().to_string();
-    let meshes = geometry::read_scene_meshes(bytes, &name).map_err(|e| anyhow::anyhow!("{e}"))?;
+    // The reader may quote words of the file: escaped and cut at the boundary.
+    let meshes = geometry::read_scene_meshes(bytes, &name)
+        .map_err(|e| anyhow::anyhow!("{}", spectra::io::excerpt_lines(&e.to_string())))?;
     check_mesh_scene(loaded, &meshes, path)?;
     for w in &meshes.warnings {
         eprintln!("warning: {name}: {}", spectra::io::excerpt_lines(w));

@@ -286,3 +286,28 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
 pub fn decode_optics(bytes: &[u8]) -> Result<OpticalData, FormatError> {
     decode(bytes).map(|f| f.optics)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_version_1_file_is_refused_with_the_fix() {
+        // Version 1 had no recorded optical scene: its bytes are refused by
+        // version before the body is decoded.
+        let mut b = Vec::new();
+        b.extend_from_slice(MAGIC);
+        b.extend_from_slice(&1u32.to_le_bytes());
+        b.extend_from_slice(&0u64.to_le_bytes());
+        b.extend_from_slice(&sha256(&[]));
+        let e = decode(&b).unwrap_err().to_string();
+        assert!(e.contains("version 1") && e.contains("re-run `stokes spectra`"), "{e}");
+    }
+
+    #[test]
+    fn the_optical_hash_is_sha256_of_the_json() {
+        let h = Provenance::optical_hash("{}");
+        assert_eq!(h, sha256(b"{}"));
+        assert_ne!(h, Provenance::optical_hash("{ }"));
+    }
+}

@@ -85,9 +85,11 @@ pub fn die_from_spec(die: &DieSpec, scene_path: &Path) -> Result<Die> {
 /// printed to stderr. Build the cap body with `geometry::Body::from_mesh(&m.cap)`.
 pub fn load_scene_ply(path: &Path) -> Result<SceneMeshes> {
     let bytes = crate::scene::read_data_input(path).context("cannot read the mesh file")?;
-    let m = geometry::read_scene_meshes(&bytes, &path.display().to_string())?;
+    // The reader may quote words of the file: escaped and cut at the boundary.
+    let m = geometry::read_scene_meshes(&bytes, &path.display().to_string())
+        .map_err(|e| anyhow::anyhow!("{}", spectra::io::excerpt_lines(&e.to_string())))?;
     for w in &m.warnings {
-        eprintln!("warning: {}: {w}", path.display());
+        eprintln!("warning: {}: {}", path.display(), spectra::io::excerpt_lines(w));
     }
     Ok(m)
 }
