@@ -365,8 +365,14 @@ fn toml_error(text: &str, message: &str, span: Option<std::ops::Range<usize>>) -
     let start = span.start.min(text.len());
     let before = &text.as_bytes()[..start];
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-    let col = String::from_utf8_lossy(&before[line_start..]).chars().count() + 1;
+    let line_start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
+    let col = String::from_utf8_lossy(&before[line_start..])
+        .chars()
+        .count()
+        + 1;
     let rest = String::from_utf8_lossy(&text.as_bytes()[line_start..]);
     let src = rest.lines().next().unwrap_or("");
     format!(
@@ -379,9 +385,8 @@ fn toml_error(text: &str, message: &str, span: Option<std::ops::Range<usize>>) -
 /// and then the values ([`validate`]).
 pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
     let path = &args.scene;
-    let text = read_text_input(path).context(
-        "cannot read the scene file (check the path; a scene is a TOML file)",
-    )?;
+    let text = read_text_input(path)
+        .context("cannot read the scene file (check the path; a scene is a TOML file)")?;
     let mut value: toml::Table = toml::from_str(&text).map_err(|e| {
         anyhow::anyhow!(
             "{}: not a valid TOML scene: {}",
@@ -505,11 +510,16 @@ impl Validator {
 
     fn file(&mut self, key: &str, file: &str) {
         let p = self.base_dir.join(file);
-        if !p.is_file() {
-            self.problem(format!(
+        match std::fs::metadata(&p) {
+            Ok(m) if m.is_file() => {}
+            Ok(_) => self.problem(format!(
+                "{key} = \"{file}\": {} is not a regular file (a directory, device or FIFO); give the path of a file",
+                p.display()
+            )),
+            Err(_) => self.problem(format!(
                 "{key} = \"{file}\": no such file {} (paths are relative to the scene file)",
                 p.display()
-            ));
+            )),
         }
     }
 
@@ -731,7 +741,10 @@ impl Validator {
             .iter()
             .enumerate()
             .filter_map(|(i, c)| match c {
-                ComponentSpec::Particles(p) if p.volume_fraction.is_finite() => Some((i, p.volume_fraction)),
+                // Fractions outside [0, 1) are refused by their own check.
+                ComponentSpec::Particles(p) if (0.0..1.0).contains(&p.volume_fraction) => {
+                    Some((i, p.volume_fraction))
+                }
                 _ => None,
             })
             .collect();

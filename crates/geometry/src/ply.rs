@@ -852,7 +852,9 @@ pub fn check_mesh_fits_cap(mesh: &TaggedMesh, cap: &Cap) -> Result<(), String> {
         |b, x| if x.0 > b.0 { x } else { b },
     );
     if worst > tol {
-        return Err(format!("vertex {out:?} lies {worst:e} mm outside the shape"));
+        return Err(format!(
+            "vertex {out:?} lies {worst:e} mm outside the shape"
+        ));
     }
     let (lo, hi) = mesh.bounds();
     if (lo.z - alo.z).abs() > tol || (hi.z - ahi.z).abs() > tol {

@@ -45,7 +45,10 @@ fn events(body: &Body, mut pos: DVec3, dir: DVec3, mut inside: bool) -> u32 {
     let mut n = 0;
     while n < LIMIT {
         let Some(hit) = body.intersect(&Ray { origin: pos, dir }, f64::INFINITY) else {
-            assert!(!inside, "a ray from inside at {pos:?} along {dir:?} found no exit");
+            assert!(
+                !inside,
+                "a ray from inside at {pos:?} along {dir:?} found no exit"
+            );
             return n;
         };
         let leaving = hit.normal.dot(dir) > 0.0;
@@ -54,7 +57,10 @@ fn events(body: &Body, mut pos: DVec3, dir: DVec3, mut inside: bool) -> u32 {
             inside = true;
             continue;
         }
-        assert_eq!(inside, leaving, "an entry from inside at {pos:?} along {dir:?}");
+        assert_eq!(
+            inside, leaving,
+            "an entry from inside at {pos:?} along {dir:?}"
+        );
         n += 1;
         inside = !inside;
         pos = offset_ray_origin(hit.point, hit.normal, dir);
@@ -65,18 +71,46 @@ fn events(body: &Body, mut pos: DVec3, dir: DVec3, mut inside: bool) -> u32 {
 fn bodies() -> Vec<(String, Body)> {
     let mut out = Vec::new();
     let shapes = [
-        ("box 100 mm", CapShape::Box { size_mm: [100.0, 100.0, 100.0] }),
-        ("box 2 mm", CapShape::Box { size_mm: [2.0, 2.0, 0.5] }),
-        ("cylinder 40 mm", CapShape::Cylinder { radius_mm: 40.0, height_mm: 10.0 }),
-        ("dome 30 mm", CapShape::Dome { radius_mm: 30.0, height_mm: 12.0 }),
+        (
+            "box 100 mm",
+            CapShape::Box {
+                size_mm: [100.0, 100.0, 100.0],
+            },
+        ),
+        (
+            "box 2 mm",
+            CapShape::Box {
+                size_mm: [2.0, 2.0, 0.5],
+            },
+        ),
+        (
+            "cylinder 40 mm",
+            CapShape::Cylinder {
+                radius_mm: 40.0,
+                height_mm: 10.0,
+            },
+        ),
+        (
+            "dome 30 mm",
+            CapShape::Dome {
+                radius_mm: 30.0,
+                height_mm: 12.0,
+            },
+        ),
     ];
     for (name, shape) in shapes {
         for gap_mm in [0.005, 0.05] {
             let cap = Cap::new(shape, gap_mm).unwrap();
-            out.push((format!("{name}, gap {gap_mm}, analytic"), Body::analytic(cap).unwrap()));
+            out.push((
+                format!("{name}, gap {gap_mm}, analytic"),
+                Body::analytic(cap).unwrap(),
+            ));
             let res = MeshResolution::new(64, 8).unwrap();
             let mesh = mesh_cap(&cap, res).unwrap();
-            out.push((format!("{name}, gap {gap_mm}, mesh"), Body::from_mesh(&mesh).unwrap()));
+            out.push((
+                format!("{name}, gap {gap_mm}, mesh"),
+                Body::from_mesh(&mesh).unwrap(),
+            ));
         }
     }
     out
@@ -88,7 +122,8 @@ fn bottom_point(body: &Body, u: f64, v: f64) -> Option<DVec3> {
     let (lo, hi) = body.bounds();
     let p = DVec3::new(lo.x + u * (hi.x - lo.x), lo.y + v * (hi.y - lo.y), lo.z);
     // Inside the footprint: a point just above must be inside the body.
-    body.contains(p + DVec3::Z * 1e-3 * (hi.z - lo.z)).then_some(p)
+    body.contains(p + DVec3::Z * 1e-3 * (hi.z - lo.z))
+        .then_some(p)
 }
 
 /// Rays leaving through the bottom face (the gap's upper face) at every
@@ -102,7 +137,9 @@ fn rays_leaving_into_a_thin_gap_cross_once() {
         let mut walked = 0;
         for i in 0..4000 {
             let (u, v) = (rng.f(), rng.f());
-            let Some(p) = bottom_point(&body, u, v) else { continue };
+            let Some(p) = bottom_point(&body, u, v) else {
+                continue;
+            };
             // Grazing for a quarter of the rays (|dir.z| down to 1e-6).
             let min_z = if i % 4 == 0 { 1e-6 } else { 0.05 };
             let mut dir = rng.hemisphere(true, min_z);
@@ -121,7 +158,10 @@ fn rays_leaving_into_a_thin_gap_cross_once() {
             walked += 1;
         }
         assert!(walked > 1000, "{name}: only {walked} rays walked");
-        assert_eq!(worst, 1, "{name}: a ray leaving through the bottom took {worst} interface events");
+        assert_eq!(
+            worst, 1,
+            "{name}: a ray leaving through the bottom took {worst} interface events"
+        );
     }
 }
 
@@ -134,12 +174,17 @@ fn rays_entering_from_the_gap_cross_twice() {
         let mut entered = 0;
         for i in 0..4000 {
             let (u, v) = (rng.f(), rng.f());
-            let Some(p) = bottom_point(&body, u, v) else { continue };
+            let Some(p) = bottom_point(&body, u, v) else {
+                continue;
+            };
             let dir = rng.hemisphere(false, if i % 4 == 0 { 1e-4 } else { 0.05 });
             // From z = 0 below, aimed at p.
             let start = p - dir * (p.z / dir.z);
             let n = events(&body, start, dir, false);
-            assert!(n == 2 || n == 0, "{name}: a ray entering from the gap took {n} interface events");
+            assert!(
+                n == 2 || n == 0,
+                "{name}: a ray entering from the gap took {n} interface events"
+            );
             entered += usize::from(n == 2);
         }
         assert!(entered > 1000, "{name}: only {entered} rays entered");
@@ -169,7 +214,10 @@ fn rays_through_edges_and_corners_cross_once() {
             let aim = (p - start).normalize();
             let d = (aim + dir * 1e-3).normalize();
             let n = events(&body, start, d, true);
-            assert_eq!(n, 1, "{name}: a ray through the edge at {p:?} took {n} interface events");
+            assert_eq!(
+                n, 1,
+                "{name}: a ray through the edge at {p:?} took {n} interface events"
+            );
         }
     }
 }

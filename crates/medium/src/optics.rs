@@ -301,7 +301,10 @@ mod tests {
         b.extend_from_slice(&0u64.to_le_bytes());
         b.extend_from_slice(&sha256(&[]));
         let e = decode(&b).unwrap_err().to_string();
-        assert!(e.contains("version 1") && e.contains("re-run `stokes spectra`"), "{e}");
+        assert!(
+            e.contains("version 1") && e.contains("re-run `stokes spectra`"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -64,8 +64,9 @@ fn damaged_files_give_typed_errors() {
     corrupt[i] ^= 1;
     assert!(matches!(decode(&corrupt), Err(FormatError::Checksum)));
     let mut future = bytes.clone();
-    future[8..12].copy_from_slice(&2u32.to_le_bytes());
+    let next = medium::optics::FORMAT_VERSION + 1;
+    future[8..12].copy_from_slice(&next.to_le_bytes());
     let e = decode(&future).unwrap_err();
-    assert!(matches!(e, FormatError::UnsupportedVersion { found: 2 }));
+    assert!(matches!(e, FormatError::UnsupportedVersion { found } if found == next));
     assert!(e.to_string().contains("re-run `stokes spectra`"));
 }

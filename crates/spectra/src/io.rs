@@ -51,7 +51,9 @@ pub fn excerpt(s: &str) -> String {
             out.push('…');
             break;
         }
-        if c.is_control() || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{feff}') {
+        if c.is_control()
+            || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{feff}')
+        {
             out.extend(c.escape_default());
         } else {
             out.push(c);
@@ -98,7 +100,11 @@ pub fn read_input_file(path: &Path, max_bytes: u64) -> Result<Vec<u8>, SpectraEr
         error,
     };
     let not_regular = |ft: std::fs::FileType| -> SpectraError {
-        let kind = if ft.is_dir() { "a directory" } else { "not a regular file (a device, FIFO or socket)" };
+        let kind = if ft.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a device, FIFO or socket)"
+        };
         input_err(path, format!("is {kind}; give the path of a file"))
     };
     // Checked before opening: opening a FIFO blocks until a writer comes.
@@ -138,7 +144,7 @@ pub fn read_input_text(path: &Path, max_bytes: u64) -> Result<String, SpectraErr
     if let Some(at) = bytes.iter().position(|&b| b == 0) {
         return Err(input_err(
             path,
-            format!("holds a NUL byte at offset {at}: a binary file, not text; is it the right file?"),
+            format!("holds a NUL byte at offset {at}: a binary file, not UTF-8 text; is it the right file?"),
         ));
     }
     String::from_utf8(bytes).map_err(|e| {
@@ -216,9 +222,13 @@ pub fn parse_spectrum_csv(
             ));
         }
         let num = |s: &str, what: &str| -> Result<f64, SpectraError> {
-            let v: f64 = s
-                .parse()
-                .map_err(|_| csv_err(file, line_no, format!("{what} `{}` is not a number", excerpt(s))))?;
+            let v: f64 = s.parse().map_err(|_| {
+                csv_err(
+                    file,
+                    line_no,
+                    format!("{what} `{}` is not a number", excerpt(s)),
+                )
+            })?;
             if !v.is_finite() {
                 return Err(csv_err(
                     file,
