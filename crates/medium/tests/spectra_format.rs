@@ -22,7 +22,13 @@ fn sample() -> SpectraFile {
     let p = particles("particles #0", bins, &model, Some(fl));
     let b = bulk("bulk #1", vec![2.0; n], 0.3, vec![0.01; n], None, "b").unwrap();
     SpectraFile {
-        provenance: Provenance { producer: "test".into(), scene_name: "s".into(), scene_json: "{}".into() },
+        provenance: Provenance {
+            producer: "test".into(),
+            scene_name: "s".into(),
+            scene_json: "{}".into(),
+            optical_scene_json: "{}".into(),
+            optical_scene_sha256: Provenance::optical_hash("{}"),
+        },
         optics: OpticalData {
             grid,
             source_photon_pdf: vec![0.2; 5],
@@ -58,8 +64,9 @@ fn damaged_files_give_typed_errors() {
     corrupt[i] ^= 1;
     assert!(matches!(decode(&corrupt), Err(FormatError::Checksum)));
     let mut future = bytes.clone();
-    future[8..12].copy_from_slice(&2u32.to_le_bytes());
+    let next = medium::optics::FORMAT_VERSION + 1;
+    future[8..12].copy_from_slice(&next.to_le_bytes());
     let e = decode(&future).unwrap_err();
-    assert!(matches!(e, FormatError::UnsupportedVersion { found: 2 }));
+    assert!(matches!(e, FormatError::UnsupportedVersion { found } if found == next));
     assert!(e.to_string().contains("re-run `stokes spectra`"));
 }
