@@ -5,7 +5,17 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// `print!` that returns an error instead of panicking ([`files::print`]).
+macro_rules! out {
+    ($($t:tt)*) => { $crate::files::print(&format!($($t)*)) };
+}
+/// `println!` that returns an error instead of panicking ([`files::print`]).
+macro_rules! outln {
+    ($($t:tt)*) => { $crate::files::print(&format!("{}\n", format_args!($($t)*))) };
+}
+
 mod cmd;
+mod files;
 mod scene;
 mod trace_setup;
 

@@ -45,6 +45,51 @@ pub fn default_batch_photons(photons: u64) -> u64 {
     photons.div_ceil(32).clamp(1, 10_000)
 }
 
+/// The most photons a tally can hold: its totals are u64 fixed point with
+/// scale 2^32 ([`crate::tally::FIXED_SCALE`]), so one entry holds at most
+/// 2^32 ≈ 4.29e9 photon weights; a photon adds at most 1 to an entry, so
+/// 4e9 photons can never overflow (with room for the rounding of every batch).
+pub const MAX_PHOTONS: u64 = 4_000_000_000;
+/// The most batches a tally can hold (each keeps a record of `12 + 4 n`
+/// words for standard errors; a million is ~13 GB of records at 400 bins).
+pub const MAX_BATCHES: u64 = 1_000_000;
+
+/// Checks a run's size before anything is allocated: at most
+/// [`MAX_PHOTONS`] photons in at most [`MAX_BATCHES`] batches. The error
+/// names the flag and the fix.
+pub fn check_run_size(photons: u64, batch_photons: u64) -> Result<(), String> {
+    if photons == 0 {
+        return Err("--photons must be ≥ 1".into());
+    }
+    if batch_photons == 0 {
+        return Err("--batch-photons must be ≥ 1".into());
+    }
+    if photons > MAX_PHOTONS {
+        return Err(format!(
+            "--photons {photons} is more than a tally can hold ({MAX_PHOTONS}: its fixed-point totals hold 2^32 \
+             photons per bin); trace at most {MAX_PHOTONS} photons per tally, e.g. several seeds analysed separately"
+        ));
+    }
+    let nb = n_batches(photons, batch_photons);
+    if nb > MAX_BATCHES {
+        return Err(format!(
+            "{photons} photons in batches of {batch_photons} make {nb} batches, more than a tally keeps \
+             ({MAX_BATCHES}); use --batch-photons {} or more",
+            photons.div_ceil(MAX_BATCHES)
+        ));
+    }
+    Ok(())
+}
+
+/// Worker threads worth starting for `batches` batches when `requested`
+/// are asked for (0 = all cores): never more than the cores, nor than the
+/// batches — more threads only cost memory (an image per thread).
+pub fn useful_threads(requested: usize, batches: usize) -> usize {
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let t = if requested == 0 { cores } else { requested.min(cores) };
+    t.min(batches).max(1)
+}
+
 /// Batches of a run of `photons` photons: ceil(photons / batch_photons).
 pub fn n_batches(photons: u64, batch_photons: u64) -> u64 {
     photons.div_ceil(batch_photons.max(1))
@@ -96,7 +141,7 @@ pub fn missing_batches(tally: &Tally, n_batches: u64, shard: Shard) -> Vec<u64> 
 /// How to run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
-    /// Worker threads (0 = all cores).
+    /// Worker threads (0 = all cores); capped by [`useful_threads`].
     pub threads: usize,
     /// Time between checkpoints.
     pub checkpoint_interval: Duration,
@@ -180,11 +225,7 @@ where
     F: Fn(&mut Rng, u64, &mut BatchTally) + Sync,
 {
     let start = Instant::now();
-    let threads = if opts.threads == 0 {
-        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
-    } else {
-        opts.threads
-    };
+    let threads = useful_threads(opts.threads, todo.len());
     let seed = tally.header.seed;
     let batch_photons = tally.header.batch_photons;
     let layout = tally.header.layout.clone();

@@ -92,6 +92,14 @@ pub enum TallyFileError {
     /// An I/O error on `path` (the cause is in the message, not a `source`).
     #[error("{}: {error}", path.display())]
     Io { path: PathBuf, error: std::io::Error },
+    /// Another process writes the tally.
+    #[error(
+        "{} is being written by {holder} (it holds the lock {}): two runs on one tally would lose one's photons; \
+         wait for it to finish, or give each run its own -o (e.g. one file per --shard, then `stokes merge`)",
+        tally.display(),
+        lock.display()
+    )]
+    Locked { tally: PathBuf, holder: String, lock: PathBuf },
     /// A format error in the file at `path`.
     #[error("{}: {error}", path.display())]
     File { path: PathBuf, error: Box<TallyFileError> },
@@ -280,19 +288,68 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     Ok(tally)
 }
 
-/// The batch records must be in strictly increasing order and add up to the
-/// totals' photons, buckets and events.
+/// The tally's content must make sense even when its checksum is valid
+/// (a buggy or hostile writer can checksum anything): a non-empty layout,
+/// finite header values, batch records in strictly increasing order with
+/// indices a run can have, each holding 1 … batch_photons photons that all
+/// ended in one bucket, finite non-negative values, and the records adding
+/// up to the totals' photons, buckets and events.
 fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileError> {
+    let bad = |what: String| Err(TallyFileError::Corrupt(what));
+    let h = &t.header;
+    let l = &h.layout;
+    if l.n_bins == 0 || l.pixels == 0 || l.angle_bins == 0 {
+        return bad(format!(
+            "its layout is empty ({} bins, {} pixels, {} angle bins; each must be ≥ 1)",
+            l.n_bins, l.pixels, l.angle_bins
+        ));
+    }
+    if h.batch_photons == 0 {
+        return bad("its header says 0 photons per batch".into());
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !(finite(&h.grid_nm)
+        && finite(&h.source_photon_pdf)
+        && finite(&l.central_zone_mm)
+        && finite(&l.image_half_extent_mm)
+        && h.power_in_w.is_finite()
+        && h.volume_fraction.is_none_or(f64::is_finite))
+    {
+        return bad("its header holds a value that is not a finite number".into());
+    }
     if t.totals.photons != preamble_photons {
-        return Err(TallyFileError::Corrupt("photons in the preamble and the totals differ".into()));
+        return bad("photons in the preamble and the totals differ".into());
+    }
+    if t.totals.photons > crate::runner::MAX_PHOTONS {
+        return bad(format!("{} photons, more than a tally can hold ({})", t.totals.photons, crate::runner::MAX_PHOTONS));
+    }
+    if t.totals.buckets.iter().fold(0u64, |s, &v| s.saturating_add(v)) != t.totals.photons {
+        return bad("its buckets do not add up to its photon count".into());
     }
     if t.batches.windows(2).any(|w| w[0].batch_index >= w[1].batch_index) {
-        return Err(TallyFileError::Corrupt("batch records are not in strictly increasing batch order".into()));
+        return bad("batch records are not in strictly increasing batch order".into());
     }
+    let max_batches = crate::runner::n_batches(crate::runner::MAX_PHOTONS, h.batch_photons);
     let mut photons = 0u64;
     let mut buckets = [0u64; N_BUCKETS];
     let mut events = [0u64; N_EVENTS];
     for b in &t.batches {
+        if b.batch_index >= max_batches {
+            return bad(format!(
+                "batch index {} is out of range (a run of batches of {} photons has fewer than {max_batches})",
+                b.batch_index, h.batch_photons
+            ));
+        }
+        if b.photons == 0 || b.photons > h.batch_photons {
+            return bad(format!("batch {} holds {} photons (batches hold 1 … {})", b.batch_index, b.photons, h.batch_photons));
+        }
+        if b.buckets.iter().sum::<u64>() != b.photons {
+            return bad(format!("the buckets of batch {} do not add up to its photons", b.batch_index));
+        }
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if b.face_spectra.iter().chain([&b.center_spectrum]).flatten().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return bad(format!("batch {} holds a value that is negative or not a finite number", b.batch_index));
+        }
         photons = photons.wrapping_add(b.photons);
         for (sum, v) in buckets.iter_mut().zip(b.buckets) {
             *sum = sum.wrapping_add(v);
@@ -302,7 +359,7 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
         }
     }
     if photons != t.totals.photons || buckets != t.totals.buckets || events != t.totals.events {
-        return Err(TallyFileError::Corrupt("the batch records do not add up to the totals".into()));
+        return bad("the batch records do not add up to the totals".into());
     }
     Ok(())
 }
@@ -320,33 +377,218 @@ pub fn read_tally_file(path: &Path) -> Result<Tally, TallyFileError> {
     read_tally(&bytes).map_err(|e| in_file(path, e))
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same
-/// directory, fsync, rename over `path`, fsync of the directory. A reader (or
-/// `make`) sees either the old file or the whole new one, never a part.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TallyFileError> {
-    let io = |error| TallyFileError::Io { path: path.to_path_buf(), error };
-    let dir = match path.parent() {
+/// Temporary files of [`write_atomic`] are named `.stokes-<random>.tmp`
+/// in the target directory (short, so that any final name the file system
+/// accepts works).
+pub const TEMP_PREFIX: &str = ".stokes-";
+const TEMP_SUFFIX: &str = ".tmp";
+/// A temporary file older than this, that no live writer holds locked, is
+/// the leftover of a killed run and is removed by the next write into its
+/// directory.
+const STALE_TEMP_AGE: std::time::Duration = std::time::Duration::from_secs(60);
+/// The longest file name (bytes) of common Linux file systems.
+const NAME_MAX: usize = 255;
+
+fn dir_of(path: &Path) -> PathBuf {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
-    };
-    let name =
-        path.file_name().ok_or_else(|| io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name")))?;
-    let tmp = dir.join(format!(".{}.tmp.{}", name.to_string_lossy(), std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)?;
-        if let Ok(d) = std::fs::File::open(&dir) {
+    }
+}
+
+/// A file written in full to a temporary file next to its final path,
+/// fsynced, and not yet renamed: [`StagedFile::commit`] renames it into
+/// place; dropping it removes the temporary file.
+#[derive(Debug)]
+pub struct StagedFile {
+    tmp: tempfile::NamedTempFile,
+    path: PathBuf,
+}
+
+impl StagedFile {
+    /// The final path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Renames the temporary file over the final path and fsyncs the
+    /// directory.
+    pub fn commit(self) -> Result<(), TallyFileError> {
+        let path = self.path;
+        let io = |error| TallyFileError::Io { path: path.clone(), error };
+        self.tmp.persist(&path).map_err(|e| io(e.error))?;
+        if let Ok(d) = std::fs::File::open(dir_of(&path)) {
             let _ = d.sync_all();
         }
         Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(io)
+}
+
+/// Writes `bytes` to a new temporary file beside `path` (see [`StagedFile`]):
+/// a random name created exclusively (`O_CREAT | O_EXCL`, so a planted file
+/// or symlink is never followed or reused), locked while it is written,
+/// with the permissions of a new file (0666 less the umask), fsynced.
+/// Stale temporary files of killed runs in that directory are removed.
+pub fn stage_file(path: &Path, bytes: &[u8]) -> Result<StagedFile, TallyFileError> {
+    let io = |error| TallyFileError::Io { path: path.to_path_buf(), error };
+    if path.file_name().is_none() {
+        return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name")));
+    }
+    let dir = dir_of(path);
+    remove_stale_temps(&dir);
+    let mut tmp = new_temp_in(&dir).map_err(io)?;
+    let written = (|| {
+        let _ = tmp.as_file().try_lock();
+        tmp.write_all(bytes)?;
+        tmp.as_file().sync_all()
+    })();
+    written.map_err(io)?;
+    Ok(StagedFile { tmp, path: path.to_path_buf() })
+}
+
+fn new_temp_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let mut b = tempfile::Builder::new();
+    b.prefix(TEMP_PREFIX).suffix(TEMP_SUFFIX).rand_bytes(12);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(dir)
+}
+
+/// Checks that a file can be created in the directory of `path` (creates
+/// and removes a temporary file): run before a long computation, so that a
+/// read-only or missing directory fails at once, not at the first save.
+pub fn check_writable(path: &Path) -> Result<(), TallyFileError> {
+    let dir = dir_of(path);
+    new_temp_in(&dir).map(drop).map_err(|error| TallyFileError::Io { path: path.to_path_buf(), error })
+}
+
+/// Removes `TEMP_PREFIX…TEMP_SUFFIX` regular files in `dir` older than
+/// [`STALE_TEMP_AGE`] that no process holds locked. Best effort.
+fn remove_stale_temps(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with(TEMP_PREFIX) && name.ends_with(TEMP_SUFFIX)) {
+            continue;
+        }
+        let Ok(meta) = std::fs::symlink_metadata(e.path()) else { continue };
+        let old = meta.modified().ok().and_then(|m| m.elapsed().ok()).is_some_and(|age| age > STALE_TEMP_AGE);
+        if !meta.file_type().is_file() || !old {
+            continue;
+        }
+        if let Ok(f) = std::fs::File::open(e.path()) {
+            if f.try_lock().is_ok() {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+/// Writes `bytes` to `path` atomically: [`stage_file`], then rename over
+/// `path` and fsync of the directory. A reader (or `make`) sees either the
+/// old file or the whole new one, never a part; on error the temporary
+/// file is removed. This is the one writer of every stokes output.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TallyFileError> {
+    stage_file(path, bytes)?.commit()
+}
+
+/// Writes a set of files all or nothing: every file is staged (written in
+/// full, fsynced) before the first is renamed into place, in the given
+/// order. An error while staging leaves every old file as it was and no
+/// new one.
+pub fn write_atomic_set(files: &[(PathBuf, Vec<u8>)]) -> Result<(), TallyFileError> {
+    let staged = files.iter().map(|(p, b)| stage_file(p, b)).collect::<Result<Vec<_>, _>>()?;
+    for s in staged {
+        s.commit()?;
+    }
+    Ok(())
+}
+
+/// `<path><suffix>` (e.g. `scene.tally.run.json`); when that name would be
+/// longer than the file system allows, the name is shortened and made
+/// unique with a hash of the full name, so every name `path` can have
+/// has a companion.
+pub fn companion_path(path: &Path, suffix: &str) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let full = format!("{name}{suffix}");
+    if full.len() <= NAME_MAX {
+        let mut s = path.as_os_str().to_owned();
+        s.push(suffix);
+        return PathBuf::from(s);
+    }
+    let hash: String = Sha256::digest(name.as_bytes())[..8].iter().map(|b| format!("{b:02x}")).collect();
+    let mut keep = NAME_MAX - suffix.len() - hash.len() - 1;
+    while !name.is_char_boundary(keep) {
+        keep -= 1;
+    }
+    dir_of(path).join(format!("{}~{hash}{suffix}", &name[..keep]))
+}
+
+/// An exclusive advisory lock (`flock`) on `<tally>.lock`, held by the one
+/// writer of a tally for its whole run; the lock file names the holder
+/// (pid and host) and is removed on drop. A killed holder's lock is
+/// released by the kernel.
+#[derive(Debug)]
+pub struct TallyLock {
+    file: std::fs::File,
+    path: PathBuf,
+}
+
+/// `<tally>.lock`.
+pub fn lock_path(tally_path: &Path) -> PathBuf {
+    companion_path(tally_path, ".lock")
+}
+
+impl TallyLock {
+    /// Takes the lock of `tally_path` without waiting; `holder` (e.g.
+    /// `pid 123 on host`) is written into the lock file. Fails with
+    /// [`TallyFileError::Locked`] naming the current holder.
+    pub fn acquire(tally_path: &Path, holder: &str) -> Result<TallyLock, TallyFileError> {
+        let path = lock_path(tally_path);
+        let io = |error| TallyFileError::Io { path: path.clone(), error };
+        loop {
+            let mut file = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let mut held = String::new();
+                    let _ = std::io::Read::read_to_string(&mut file, &mut held);
+                    let held = held.trim();
+                    return Err(TallyFileError::Locked {
+                        tally: tally_path.to_path_buf(),
+                        holder: if held.is_empty() { "another stokes process".into() } else { held.to_string() },
+                        lock: path,
+                    });
+                }
+                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+            }
+            // The previous holder may have removed the file between our
+            // open and lock: retry unless we hold the file at the path.
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::MetadataExt;
+                let ours = file.metadata().map_err(io)?;
+                match std::fs::metadata(&path) {
+                    Ok(m) if m.ino() == ours.ino() && m.dev() == ours.dev() => {}
+                    _ => continue,
+                }
+            }
+            file.set_len(0).map_err(io)?;
+            file.write_all(format!("{holder}\n").as_bytes()).map_err(io)?;
+            return Ok(TallyLock { file, path });
+        }
+    }
+}
+
+impl Drop for TallyLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+        let _ = self.file.unlock();
+    }
 }
 
 /// Encodes a tally and writes it atomically to `path`.
@@ -378,9 +620,7 @@ pub struct RunInfo {
 
 /// `<tally>.run.json`: the tally's full file name with `.run.json` appended.
 pub fn sidecar_path(tally_path: &Path) -> PathBuf {
-    let mut s = tally_path.as_os_str().to_owned();
-    s.push(".run.json");
-    PathBuf::from(s)
+    companion_path(tally_path, ".run.json")
 }
 
 /// Writes the sidecar of `tally_path` atomically.

@@ -95,42 +95,40 @@ pub fn metrics_json(a: &Analysis) -> String {
     s
 }
 
-/// Writes every `stokes analyze` output into `dir` (created if needed).
-/// Returns the paths written.
+/// The file names of [`write_analysis`], in the order they are renamed into
+/// place (metrics.json last: its presence means the directory is complete).
+pub const ANALYSIS_FILES: [&str; 5] = ["spectra.csv", "angular.csv", "image.exr", "image.png", "metrics.json"];
+
+/// Writes every `stokes analyze` output ([`ANALYSIS_FILES`]) into `dir`,
+/// which must exist, all or nothing: every file is encoded and written to a
+/// temporary file before the first is renamed into place, so a failure
+/// never leaves new files mixed with an older run's. Returns the paths
+/// written.
 pub fn write_analysis(a: &Analysis, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| io_err(dir, format!("cannot create the output directory: {e}")))?;
-    let mut written = Vec::new();
-    let mut put = |name: &str, bytes: Vec<u8>| -> Result<(), AnalyzeError> {
-        let p = dir.join(name);
-        atomic_write(&p, &bytes)?;
-        written.push(p);
-        Ok(())
-    };
-    put("spectra.csv", spectra_csv(a).into_bytes())?;
-    put("angular.csv", angular_csv(a).into_bytes())?;
-    put(
-        "image.exr",
-        exr::spectral_exr_bytes(&a.image).map_err(|e| io_err(&dir.join("image.exr"), e))?,
+    if !dir.is_dir() {
+        return Err(io_err(dir, "the output directory does not exist (create it first)"));
+    }
+    let [spectra, angular, exr_name, png_name, metrics] = ANALYSIS_FILES;
+    let exr_bytes = exr::spectral_exr_bytes(&a.image).map_err(|e| io_err(&dir.join(exr_name), e))?;
+    let png_bytes = png::png_bytes(
+        &png::srgb8_normalised(&a.image.rgb, a.image.pixels, None),
+        a.image.pixels,
+        a.image.pixels,
     )?;
-    put(
-        "image.png",
-        png::png_bytes(
-            &png::srgb8_normalised(&a.image.rgb, a.image.pixels, None),
-            a.image.pixels,
-            a.image.pixels,
-        )?,
-    )?;
-    // metrics.json last: its presence means the directory is complete.
-    put("metrics.json", metrics_json(a).into_bytes())?;
-    Ok(written)
+    let files = vec![
+        (dir.join(spectra), spectra_csv(a).into_bytes()),
+        (dir.join(angular), angular_csv(a).into_bytes()),
+        (dir.join(exr_name), exr_bytes),
+        (dir.join(png_name), png_bytes),
+        (dir.join(metrics), metrics_json(a).into_bytes()),
+    ];
+    trace::tally_file::write_atomic_set(&files).map_err(|e| io_err(dir, format!("cannot write: {e}")))?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
 }
 
 /// `elapsed_s` from a tally's sidecar `<tally>.run.json`, when present.
 pub fn sidecar_elapsed_s(tally_path: &Path) -> Option<f64> {
-    let mut s = tally_path.as_os_str().to_owned();
-    s.push(".run.json");
-    let text = std::fs::read_to_string(PathBuf::from(s)).ok()?;
+    let text = std::fs::read_to_string(trace::tally_file::sidecar_path(tally_path)).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     v.get("elapsed_s")?.as_f64()
 }

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 const LONG_HELP: &str = "\
-Outputs (all written atomically; metrics.json last):
+Outputs (written all or nothing: every file is written in full before the
+first replaces an older one; metrics.json last):
   metrics.json  every number of SPEC section 4, each headline value with a _stderr
                 (batch means over >= 20 groups of batches, delta method)
   spectra.csv   wavelength_nm,top,side,bottom: photons per nm per launched photon
@@ -64,6 +65,7 @@ pub fn run(args: Args) -> Result<()> {
             seed: args.synthetic_seed,
             ..Default::default()
         };
+        crate::files::guard_output(&args.tally, crate::files::Kind::Tally, &[])?;
         let bytes = trace::tally_file::write_tally_bytes(&led.tally());
         return analyze::output::atomic_write(&args.tally, &bytes).map_err(Into::into);
     }
@@ -75,6 +77,11 @@ pub fn run(args: Args) -> Result<()> {
             _ => PathBuf::from("."),
         });
     let analysis = analyze_file(&args.tally)?;
+    crate::files::output_dir(&out)?;
+    let inputs = [args.tally.clone(), trace::tally_file::sidecar_path(&args.tally)];
+    for (p, kind) in crate::files::analysis_outputs(&out) {
+        crate::files::guard_output(&p, kind, &inputs)?;
+    }
     analyze::output::write_analysis(&analysis, &out).with_context(|| {
         format!(
             "cannot write the analysis of {} into {}",
@@ -83,11 +90,11 @@ pub fn run(args: Args) -> Result<()> {
         )
     })?;
     if !args.quiet {
-        print!("{}", summary_table(&analysis.metrics));
-        println!(
-            "wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png}}",
+        crate::files::print(&format!(
+            "{}wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png}}\n",
+            summary_table(&analysis.metrics),
             out.display()
-        );
+        ))?;
     }
     Ok(())
 }

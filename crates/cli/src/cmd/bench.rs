@@ -81,16 +81,16 @@ fn throughput_json(t: &Throughput, limit: f64) -> serde_json::Value {
 }
 
 /// The table's title, column heads and the speed-limit row.
-fn print_header(repeat: u32, scene: &str, limit: f64) {
-    println!("stokes bench — one thread, fastest of {repeat} runs; reference scene: {scene}");
-    println!(
+fn print_header(repeat: u32, scene: &str, limit: f64) -> Result<()> {
+    outln!("stokes bench — one thread, fastest of {repeat} runs; reference scene: {scene}")?;
+    outln!(
         "{:<34} {:>12} {:>14} {:>8}",
         "", "photons/s", "events/s", "÷ limit"
-    );
-    println!(
+    )?;
+    outln!(
         "{:<34} {:>12} {:>14.0} {:>8.3}",
         "(a) bare random walk (limit)", "-", limit, 1.0
-    );
+    )
 }
 
 /// The `--mode` report: speeds only.
@@ -111,19 +111,19 @@ fn print_one_mode(
             "infinite": throughput_json(inf, limit),
             "reference": throughput_json(reference, limit),
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }
-    print_header(args.repeat.max(1), &scene_label(args), limit);
+    print_header(args.repeat.max(1), &scene_label(args), limit)?;
     let m = mode.as_str();
-    println!(
+    outln!(
         "{}",
         line(&format!("(b) unbounded medium, {m}"), inf, limit)
-    );
-    println!(
+    )?;
+    outln!(
         "{}",
         line(&format!("(c) reference scene, {m}"), reference, limit)
-    );
+    )?;
     Ok(())
 }
 
@@ -224,29 +224,29 @@ pub fn run(args: Args) -> Result<()> {
                    "efficiency_mono": eff_mono, "efficiency_poly": eff_poly,
                    "efficiency_ratio_poly_over_mono": ratio, "more_efficient": favoured },
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }
-    print_header(repeat, &scene_name, limit);
-    println!("{}", line("(b) unbounded medium, mono", &inf_mono, limit));
-    println!("{}", line("(b) unbounded medium, poly", &inf_poly, limit));
-    println!("{}", line("(c) reference scene, mono", &ref_mono, limit));
-    println!("{}", line("(c) reference scene, poly", &ref_poly, limit));
-    println!(
+    print_header(repeat, &scene_name, limit)?;
+    outln!("{}", line("(b) unbounded medium, mono", &inf_mono, limit))?;
+    outln!("{}", line("(b) unbounded medium, poly", &inf_poly, limit))?;
+    outln!("{}", line("(c) reference scene, mono", &ref_mono, limit))?;
+    outln!("{}", line("(c) reference scene, poly", &ref_poly, limit))?;
+    outln!(
         "central-zone d, {} photons per mode in {} batches:",
         per_batch * args.batches,
         args.batches
-    );
-    println!(
+    )?;
+    outln!(
         "  mono d = {d_mono:.4} ± {:.4}, {:.2} s, efficiency 1/(Var·t) = {eff_mono:.4e}",
         var_mono.sqrt(),
         ref_mono.seconds
-    );
-    println!(
+    )?;
+    outln!(
         "  poly d = {d_poly:.4} ± {:.4}, {:.2} s, efficiency 1/(Var·t) = {eff_poly:.4e}",
         var_poly.sqrt(),
         ref_poly.seconds
-    );
-    println!("  efficiency poly/mono = {ratio:.3} → {favoured} is more efficient for d");
+    )?;
+    outln!("  efficiency poly/mono = {ratio:.3} → {favoured} is more efficient for d")?;
     Ok(())
 }

@@ -127,6 +127,6 @@ pub fn color_json(path: &Path, grid: Option<(f64, f64, f64)>) -> Result<Value> {
 
 pub fn run(args: Args) -> Result<()> {
     let v = color_json(&args.spectrum, args.grid)?;
-    println!("{}", serde_json::to_string_pretty(&v)?);
+    outln!("{}", serde_json::to_string_pretty(&v)?)?;
     Ok(())
 }

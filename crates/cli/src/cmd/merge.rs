@@ -29,6 +29,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let mut inputs = args.inputs.clone();
+    inputs.extend(args.inputs.iter().map(|p| tally_file::sidecar_path(p)));
+    crate::files::guard_output(&args.output, crate::files::Kind::Tally, &inputs)?;
+    crate::files::guard_output(&tally_file::sidecar_path(&args.output), crate::files::Kind::Json, &inputs)?;
+    let _lock = tally_file::TallyLock::acquire(&args.output, &crate::cmd::trace::lock_holder("merge"))?;
     let first_path = &args.inputs[0];
     let mut merged = tally_file::read_tally_file(first_path)?;
     for path in &args.inputs[1..] {

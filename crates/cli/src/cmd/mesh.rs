@@ -188,6 +188,7 @@ fn summary(name: &str, m: &TaggedMesh, exact_volume: Option<f64>) -> String {
 
 pub fn run(args: Args) -> Result<()> {
     let scene = load_scene(&args.scene)?;
+    crate::files::guard_scene_output(&args.output, crate::files::Kind::Ply, &scene, &[])?;
     let (meshes, analytic) = build_meshes(&scene, args.segments, args.rings)?;
     for w in &meshes.warnings {
         eprintln!("warning: {w}");

@@ -109,6 +109,6 @@ pub fn mie_json(x: f64, m: C64, angles_deg: &[f64]) -> Result<serde_json::Value>
 pub fn run(args: Args) -> Result<()> {
     let (x, m) = size_and_index(&args)?;
     let v = mie_json(x, m, &args.angles)?;
-    println!("{}", serde_json::to_string_pretty(&v)?);
+    outln!("{}", serde_json::to_string_pretty(&v)?)?;
     Ok(())
 }

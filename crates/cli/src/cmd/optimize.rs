@@ -149,10 +149,10 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     let mut n_eval = 0usize;
-    println!(
+    outln!(
         "{:>4} {:>12} {:>14} {:>12}",
         "eval", args.param, objective, "stderr"
-    );
+    )?;
     let opts = analyze::search::SearchOptions {
         lo,
         hi,
@@ -187,22 +187,22 @@ pub fn run(args: Args) -> Result<()> {
         if !v.is_finite() {
             bail!("evaluation {n_eval} at {} = {x}: the objective is not a number (no light in the zone, or no CCT)", args.param);
         }
-        println!("{n_eval:>4} {x:>12.6} {v:>14.6} {e:>12.6}");
+        outln!("{n_eval:>4} {x:>12.6} {v:>14.6} {e:>12.6}")?;
         Ok((v, e))
     })?;
-    println!(
+    outln!(
         "{} = {:.6} ± {:.6} (bracket {:.6} … {:.6}, stopped by {:?}); best evaluated {:.6} → {:.6} ± {:.6}",
         args.param, result.x, result.x_halfwidth, result.bracket_lo, result.bracket_hi, result.stop, result.best_x, result.best_value, result.best_stderr
-    );
+    )?;
     let edge = 0.02 * (hi - lo);
     if result.bracket_lo - lo < edge || hi - result.bracket_hi < edge {
-        println!("note: the answer is at the edge of --range {}: the optimum may lie outside it; widen the range", args.range);
+        outln!("note: the answer is at the edge of --range {}: the optimum may lie outside it; widen the range", args.range)?;
     }
     if let Some(p) = &result.parabola {
-        println!(
+        outln!(
             "parabola through the evaluations near the best: {} = {:.6} ± {:.6}",
             args.param, p.x_opt, p.x_opt_stderr
-        );
+        )?;
     }
     let doc = Doc {
         param: &args.param,
@@ -212,6 +212,6 @@ pub fn run(args: Args) -> Result<()> {
     };
     let json = serde_json::to_string_pretty(&doc)? + "\n";
     analyze::output::atomic_write(&args.output.join("optimize.json"), json.as_bytes())?;
-    print!("{json}");
+    out!("{json}")?;
     Ok(())
 }

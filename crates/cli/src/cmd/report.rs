@@ -64,12 +64,12 @@ pub fn run(args: Args) -> Result<()> {
         analyze::output::report::write_report(&mut runs, &args.param, &args.output, label, scale)
             .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
     if !args.quiet {
-        print!("{}", rep.table);
-        println!(
+        out!("{}", rep.table)?;
+        outln!(
             "wrote {} files into {}",
             rep.written.len(),
             args.output.display()
-        );
+        )?;
     }
     Ok(())
 }

@@ -5,69 +5,35 @@
 //!
 //! The stages run as child processes of this same executable
 //! (`std::env::current_exe()`), exactly as a user or the Makefile would run
-//! them, so `run` follows the other subcommands' flags without sharing their
-//! argument structs; analyze runs in-process. Re-running on the same DIR
-//! resumes the trace (`stokes trace` continues an existing tally of the same
-//! scene).
+//! them; the trace flags are `stokes trace`'s own ([`TraceFlags`], one
+//! definition); analyze runs in-process. Before the first stage every flag
+//! and the scene are checked and every output is guarded
+//! (`crate::files`), so a refused run writes nothing. `scene.spectra` and
+//! `scene.ply` are built beside DIR's and replace them only when they
+//! changed — and never under an existing `scene.tally`, which was traced
+//! with the old ones. Re-running on the same DIR resumes the trace.
+//! Ctrl-C is passed to the running stage once per press; `run` returns
+//! (status 130) only after the stage has saved and ended.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
 
 use anyhow::{bail, Context, Result};
 
 use crate::cmd::Interrupted;
 use crate::scene::SceneArgs;
 
-/// Flags passed through to `stokes trace`.
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct TraceFlags {
-    /// Photons [default: run.photons of the scene].
-    #[arg(long, value_name = "N")]
-    pub photons: Option<u64>,
-    /// Seed [default: run.seed of the scene].
-    #[arg(long, value_name = "S")]
-    pub seed: Option<u64>,
-    /// Transport mode, poly or mono.
-    #[arg(long, value_name = "MODE")]
-    pub mode: Option<String>,
-    /// Worker threads of the trace (0 = all cores).
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
-    /// Photons per batch.
-    #[arg(long, value_name = "N")]
-    pub batch_photons: Option<u64>,
-    /// Cap geometry: mesh or analytic.
-    #[arg(long, value_name = "KIND")]
-    pub geometry: Option<String>,
-}
-
-impl TraceFlags {
-    fn to_args(&self) -> Vec<OsString> {
-        let mut a: Vec<OsString> = Vec::new();
-        let mut push = |k: &str, v: Option<String>| {
-            if let Some(v) = v {
-                a.push(k.into());
-                a.push(v.into());
-            }
-        };
-        push("--photons", self.photons.map(|v| v.to_string()));
-        push("--seed", self.seed.map(|v| v.to_string()));
-        push("--mode", self.mode.clone());
-        push("--threads", self.threads.map(|v| v.to_string()));
-        push("--batch-photons", self.batch_photons.map(|v| v.to_string()));
-        push("--geometry", self.geometry.clone());
-        a
-    }
-}
+pub use crate::cmd::trace::TraceFlags;
 
 /// Run every stage (see the module docs).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Output directory.
-    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    /// Output directory (created if only its last component is missing).
+    #[arg(short = 'o', long = "output", value_name = "DIR", default_value = "run")]
     pub output: PathBuf,
     #[command(flatten)]
     pub trace: TraceFlags,
@@ -91,8 +57,7 @@ pub fn run(args: Args) -> Result<()> {
         args.mesh.as_deref(),
         args.quiet,
     )?;
-    print!("{}", crate::cmd::analyze::summary_table(&a.metrics));
-    Ok(())
+    crate::files::print(&crate::cmd::analyze::summary_table(&a.metrics))
 }
 
 pub(crate) fn scene_args(s: &SceneArgs) -> Vec<OsString> {
@@ -108,32 +73,91 @@ pub(crate) fn scene_args(s: &SceneArgs) -> Vec<OsString> {
     a
 }
 
+/// The pid of the running stage (0 = none), for the Ctrl-C handler.
+static CHILD: AtomicU32 = AtomicU32::new(0);
+
+/// Ctrl-C (and SIGTERM) in `run`: passed on to the running stage, which
+/// saves and ends; `run` keeps waiting for it. The stages run in their own
+/// process group, so each press reaches the stage once (the second press
+/// makes `stokes trace` quit at once, as it does on its own).
+fn install_ctrlc() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let r = ctrlc::set_handler(|| {
+            let pid = CHILD.load(Ordering::SeqCst);
+            if pid != 0 {
+                // SAFETY: kill(2) with a pid of our own child and SIGINT.
+                unsafe {
+                    libc::kill(pid as libc::pid_t, libc::SIGINT);
+                }
+            } else {
+                eprintln!("\nstokes: interrupted");
+                std::process::exit(130);
+            }
+        });
+        if let Err(e) = r {
+            eprintln!("warning: cannot catch Ctrl-C ({e}); an interrupt may end `run` before its stage has saved");
+        }
+    });
+}
+
 /// Runs `stokes <args>` as a child process: stdio inherited, or, when
-/// `quiet`, captured and shown only if the stage fails.
+/// `quiet`, output captured and stderr shown only if the stage fails or is
+/// interrupted. Returns when the child has ended.
 pub(crate) fn stage(name: &str, args: Vec<OsString>, quiet: bool) -> Result<()> {
+    use std::os::unix::process::CommandExt;
     let exe = std::env::current_exe().context("cannot find the stokes executable")?;
+    install_ctrlc();
     let mut cmd = Command::new(&exe);
-    cmd.arg(name).args(&args);
-    let status = if quiet {
-        let out = cmd
-            .output()
-            .with_context(|| format!("cannot start `{} {name}`", exe.display()))?;
-        if !out.status.success() {
-            eprint!("{}", String::from_utf8_lossy(&out.stderr));
-        }
-        out.status
-    } else {
-        cmd.status()
-            .with_context(|| format!("cannot start `{} {name}`", exe.display()))?
-    };
-    match status.code() {
+    cmd.arg(name).args(&args).process_group(0);
+    if quiet {
+        cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
+    }
+    let child = cmd.spawn().with_context(|| format!("cannot start `{} {name}`", exe.display()))?;
+    CHILD.store(child.id(), Ordering::SeqCst);
+    let out = child.wait_with_output();
+    CHILD.store(0, Ordering::SeqCst);
+    let out = out.with_context(|| format!("waiting for `stokes {name}`"))?;
+    if quiet && !out.status.success() {
+        eprint!("{}", String::from_utf8_lossy(&out.stderr));
+    }
+    match out.status.code() {
         Some(0) => Ok(()),
-        Some(130) => {
-            Err(Interrupted(format!("`stokes {name}` was interrupted; re-run to resume")).into())
-        }
+        Some(130) => Err(Interrupted(format!("`stokes {name}` was interrupted; re-run to resume")).into()),
         Some(c) => bail!("stage `stokes {name}` failed (exit status {c}); its message is above"),
         None => bail!("stage `stokes {name}` was killed by a signal"),
     }
+}
+
+/// Builds `target` (`dir/scene.spectra` or `dir/scene.ply`) with the stage
+/// `name` into a temporary directory in `dir`, then keeps the old file when
+/// the bytes are the same, refuses when they differ and `tally` exists
+/// (it was traced with the old file), else renames the new file in.
+fn build_stage_output(name: &str, scene: &SceneArgs, target: &Path, tally: &Path, quiet: bool) -> Result<()> {
+    let dir = target.parent().unwrap_or(Path::new("."));
+    let tmp = tempfile::Builder::new()
+        .prefix(trace::tally_file::TEMP_PREFIX)
+        .tempdir_in(dir)
+        .with_context(|| format!("cannot write into {}", dir.display()))?;
+    let new = tmp.path().join(target.file_name().expect("a file name"));
+    let mut a = scene_args(scene);
+    a.extend(["-o".into(), new.clone().into()]);
+    stage(name, a, quiet)?;
+    let new_bytes = std::fs::read(&new).with_context(|| format!("cannot read {}", new.display()))?;
+    match std::fs::read(target) {
+        Ok(old) if old == new_bytes => return Ok(()),
+        Ok(_) if tally.exists() => bail!(
+            "{} would change (the scene or its overrides differ from the run in {}), but {} was traced with the old one; \
+             nothing was changed: delete {} to start over, or choose another -o",
+            target.display(),
+            dir.display(),
+            tally.display(),
+            tally.display()
+        ),
+        _ => {}
+    }
+    std::fs::rename(&new, target).with_context(|| format!("cannot write {}", target.display()))?;
+    Ok(())
 }
 
 /// spectra → mesh → trace → analyze into `dir`; returns the analysis.
@@ -145,34 +169,34 @@ pub fn run_pipeline(
     mesh: Option<&Path>,
     quiet: bool,
 ) -> Result<analyze::Analysis> {
-    // Refuse a bad scene before anything is created in `dir`.
-    crate::scene::load_scene(scene).map_err(|e| {
-        anyhow::anyhow!(
-            "{e:#}\n(refused before the first stage, `stokes spectra`, ran: nothing was written)"
-        )
-    })?;
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let spectra_path = match spectra {
-        Some(p) => p.to_path_buf(),
-        None => {
-            let p = dir.join("scene.spectra");
-            let mut a = scene_args(scene);
-            a.extend(["-o".into(), p.clone().into()]);
-            stage("spectra", a, quiet)?;
-            p
-        }
-    };
-    let mesh_path = match mesh {
-        Some(p) => p.to_path_buf(),
-        None => {
-            let p = dir.join("scene.ply");
-            let mut a = scene_args(scene);
-            a.extend(["-o".into(), p.clone().into()]);
-            stage("mesh", a, quiet)?;
-            p
-        }
-    };
+    // Refuse a bad scene, bad flags or an output that is not ours before
+    // anything is created in `dir`.
+    let nothing = "(refused before the first stage, `stokes spectra`, ran: nothing was written)";
+    let loaded = crate::scene::load_scene(scene).map_err(|e| anyhow::anyhow!("{e:#}\n{nothing}"))?;
+    trace.resolve(&loaded).map_err(|e| anyhow::anyhow!("{e:#}\n{nothing}"))?;
+    crate::files::output_dir(dir)?;
     let tally = dir.join("scene.tally");
+    let spectra_path = spectra.map_or_else(|| dir.join("scene.spectra"), Path::to_path_buf);
+    let mesh_path = mesh.map_or_else(|| dir.join("scene.ply"), Path::to_path_buf);
+    let mut outputs = crate::files::analysis_outputs(dir);
+    outputs.push((tally.clone(), crate::files::Kind::Tally));
+    outputs.push((trace::tally_file::sidecar_path(&tally), crate::files::Kind::Json));
+    if spectra.is_none() {
+        outputs.push((spectra_path.clone(), crate::files::Kind::Spectra));
+    }
+    if mesh.is_none() {
+        outputs.push((mesh_path.clone(), crate::files::Kind::Ply));
+    }
+    let given: Vec<&Path> = [spectra, mesh].into_iter().flatten().collect();
+    for (p, kind) in &outputs {
+        crate::files::guard_scene_output(p, *kind, &loaded, &given)?;
+    }
+    if spectra.is_none() {
+        build_stage_output("spectra", scene, &spectra_path, &tally, quiet)?;
+    }
+    if mesh.is_none() {
+        build_stage_output("mesh", scene, &mesh_path, &tally, quiet)?;
+    }
     let mut a = scene_args(scene);
     a.extend([
         "-o".into(),

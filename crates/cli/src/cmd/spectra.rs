@@ -59,6 +59,7 @@ pub fn run(args: Args) -> Result<()> {
         set: args.set.clone(),
         concentration: args.concentration,
     })?;
+    crate::files::guard_scene_output(&output, crate::files::Kind::Spectra, &loaded, &[])?;
     let (optics, notes) = build_optics(&loaded)?;
     for n in &notes {
         eprintln!("note: {n}");

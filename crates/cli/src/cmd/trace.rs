@@ -13,6 +13,7 @@ use trace::tally_file::{self, RunInfo};
 use trace::transport::Transport;
 use trace::Mode;
 
+use crate::files;
 use crate::scene::{self, SceneArgs};
 use crate::trace_setup::{self, GeometryChoice, TraceInputs};
 
@@ -28,8 +29,98 @@ Re-running on an existing tally of the same run (same scene and overrides,
 in flight, saves, and exits with status 130; the tally is also saved every
 --checkpoint-s seconds, so even a kill -9 keeps the last checkpoint.
 
+One process writes a tally at a time: it holds an exclusive lock on
+<tally>.lock (which names it) for the whole run, and a second `stokes trace`
+on the same tally, of another shard or seed, is refused with exit status 2.
+
 Next to the tally, <tally>.run.json records wall-clock time, threads, host
 and photons/s (kept out of the tally so that it stays reproducible).";
+
+/// The flags of a trace, one definition shared by `stokes trace`, `stokes
+/// run` and `stokes optimize` (which pass them on to `stokes trace`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct TraceFlags {
+    /// Photons in the finished tally, at most 4000000000 [default: run.photons of the scene].
+    #[arg(long, value_name = "N")]
+    pub photons: Option<u64>,
+    /// Seed of the random streams [default: run.seed of the scene].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Transport mode [default: run.mode of the scene, else mono — the more efficient for d, see `stokes bench`].
+    #[arg(long, value_name = "MODE", value_parser = mode_parser())]
+    pub mode: Option<Mode>,
+    /// Worker threads, 0 = all cores (more than the cores or the batches are not started).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub threads: usize,
+    /// Photons per batch, fixed for a tally [default: the existing tally's,
+    /// else photons/32 rounded up, at most 10000, so that every run has at
+    /// least 32 batches for standard errors].
+    #[arg(long, value_name = "N")]
+    pub batch_photons: Option<u64>,
+    /// Cap geometry to trace in.
+    #[arg(long, value_enum, default_value_t = GeometryChoice::Auto)]
+    pub geometry: GeometryChoice,
+}
+
+fn mode_parser() -> impl clap::builder::TypedValueParser<Value = Mode> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new([Mode::Poly.as_str(), Mode::Mono.as_str()])
+        .map(|s| s.parse::<Mode>().expect("a possible value"))
+}
+
+/// What the flags and the scene say about a trace.
+#[derive(Debug, Clone, Copy)]
+pub struct Resolved {
+    pub photons: u64,
+    pub seed: u64,
+    pub mode: Mode,
+}
+
+impl TraceFlags {
+    /// The flags as `stokes trace` arguments.
+    pub fn to_args(&self) -> Vec<std::ffi::OsString> {
+        let mut a: Vec<std::ffi::OsString> = Vec::new();
+        let mut push = |k: &str, v: Option<String>| {
+            if let Some(v) = v {
+                a.push(k.into());
+                a.push(v.into());
+            }
+        };
+        push("--photons", self.photons.map(|v| v.to_string()));
+        push("--seed", self.seed.map(|v| v.to_string()));
+        push("--mode", self.mode.map(|m| m.as_str().to_string()));
+        push("--threads", Some(self.threads.to_string()));
+        push("--batch-photons", self.batch_photons.map(|v| v.to_string()));
+        let geometry = clap::ValueEnum::to_possible_value(&self.geometry).expect("not skipped");
+        push("--geometry", Some(geometry.get_name().to_string()));
+        a
+    }
+
+    /// Photons, seed and mode from the flags, else the scene; checks the
+    /// run's size ([`runner::check_run_size`]) with `--batch-photons` or
+    /// the default (an existing tally may fix another batch size: checked
+    /// again when it is read). Everything a trace needs to know about its
+    /// flags, before any file is written.
+    pub fn resolve(&self, loaded: &scene::LoadedScene) -> Result<Resolved> {
+        let spec = &loaded.spec;
+        let photons = self.photons.unwrap_or(spec.run.photons);
+        let seed = self.seed.unwrap_or(spec.run.seed);
+        let mode = match (self.mode, spec.run.mode.as_deref()) {
+            (Some(m), _) => m,
+            (None, Some(s)) => {
+                s.parse::<Mode>().map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?
+            }
+            // The mode the efficiency benchmark favours (see Mode::DEFAULT).
+            (None, None) => Mode::DEFAULT,
+        };
+        let batch = self.batch_photons.unwrap_or_else(|| runner::default_batch_photons(photons));
+        runner::check_run_size(photons, batch).map_err(|e| {
+            let from_scene = if self.photons.is_none() { format!(" (run.photons of {})", loaded.path.display()) } else { String::new() };
+            anyhow::anyhow!("{e}{from_scene}")
+        })?;
+        Ok(Resolved { photons, seed, mode })
+    }
+}
 
 /// Trace photons through a scene into a tally (see LONG_HELP).
 #[derive(Debug, clap::Args)]
@@ -48,29 +139,12 @@ pub struct Args {
     /// .ply]; unused with --geometry analytic.
     #[arg(long, value_name = "FILE.ply")]
     pub mesh: Option<PathBuf>,
-    /// Cap geometry to trace in.
-    #[arg(long, value_enum, default_value_t = GeometryChoice::Auto)]
-    pub geometry: GeometryChoice,
-    /// Photons in the finished tally [default: run.photons of the scene].
-    #[arg(long, value_name = "N")]
-    pub photons: Option<u64>,
-    /// Seed of the random streams [default: run.seed of the scene].
-    #[arg(long, value_name = "S")]
-    pub seed: Option<u64>,
-    /// Transport mode, poly or mono [default: run.mode of the scene, else mono — the more efficient for d, see `stokes bench`].
-    #[arg(long, value_name = "MODE")]
-    pub mode: Option<Mode>,
-    /// Worker threads [default: 0 = all cores].
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub flags: TraceFlags,
     /// Trace only shard I of N: the batches b with b mod N = I; merge the
     /// shards with `stokes merge`.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<Shard>,
-    /// Photons per batch, fixed for a tally [default: the existing tally's,
-    /// else 10000, or photons/10 for runs under 100000 photons].
-    #[arg(long, value_name = "N")]
-    pub batch_photons: Option<u64>,
     /// Seconds between checkpoints (atomic rewrites of the tally).
     #[arg(long, value_name = "SECONDS", default_value_t = 10.0)]
     pub checkpoint_s: f64,
@@ -102,7 +176,7 @@ fn producer() -> String {
     format!("stokes {}", env!("CARGO_PKG_VERSION"))
 }
 
-fn host_name() -> String {
+pub(crate) fn host_name() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
         .or_else(|_| std::fs::read_to_string("/etc/hostname"))
         .map(|s| s.trim().to_string())
@@ -134,35 +208,36 @@ impl RunObserver for CliObserver<'_> {
     }
 }
 
+/// Who holds a tally's lock: written into `<tally>.lock`.
+pub(crate) fn lock_holder(command: &str) -> String {
+    format!("`stokes {command}` (pid {} on {})", std::process::id(), host_name())
+}
+
 pub fn run(args: Args) -> Result<()> {
     let loaded = scene::load_scene(&args.scene)?;
     let spec = &loaded.spec;
     let out_path = args.output.clone().unwrap_or_else(|| default_output(&args.scene.scene));
     let spectra_path = args.spectra.clone().unwrap_or_else(|| trace_setup::with_extension(&out_path, "spectra"));
     let mesh_path = args.mesh.clone().unwrap_or_else(|| trace_setup::with_extension(&out_path, "ply"));
-    let photons = args.photons.unwrap_or(spec.run.photons);
-    if photons == 0 {
-        bail!("--photons must be ≥ 1");
-    }
-    let seed = args.seed.unwrap_or(spec.run.seed);
-    let mode = match (args.mode, spec.run.mode.as_deref()) {
-        (Some(m), _) => m,
-        (None, Some(s)) => {
-            s.parse::<Mode>().map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?
-        }
-        // The mode the efficiency benchmark favours (SPEC §2.3; see Mode::DEFAULT).
-        (None, None) => Mode::DEFAULT,
-    };
+    let Resolved { photons, seed, mode } = args.flags.resolve(&loaded)?;
     let shard = args.shard.unwrap_or(Shard::ALL);
     if !(args.checkpoint_s.is_finite() && args.checkpoint_s >= 0.0) {
         bail!("--checkpoint-s must be a non-negative number of seconds, got {}", args.checkpoint_s);
     }
+    let sidecar = tally_file::sidecar_path(&out_path);
+    let inputs = [spectra_path.as_path(), mesh_path.as_path()];
+    files::guard_scene_output(&out_path, files::Kind::Tally, &loaded, &inputs)?;
+    files::guard_scene_output(&sidecar, files::Kind::Json, &loaded, &inputs)?;
+    // One writer per tally, for the whole run; then a failed save shows now,
+    // not at the first checkpoint.
+    let _lock = tally_file::TallyLock::acquire(&out_path, &lock_holder("trace"))?;
+    tally_file::check_writable(&out_path).context("the tally could not be saved there")?;
 
     let prepared = trace_setup::prepare(&TraceInputs {
         loaded: &loaded,
         spectra_path: &spectra_path,
         mesh_path: &mesh_path,
-        geometry: args.geometry,
+        geometry: args.flags.geometry,
     })?;
 
     let existing = if out_path.exists() {
@@ -173,12 +248,13 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         None
     };
-    let batch_photons = match (args.batch_photons, &existing) {
-        (Some(0), _) => bail!("--batch-photons must be ≥ 1"),
+    let batch_photons = match (args.flags.batch_photons, &existing) {
         (Some(b), _) => b,
         (None, Some(t)) => t.header.batch_photons,
         (None, None) => runner::default_batch_photons(photons),
     };
+    runner::check_run_size(photons, batch_photons)
+        .map_err(|e| anyhow::anyhow!("{e} ({} was traced with {batch_photons} photons per batch)", out_path.display()))?;
     let optics = &prepared.scene.optics;
     let header = TallyHeader {
         scene_hash: prepared.scene_hash,
@@ -218,9 +294,6 @@ pub fn run(args: Args) -> Result<()> {
             nb * batch_photons
         );
     }
-    if let Some(dir) = out_path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create the directory {}", dir.display()))?;
-    }
     if todo.is_empty() {
         if !resumed {
             tally_file::write_tally_file(&out_path, &tally)?;
@@ -234,13 +307,21 @@ pub fn run(args: Args) -> Result<()> {
         }
         return Ok(());
     }
+    let threads = runner::useful_threads(args.flags.threads, todo.len());
+    if args.flags.threads > threads && !args.quiet {
+        eprintln!(
+            "note: --threads {} capped to {threads} (the cores, or the {} batches to trace)",
+            args.flags.threads,
+            todo.len()
+        );
+    }
 
     let transport = Transport::new(prepared.scene).with_context(|| {
         format!(
             "cannot trace {} with {}{}",
             loaded.path.display(),
             spectra_path.display(),
-            if args.geometry != GeometryChoice::Analytic { format!(" and {}", mesh_path.display()) } else { String::new() }
+            if args.flags.geometry != GeometryChoice::Analytic { format!(" and {}", mesh_path.display()) } else { String::new() }
         )
     })?;
     install_ctrlc();
@@ -257,7 +338,7 @@ pub fn run(args: Args) -> Result<()> {
         bar
     });
     let mut observer = CliObserver { path: &out_path, bar };
-    let opts = RunOptions { threads: args.threads, checkpoint_interval: Duration::from_secs_f64(args.checkpoint_s) };
+    let opts = RunOptions { threads, checkpoint_interval: Duration::from_secs_f64(args.checkpoint_s) };
     let before = tally.photons();
     let outcome = runner::run_batches(
         tally,
