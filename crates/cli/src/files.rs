@@ -37,9 +37,9 @@ pub enum Kind {
 impl Kind {
     fn describe(self) -> String {
         match self {
-            Kind::Spectra => "a .spectra file of `stokes spectra`".into(),
-            Kind::Ply => "a PLY of `stokes mesh`".into(),
-            Kind::Tally => "a tally of `stokes trace`".into(),
+            Kind::Spectra => "a stokes .spectra file (of `stokes spectra`)".into(),
+            Kind::Ply => "a stokes PLY (of `stokes mesh`)".into(),
+            Kind::Tally => "a stokes tally (of `stokes trace` or `stokes merge`)".into(),
             Kind::Json => "a JSON file".into(),
             Kind::Csv(h) => format!("a CSV with the header `{h}…`"),
             Kind::Png => "a PNG image".into(),

@@ -250,7 +250,7 @@ fn trace_refuses_a_tally_of_another_run_by_name() {
 fn interrupt_after_checkpoint(d: &Path, out: &str, signal: &str) -> std::process::ExitStatus {
     let mut child = Command::new(env!("CARGO_BIN_EXE_stokes"))
         .args(["trace", "scene.toml", "--geometry", "analytic", "--spectra", "scene.spectra", "-o", out])
-        .args(["--photons", "1000000000", "--batch-photons", "500", "--threads", "2", "--checkpoint-s", "0.2"])
+        .args(["--photons", "400000000", "--batch-photons", "500", "--threads", "2", "--checkpoint-s", "0.2"])
         .current_dir(d)
         .stderr(std::process::Stdio::piped())
         .spawn()

@@ -4,6 +4,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::SpectraError;
 
+/// The most bins a grid may have: far more than any spectrum needs (380–780
+/// nm at 0.01 nm is 40 001), and checked before anything is allocated, so a
+/// typo such as `step_nm = 1e-9` is an error, not petabytes of memory.
+pub const MAX_BINS: usize = 100_000;
+
 /// A strictly increasing list of bin centres in nanometres.
 ///
 /// Bin i spans `[edge(i), edge(i+1)]` where the inner edges are midpoints
@@ -39,6 +44,12 @@ impl WavelengthGrid {
             )));
         }
         let steps = (max_nm - min_nm) / step_nm;
+        if !(steps < MAX_BINS as f64) {
+            return Err(SpectraError::InvalidGrid(format!(
+                "min_nm = {min_nm}, max_nm = {max_nm}, step_nm = {step_nm} make {steps:.3e} bins, more than {MAX_BINS}; \
+                 use a larger step_nm or a narrower range (e.g. 380 to 780 nm in steps of 5)"
+            )));
+        }
         let n = steps.round();
         if (steps - n).abs() > 1e-9 * steps.max(1.0) {
             return Err(SpectraError::InvalidGrid(format!(
@@ -54,6 +65,12 @@ impl WavelengthGrid {
 
     /// A grid from explicit bin centres (at least two, strictly increasing, positive, finite).
     pub fn from_centers(centers_nm: Vec<f64>) -> Result<Self, SpectraError> {
+        if centers_nm.len() > MAX_BINS {
+            return Err(SpectraError::InvalidGrid(format!(
+                "a grid of {} wavelengths, more than {MAX_BINS}",
+                centers_nm.len()
+            )));
+        }
         if centers_nm.len() < 2 {
             return Err(SpectraError::InvalidGrid(format!(
                 "a grid needs at least two wavelengths (got {})",
@@ -158,5 +175,17 @@ mod tests {
         assert!(WavelengthGrid::uniform(380.0, 781.0, 5.0).is_err());
         assert!(WavelengthGrid::uniform(380.0, 780.0, -5.0).is_err());
         assert!(WavelengthGrid::from_centers(vec![400.0, 400.0]).is_err());
+    }
+
+    #[test]
+    fn grids_too_large_to_allocate_are_refused_before_allocation() {
+        // Both would need ~10^15 bins (8 PB): refused at once, with the limit.
+        for (min, max, step) in [(380.0, 1e15, 1.0), (380.0, 780.0, 1e-9)] {
+            let e = WavelengthGrid::uniform(min, max, step).unwrap_err().to_string();
+            assert!(e.contains(&MAX_BINS.to_string()), "{e}");
+        }
+        // The largest allowed grid still builds.
+        let g = WavelengthGrid::uniform(1.0, MAX_BINS as f64, 1.0).unwrap();
+        assert_eq!(g.len(), MAX_BINS);
     }
 }
