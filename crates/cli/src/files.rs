@@ -97,7 +97,10 @@ pub fn guard_output(out: &Path, kind: Kind, inputs: &[PathBuf]) -> Result<()> {
         );
     }
     if let Some(o) = canonical(out) {
-        if let Some(i) = inputs.iter().find(|i| canonical(i).as_deref() == Some(o.as_path())) {
+        if let Some(i) = inputs
+            .iter()
+            .find(|i| canonical(i).as_deref() == Some(o.as_path()))
+        {
             bail!(
                 "{} is also an input of this command ({}); writing it would destroy the input: choose another output",
                 out.display(),
@@ -105,9 +108,14 @@ pub fn guard_output(out: &Path, kind: Kind, inputs: &[PathBuf]) -> Result<()> {
             );
         }
     }
-    let Ok(meta) = std::fs::metadata(out) else { return Ok(()) };
+    let Ok(meta) = std::fs::metadata(out) else {
+        return Ok(());
+    };
     if !meta.is_file() {
-        bail!("{} exists and is not a regular file; choose another output", out.display());
+        bail!(
+            "{} exists and is not a regular file; choose another output",
+            out.display()
+        );
     }
     if meta.len() == 0 {
         return Ok(());
@@ -131,7 +139,9 @@ pub fn guard_output(out: &Path, kind: Kind, inputs: &[PathBuf]) -> Result<()> {
 pub fn scene_inputs(scene: &LoadedScene) -> Vec<PathBuf> {
     let mut out = vec![scene.path.clone()];
     let text = std::fs::read_to_string(&scene.path).unwrap_or_default();
-    let Ok(table) = text.parse::<toml::Table>() else { return out };
+    let Ok(table) = text.parse::<toml::Table>() else {
+        return out;
+    };
     fn walk(v: &toml::Value, scene: &LoadedScene, out: &mut Vec<PathBuf>) {
         match v {
             toml::Value::String(s) => {
@@ -150,7 +160,12 @@ pub fn scene_inputs(scene: &LoadedScene) -> Vec<PathBuf> {
 }
 
 /// [`guard_output`] for a command that reads `scene` (and `extra` inputs).
-pub fn guard_scene_output(out: &Path, kind: Kind, scene: &LoadedScene, extra: &[&Path]) -> Result<()> {
+pub fn guard_scene_output(
+    out: &Path,
+    kind: Kind,
+    scene: &LoadedScene,
+    extra: &[&Path],
+) -> Result<()> {
     let mut inputs = scene_inputs(scene);
     inputs.extend(extra.iter().map(|p| p.to_path_buf()));
     guard_output(out, kind, &inputs)
@@ -161,7 +176,10 @@ pub fn guard_scene_output(out: &Path, kind: Kind, scene: &LoadedScene, extra: &[
 pub fn output_dir(dir: &Path) -> Result<()> {
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => return Ok(()),
-        Ok(_) => bail!("{} exists and is not a directory; choose another output directory", dir.display()),
+        Ok(_) => bail!(
+            "{} exists and is not a directory; choose another output directory",
+            dir.display()
+        ),
         Err(_) => {}
     }
     let parent = parent_dir(dir);
@@ -173,7 +191,8 @@ pub fn output_dir(dir: &Path) -> Result<()> {
             dir.display()
         );
     }
-    std::fs::create_dir(dir).map_err(|e| anyhow::anyhow!("cannot create the output directory {}: {e}", dir.display()))
+    std::fs::create_dir(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create the output directory {}: {e}", dir.display()))
 }
 
 /// The outputs of `stokes analyze` in `dir`, with their kinds.

@@ -8,7 +8,11 @@ mod common;
 use common::TINY;
 
 fn stokes(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes")).args(args).current_dir(dir).output().expect("run stokes")
+    Command::new(env!("CARGO_BIN_EXE_stokes"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run stokes")
 }
 
 fn stderr(o: &Output) -> String {
@@ -16,7 +20,12 @@ fn stderr(o: &Output) -> String {
 }
 
 fn ok(o: Output) -> Output {
-    assert!(o.status.success(), "exit {:?}: {}", o.status.code(), stderr(&o));
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        stderr(&o)
+    );
     o
 }
 
@@ -34,18 +43,24 @@ fn refused(o: &Output, needles: &[&str]) {
 fn tiny_dir() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
-    ok(stokes(&["spectra", "tiny.toml", "-o", "tiny.spectra"], dir.path()));
+    ok(stokes(
+        &["spectra", "tiny.toml", "-o", "tiny.spectra"],
+        dir.path(),
+    ));
     dir
 }
 
 fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }
 
-const USER_PLY: &[u8] = b"ply\nformat ascii 1.0\ncomment made in blender\nelement vertex 0\nend_header\n";
+const USER_PLY: &[u8] =
+    b"ply\nformat ascii 1.0\ncomment made in blender\nelement vertex 0\nend_header\n";
 
 #[test]
 fn no_stage_overwrites_an_input_or_a_file_of_another_format() {
@@ -55,12 +70,48 @@ fn no_stage_overwrites_an_input_or_a_file_of_another_format() {
     std::fs::write(d.join("base.ply"), USER_PLY).unwrap();
     let before = names(d);
     for (args, needles) in [
-        (&["spectra", "tiny.toml", "-o", "tiny.toml"][..], &["tiny.toml", "input"][..]),
-        (&["spectra", "tiny.toml", "-o", "./notes.csv"], &["notes.csv", "not a stokes .spectra"]),
-        (&["mesh", "tiny.toml", "-o", "base.ply"], &["base.ply", "not a stokes PLY"]),
-        (&["mesh", "tiny.toml", "-o", "tiny.spectra"], &["tiny.spectra"]),
-        (&["trace", "tiny.toml", "--geometry", "analytic", "--spectra", "tiny.spectra", "-o", "tiny.spectra"], &["input"]),
-        (&["trace", "tiny.toml", "--geometry", "analytic", "--spectra", "tiny.spectra", "-o", "notes.csv"], &["not a stokes tally"]),
+        (
+            &["spectra", "tiny.toml", "-o", "tiny.toml"][..],
+            &["tiny.toml", "input"][..],
+        ),
+        (
+            &["spectra", "tiny.toml", "-o", "./notes.csv"],
+            &["notes.csv", "not a stokes .spectra"],
+        ),
+        (
+            &["mesh", "tiny.toml", "-o", "base.ply"],
+            &["base.ply", "not a stokes PLY"],
+        ),
+        (
+            &["mesh", "tiny.toml", "-o", "tiny.spectra"],
+            &["tiny.spectra"],
+        ),
+        (
+            &[
+                "trace",
+                "tiny.toml",
+                "--geometry",
+                "analytic",
+                "--spectra",
+                "tiny.spectra",
+                "-o",
+                "tiny.spectra",
+            ],
+            &["input"],
+        ),
+        (
+            &[
+                "trace",
+                "tiny.toml",
+                "--geometry",
+                "analytic",
+                "--spectra",
+                "tiny.spectra",
+                "-o",
+                "notes.csv",
+            ],
+            &["not a stokes tally"],
+        ),
     ] {
         let o = stokes(args, d);
         refused(&o, needles);
@@ -80,7 +131,10 @@ fn run_into_a_directory_with_the_users_own_scene_ply_writes_nothing() {
     let d = dir.path();
     std::fs::write(d.join("user.toml"), TINY).unwrap();
     std::fs::write(d.join("scene.ply"), USER_PLY).unwrap();
-    let o = stokes(&["run", "user.toml", "-o", ".", "--photons", "2000", "-q"], d);
+    let o = stokes(
+        &["run", "user.toml", "-o", ".", "--photons", "2000", "-q"],
+        d,
+    );
     refused(&o, &["scene.ply", "not a stokes PLY"]);
     assert_eq!(names(d), ["scene.ply", "user.toml"]);
     assert_eq!(std::fs::read(d.join("scene.ply")).unwrap(), USER_PLY);
@@ -91,12 +145,39 @@ fn a_missing_output_directory_is_an_error_and_nothing_is_created() {
     let dir = tiny_dir();
     let d = dir.path();
     let before = names(d);
-    let trace = ["trace", "tiny.toml", "--geometry", "analytic", "--spectra", "tiny.spectra", "-o", "no/such/x.tally"];
-    refused(&stokes(&trace, d), &["no/such", "does not exist", "mkdir -p"]);
-    refused(&stokes(&["spectra", "tiny.toml", "-o", "no/such/x.spectra"], d), &["does not exist"]);
-    refused(&stokes(&["run", "tiny.toml", "-o", "no/such", "--photons", "2000"], d), &["no", "does not exist"]);
-    ok(stokes(&["analyze", "--write-synthetic-tally", "syn.tally"], d));
-    refused(&stokes(&["analyze", "syn.tally", "-o", "no/such"], d), &["does not exist"]);
+    let trace = [
+        "trace",
+        "tiny.toml",
+        "--geometry",
+        "analytic",
+        "--spectra",
+        "tiny.spectra",
+        "-o",
+        "no/such/x.tally",
+    ];
+    refused(
+        &stokes(&trace, d),
+        &["no/such", "does not exist", "mkdir -p"],
+    );
+    refused(
+        &stokes(&["spectra", "tiny.toml", "-o", "no/such/x.spectra"], d),
+        &["does not exist"],
+    );
+    refused(
+        &stokes(
+            &["run", "tiny.toml", "-o", "no/such", "--photons", "2000"],
+            d,
+        ),
+        &["no", "does not exist"],
+    );
+    ok(stokes(
+        &["analyze", "--write-synthetic-tally", "syn.tally"],
+        d,
+    ));
+    refused(
+        &stokes(&["analyze", "syn.tally", "-o", "no/such"], d),
+        &["does not exist"],
+    );
     let mut after = before.clone();
     after.push("syn.tally".into());
     after.sort();
@@ -107,17 +188,42 @@ fn a_missing_output_directory_is_an_error_and_nothing_is_created() {
 fn analyze_writes_its_set_all_or_nothing_and_over_its_own_files_only() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    ok(stokes(&["analyze", "--write-synthetic-tally", "syn.tally"], d));
+    ok(stokes(
+        &["analyze", "--write-synthetic-tally", "syn.tally"],
+        d,
+    ));
     std::fs::create_dir(d.join("out")).unwrap();
     std::fs::write(d.join("out/image.png"), b"my holiday photo").unwrap();
-    refused(&stokes(&["analyze", "syn.tally", "-o", "out", "-q"], d), &["image.png", "not a PNG"]);
-    assert_eq!(names(&d.join("out")), ["image.png"], "a refused analyze wrote part of its set");
+    refused(
+        &stokes(&["analyze", "syn.tally", "-o", "out", "-q"], d),
+        &["image.png", "not a PNG"],
+    );
+    assert_eq!(
+        names(&d.join("out")),
+        ["image.png"],
+        "a refused analyze wrote part of its set"
+    );
     std::fs::remove_file(d.join("out/image.png")).unwrap();
     ok(stokes(&["analyze", "syn.tally", "-o", "out", "-q"], d));
     ok(stokes(&["analyze", "syn.tally", "-o", "out", "-q"], d));
-    assert_eq!(names(&d.join("out")), ["angular.csv", "image.exr", "image.png", "metrics.json", "spectra.csv"]);
+    assert_eq!(
+        names(&d.join("out")),
+        [
+            "angular.csv",
+            "image.exr",
+            "image.png",
+            "metrics.json",
+            "spectra.csv"
+        ]
+    );
     // The tally itself is an input: analyze into its own name is refused.
-    refused(&stokes(&["analyze", "--write-synthetic-tally", "out/metrics.json"], d), &["not a stokes tally"]);
+    refused(
+        &stokes(
+            &["analyze", "--write-synthetic-tally", "out/metrics.json"],
+            d,
+        ),
+        &["not a stokes tally"],
+    );
 }
 
 #[test]
@@ -125,11 +231,35 @@ fn the_longest_file_name_traces_with_its_sidecar() {
     let dir = tiny_dir();
     let d = dir.path();
     let name = format!("{}.tally", "t".repeat(249));
-    ok(stokes(&["trace", "tiny.toml", "--geometry", "analytic", "--spectra", "tiny.spectra", "-o", &name, "--photons", "3200"], d));
+    ok(stokes(
+        &[
+            "trace",
+            "tiny.toml",
+            "--geometry",
+            "analytic",
+            "--spectra",
+            "tiny.spectra",
+            "-o",
+            &name,
+            "--photons",
+            "3200",
+        ],
+        d,
+    ));
     let t = trace::tally_file::read_tally_file(&d.join(&name)).unwrap();
     assert_eq!(t.photons(), 3200);
-    assert!(trace::tally_file::read_run_sidecar(&d.join(&name)).is_some(), "no sidecar: {:?}", names(d));
-    assert!(!names(d).iter().any(|n| n.ends_with(".tmp") || n.ends_with(".lock")), "{:?}", names(d));
+    assert!(
+        trace::tally_file::read_run_sidecar(&d.join(&name)).is_some(),
+        "no sidecar: {:?}",
+        names(d)
+    );
+    assert!(
+        !names(d)
+            .iter()
+            .any(|n| n.ends_with(".tmp") || n.ends_with(".lock")),
+        "{:?}",
+        names(d)
+    );
 }
 
 #[test]
@@ -137,8 +267,26 @@ fn two_traces_on_one_tally_the_second_exits_2_naming_the_first() {
     let dir = tiny_dir();
     let d = dir.path();
     let mut first = Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(["trace", "tiny.toml", "--geometry", "analytic", "--spectra", "tiny.spectra", "-o", "x.tally"])
-        .args(["--photons", "400000000", "--batch-photons", "500", "--threads", "1", "--checkpoint-s", "0.2"])
+        .args([
+            "trace",
+            "tiny.toml",
+            "--geometry",
+            "analytic",
+            "--spectra",
+            "tiny.spectra",
+            "-o",
+            "x.tally",
+        ])
+        .args([
+            "--photons",
+            "400000000",
+            "--batch-photons",
+            "500",
+            "--threads",
+            "1",
+            "--checkpoint-s",
+            "0.2",
+        ])
         .current_dir(d)
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -151,17 +299,38 @@ fn two_traces_on_one_tally_the_second_exits_2_naming_the_first() {
     let holder = std::fs::read_to_string(d.join("x.tally.lock")).unwrap();
     assert!(holder.contains(&format!("pid {}", first.id())), "{holder}");
     for extra in [&["--seed", "9"][..], &["--shard", "1/2"][..]] {
-        let mut args = vec!["trace", "tiny.toml", "--geometry", "analytic", "--spectra", "tiny.spectra", "-o", "x.tally"];
+        let mut args = vec![
+            "trace",
+            "tiny.toml",
+            "--geometry",
+            "analytic",
+            "--spectra",
+            "tiny.spectra",
+            "-o",
+            "x.tally",
+        ];
         args.extend_from_slice(&["--photons", "4000"]);
         args.extend_from_slice(extra);
-        refused(&stokes(&args, d), &["x.tally", &format!("pid {}", first.id()), "being written"]);
+        refused(
+            &stokes(&args, d),
+            &["x.tally", &format!("pid {}", first.id()), "being written"],
+        );
     }
     // A merge into it is refused too.
-    refused(&stokes(&["merge", "x.tally", "-o", "x.tally"], d), &["input"]);
-    let k = Command::new("kill").args(["-INT", &first.id().to_string()]).status().unwrap();
+    refused(
+        &stokes(&["merge", "x.tally", "-o", "x.tally"], d),
+        &["input"],
+    );
+    let k = Command::new("kill")
+        .args(["-INT", &first.id().to_string()])
+        .status()
+        .unwrap();
     assert!(k.success());
     assert_eq!(first.wait().unwrap().code(), Some(130));
-    assert!(!d.join("x.tally.lock").exists(), "the lock outlived the trace");
+    assert!(
+        !d.join("x.tally.lock").exists(),
+        "the lock outlived the trace"
+    );
     let t = trace::tally_file::read_tally_file(&d.join("x.tally")).unwrap();
     assert_eq!(t.header.seed, 3, "the second run changed the tally");
 }

@@ -181,7 +181,9 @@ mod tests {
     fn grids_too_large_to_allocate_are_refused_before_allocation() {
         // Both would need ~10^15 bins (8 PB): refused at once, with the limit.
         for (min, max, step) in [(380.0, 1e15, 1.0), (380.0, 780.0, 1e-9)] {
-            let e = WavelengthGrid::uniform(min, max, step).unwrap_err().to_string();
+            let e = WavelengthGrid::uniform(min, max, step)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(&MAX_BINS.to_string()), "{e}");
         }
         // The largest allowed grid still builds.

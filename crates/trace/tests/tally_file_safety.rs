@@ -11,8 +11,8 @@ use runner_support::*;
 use trace::runner::Shard;
 use trace::tally::Tally;
 use trace::tally_file::{
-    self, companion_path, read_tally, sidecar_path, write_atomic, write_atomic_set, write_tally_bytes, TallyFileError,
-    TallyLock, TEMP_PREFIX,
+    self, companion_path, read_tally, sidecar_path, write_atomic, write_atomic_set,
+    write_tally_bytes, TallyFileError, TallyLock, TEMP_PREFIX,
 };
 
 fn small_tally() -> Tally {
@@ -40,14 +40,18 @@ fn a_planted_symlink_at_the_old_temporary_name_redirects_nothing() {
     std::fs::write(&victim, b"precious").unwrap();
     let out = dir.path().join("out.spectra");
     // The temporary name of earlier versions: `.<name>.tmp.<pid>`.
-    let planted = dir.path().join(format!(".out.spectra.tmp.{}", std::process::id()));
+    let planted = dir
+        .path()
+        .join(format!(".out.spectra.tmp.{}", std::process::id()));
     std::os::unix::fs::symlink(&victim, &planted).unwrap();
     write_atomic(&out, b"new bytes").unwrap();
     assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
     assert_eq!(std::fs::read(&out).unwrap(), b"new bytes");
     // Only the output (and the planted link) are there: no temporary left.
-    let names: Vec<String> =
-        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert_eq!(names.len(), 3, "{names:?}");
 }
 
@@ -66,7 +70,10 @@ fn stale_temporaries_of_killed_runs_are_removed_and_live_ones_kept() {
     holder.lock().unwrap();
     write_atomic(&dir.path().join("a.json"), b"{}\n").unwrap();
     assert!(!stale.exists(), "a stale temporary file was left");
-    assert!(live.exists(), "a temporary file of a live writer was removed");
+    assert!(
+        live.exists(),
+        "a temporary file of a live writer was removed"
+    );
 }
 
 #[test]
@@ -78,11 +85,20 @@ fn any_name_the_file_system_accepts_works_with_its_sidecar_and_lock() {
     assert_eq!(tally_file::read_tally_file(&path).unwrap(), small_tally());
     let side = sidecar_path(&path);
     assert!(side.file_name().unwrap().len() <= 255);
-    assert_ne!(side, companion_path(&dir.path().join(format!("{}.tally", "m".repeat(249))), ".run.json"));
+    assert_ne!(
+        side,
+        companion_path(
+            &dir.path().join(format!("{}.tally", "m".repeat(249))),
+            ".run.json"
+        )
+    );
     write_atomic(&side, b"{}\n").unwrap();
     let _lock = TallyLock::acquire(&path, "test").unwrap();
     // Short names keep the plain suffix.
-    assert_eq!(sidecar_path(Path::new("d/scene.tally")), Path::new("d/scene.tally.run.json"));
+    assert_eq!(
+        sidecar_path(Path::new("d/scene.tally")),
+        Path::new("d/scene.tally.run.json")
+    );
 }
 
 #[test]
@@ -90,10 +106,21 @@ fn a_set_of_files_is_written_all_or_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let a = dir.path().join("a.csv");
     std::fs::write(&a, b"old").unwrap();
-    let files = vec![(a.clone(), b"new".to_vec()), (dir.path().join("missing/b.csv"), b"new".to_vec())];
+    let files = vec![
+        (a.clone(), b"new".to_vec()),
+        (dir.path().join("missing/b.csv"), b"new".to_vec()),
+    ];
     assert!(write_atomic_set(&files).is_err());
-    assert_eq!(std::fs::read(&a).unwrap(), b"old", "a failed set replaced a file");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "a temporary file was left");
+    assert_eq!(
+        std::fs::read(&a).unwrap(),
+        b"old",
+        "a failed set replaced a file"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "a temporary file was left"
+    );
     write_atomic_set(&files[..1]).unwrap();
     assert_eq!(std::fs::read(&a).unwrap(), b"new");
 }
@@ -106,12 +133,18 @@ fn one_writer_per_tally_and_the_second_is_told_who() {
     match TallyLock::acquire(&t, "pid 1 on other") {
         Err(e @ TallyFileError::Locked { .. }) => {
             let m = e.to_string();
-            assert!(m.contains("pid 4242 on testhost") && m.contains("x.tally"), "{m}");
+            assert!(
+                m.contains("pid 4242 on testhost") && m.contains("x.tally"),
+                "{m}"
+            );
         }
         other => panic!("a second writer got {other:?}"),
     }
     drop(lock);
-    assert!(!tally_file::lock_path(&t).exists(), "the lock file outlived its holder");
+    assert!(
+        !tally_file::lock_path(&t).exists(),
+        "the lock file outlived its holder"
+    );
     TallyLock::acquire(&t, "pid 1 on other").expect("free again after the holder ended");
 }
 
@@ -138,7 +171,9 @@ fn a_tally_with_a_valid_checksum_but_impossible_content_is_refused() {
     }));
     assert!(m.contains("batch 2") && m.contains("photons"), "{m}");
     // A batch index no run can have.
-    let m = corrupt_message(edited(|t| t.batches.last_mut().unwrap().batch_index = u64::MAX));
+    let m = corrupt_message(edited(|t| {
+        t.batches.last_mut().unwrap().batch_index = u64::MAX
+    }));
     assert!(m.contains("out of range"), "{m}");
     // Zero pixels (an image analysis would divide by).
     let m = corrupt_message(edited(|t| {

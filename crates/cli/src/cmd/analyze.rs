@@ -78,7 +78,10 @@ pub fn run(args: Args) -> Result<()> {
         });
     let analysis = analyze_file(&args.tally)?;
     crate::files::output_dir(&out)?;
-    let inputs = [args.tally.clone(), trace::tally_file::sidecar_path(&args.tally)];
+    let inputs = [
+        args.tally.clone(),
+        trace::tally_file::sidecar_path(&args.tally),
+    ];
     for (p, kind) in crate::files::analysis_outputs(&out) {
         crate::files::guard_output(&p, kind, &inputs)?;
     }

@@ -85,11 +85,17 @@ fn print_header(repeat: u32, scene: &str, limit: f64) -> Result<()> {
     outln!("stokes bench — one thread, fastest of {repeat} runs; reference scene: {scene}")?;
     outln!(
         "{:<34} {:>12} {:>14} {:>8}",
-        "", "photons/s", "events/s", "÷ limit"
+        "",
+        "photons/s",
+        "events/s",
+        "÷ limit"
     )?;
     outln!(
         "{:<34} {:>12} {:>14.0} {:>8.3}",
-        "(a) bare random walk (limit)", "-", limit, 1.0
+        "(a) bare random walk (limit)",
+        "-",
+        limit,
+        1.0
     )
 }
 

@@ -33,7 +33,12 @@ pub struct Args {
     #[command(flatten)]
     pub scene: SceneArgs,
     /// Output directory (created if only its last component is missing).
-    #[arg(short = 'o', long = "output", value_name = "DIR", default_value = "run")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "DIR",
+        default_value = "run"
+    )]
     pub output: PathBuf,
     #[command(flatten)]
     pub trace: TraceFlags,
@@ -113,7 +118,9 @@ pub(crate) fn stage(name: &str, args: Vec<OsString>, quiet: bool) -> Result<()> 
     if quiet {
         cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
     }
-    let child = cmd.spawn().with_context(|| format!("cannot start `{} {name}`", exe.display()))?;
+    let child = cmd
+        .spawn()
+        .with_context(|| format!("cannot start `{} {name}`", exe.display()))?;
     CHILD.store(child.id(), Ordering::SeqCst);
     let out = child.wait_with_output();
     CHILD.store(0, Ordering::SeqCst);
@@ -123,7 +130,9 @@ pub(crate) fn stage(name: &str, args: Vec<OsString>, quiet: bool) -> Result<()> 
     }
     match out.status.code() {
         Some(0) => Ok(()),
-        Some(130) => Err(Interrupted(format!("`stokes {name}` was interrupted; re-run to resume")).into()),
+        Some(130) => {
+            Err(Interrupted(format!("`stokes {name}` was interrupted; re-run to resume")).into())
+        }
         Some(c) => bail!("stage `stokes {name}` failed (exit status {c}); its message is above"),
         None => bail!("stage `stokes {name}` was killed by a signal"),
     }
@@ -133,7 +142,13 @@ pub(crate) fn stage(name: &str, args: Vec<OsString>, quiet: bool) -> Result<()> 
 /// `name` into a temporary directory in `dir`, then keeps the old file when
 /// the bytes are the same, refuses when they differ and `tally` exists
 /// (it was traced with the old file), else renames the new file in.
-fn build_stage_output(name: &str, scene: &SceneArgs, target: &Path, tally: &Path, quiet: bool) -> Result<()> {
+fn build_stage_output(
+    name: &str,
+    scene: &SceneArgs,
+    target: &Path,
+    tally: &Path,
+    quiet: bool,
+) -> Result<()> {
     let dir = target.parent().unwrap_or(Path::new("."));
     let tmp = tempfile::Builder::new()
         .prefix(trace::tally_file::TEMP_PREFIX)
@@ -143,7 +158,8 @@ fn build_stage_output(name: &str, scene: &SceneArgs, target: &Path, tally: &Path
     let mut a = scene_args(scene);
     a.extend(["-o".into(), new.clone().into()]);
     stage(name, a, quiet)?;
-    let new_bytes = std::fs::read(&new).with_context(|| format!("cannot read {}", new.display()))?;
+    let new_bytes =
+        std::fs::read(&new).with_context(|| format!("cannot read {}", new.display()))?;
     match std::fs::read(target) {
         Ok(old) if old == new_bytes => return Ok(()),
         Ok(_) if tally.exists() => bail!(
@@ -172,15 +188,21 @@ pub fn run_pipeline(
     // Refuse a bad scene, bad flags or an output that is not ours before
     // anything is created in `dir`.
     let nothing = "(refused before the first stage, `stokes spectra`, ran: nothing was written)";
-    let loaded = crate::scene::load_scene(scene).map_err(|e| anyhow::anyhow!("{e:#}\n{nothing}"))?;
-    trace.resolve(&loaded).map_err(|e| anyhow::anyhow!("{e:#}\n{nothing}"))?;
+    let loaded =
+        crate::scene::load_scene(scene).map_err(|e| anyhow::anyhow!("{e:#}\n{nothing}"))?;
+    trace
+        .resolve(&loaded)
+        .map_err(|e| anyhow::anyhow!("{e:#}\n{nothing}"))?;
     crate::files::output_dir(dir)?;
     let tally = dir.join("scene.tally");
     let spectra_path = spectra.map_or_else(|| dir.join("scene.spectra"), Path::to_path_buf);
     let mesh_path = mesh.map_or_else(|| dir.join("scene.ply"), Path::to_path_buf);
     let mut outputs = crate::files::analysis_outputs(dir);
     outputs.push((tally.clone(), crate::files::Kind::Tally));
-    outputs.push((trace::tally_file::sidecar_path(&tally), crate::files::Kind::Json));
+    outputs.push((
+        trace::tally_file::sidecar_path(&tally),
+        crate::files::Kind::Json,
+    ));
     if spectra.is_none() {
         outputs.push((spectra_path.clone(), crate::files::Kind::Spectra));
     }
