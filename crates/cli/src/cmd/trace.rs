@@ -40,8 +40,8 @@ and photons/s (kept out of the tally so that it stays reproducible).";
 /// run` and `stokes optimize` (which pass them on to `stokes trace`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct TraceFlags {
-    /// Photons in the finished tally, at most 4000000000 [default: run.photons of the scene].
-    #[arg(long, value_name = "N")]
+    /// Photons in the finished tally, at most 4000000000 (2e6 = 2000000) [default: run.photons of the scene].
+    #[arg(long, value_name = "N", value_parser = parse_count)]
     pub photons: Option<u64>,
     /// Seed of the random streams [default: run.seed of the scene].
     #[arg(long, value_name = "S")]
@@ -55,11 +55,22 @@ pub struct TraceFlags {
     /// Photons per batch, fixed for a tally [default: the existing tally's,
     /// else photons/32 rounded up, at most 10000, so that every run has at
     /// least 32 batches for standard errors].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_count)]
     pub batch_photons: Option<u64>,
     /// Cap geometry to trace in.
     #[arg(long, value_enum, default_value_t = GeometryChoice::Auto)]
     pub geometry: GeometryChoice,
+}
+
+/// A count written as an integer (`2000000`) or in exponent form (`2e6`).
+fn parse_count(s: &str) -> Result<u64, String> {
+    if let Ok(n) = s.parse::<u64>() {
+        return Ok(n);
+    }
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x < u64::MAX as f64 => Ok(x as u64),
+        _ => Err(format!("`{s}` is not a whole number ≥ 0 (write e.g. 2000000 or 2e6)")),
+    }
 }
 
 fn mode_parser() -> impl clap::builder::TypedValueParser<Value = Mode> {
