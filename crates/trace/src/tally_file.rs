@@ -1,7 +1,10 @@
 //! The `.tally` file: a [`Tally`] as bytes, and the atomic writes of tallies
 //! and their `<tally>.run.json` sidecars. This is the trace crate's one I/O
 //! module (bytes in/out, plus [`write_tally_file`] / [`read_tally_file`] /
-//! [`write_run_sidecar`] for paths); the runner and the transport do none.
+//! [`write_run_sidecar`] for paths, the one atomic writer [`write_atomic`]
+//! of every stokes output, and the one-writer lock [`TallyLock`]); the
+//! runner and the transport do none. A tally is checked on read beyond its
+//! checksum: see [`read_tally`].
 //!
 //! # Format
 //!
@@ -201,7 +204,9 @@ impl Reader<'_> {
 }
 
 /// Decodes and checks a tally file's bytes: magic, version, length,
-/// checksum, header, and that the batch records add up to the totals.
+/// checksum, header, and its content (a non-empty layout, finite values,
+/// batch indices in range, buckets that sum to the photons, batch records
+/// that add up to the totals).
 pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     if bytes.len() < TALLY_MAGIC.len() || &bytes[..8] != TALLY_MAGIC {
         let head = &bytes[..bytes.len().min(8)];
