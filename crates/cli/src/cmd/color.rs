@@ -297,6 +297,6 @@ pub fn color_json(
 
 pub fn run(args: Args) -> Result<()> {
     let v = color_json(&args.spectrum, args.column.as_deref(), args.unit, args.grid)?;
-    println!("{}", serde_json::to_string_pretty(&v)?);
+    outln!("{}", serde_json::to_string_pretty(&v)?)?;
     Ok(())
 }
