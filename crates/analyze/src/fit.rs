@@ -58,6 +58,23 @@ pub struct Optimum {
     pub inside: bool,
     pub bootstrap_samples: usize,
     pub bootstrap_seed: u64,
+    /// How x* was found: `"objective_of_channel_fits"` ([`fit_channels_minimum`]:
+    /// smooth channels such as R, G, B fitted against x, the objective of the
+    /// fits minimised) or `"parabola_through_objective"` ([`fit_minimum`]).
+    pub method: &'static str,
+    /// The channel fits (empty for the parabola through the objective).
+    pub channels: Vec<ChannelFit>,
+    /// The fitted objective over the fitted points' range, (x, y) pairs.
+    pub curve: Vec<[f64; 2]>,
+}
+
+/// One smooth channel's weighted parabola c(x) = a + b x + c x².
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ChannelFit {
+    pub name: String,
+    pub coefficients: [f64; 3],
+    pub chi2: f64,
+    pub dof: usize,
 }
 
 /// Weighted least squares y = a + b x + c x²; returns (coefficients,
@@ -271,8 +288,253 @@ pub fn fit_minimum(
         inside: x_opt >= win[0].x && x_opt <= win[win.len() - 1].x,
         bootstrap_samples: bootstrap,
         bootstrap_seed: seed,
+        method: "parabola_through_objective",
+        channels: Vec::new(),
+        curve: (0..=CURVE_POINTS)
+            .map(|i| win[0].x + (win[win.len() - 1].x - win[0].x) * i as f64 / CURVE_POINTS as f64)
+            .map(|x| [x, c[0] + c[1] * x + c[2] * x * x])
+            .collect(),
     })
 }
+
+/// Points of [`Optimum::curve`] (plus one).
+const CURVE_POINTS: usize = 40;
+
+/// One run for [`fit_channels_minimum`]: the parameter and each smooth
+/// channel's value and standard error (e.g. R, G, B of the central zone).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelSample {
+    pub x: f64,
+    pub values: Vec<f64>,
+    pub sigmas: Vec<f64>,
+}
+
+/// The optimum of an objective that is a non-smooth function of smooth
+/// channels — d = |RGB − W|/W is a norm, V-shaped near its minimum — found
+/// without fitting the objective itself.
+///
+/// Each channel is fitted against x by a weighted parabola through the
+/// lowest-objective sample and its `half_window` neighbours on each side (at
+/// least 3 samples; shifted inward at the ends), and x* is the minimum of
+/// `objective(fitted channels)` over the fitted samples' range (a dense scan
+/// refined by golden section; it never leaves the data). A parabola through
+/// the objective would be the wrong model there: its vertex is pulled
+/// toward the side with the steeper branch.
+///
+/// Errors: the delta method by numerical differentiation of the whole
+/// estimator with respect to every fitted value (independent channels
+/// assumed; each channel's σ scaled by its Birge ratio √(χ²/dof) when that
+/// exceeds [`BIRGE_THRESHOLD`]), and a parametric bootstrap (fixed seed).
+/// `inside` is false when x* lands on an end of the fitted range: the true
+/// minimum may then lie beyond it.
+pub fn fit_channels_minimum(
+    samples: &[ChannelSample],
+    names: &[&str],
+    objective: &dyn Fn(&[f64]) -> f64,
+    half_window: usize,
+    bootstrap: usize,
+    seed: u64,
+) -> Result<Optimum, AnalyzeError> {
+    let k = names.len();
+    let mut pts: Vec<(ChannelSample, f64)> = samples
+        .iter()
+        .filter(|s| {
+            s.x.is_finite()
+                && s.values.len() == k
+                && s.sigmas.len() == k
+                && s.values.iter().all(|v| v.is_finite())
+        })
+        .map(|s| (s.clone(), objective(&s.values)))
+        .filter(|(_, y)| y.is_finite())
+        .collect();
+    pts.sort_by(|a, b| a.0.x.total_cmp(&b.0.x));
+    pts.dedup_by(|a, b| a.0.x == b.0.x);
+    if pts.len() < 3 {
+        return Err(AnalyzeError::Insufficient(format!(
+            "an optimum needs at least 3 runs at different parameter values with a finite objective, got {}",
+            pts.len()
+        )));
+    }
+    let imin = (0..pts.len())
+        .min_by(|&a, &b| pts[a].1.total_cmp(&pts[b].1))
+        .unwrap();
+    let width = (2 * half_window.max(1) + 1).min(pts.len());
+    let start = imin.saturating_sub(width / 2).min(pts.len() - width);
+    let win = &pts[start..start + width];
+    let (lo, hi) = (win[0].0.x, win[width - 1].0.x);
+
+    // Per channel: weights (σ floored at 10⁻³ of the channel's largest in the
+    // window; unweighted when a σ is missing), the fit, the Birge factor.
+    let mut weights = vec![vec![1.0; width]; k];
+    let mut sig = vec![vec![0.0; width]; k];
+    let mut fits = Vec::with_capacity(k);
+    let mut weighted_all = true;
+    for c in 0..k {
+        let weighted = win.iter().all(|(s, _)| s.sigmas[c].is_finite() && s.sigmas[c] > 0.0);
+        let floor = 1e-3 * win.iter().map(|(s, _)| s.sigmas[c]).fold(0.0, f64::max);
+        let p: Vec<Point> = win
+            .iter()
+            .map(|(s, _)| Point { x: s.x, y: s.values[c], sigma: s.sigmas[c].max(floor) })
+            .collect();
+        if weighted {
+            weights[c] = p.iter().map(|q| 1.0 / (q.sigma * q.sigma)).collect();
+        }
+        let (coef, _, chi2) = wls_parabola(&p, &weights[c]).ok_or_else(|| {
+            AnalyzeError::Insufficient("the runs around the minimum do not determine a parabola per channel".into())
+        })?;
+        let dof = width - 3;
+        let birge = if !weighted {
+            weighted_all = false;
+            if dof > 0 {
+                (chi2 / dof as f64).sqrt()
+            } else {
+                f64::NAN
+            }
+        } else if dof > 0 && chi2 / dof as f64 > BIRGE_THRESHOLD {
+            (chi2 / dof as f64).sqrt()
+        } else {
+            1.0
+        };
+        for (j, q) in p.iter().enumerate() {
+            sig[c][j] = if weighted { q.sigma * birge } else { birge };
+        }
+        fits.push(ChannelFit { name: names[c].to_string(), coefficients: coef, chi2, dof });
+    }
+    // The estimator as a function of the window's channel values y[c][j].
+    let xs: Vec<f64> = win.iter().map(|(s, _)| s.x).collect();
+    let estimate = |y: &[Vec<f64>]| -> Option<(f64, f64, Vec<[f64; 3]>)> {
+        let mut coefs = Vec::with_capacity(k);
+        for c in 0..k {
+            let p: Vec<Point> = xs.iter().zip(&y[c]).map(|(&x, &v)| Point { x, y: v, sigma: 1.0 }).collect();
+            coefs.push(wls_parabola(&p, &weights[c])?.0);
+        }
+        let f = |x: f64| {
+            let v: Vec<f64> = coefs.iter().map(|q| q[0] + q[1] * x + q[2] * x * x).collect();
+            objective(&v)
+        };
+        let (x, y) = minimise_on(&f, lo, hi)?;
+        Some((x, y, coefs))
+    };
+    let y0: Vec<Vec<f64>> = (0..k).map(|c| win.iter().map(|(s, _)| s.values[c]).collect()).collect();
+    let (x_opt, y_opt, coefs) = estimate(&y0).ok_or_else(|| {
+        AnalyzeError::Insufficient("the objective of the channel fits has no finite minimum over the runs".into())
+    })?;
+
+    // Delta method: ∂x*/∂y_cj by central differences of h·σ.
+    let (mut var_x, mut var_y) = (0.0, 0.0);
+    let h = 0.05;
+    for c in 0..k {
+        for j in 0..width {
+            let s = sig[c][j];
+            if !s.is_finite() {
+                var_x = f64::NAN;
+                var_y = f64::NAN;
+                continue;
+            }
+            let mut yp = y0.clone();
+            yp[c][j] += h * s;
+            let mut ym = y0.clone();
+            ym[c][j] -= h * s;
+            if let (Some(p), Some(m)) = (estimate(&yp), estimate(&ym)) {
+                var_x += ((p.0 - m.0) / (2.0 * h)).powi(2);
+                var_y += ((p.1 - m.1) / (2.0 * h)).powi(2);
+            }
+        }
+    }
+    let mut rng = Normal(seed);
+    let mut boot = Vec::with_capacity(bootstrap);
+    if sig.iter().flatten().all(|s| s.is_finite()) {
+        for _ in 0..bootstrap {
+            let y: Vec<Vec<f64>> =
+                (0..k).map(|c| (0..width).map(|j| y0[c][j] + sig[c][j] * rng.z()).collect()).collect();
+            if let Some((x, _, _)) = estimate(&y) {
+                boot.push(x);
+            }
+        }
+    }
+    boot.sort_by(f64::total_cmp);
+    let (bsd, p16, p84) = if boot.len() >= 10 {
+        let m = boot.iter().sum::<f64>() / boot.len() as f64;
+        let sd = (boot.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (boot.len() - 1) as f64).sqrt();
+        let q = |f: f64| boot[((boot.len() - 1) as f64 * f).round() as usize];
+        (sd, q(0.16), q(0.84))
+    } else {
+        (f64::NAN, f64::NAN, f64::NAN)
+    };
+    let edge = 1e-6 * (hi - lo);
+    let _ = weighted_all;
+    let curve = (0..=CURVE_POINTS)
+        .map(|i| lo + (hi - lo) * i as f64 / CURVE_POINTS as f64)
+        .map(|x| {
+            let v: Vec<f64> = coefs.iter().map(|q| q[0] + q[1] * x + q[2] * x * x).collect();
+            [x, objective(&v)]
+        })
+        .collect();
+    Ok(Optimum {
+        x_opt,
+        x_opt_stderr: var_x.sqrt(),
+        x_opt_bootstrap_sd: bsd,
+        x_opt_p16: p16,
+        x_opt_p84: p84,
+        y_opt,
+        y_opt_stderr: var_y.sqrt(),
+        coefficients: [f64::NAN; 3],
+        fit_x: xs.clone(),
+        chi2: fits.iter().map(|f| f.chi2).sum(),
+        dof: fits.iter().map(|f| f.dof).sum(),
+        best_grid_x: pts[imin].0.x,
+        best_grid_y: pts[imin].1,
+        inside: x_opt > lo + edge && x_opt < hi - edge,
+        bootstrap_samples: bootstrap,
+        bootstrap_seed: seed,
+        method: "objective_of_channel_fits",
+        channels: fits,
+        curve,
+    })
+}
+
+/// The smallest value of `f` on [lo, hi]: a scan of 400 steps, then golden
+/// section inside the best step's neighbours. None when f is nowhere finite.
+fn minimise_on(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> Option<(f64, f64)> {
+    let n = 400;
+    let at = |i: usize| lo + (hi - lo) * i as f64 / n as f64;
+    let (mut ib, mut fb) = (0usize, f64::INFINITY);
+    for i in 0..=n {
+        let v = f(at(i));
+        if v < fb {
+            (ib, fb) = (i, v);
+        }
+    }
+    if !fb.is_finite() {
+        return None;
+    }
+    let (mut a, mut b) = (at(ib.saturating_sub(1)), at((ib + 1).min(n)));
+    let mut c = b - INV_PHI_FIT * (b - a);
+    let mut d = a + INV_PHI_FIT * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..80 {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - INV_PHI_FIT * (b - a);
+            fc = f(c);
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + INV_PHI_FIT * (b - a);
+            fd = f(d);
+        }
+    }
+    let x = 0.5 * (a + b);
+    let v = f(x);
+    // The ends of the range are candidates too (the scan may have been
+    // refined away from an end minimum by a hair).
+    [(x, v), (lo, f(lo)), (hi, f(hi)), (at(ib), fb)]
+        .into_iter()
+        .filter(|p| p.1.is_finite())
+        .min_by(|p, q| p.1.total_cmp(&q.1))
+}
+
+/// The inverse golden ratio, (√5 − 1)/2.
+const INV_PHI_FIT: f64 = 0.618_033_988_749_894_8;
 
 #[cfg(test)]
 mod tests {
@@ -368,5 +630,77 @@ mod tests {
         let o = fit_minimum(&pts, 2, 0, 1).unwrap();
         assert!(o.chi2 / o.dof as f64 > BIRGE_THRESHOLD, "{o:?}");
         assert!((o.x_opt - truth).abs() < 3.0 * o.x_opt_stderr, "{o:?}");
+    }
+
+    /// R, G, B linear in x and equal at x₀ = 0.1247: d = |RGB − W|/W is an
+    /// asymmetric V with its minimum (d = 0) at x₀. On a 0.02 grid the
+    /// parabola through d misses x₀; d of the fitted channels finds it, and
+    /// with noise its delta-method error matches the spread over draws.
+    #[test]
+    fn the_minimum_of_a_v_shaped_d_from_smooth_channels() {
+        let x0 = 0.1247;
+        let slopes = [-8.0, -1.0, 2.0];
+        let rgb = |x: f64| slopes.map(|s| 1.0 + s * (x - x0));
+        let d = |v: &[f64]| crate::cie::deviation_from_white([v[0], v[1], v[2]]);
+        let grid: Vec<f64> = (2..=10).map(|i| 0.02 * i as f64).collect();
+        let exact: Vec<ChannelSample> = grid
+            .iter()
+            .map(|&x| ChannelSample { x, values: rgb(x).to_vec(), sigmas: vec![0.004; 3] })
+            .collect();
+        let o = fit_channels_minimum(&exact, &["R", "G", "B"], &d, 2, 0, 1).unwrap();
+        assert!((o.x_opt - x0).abs() < 1e-6, "{o:?}");
+        assert!(o.inside && o.y_opt.abs() < 1e-6 && o.dof == 6, "{o:?}");
+        assert_eq!(o.method, "objective_of_channel_fits");
+        // The parabola through d on the same points is biased by more than
+        // its own stated error would allow at this noise level.
+        let through_d: Vec<Point> = exact
+            .iter()
+            .map(|s| Point { x: s.x, y: d(&s.values), sigma: 0.004 })
+            .collect();
+        let p = fit_minimum(&through_d, 2, 0, 1).unwrap();
+        assert!((p.x_opt - x0).abs() > 2e-3, "parabola {} ± {} vs {x0}", p.x_opt, p.x_opt_stderr);
+
+        let sigma = 0.004;
+        let mut rng = Normal(11);
+        let (mut xs, mut ses) = (Vec::new(), Vec::new());
+        for rep in 0..200 {
+            let noisy: Vec<ChannelSample> = grid
+                .iter()
+                .map(|&x| ChannelSample {
+                    x,
+                    values: rgb(x).iter().map(|v| v + sigma * rng.z()).collect(),
+                    sigmas: vec![sigma; 3],
+                })
+                .collect();
+            let o = fit_channels_minimum(&noisy, &["R", "G", "B"], &d, 2, if rep == 0 { 300 } else { 0 }, 5).unwrap();
+            if rep == 0 {
+                assert!((o.x_opt - x0).abs() < 3.0 * o.x_opt_stderr, "{o:?}");
+                assert!((o.x_opt_bootstrap_sd / o.x_opt_stderr - 1.0).abs() < 0.3, "{o:?}");
+            }
+            xs.push(o.x_opt);
+            ses.push(o.x_opt_stderr);
+        }
+        let m = xs.iter().sum::<f64>() / xs.len() as f64;
+        let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (xs.len() - 1) as f64).sqrt();
+        let se = ses.iter().sum::<f64>() / ses.len() as f64;
+        assert!((se / sd - 1.0).abs() < 0.2, "delta SE {se} vs spread {sd}");
+        assert!((m - x0).abs() < 4.0 * sd / (xs.len() as f64).sqrt(), "mean x* {m} vs {x0} (sd {sd})");
+    }
+
+    #[test]
+    fn channel_fit_refuses_too_few_runs_and_flags_an_edge_minimum() {
+        let d = |v: &[f64]| crate::cie::deviation_from_white([v[0], v[1], v[2]]);
+        let two: Vec<ChannelSample> = [0.1, 0.2]
+            .iter()
+            .map(|&x| ChannelSample { x, values: vec![1.0, 1.0 + x, 1.0 - x], sigmas: vec![0.01; 3] })
+            .collect();
+        assert!(fit_channels_minimum(&two, &["R", "G", "B"], &d, 2, 0, 1).is_err());
+        // Minimum at x = 0, the sweep starts at 0.1: the fit stops at the data's end and says so.
+        let edge: Vec<ChannelSample> = [0.1, 0.15, 0.2, 0.25]
+            .iter()
+            .map(|&x| ChannelSample { x, values: vec![1.0, 1.0 + x, 1.0 - x], sigmas: vec![0.01; 3] })
+            .collect();
+        let o = fit_channels_minimum(&edge, &["R", "G", "B"], &d, 2, 0, 1).unwrap();
+        assert!(!o.inside && (o.x_opt - 0.1).abs() < 1e-9, "{o:?}");
     }
 }

@@ -21,6 +21,7 @@ mod cie;
 pub mod fit;
 pub mod image;
 pub mod metrics;
+pub mod numfmt;
 pub mod output;
 pub mod search;
 pub mod stats;
