@@ -68,6 +68,10 @@ pub struct Metrics {
     pub events: Events,
     pub spot: SpotShape,
     pub elapsed_s: Option<f64>,
+    /// The resolved scene, every leaf under its dotted `--set` key path
+    /// (`cap.height_mm`), when the tally's `<tally>.scene.json` was found
+    /// (the CLI fills it in; null otherwise).
+    pub scene_params: Option<std::collections::BTreeMap<String, serde_json::Value>>,
 }
 
 /// Fractions of launched photons per end bucket (keys with dots, SPEC §4).
@@ -505,6 +509,7 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
         events,
         spot,
         elapsed_s,
+        scene_params: None,
     };
     Ok(Analysis {
         metrics,

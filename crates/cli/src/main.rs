@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod cmd;
 mod scene;
+mod scene_params;
 mod trace_setup;
 
 /// Spectral Monte Carlo photon tracing in fluorescent scattering media.

@@ -2,14 +2,12 @@
 //! known minimum, and a sweep of synthetic tallies through analyze.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn stokes<I: IntoIterator<Item = S>, S: AsRef<std::ffi::OsStr>>(args: I) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(args)
-        .output()
-        .expect("run stokes")
-}
+mod common;
+
+use common::stokes;
+
 
 /// SplitMix64 → standard normal (Box–Muller), for reproducible noise.
 struct Rng(u64);
@@ -26,50 +24,75 @@ impl Rng {
     }
 }
 
-fn write_metrics(dir: &Path, f: f64, d: f64, se: f64) {
-    std::fs::create_dir_all(dir).unwrap();
-    let m = serde_json::json!({
-        "photons": 1000000, "mode": "poly", "volume_fraction": f,
-        "center": {"R": 0.3, "R_stderr": 0.001, "G": 0.32, "G_stderr": 0.001, "B": 0.3 + d, "B_stderr": 0.001, "W": 0.33, "d": d, "d_stderr": se},
-        "top": {"x": 0.3, "y": 0.31, "u_prime": 0.2, "v_prime": 0.46, "cct_k": 7000.0, "duv": 0.001, "luminous_lm": 100.0},
-        "power": {"efficiency": 0.7},
-    });
-    std::fs::write(
-        dir.join("metrics.json"),
-        serde_json::to_string_pretty(&m).unwrap(),
-    )
-    .unwrap();
+/// d = |RGB − W|/W, W = (R + G + B)/3 (the definition in metrics.json's docs).
+fn d_of(rgb: [f64; 3]) -> f64 {
+    let w = rgb.iter().sum::<f64>() / 3.0;
+    rgb.iter().map(|c| (c - w).powi(2)).sum::<f64>().sqrt() / w
 }
 
-/// d(f) = 0.05 + 40 (f − 0.118)² + N(0, σ²) on the sweep's grid: the report's
-/// optimum lies within 3 of its own standard errors of 0.118, and its
-/// standard error is the one of the delta method (not the grid spacing).
+/// A metrics.json with the given central R, G, B (± σ each), mode and scene.
+fn write_metrics_full(dir: &Path, f: f64, rgb: [f64; 3], se: f64, mode: &str, scene: serde_json::Value) {
+    std::fs::create_dir_all(dir).unwrap();
+    let d = d_of(rgb);
+    let m = serde_json::json!({
+        "photons": 1000000, "mode": mode, "volume_fraction": f, "scene": "synthetic",
+        "center": {"R": rgb[0], "R_stderr": se, "G": rgb[1], "G_stderr": se, "B": rgb[2], "B_stderr": se,
+                   "W": (rgb[0] + rgb[1] + rgb[2]) / 3.0, "d": d, "d_stderr": 3.0 * se},
+        "top": {"x": 0.3, "y": 0.31, "u_prime": 0.2, "v_prime": 0.46, "cct_k": 7000.0, "cct_k_stderr": 37.0, "duv": 0.001, "duv_stderr": 0.0004, "luminous_lm": 100.0},
+        "power": {"efficiency": 0.7},
+        "scene_params": scene,
+    });
+    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&m).unwrap()).unwrap();
+}
+
+/// R, G, B linear in f, equal at f₀: d is V-shaped with its minimum at f₀.
+fn rgb_at(f: f64, f0: f64) -> [f64; 3] {
+    [0.3 - 0.8 * (f - f0), 0.3 - 0.1 * (f - f0), 0.3 + 0.4 * (f - f0)]
+}
+
+fn scene_with(f: f64) -> serde_json::Value {
+    serde_json::json!({"name": "synthetic", "cap.height_mm": 0.25, "cap.components.0.volume_fraction": f})
+}
+
+fn report(runs: &[std::path::PathBuf], out: &Path, extra: &[&str]) -> Output {
+    let mut args: Vec<std::ffi::OsString> = vec!["report".into()];
+    args.extend(runs.iter().rev().map(|r| r.clone().into_os_string()));
+    args.extend(["-o".into(), out.as_os_str().to_owned()]);
+    args.extend(extra.iter().map(|a| a.into()));
+    stokes(&args)
+}
+
+/// R, G, B smooth in f with noise of known σ, crossing at 0.118 (d V-shaped):
+/// the report's optimum lies within 3 of its own standard errors of 0.118,
+/// its standard error is the delta method's (not the grid spacing), and d at
+/// the optimum is not negative.
 #[test]
 fn finds_a_known_minimum_from_metrics() {
     let dir = tempfile::tempdir().unwrap();
     let mut rng = Rng(5);
-    let sigma = 0.003;
+    let sigma = 0.002;
     let mut runs = Vec::new();
     for i in 0..=10 {
         let f = 0.02 * i as f64;
-        let d = 0.05 + 40.0 * (f - 0.118).powi(2) + sigma * rng.z();
+        let rgb = rgb_at(f, 0.118).map(|c| c + sigma * rng.z());
         let run = dir.path().join(format!("c{}", 2 * i));
-        write_metrics(&run, f, d, sigma);
+        write_metrics_full(&run, f, rgb, sigma, "poly", scene_with(f));
         runs.push(run);
     }
     let out = dir.path().join("report");
-    let mut args: Vec<std::ffi::OsString> = vec!["report".into()];
-    args.extend(runs.iter().rev().map(|r| r.clone().into_os_string()));
-    args.extend(["-o".into(), out.clone().into_os_string()]);
-    let o = stokes(&args);
+    let o = report(&runs, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("optimum of d"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("optimum of d"), "{stdout}");
+    assert!(!stdout.contains("note: the minimum lies at the end"), "{stdout}");
     let opt: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
     let x = opt["fit"]["x_opt"].as_f64().unwrap();
     let se = opt["fit"]["x_opt_stderr"].as_f64().unwrap();
+    assert_eq!(opt["fit"]["method"], "objective_of_channel_fits");
     assert!(se > 1e-4 && se < 0.01, "{opt}");
     assert!((x - 0.118).abs() < 3.0 * se, "x* = {x} ± {se}");
+    assert!(opt["fit"]["y_opt"].as_f64().unwrap() >= 0.0, "{opt}");
     // The optimum is not just the best grid point.
     assert!((x - opt["fit"]["best_grid_x"].as_f64().unwrap()).abs() > 1e-9);
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
@@ -90,6 +113,147 @@ fn finds_a_known_minimum_from_metrics() {
         let png = std::fs::read(out.join(format!("{p}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{p}.png");
     }
+}
+
+/// The table: a run column, the parameter as the fraction the optimum is
+/// quoted in, each value rounded to its error (σ = 0.0020 → R to 4
+/// decimals, d ± 0.006, CCT ± 37 K → to tens), and the units named.
+#[test]
+fn the_table_names_runs_and_units_and_rounds_to_the_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<_> = (0..5)
+        .map(|i| {
+            let f = 0.04 * i as f64;
+            let run = dir.path().join(format!("run{i}"));
+            write_metrics_full(&run, f, rgb_at(f, 0.09), 0.002, "poly", scene_with(f));
+            run
+        })
+        .collect();
+    let o = report(&runs, &dir.path().join("rep"), &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert!(lines[0].starts_with("run ") && lines[0].contains("volume fraction"), "{stdout}");
+    let row: Vec<&str> = lines[3].split_whitespace().collect();
+    assert_eq!(row[0], "run2", "{stdout}");
+    assert_eq!(row[1], "0.08", "the parameter as a fraction: {stdout}");
+    let rgb = rgb_at(0.08, 0.09);
+    assert_eq!(row[2], format!("{:.4}", rgb[0]), "R rounded to its error 0.0020: {stdout}");
+    assert_eq!(row[5], format!("{:.3}", d_of(rgb)), "{stdout}");
+    assert_eq!(&row[6..8], ["±", "0.006"], "{stdout}");
+    assert_eq!(row[8], "7000", "CCT to tens (± 37 K): {stdout}");
+    assert!(stdout.contains("W/mm² per W"), "R, G, B carry their unit: {stdout}");
+    let opt = lines.iter().find(|l| l.starts_with("optimum of d")).expect("optimum line");
+    // x* ± its error: the error with at most two significant digits.
+    let pm = opt.split(" = ").nth(1).unwrap();
+    let err = pm.split(" ± ").nth(1).unwrap().split_whitespace().next().unwrap();
+    let digits = err.trim_start_matches(['0', '.']).len();
+    assert!((1..=2).contains(&digits), "{opt}");
+}
+
+/// A sweep whose d falls all the way to its last run: the minimum of the
+/// fits is at the end of the data, and the report says so.
+#[test]
+fn an_optimum_at_the_end_of_the_runs_is_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<_> = (0..5)
+        .map(|i| {
+            let f = 0.02 * i as f64;
+            let run = dir.path().join(format!("c{i}"));
+            write_metrics_full(&run, f, rgb_at(f, 0.3), 0.002, "poly", scene_with(f));
+            run
+        })
+        .collect();
+    let out = dir.path().join("rep");
+    let o = report(&runs, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("note: the minimum lies at the end of the runs"), "{stdout}");
+    let opt: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
+    assert_eq!(opt["fit"]["inside"], false);
+    assert!(opt["fit"]["x_opt"].as_f64().unwrap() <= 0.08 + 1e-12, "never beyond the data: {opt}");
+}
+
+/// Runs of different modes, or of scenes that differ in more than the
+/// swept parameter, are refused with the difference named; naming the
+/// varying scene key with --param reports the sweep over it.
+#[test]
+fn unrelated_runs_are_refused_unless_the_varying_parameter_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut runs = Vec::new();
+    for i in 0..4 {
+        let f = 0.04 * i as f64;
+        let run = dir.path().join(format!("m{i}"));
+        write_metrics_full(&run, f, rgb_at(f, 0.06), 0.002, if i == 3 { "mono" } else { "poly" }, scene_with(f));
+        runs.push(run);
+    }
+    let o = report(&runs, &dir.path().join("r1"), &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stdout));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("transport modes") && err.contains("mono: m3"), "{err}");
+    assert!(!dir.path().join("r1").join("optimum.json").exists());
+
+    // A geometry sweep: only cap.height_mm differs.
+    let mut geo = Vec::new();
+    for i in 0..4 {
+        let h = 0.2 + 0.05 * i as f64;
+        let run = dir.path().join(format!("h{i}"));
+        let scene = serde_json::json!({"name": "synthetic", "cap.height_mm": h, "cap.components.0.volume_fraction": 0.1});
+        write_metrics_full(&run, 0.1, rgb_at(h, 0.27), 0.002, "poly", scene);
+        geo.push(run);
+    }
+    let o = report(&geo, &dir.path().join("r2"), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("cap.height_mm") && err.contains("--param cap.height_mm"), "{err}");
+    let o = report(&geo, &dir.path().join("r3"), &["--param", "cap.height_mm"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("r3").join("sweep.csv")).unwrap();
+    assert!(csv.starts_with("run,cap.height_mm,"), "{csv}");
+    let opt: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r3").join("optimum.json")).unwrap()).unwrap();
+    assert!((opt["fit"]["x_opt"].as_f64().unwrap() - 0.27).abs() < 0.01, "{opt}");
+
+    // A different scene among the concentration runs.
+    let other = dir.path().join("dome");
+    let scene = serde_json::json!({"name": "dome", "cap.height_mm": 0.9, "cap.components.0.volume_fraction": 0.1});
+    write_metrics_full(&other, 0.1, rgb_at(0.1, 0.06), 0.002, "poly", scene);
+    let mut mixed = runs[..3].to_vec();
+    mixed.push(other);
+    let o = report(&mixed, &dir.path().join("r4"), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("different scenes") && err.contains("dome"), "{err}");
+}
+
+/// `stokes run` records the resolved scene in metrics.json, so a sweep of
+/// the cap height made with --set reports over `--param cap.height_mm`.
+#[test]
+fn real_runs_record_their_scene_and_a_geometry_sweep_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("tiny.toml");
+    std::fs::write(&scene, common::TINY).unwrap();
+    let mut runs = Vec::new();
+    for h in [0.1, 0.25, 0.4] {
+        let run = dir.path().join(format!("h{h}"));
+        let o = stokes([
+            "run", scene.to_str().unwrap(), "-o", run.to_str().unwrap(), "--photons", "2000",
+            "--set", &format!("cap.height_mm={h}"), "-q",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap()).unwrap();
+        assert_eq!(m["scene_params"]["cap.height_mm"].as_f64(), Some(h), "{}", m["scene_params"]);
+        assert_eq!(m["scene_params"]["name"], "tiny");
+        assert!(m["scene_params"].get("run.photons").is_none());
+        runs.push(run);
+    }
+    let o = report(&runs, &dir.path().join("r"), &[]);
+    assert_eq!(o.status.code(), Some(2), "volume_fraction is not what varies");
+    let o = report(&runs, &dir.path().join("r"), &["--param", "cap.height_mm"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("run "));
 }
 
 #[test]

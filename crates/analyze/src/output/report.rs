@@ -27,7 +27,8 @@ use serde::Serialize;
 use super::plot::{palette, Canvas, Plot, Series, Style};
 use super::{atomic_write, io_err};
 use crate::cie;
-use crate::fit::{fit_minimum, Optimum, Point};
+use crate::fit::{fit_channels_minimum, ChannelSample, Optimum};
+use crate::numfmt;
 use crate::AnalyzeError;
 
 /// What one run directory provides.
@@ -63,6 +64,85 @@ pub fn json_number(v: &serde_json::Value, path: &str) -> Option<f64> {
         }
     }
     None
+}
+
+/// The swept parameter of a run: a metrics.json key path (`volume_fraction`,
+/// `top.cct_k`) or a scene key path recorded in `scene_params`
+/// (`cap.height_mm`).
+pub fn param_value(metrics: &serde_json::Value, param: &str) -> Option<f64> {
+    json_number(metrics, param).or_else(|| metrics.get("scene_params").and_then(|p| p.get(param)).and_then(|v| v.as_f64()))
+}
+
+/// The scene keys a sweep over `param` may vary: the key itself, and for the
+/// volume fraction (`--concentration`) the components' volume fractions.
+fn varies_with(param: &str, key: &str) -> bool {
+    key == param
+        || param.strip_prefix("scene_params.") == Some(key)
+        || (param == "volume_fraction" && key.ends_with(".volume_fraction"))
+}
+
+/// Refuses runs that are not one sweep over `param`: runs of different
+/// transport modes, and runs whose recorded scenes (`scene_params`) differ
+/// in anything but `param` (or, for runs without recorded scenes, carry
+/// different scene names). The message names the runs and the differences.
+pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError> {
+    let refuse = |msg: String| Err(AnalyzeError::Insufficient(msg));
+    let text = |r: &RunData, k: &str| r.metrics.get(k).map(|v| v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string())).unwrap_or_else(|| "?".into());
+    let group = |k: &str| {
+        let mut g: std::collections::BTreeMap<String, Vec<&str>> = Default::default();
+        for r in runs {
+            g.entry(text(r, k)).or_default().push(&r.name);
+        }
+        g
+    };
+    let list = |g: &std::collections::BTreeMap<String, Vec<&str>>| {
+        g.iter().map(|(k, v)| format!("{k}: {}", v.join(", "))).collect::<Vec<_>>().join("; ")
+    };
+    let modes = group("mode");
+    if modes.len() > 1 {
+        return refuse(format!(
+            "the runs were traced in different transport modes ({}): a sweep compares one mode; report each mode separately",
+            list(&modes)
+        ));
+    }
+    let params: Vec<Option<&serde_json::Map<String, serde_json::Value>>> =
+        runs.iter().map(|r| r.metrics.get("scene_params").and_then(|v| v.as_object())).collect();
+    if params.iter().all(Option::is_some) && !runs.is_empty() {
+        let maps: Vec<_> = params.into_iter().flatten().collect();
+        let mut keys: std::collections::BTreeSet<&String> = Default::default();
+        maps.iter().for_each(|m| keys.extend(m.keys()));
+        let differing: Vec<&String> =
+            keys.into_iter().filter(|k| maps.iter().any(|m| m.get(*k) != maps[0].get(*k))).collect();
+        let others: Vec<&&String> = differing.iter().filter(|k| !varies_with(param, k)).collect();
+        if !others.is_empty() {
+            let show = |k: &str| {
+                runs.iter()
+                    .zip(&maps)
+                    .map(|(r, m)| format!("{} = {}", r.name, m.get(k).map(|v| v.to_string()).unwrap_or_else(|| "(absent)".into())))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let detail = others.iter().take(4).map(|k| format!("  {k}: {}", show(k))).collect::<Vec<_>>().join("\n");
+            let more = if others.len() > 4 { format!("\n  … and {} more keys", others.len() - 4) } else { String::new() };
+            let hint = if others.len() == 1 && !others[0].as_str().eq("name") {
+                format!("this is a sweep over `{0}`: pass --param {0}", others[0])
+            } else {
+                "these are runs of different scenes: report each sweep separately".to_string()
+            };
+            return refuse(format!(
+                "the runs differ in more than the swept parameter `{param}`:\n{detail}{more}\n{hint}"
+            ));
+        }
+    } else {
+        let names = group("scene");
+        if names.len() > 1 {
+            return refuse(format!(
+                "the runs are of different scenes ({}): report each sweep separately",
+                list(&names)
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn read_csv(path: &Path) -> Result<Vec<Vec<f64>>, AnalyzeError> {
@@ -115,7 +195,7 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
             "has no center.d: not written by `stokes analyze`",
         ));
     }
-    let x = json_number(&metrics, param).unwrap_or(f64::NAN);
+    let x = param_value(&metrics, param).unwrap_or(f64::NAN);
     let spectrum = read_csv(&dir.join("spectra.csv"))
         .map(|rows| {
             rows.iter()
@@ -152,6 +232,10 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
 struct OptimumDoc<'a> {
     param: &'a str,
     objective: &'static str,
+    /// The smooth quantities fitted against the parameter.
+    channels: [&'static str; 3],
+    /// The runs, in the order of the parameter.
+    runs: Vec<String>,
     fit: Option<Optimum>,
     error: Option<String>,
 }
@@ -163,6 +247,9 @@ pub struct Report {
     pub optimum: Result<Optimum, String>,
     pub written: Vec<PathBuf>,
 }
+
+/// The channels whose fits give the optimum of d.
+const CHANNELS: [&str; 3] = ["center.R", "center.G", "center.B"];
 
 const ROW_KEYS: [&str; 15] = [
     "center.R",
@@ -229,19 +316,23 @@ pub fn write_report(
     }
     put("sweep.csv", csv.into_bytes(), &mut written)?;
 
-    // optimum
-    let pts: Vec<Point> = runs
+    // optimum: d of quadratic fits of the smooth R, G, B (d itself is a
+    // norm, V-shaped at its minimum; a parabola through it is biased).
+    let samples: Vec<ChannelSample> = runs
         .iter()
-        .map(|r| Point {
+        .map(|r| ChannelSample {
             x: r.x,
-            y: num(r, "center.d"),
-            sigma: num(r, "center.d_stderr"),
+            values: CHANNELS.iter().map(|k| num(r, k)).collect(),
+            sigmas: CHANNELS.iter().map(|k| num(r, &format!("{k}_stderr"))).collect(),
         })
         .collect();
-    let optimum = fit_minimum(&pts, 2, 2000, 20261214).map_err(|e| e.to_string());
+    let d_of = |v: &[f64]| cie::deviation_from_white([v[0], v[1], v[2]]);
+    let optimum = fit_channels_minimum(&samples, &CHANNELS, &d_of, 2, 2000, 20261214).map_err(|e| e.to_string());
     let doc = OptimumDoc {
         param,
         objective: "center.d",
+        channels: CHANNELS,
+        runs: runs.iter().map(|r| r.name.clone()).collect(),
         fit: optimum.clone().ok(),
         error: optimum.clone().err(),
     };
@@ -289,23 +380,14 @@ pub fn write_report(
         equal_aspect: false,
     };
     if let Ok(o) = &optimum {
-        let (lo, hi) = (o.fit_x[0], o.fit_x[o.fit_x.len() - 1]);
-        let c = o.coefficients;
         rgbd.series.push(Series {
-            name: "parabola fit".into(),
+            name: "d of the R, G, B fits".into(),
             color: [140, 140, 140],
             style: Style::Line,
-            points: (0..=40)
-                .map(|i| lo + (hi - lo) * i as f64 / 40.0)
-                .map(|x| (x * x_scale, c[0] + c[1] * x + c[2] * x * x, None))
-                .collect(),
+            points: o.curve.iter().map(|p| (p[0] * x_scale, p[1], None)).collect(),
         });
         rgbd.series.push(Series {
-            name: format!(
-                "optimum {:.2} ± {:.2}",
-                o.x_opt * x_scale,
-                o.x_opt_stderr * x_scale
-            ),
+            name: format!("optimum {}", numfmt::pm(o.x_opt * x_scale, o.x_opt_stderr * x_scale)),
             color: [230, 120, 0],
             style: Style::Markers,
             points: vec![(o.x_opt * x_scale, o.y_opt, Some(o.y_opt_stderr))],
@@ -391,48 +473,51 @@ pub fn write_report(
         )?;
     }
 
-    // table
+    // table: every value rounded to its standard error.
+    let col = |r: &RunData, k: &str| numfmt::value_to_error(num(r, k), num(r, &format!("{k}_stderr")));
+    let wrun = runs.iter().map(|r| r.name.chars().count()).max().unwrap_or(3).max(3);
+    let pname = param_short(param);
+    let wp = pname.chars().count().max(8);
     let mut table = format!(
-        "{:>10} {:>8} {:>8} {:>8} {:>17} {:>8} {:>9} {:>10}\n",
-        param_short(param),
-        "R",
-        "G",
-        "B",
-        "d",
-        "CCT K",
-        "Duv",
-        "lm"
+        "{:<wrun$} {:>wp$} {:>8} {:>8} {:>8} {:>17} {:>7} {:>8} {:>8}\n",
+        "run", pname, "R", "G", "B", "d", "CCT (K)", "Duv", "flux (lm)"
     );
     for r in runs.iter() {
         table += &format!(
-            "{:>10} {:>8.4} {:>8.4} {:>8.4} {:>8.4} ± {:<6.4} {:>8.0} {:>9.5} {:>10.3}\n",
-            label(r),
-            num(r, "center.R"),
-            num(r, "center.G"),
-            num(r, "center.B"),
-            num(r, "center.d"),
-            num(r, "center.d_stderr"),
-            num(r, "top.cct_k"),
-            num(r, "top.duv"),
-            num(r, "top.luminous_lm")
+            "{:<wrun$} {:>wp$} {:>8} {:>8} {:>8} {:>17} {:>7} {:>8} {:>8}\n",
+            r.name,
+            numfmt::sig4(r.x),
+            col(r, "center.R"),
+            col(r, "center.G"),
+            col(r, "center.B"),
+            numfmt::pm(num(r, "center.d"), num(r, "center.d_stderr")),
+            col(r, "top.cct_k"),
+            col(r, "top.duv"),
+            col(r, "top.luminous_lm"),
         );
     }
+    table += "R, G, B: linear sRGB of the central zone's mean exitance, W/mm² per W of source power; d: deviation from white (dimensionless); CCT, Duv, flux: all light leaving the top face\n";
     match &optimum {
         Ok(o) => {
+            let best = runs.iter().find(|r| r.x == o.best_grid_x).map(|r| r.name.as_str()).unwrap_or("?");
+            let err = if o.x_opt_bootstrap_sd.is_finite() { o.x_opt_bootstrap_sd } else { o.x_opt_stderr };
             table += &format!(
-            "optimum of d: {param} = {} ± {} (bootstrap 16–84 %: {} … {}), d = {:.4} ± {:.4}{}\n",
-            fmt_short(o.x_opt),
-            fmt_short(o.x_opt_stderr),
-            fmt_short(o.x_opt_p16),
-            fmt_short(o.x_opt_p84),
-            o.y_opt,
-            o.y_opt_stderr,
-            if o.inside {
-                ""
-            } else {
-                "  (outside the fitted points: extend the sweep)"
+                "optimum of d: {param} = {} (minimum of d of weighted quadratic fits of R, G, B through the {} runs {} … {}; delta method, bootstrap 16–84 %: {} … {}), d = {}; best run {best} (d = {})\n",
+                numfmt::pm(o.x_opt, o.x_opt_stderr),
+                o.fit_x.len(),
+                numfmt::sig4(o.fit_x[0]),
+                numfmt::sig4(o.fit_x[o.fit_x.len() - 1]),
+                numfmt::value_to_error(o.x_opt_p16, err),
+                numfmt::value_to_error(o.x_opt_p84, err),
+                numfmt::pm(o.y_opt, o.y_opt_stderr),
+                numfmt::sig4(o.best_grid_y),
+            );
+            if !o.inside {
+                table += &format!(
+                    "note: the minimum lies at the end of the runs ({param} = {}): the true optimum may be beyond it; extend the sweep\n",
+                    numfmt::sig4(o.x_opt)
+                );
             }
-        )
         }
         Err(e) => table += &format!("no optimum: {e}\n"),
     }
@@ -458,7 +543,7 @@ fn fmt_short(v: f64) -> String {
 
 fn param_short(p: &str) -> &str {
     if p == "volume_fraction" {
-        "vol.frac"
+        "volume fraction"
     } else {
         p.rsplit('.').next().unwrap_or(p)
     }

@@ -97,7 +97,9 @@ pub fn analyze_file(tally: &Path) -> Result<analyze::Analysis> {
     let t = trace::tally_file::read_tally_file(tally)
         .with_context(|| format!("cannot analyze {}", tally.display()))?;
     let elapsed = analyze::output::sidecar_elapsed_s(tally);
-    analyze::analyze(&t, elapsed).with_context(|| format!("cannot analyze {}", tally.display()))
+    let mut a = analyze::analyze(&t, elapsed).with_context(|| format!("cannot analyze {}", tally.display()))?;
+    a.metrics.scene_params = crate::scene_params::read_for(tally);
+    Ok(a)
 }
 
 fn pm(v: f64, e: f64, digits: usize) -> String {

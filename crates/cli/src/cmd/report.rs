@@ -10,9 +10,13 @@ const LONG_HELP: &str = "\
 Each DIR is a directory written by `stokes analyze` (metrics.json, spectra.csv,
 angular.csv, image.exr), or a metrics.json inside one. Outputs in OUT:
   sweep.csv                     one row per run, sorted by the parameter
-  optimum.json                  the minimum of d from a weighted parabola through the
-                                5 runs around the smallest d, with its standard error
-                                (delta method) and a parametric bootstrap (fixed seed)
+  optimum.json                  the minimum of d of weighted quadratic fits of R, G and B
+                                through the 5 runs around the smallest d (d is V-shaped at
+                                its minimum, so it is not fitted itself), with its standard
+                                error (delta method) and a parametric bootstrap (fixed seed)
+The runs must be one sweep: one transport mode, and scenes (as recorded in
+metrics.json's scene_params) that differ only in --param; anything else is
+refused with the differences named.
   rgbd, spectra, angular,       plots, each as .svg and .png
   chromaticity
   montage.png                   top-face images: normalised per image, and on one scale";
@@ -32,7 +36,8 @@ pub struct Args {
         default_value = "report"
     )]
     pub output: PathBuf,
-    /// The swept parameter: a metrics.json key path (default: the volume fraction).
+    /// The swept parameter: a metrics.json key path or a scene key path
+    /// (`cap.height_mm`) [default: the volume fraction].
     #[arg(long, value_name = "KEY", default_value = "volume_fraction")]
     pub param: String,
     /// No table on stdout.
@@ -50,11 +55,12 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(r) = runs.iter().find(|r| !r.x.is_finite()) {
         bail!(
-            "{}: metrics.json has no number at `{}`; pass the swept parameter's metrics.json key with --param",
+            "{}: metrics.json has no number at `{}` (neither a metrics key nor a recorded scene key); pass the swept parameter with --param, e.g. --param cap.height_mm",
             r.dir.display(),
             args.param
         );
     }
+    analyze::output::report::check_one_sweep(&runs, &args.param).context("cannot report these runs together")?;
     let (label, scale) = if args.param == "volume_fraction" {
         ("volume fraction (%)", 100.0)
     } else {

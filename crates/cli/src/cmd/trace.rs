@@ -287,6 +287,7 @@ pub fn run(args: Args) -> Result<()> {
         producer: producer(),
     };
     tally_file::write_run_sidecar(&out_path, &info)?;
+    crate::scene_params::write_for(&out_path, spec)?;
     if !args.quiet {
         eprintln!(
             "{}: traced {} photons{shard_note} in {:.2} s ({:.0} photons/s, {} thread(s), {} mode); the tally holds {} photons{}",
