@@ -9,7 +9,8 @@
 //!
 //! Stopping, whichever comes first:
 //! - `Tolerance`: the bracket [a, b] is narrower than `tol`;
-//! - `NoiseFloor`: the bracket is flat within the noise — the evaluated
+//! - `NoiseFloor` (not before `min_evals` evaluations, so that the fit of
+//!   the answer has points to spare): the bracket is flat within the noise — the evaluated
 //!   bracket end(s) lie less than `noise_k · √(σ_end² + σ_in²)` above the
 //!   better interior point, so the curve no longer rises measurably across
 //!   the bracket and narrowing further would follow noise; the bracket is
@@ -19,13 +20,12 @@
 //!   straddle the minimum, noise or not.)
 //! - `MaxEvaluations`.
 //!
-//! The answer is the midpoint of the final bracket (± half its width), and,
-//! when the evaluations allow it, the vertex of a weighted parabola through
-//! the five evaluations nearest the best one ([`crate::fit::fit_minimum`]).
+//! The search's own answer is the final bracket; the caller refines it from
+//! the evaluations (`stokes optimize` fits the smooth quantities the
+//! objective is made of, [`crate::fit::fit_channels_minimum`]).
 
 use serde::Serialize;
 
-use crate::fit::{fit_minimum, Optimum, Point};
 
 /// The inverse golden ratio, (√5 − 1)/2.
 const INV_PHI: f64 = 0.618_033_988_749_894_8;
@@ -37,6 +37,8 @@ pub struct SearchOptions {
     /// Stop when the bracket is narrower than this.
     pub tol: f64,
     pub max_evals: usize,
+    /// The noise floor does not stop the search before this many evaluations.
+    pub min_evals: usize,
     /// Significance (in standard errors) a comparison needs to go on.
     pub noise_k: f64,
 }
@@ -73,8 +75,6 @@ pub struct SearchResult {
     pub best_stderr: f64,
     pub stop: StopReason,
     pub evaluations: Vec<Evaluation>,
-    /// Parabola through the evaluations nearest the best one, when it fits.
-    pub parabola: Option<Optimum>,
 }
 
 /// Golden-section search (module docs). `f(x)` returns (value, stderr).
@@ -114,7 +114,7 @@ pub fn golden_section<E>(
             })
         };
         let ends = [flat(fa), flat(fb)];
-        if ends.iter().any(Option::is_some) && ends.iter().flatten().all(|&f| f) {
+        if evals.len() >= opts.min_evals && ends.iter().any(Option::is_some) && ends.iter().flatten().all(|&f| f) {
             break StopReason::NoiseFloor;
         }
         if evals.len() >= opts.max_evals {
@@ -140,18 +140,6 @@ pub fn golden_section<E>(
         .iter()
         .min_by(|p, q| p.value.total_cmp(&q.value))
         .expect("two evaluations");
-    let mut near: Vec<Evaluation> = evals.clone();
-    near.sort_by(|p, q| (p.x - best.x).abs().total_cmp(&(q.x - best.x).abs()));
-    near.truncate(5);
-    let pts: Vec<Point> = near
-        .iter()
-        .map(|e| Point {
-            x: e.x,
-            y: e.value,
-            sigma: e.stderr,
-        })
-        .collect();
-    let parabola = fit_minimum(&pts, 2, 400, 1).ok().filter(|o| o.inside);
     Ok(SearchResult {
         x: 0.5 * (a + b),
         x_halfwidth: 0.5 * (b - a),
@@ -162,7 +150,6 @@ pub fn golden_section<E>(
         best_stderr: best.stderr,
         stop,
         evaluations: evals,
-        parabola,
     })
 }
 
@@ -187,6 +174,7 @@ mod tests {
             hi: 0.2,
             tol: 0.004,
             max_evals: 40,
+            min_evals: 0,
             noise_k: 1.0,
         };
         let r = golden_section(opts, |x| Ok::<_, ()>(noisy(x, 1e-5))).unwrap();
@@ -203,6 +191,7 @@ mod tests {
             hi: 0.2,
             tol: 1e-6,
             max_evals: 60,
+            min_evals: 0,
             noise_k: 1.0,
         };
         let r = golden_section(opts, |x| Ok::<_, ()>(noisy(x, 2e-3))).unwrap();
@@ -223,11 +212,26 @@ mod tests {
             hi: 1.0,
             tol: 0.1,
             max_evals: 10,
+            min_evals: 0,
             noise_k: 1.0,
         };
         assert_eq!(
             golden_section(opts, |_| Err::<(f64, f64), _>("boom")).unwrap_err(),
             "boom"
         );
+    }
+
+    /// A flat objective (noise far above the curvature) stops at the noise
+    /// floor, but not before `min_evals` evaluations.
+    #[test]
+    fn the_noise_floor_waits_for_min_evals() {
+        let opts = SearchOptions { lo: 0.0, hi: 0.2, tol: 1e-6, max_evals: 60, min_evals: 0, noise_k: 1.0 };
+        let flat = |x: f64| Ok::<_, ()>(noisy(x, 0.5));
+        let r = golden_section(opts, flat).unwrap();
+        assert_eq!(r.stop, StopReason::NoiseFloor);
+        assert!(r.evaluations.len() < 5, "{}", r.evaluations.len());
+        let r = golden_section(SearchOptions { min_evals: 5, ..opts }, flat).unwrap();
+        assert_eq!(r.stop, StopReason::NoiseFloor);
+        assert_eq!(r.evaluations.len(), 5);
     }
 }

@@ -4,11 +4,19 @@
 //! face. Every evaluation is a full `stokes run` into `OUT/eval-NN` with the
 //! **same seed** (common random numbers), so the noise is a smooth function
 //! of the parameter and does not send the search the wrong way.
+//!
+//! The answer is one number with its error: the minimum of the objective of
+//! weighted quadratic fits of its smooth ingredients (R, G, B of the central
+//! zone for d, top.cct_k or top.duv for a target) through the evaluations
+//! nearest the best (`analyze::fit::fit_channels_minimum`), or the search's
+//! final bracket when the fit does not determine an inner minimum.
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
+
+use analyze::numfmt;
 
 use crate::cmd::run::{run_pipeline, TraceFlags};
 use crate::scene::SceneArgs;
@@ -20,10 +28,25 @@ cap.height_mm. The objective is center.d unless --target-cct K
 (|top.cct_k - K|) or --target-duv D (|top.duv - D|) is given; its standard
 error comes from the analysis. The search stops when the bracket is narrower
 than --tol, when the bracket is flat within --noise-k standard errors (the
-noise floor: more photons would be needed), or after --max-evals. Each
-evaluation's outputs stay in OUT/eval-NN; OUT/optimize.json holds the path.
-With --spectra/--mesh the stages that make them are skipped (give them only
-when KEY does not change them: a concentration does not change .spectra).";
+noise floor: more photons would be needed; not before 5 evaluations), or
+after --max-evals. All evaluations use one seed (--seed, else the scene's
+run.seed), recorded in optimize.json.
+
+The answer: the minimum of the objective of weighted quadratic fits of its
+smooth ingredients (R, G, B for d — d itself is V-shaped at its minimum —,
+top.cct_k or top.duv for a target) through all the evaluations, with its
+standard error (delta method); when that minimum falls on the end of the
+evaluated points, no number but a note that the optimum may lie outside
+--range.
+
+Files: OUT/optimize.json (the answer, the fit, every evaluation; printed on
+stdout instead of the table with --json) and OUT/eval-NN, one per
+evaluation. The best evaluation keeps everything; the others keep their
+small outputs (metrics.json, spectra.csv, angular.csv, image.png, enough
+for `stokes report`) and lose their tally, .spectra, .ply and image.exr,
+unless --keep-all. With --spectra/--mesh the stages that make them are
+skipped (give them only when KEY does not change them: a concentration does
+not change .spectra).";
 
 /// Search a parameter (see LONG_HELP).
 #[derive(Debug, clap::Args)]
@@ -68,6 +91,13 @@ pub struct Args {
     /// Use this .ply for every evaluation.
     #[arg(long, value_name = "FILE.ply")]
     pub mesh: Option<PathBuf>,
+    /// Keep every evaluation's tally, .spectra, .ply and image.exr (default:
+    /// only the best evaluation's).
+    #[arg(long)]
+    pub keep_all: bool,
+    /// Print optimize.json on stdout (the progress table goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Parses `A..B`.
@@ -89,13 +119,60 @@ pub fn parse_range(s: &str) -> Result<(f64, f64)> {
     Ok((a, b))
 }
 
+/// The noise floor does not stop the search before this many evaluations.
+const MIN_EVALS: usize = 5;
+
+/// The one answer of optimize.json.
+#[derive(Serialize)]
+struct Answer {
+    x: f64,
+    x_stderr: f64,
+    /// `fit` (the minimum of the objective of the channel fits), `edge` (the
+    /// fits are lowest at the end of the evaluated points: x is that point,
+    /// no error, the optimum may lie beyond) or `bracket` (the final
+    /// bracket's midpoint ± half its width, when there is no fit).
+    method: &'static str,
+    /// True when the answer is at an end of what was evaluated (see
+    /// `method`): the optimum may lie outside --range.
+    at_range_edge: bool,
+}
+
+/// One evaluation's run and the channels the answer is fitted from.
+#[derive(Serialize)]
+struct Run {
+    dir: PathBuf,
+    x: f64,
+    channels: Vec<f64>,
+    channels_stderr: Vec<f64>,
+    /// False when its large files were removed (not the best, no --keep-all).
+    complete: bool,
+}
+
 #[derive(Serialize)]
 struct Doc<'a> {
     param: &'a str,
     objective: String,
-    seed: Option<u64>,
+    seed: u64,
+    photons: Option<u64>,
+    answer: Answer,
+    /// Names of the fitted channels (metrics.json keys).
+    channels: Vec<&'static str>,
+    fit: Option<analyze::fit::Optimum>,
+    fit_error: Option<String>,
+    best_run: PathBuf,
+    runs: Vec<Run>,
     result: &'a analyze::search::SearchResult,
 }
+
+/// The large files of a run directory (the small ones are enough for `stokes report`).
+const LARGE_FILES: [&str; 6] = [
+    "scene.tally",
+    "scene.tally.run.json",
+    "scene.tally.scene.json",
+    "scene.spectra",
+    "scene.ply",
+    "image.exr",
+];
 
 pub fn run(args: Args) -> Result<()> {
     let (lo, hi) = parse_range(&args.range)?;
@@ -111,10 +188,15 @@ pub fn run(args: Args) -> Result<()> {
         (_, Some(d)) => format!("|top.duv - {d}|"),
         _ => "center.d".to_string(),
     };
+    let channel_keys: Vec<&'static str> = match (args.target_cct, args.target_duv) {
+        (Some(_), _) => vec!["top.cct_k"],
+        (_, Some(_)) => vec!["top.duv"],
+        _ => vec!["center.R", "center.G", "center.B"],
+    };
     // Refuse a bad scene or --param before anything is created in the output
     // directory: check the scene with the parameter at the range's midpoint
     // (the search evaluates interior points only).
-    {
+    let seed = {
         let x = 0.5 * (lo + hi);
         let mut scene = args.scene.clone();
         if args.param == "concentration" {
@@ -122,13 +204,16 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             scene.set.push(format!("{}={x}", args.param));
         }
-        crate::scene::load_scene(&scene).with_context(|| {
+        let loaded = crate::scene::load_scene(&scene).with_context(|| {
             format!(
                 "--param {} at the middle of --range {} ({x})",
                 args.param, args.range
             )
         })?;
-    }
+        args.trace.seed.unwrap_or(loaded.spec.run.seed)
+    };
+    let mut trace = args.trace.clone();
+    trace.seed = Some(seed);
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("cannot create {}", args.output.display()))?;
     // A concentration changes neither the optical data per particle nor the
@@ -148,20 +233,29 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     }
-    let mut n_eval = 0usize;
-    println!(
-        "{:>4} {:>12} {:>14} {:>12}",
-        "eval", args.param, objective, "stderr"
-    );
+    // The table goes to stdout, or to stderr when stdout carries the JSON.
+    let say = |line: String| {
+        if args.json {
+            eprintln!("{line}");
+        } else {
+            println!("{line}");
+        }
+    };
+    say(format!(
+        "{:>4} {:>12} {:>20}   (seed {seed}, same for every evaluation)",
+        "eval", args.param, objective
+    ));
     let opts = analyze::search::SearchOptions {
         lo,
         hi,
         tol,
         max_evals: args.max_evals.max(2),
+        min_evals: MIN_EVALS.min(args.max_evals.max(2)),
         noise_k: args.noise_k,
     };
+    let mut runs: Vec<Run> = Vec::new();
     let result = analyze::search::golden_section(opts, |x| -> Result<(f64, f64)> {
-        n_eval += 1;
+        let n_eval = runs.len() + 1;
         let mut scene = args.scene.clone();
         if args.param == "concentration" {
             scene.concentration = Some(x);
@@ -172,7 +266,7 @@ pub fn run(args: Args) -> Result<()> {
         let a = run_pipeline(
             &scene,
             &dir,
-            &args.trace,
+            &trace,
             spectra.as_deref(),
             mesh.as_deref(),
             true,
@@ -187,31 +281,153 @@ pub fn run(args: Args) -> Result<()> {
         if !v.is_finite() {
             bail!("evaluation {n_eval} at {} = {x}: the objective is not a number (no light in the zone, or no CCT)", args.param);
         }
-        println!("{n_eval:>4} {x:>12.6} {v:>14.6} {e:>12.6}");
+        let (channels, channels_stderr) = match (args.target_cct, args.target_duv) {
+            (Some(_), _) => (vec![m.top.cct_k], vec![m.top.cct_k_stderr]),
+            (_, Some(_)) => (vec![m.top.duv], vec![m.top.duv_stderr]),
+            _ => (
+                vec![m.center.R, m.center.G, m.center.B],
+                vec![m.center.R_stderr, m.center.G_stderr, m.center.B_stderr],
+            ),
+        };
+        runs.push(Run { dir, x, channels, channels_stderr, complete: true });
+        say(format!("{n_eval:>4} {:>12} {:>20}", numfmt::sig4(x), numfmt::pm(v, e)));
         Ok((v, e))
     })?;
-    println!(
-        "{} = {:.6} ± {:.6} (bracket {:.6} … {:.6}, stopped by {:?}); best evaluated {:.6} → {:.6} ± {:.6}",
-        args.param, result.x, result.x_halfwidth, result.bracket_lo, result.bracket_hi, result.stop, result.best_x, result.best_value, result.best_stderr
-    );
+
+    // The answer: the objective of the channel fits, minimised.
+    let samples: Vec<analyze::fit::ChannelSample> = runs
+        .iter()
+        .map(|r| analyze::fit::ChannelSample {
+            x: r.x,
+            values: r.channels.clone(),
+            sigmas: r.channels_stderr.clone(),
+        })
+        .collect();
+    let (target_cct, target_duv) = (args.target_cct, args.target_duv);
+    let objective_of = move |v: &[f64]| match (target_cct, target_duv) {
+        (Some(k), _) => (v[0] - k).abs(),
+        (_, Some(d)) => (v[0] - d).abs(),
+        _ => spectra::color::deviation_from_white([v[0], v[1], v[2]]),
+    };
+    // Every evaluation takes part: the golden section's first points span the
+    // range, which keeps the channel fits from following the noise of the
+    // final, narrow bracket.
+    let fit = analyze::fit::fit_channels_minimum(&samples, &channel_keys, &objective_of, runs.len(), 1000, seed);
+    let best_i = (0..result.evaluations.len())
+        .min_by(|&a, &b| result.evaluations[a].value.total_cmp(&result.evaluations[b].value))
+        .expect("two evaluations");
+    let best_x = result.evaluations[best_i].x;
+    // At the range's edge: the fitted minimum falls on the lowest (highest)
+    // evaluated point, or, without a fit, the bracket reaches an end of
+    // --range on the side of the best evaluation.
     let edge = 0.02 * (hi - lo);
-    if result.bracket_lo - lo < edge || hi - result.bracket_hi < edge {
-        println!("note: the answer is at the edge of --range {}: the optimum may lie outside it; widen the range", args.range);
+    let xs: Vec<f64> = result.evaluations.iter().map(|e| e.x).collect();
+    let (x_min, x_max) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (nearest_lo, nearest_hi) = (x_min == best_x, x_max == best_x);
+    let at_range_edge = match &fit {
+        Ok(o) => !o.inside,
+        Err(_) => (result.bracket_lo - lo < edge && nearest_lo) || (hi - result.bracket_hi < edge && nearest_hi),
+    };
+    let answer = match &fit {
+        Ok(o) if o.inside && o.x_opt_stderr.is_finite() => Answer {
+            x: o.x_opt,
+            x_stderr: o.x_opt_stderr,
+            method: "fit",
+            at_range_edge,
+        },
+        Ok(o) if !o.inside => Answer { x: o.x_opt, x_stderr: f64::NAN, method: "edge", at_range_edge },
+        _ => Answer { x: result.x, x_stderr: result.x_halfwidth, method: "bracket", at_range_edge },
+    };
+    let stop = match result.stop {
+        analyze::search::StopReason::Tolerance => "the bracket reached --tol",
+        analyze::search::StopReason::NoiseFloor => "the bracket is flat within the noise (more photons would narrow it)",
+        analyze::search::StopReason::MaxEvaluations => "--max-evals was reached",
+    };
+    let how = match (&fit, answer.method) {
+        (Ok(o), "fit") => format!(
+            "minimum of {objective} of weighted quadratic fits of {} through the {} evaluations {} … {}; delta method{}",
+            channel_keys.join(", "),
+            o.fit_x.len(),
+            numfmt::sig4(o.fit_x[0]),
+            numfmt::sig4(o.fit_x[o.fit_x.len() - 1]),
+            if o.channels.iter().all(|c| c.dof == 0) {
+                "; 3 points determine each fit exactly, so the error is the noise's, not the model's"
+            } else {
+                ""
+            }
+        ),
+        (Ok(_), "edge") => String::new(),
+        (Ok(_), _) => "the final bracket: the fit has no error".to_string(),
+        (Err(e), _) => format!("the final bracket ({e})"),
+    };
+    if answer.method == "edge" {
+        let end = if (answer.x - x_min).abs() <= (answer.x - x_max).abs() { lo } else { hi };
+        say(format!(
+            "{}: no minimum inside the evaluated points: {objective} keeps falling toward {} = {} (the fits of {} through all {} evaluations are lowest at the evaluation {}); the optimum may lie outside --range {}: widen the range",
+            args.param,
+            args.param,
+            numfmt::sig4(end),
+            channel_keys.join(", "),
+            result.evaluations.len(),
+            numfmt::sig4(answer.x),
+            args.range
+        ));
+    } else {
+        say(format!(
+            "{} = {}  ({how}; {} evaluations, stopped because {stop}; final bracket {} … {})",
+            args.param,
+            numfmt::pm(answer.x, answer.x_stderr),
+            result.evaluations.len(),
+            numfmt::sig4(result.bracket_lo),
+            numfmt::sig4(result.bracket_hi),
+        ));
+        if let (Ok(o), "fit") = (&fit, answer.method) {
+            say(format!("{objective} there = {}", numfmt::pm(o.y_opt, o.y_opt_stderr)));
+        }
+        if answer.at_range_edge {
+            say(format!("note: the answer is at the edge of --range {}: the optimum may lie outside it; widen the range", args.range));
+        }
     }
-    if let Some(p) = &result.parabola {
-        println!(
-            "parabola through the evaluations near the best: {} = {:.6} ± {:.6}",
-            args.param, p.x_opt, p.x_opt_stderr
-        );
+    // Keep the best run whole, the others' small outputs only.
+    let best_dir = runs[best_i].dir.clone();
+    if !args.keep_all {
+        for r in runs.iter_mut().filter(|r| r.dir != best_dir) {
+            for f in LARGE_FILES {
+                let p = r.dir.join(f);
+                if p.exists() {
+                    std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
+                }
+            }
+            r.complete = false;
+        }
     }
+    say(format!(
+        "best evaluation: {} ({} = {}){}",
+        best_dir.display(),
+        args.param,
+        numfmt::sig4(best_x),
+        if args.keep_all { "" } else { "; the other evaluations keep only their small outputs (--keep-all keeps everything)" }
+    ));
     let doc = Doc {
         param: &args.param,
         objective,
-        seed: args.trace.seed,
+        seed,
+        photons: args.trace.photons,
+        answer,
+        channels: channel_keys,
+        fit_error: fit.as_ref().err().map(|e| e.to_string()),
+        fit: fit.ok(),
+        best_run: best_dir,
+        runs,
         result: &result,
     };
     let json = serde_json::to_string_pretty(&doc)? + "\n";
-    analyze::output::atomic_write(&args.output.join("optimize.json"), json.as_bytes())?;
-    print!("{json}");
+    let path = args.output.join("optimize.json");
+    analyze::output::atomic_write(&path, json.as_bytes())?;
+    if args.json {
+        print!("{json}");
+    } else {
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
