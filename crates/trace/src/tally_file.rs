@@ -5,7 +5,9 @@
 //!
 //! # Format
 //!
-//! Version 1. All integers are little-endian; "u64 block" means consecutive
+//! Version 2 (version 1 files are still read: their image block is the
+//! dense `p·p·n` values, without the two words of the encoding). All
+//! integers are little-endian; "u64 block" means consecutive
 //! little-endian `u64` values, "f64 block" consecutive little-endian IEEE-754
 //! `f64` values. Let `n` = bins, `p` = pixels, `a` = angle bins, `B` = batch
 //! records, `H` = header length.
@@ -23,7 +25,7 @@
 //! | 56 | 8 | `T`, u64: byte offset of the totals block (a multiple of 8) |
 //! | 64 | `H` | [`TallyHeader`], postcard 1.x encoding (serde field order) |
 //! | 64 + `H` | … | zero padding up to `T` |
-//! | `T` | 8 · (11 + 3n + n + p²n + an) | totals, u64 block (below) |
+//! | `T` | 8 · (11 + 3n + n + I + an) | totals, u64 block (below); `I` = words of the image block |
 //! | then | B · 8 · (12 + 4n) | batch records (below), in increasing batch index |
 //! | end − 32 | 32 | SHA-256 of every byte before it |
 //!
@@ -32,8 +34,20 @@
 //! order (exit.top, exit.side, exit.bottom, absorbed.die, absorbed.substrate,
 //! absorbed.medium, truncated); `events[3]` (scatter, fluoresce, interface);
 //! `face_spectra` top, side, bottom (`n` each); `center_spectrum` (`n`);
-//! `image` (`p·p·n`, index `(iy·p + ix)·n + k`); `angular` (`a·n`, index
-//! `θbin·n + k`).
+//! the image block (the `p·p·n` image, index `(iy·p + ix)·n + k`, in one
+//! of three encodings, whichever is smallest, dense on a tie); `angular`
+//! (`a·n`, index `θbin·n + k`).
+//!
+//! Image block: u64 `encoding`, u64 `m`, then
+//! - encoding 0, dense: the `m = p·p·n` values;
+//! - encoding 1, pixels: `m` pixel indices `iy·p + ix` (strictly
+//!   increasing), then the `m·n` values of those pixels (the other pixels
+//!   are zero);
+//! - encoding 2, entries: `m` entry indices `(iy·p + ix)·n + k` (strictly
+//!   increasing), then their `m` values (the other entries are zero).
+//!
+//! So `I` = 2 + `p·p·n`, 2 + `m·(1 + n)` or 2 + `2m`. A short run leaves
+//! most of the image zero: entries then take a fraction of the dense size.
 //!
 //! One batch record: u64 `batch_index`, u64 `photons`, u64 `buckets[7]`,
 //! u64 `events[3]`, then f64 `face_spectra` top, side, bottom (`n` each) and
@@ -50,10 +64,25 @@
 //! import numpy as np
 //! raw = open("scene.tally", "rb").read()
 //! assert raw[:8] == b"STOKESTL"
-//! n, p, a, nb, photons, T = np.frombuffer(raw, "<u8", count=6, offset=16)
-//! off_image = T + 8 * (11 + 4 * n)
-//! image = np.frombuffer(raw, "<u8", count=p * p * n, offset=off_image)
-//! image = image.reshape(p, p, n) / 2.0**32 / photons   # [iy, ix, k], per launched photon
+//! version = int(np.frombuffer(raw, "<u4", count=1, offset=8)[0])
+//! n, p, a, nb, photons, T = (int(v) for v in np.frombuffer(raw, "<u8", count=6, offset=16))
+//! off = T + 8 * (11 + 4 * n)
+//! flat = np.zeros(p * p * n, "<u8")
+//! if version == 1:
+//!     enc, m, body = 0, p * p * n, off
+//! else:
+//!     enc, m = (int(v) for v in np.frombuffer(raw, "<u8", count=2, offset=off))
+//!     body = off + 16
+//! if enc == 0:
+//!     flat[:] = np.frombuffer(raw, "<u8", count=m, offset=body)
+//! else:
+//!     idx = np.frombuffer(raw, "<u8", count=m, offset=body)
+//!     vals = np.frombuffer(raw, "<u8", count=m * n if enc == 1 else m, offset=body + 8 * m)
+//!     if enc == 1:
+//!         flat.reshape(p * p, n)[idx] = vals.reshape(m, n)
+//!     else:
+//!         flat[idx] = vals
+//! image = flat.reshape(p, p, n) / 2.0**32 / photons   # [iy, ix, k], per launched photon
 //! ```
 
 use std::io::Write;
@@ -67,7 +96,7 @@ use crate::tally::{BatchSummary, Tally, TallyHeader, TallyTotals, N_BUCKETS, N_E
 /// The 8 bytes every tally file starts with.
 pub const TALLY_MAGIC: &[u8; 8] = b"STOKESTL";
 /// The format version this build writes and reads.
-pub const TALLY_FORMAT_VERSION: u32 = 1;
+pub const TALLY_FORMAT_VERSION: u32 = 2;
 /// Bytes before the postcard header.
 pub const PREAMBLE_LEN: usize = 64;
 const CHECKSUM_LEN: usize = 32;
@@ -78,7 +107,7 @@ pub enum TallyFileError {
     #[error("not a stokes tally file (it does not start with `STOKESTL`, found {found:?}): check the file name")]
     Foreign { found: String },
     #[error(
-        "tally format version {found}, but this stokes reads version {supported}: \
+        "tally format version {found}, but this stokes reads version {supported} and older: \
          regenerate it with `stokes trace` of this build (or read it with the stokes version that wrote it)"
     )]
     UnsupportedVersion { found: u32, supported: u32 },
@@ -105,11 +134,69 @@ fn put_f64(out: &mut Vec<u8>, v: f64) {
     out.extend_from_slice(&v.to_le_bytes());
 }
 
-/// Number of u64 words of the totals block.
-fn totals_words(n: u64, p: u64, a: u64) -> Option<u64> {
-    let img = p.checked_mul(p)?.checked_mul(n)?;
+/// Number of u64 words of the totals block, given the image block's.
+fn totals_words(n: u64, image_words: u64, a: u64) -> Option<u64> {
     let ang = a.checked_mul(n)?;
-    (1 + N_BUCKETS as u64 + N_EVENTS as u64).checked_add(4 * n)?.checked_add(img)?.checked_add(ang)
+    (1 + N_BUCKETS as u64 + N_EVENTS as u64).checked_add(n.checked_mul(4)?)?.checked_add(image_words)?.checked_add(ang)
+}
+
+/// Image block encodings (see `# Format`).
+const IMAGE_DENSE: u64 = 0;
+const IMAGE_PIXELS: u64 = 1;
+const IMAGE_ENTRIES: u64 = 2;
+
+/// The smallest encoding of the image: (encoding, m, block words).
+fn image_encoding(image: &[u64], n: usize) -> (u64, u64, u64) {
+    let len = image.len() as u64;
+    let entries = image.iter().filter(|&&v| v != 0).count() as u64;
+    let pixels = if n == 0 { 0 } else { image.chunks(n).filter(|px| px.iter().any(|&v| v != 0)).count() as u64 };
+    let mut best = (IMAGE_DENSE, len, 2 + len);
+    for cand in [(IMAGE_PIXELS, pixels, 2 + pixels * (1 + n as u64)), (IMAGE_ENTRIES, entries, 2 + 2 * entries)] {
+        if cand.2 < best.2 {
+            best = cand;
+        }
+    }
+    best
+}
+
+/// Writes the image block (see `# Format`).
+fn put_image(out: &mut Vec<u8>, image: &[u64], n: usize) {
+    let (enc, m, _) = image_encoding(image, n);
+    put_u64(out, enc);
+    put_u64(out, m);
+    match enc {
+        IMAGE_PIXELS => {
+            let hit = |px: &[u64]| px.iter().any(|&v| v != 0);
+            for (i, px) in image.chunks(n).enumerate() {
+                if hit(px) {
+                    put_u64(out, i as u64);
+                }
+            }
+            for px in image.chunks(n).filter(|px| hit(px)) {
+                px.iter().for_each(|&v| put_u64(out, v));
+            }
+        }
+        IMAGE_ENTRIES => {
+            for (i, _) in image.iter().enumerate().filter(|(_, &v)| v != 0) {
+                put_u64(out, i as u64);
+            }
+            image.iter().filter(|&&v| v != 0).for_each(|&v| put_u64(out, v));
+        }
+        _ => image.iter().for_each(|&v| put_u64(out, v)),
+    }
+}
+
+/// Words of the image block whose first two words (version 2) are
+/// `enc`, `m`; None when they are not a valid encoding for the layout.
+fn image_block_words(enc: u64, m: u64, n: u64, p: u64) -> Option<u64> {
+    let pixels = p.checked_mul(p)?;
+    let len = pixels.checked_mul(n)?;
+    match enc {
+        IMAGE_DENSE if m == len => len.checked_add(2),
+        IMAGE_PIXELS if m <= pixels => m.checked_mul(n.checked_add(1)?)?.checked_add(2),
+        IMAGE_ENTRIES if m <= len => m.checked_mul(2)?.checked_add(2),
+        _ => None,
+    }
 }
 
 /// Number of 8-byte words of one batch record.
@@ -125,7 +212,8 @@ pub fn write_tally_bytes(tally: &Tally) -> Vec<u8> {
     let header = postcard::to_allocvec(&tally.header).expect("postcard encodes a TallyHeader");
     let totals_offset = (PREAMBLE_LEN + header.len()).div_ceil(8) * 8;
     let t = &tally.totals;
-    let words = totals_words(n, p, a).expect("tally size fits u64") as usize;
+    let image_words = image_encoding(&t.image, n as usize).2;
+    let words = totals_words(n, image_words, a).expect("tally size fits u64") as usize;
     let bw = batch_words(n).expect("batch size fits u64") as usize;
     let mut out = Vec::with_capacity(totals_offset + 8 * (words + bw * tally.batches.len()) + CHECKSUM_LEN);
     out.extend_from_slice(TALLY_MAGIC);
@@ -141,10 +229,14 @@ pub fn write_tally_bytes(tally: &Tally) -> Vec<u8> {
     for &v in t.buckets.iter().chain(&t.events) {
         put_u64(&mut out, v);
     }
-    for arr in t.face_spectra.iter().chain([&t.center_spectrum, &t.image, &t.angular]) {
+    for arr in t.face_spectra.iter().chain([&t.center_spectrum]) {
         for &v in arr {
             put_u64(&mut out, v);
         }
+    }
+    put_image(&mut out, &t.image, n as usize);
+    for &v in &t.angular {
+        put_u64(&mut out, v);
     }
 
     let mut order: Vec<&BatchSummary> = tally.batches.iter().collect();
@@ -212,7 +304,7 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
         });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
-    if version != TALLY_FORMAT_VERSION {
+    if version == 0 || version > TALLY_FORMAT_VERSION {
         return Err(TallyFileError::UnsupportedVersion { found: version, supported: TALLY_FORMAT_VERSION });
     }
     if bytes.len() < PREAMBLE_LEN + CHECKSUM_LEN {
@@ -228,8 +320,26 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     if totals_offset % 8 != 0 || totals_offset < PREAMBLE_LEN as u64 + header_len {
         return Err(bad_size());
     }
+    // The image block's size: dense in version 1; from its first two words
+    // (encoding, m) in version 2.
+    let image_at = (|| totals_offset.checked_add(n.checked_mul(4)?.checked_add(11)?.checked_mul(8)?))().ok_or_else(bad_size)?;
+    let (image_enc, image_m, image_words) = if version == 1 {
+        let len = p.checked_mul(p).and_then(|v| v.checked_mul(n)).ok_or_else(bad_size)?;
+        (IMAGE_DENSE, len, len)
+    } else {
+        let need = image_at.checked_add(16 + CHECKSUM_LEN as u64).ok_or_else(bad_size)?;
+        if (bytes.len() as u64) < need {
+            return Err(TallyFileError::Truncated { found: bytes.len() as u64, expected: need });
+        }
+        let mut w = Reader { bytes, pos: image_at as usize };
+        let (enc, m) = (w.u64(), w.u64());
+        let words = image_block_words(enc, m, n, p).ok_or_else(|| {
+            TallyFileError::Corrupt(format!("image block: encoding {enc} with {m} entries does not fit the layout"))
+        })?;
+        (enc, m, words)
+    };
     let expected = (|| {
-        let body = totals_words(n, p, a)?.checked_add(batch_words(n)?.checked_mul(nb)?)?.checked_mul(8)?;
+        let body = totals_words(n, image_words, a)?.checked_add(batch_words(n)?.checked_mul(nb)?)?.checked_mul(8)?;
         totals_offset.checked_add(body)?.checked_add(CHECKSUM_LEN as u64)
     })()
     .ok_or_else(bad_size)?;
@@ -260,7 +370,7 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
         events: r.array::<N_EVENTS>(),
         face_spectra: [r.u64s(n), r.u64s(n), r.u64s(n)],
         center_spectrum: r.u64s(n),
-        image: r.u64s(p * p * n),
+        image: read_image(&mut r, version, image_enc, image_m as usize, p * p, n)?,
         angular: r.u64s(a * n),
     };
     let mut batches = Vec::with_capacity(nb as usize);
@@ -278,6 +388,33 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     let tally = Tally { header, totals, batches };
     check_consistent(&tally, photons)?;
     Ok(tally)
+}
+
+/// Decodes the image block at the reader (its size was checked).
+fn read_image(r: &mut Reader, version: u32, enc: u64, m: usize, pixels: usize, n: usize) -> Result<Vec<u64>, TallyFileError> {
+    if version >= 2 {
+        r.pos += 16;
+    }
+    let bad = |what: &str| TallyFileError::Corrupt(format!("image block: {what}"));
+    match enc {
+        IMAGE_DENSE => Ok(r.u64s(m)),
+        IMAGE_PIXELS | IMAGE_ENTRIES => {
+            let (limit, width) = if enc == IMAGE_PIXELS { (pixels, n) } else { (pixels * n, 1) };
+            let idx = r.u64s(m);
+            if idx.windows(2).any(|w| w[0] >= w[1]) || idx.last().is_some_and(|&i| i as usize >= limit) {
+                return Err(bad("indices are not strictly increasing inside the image"));
+            }
+            let mut image = vec![0u64; pixels * n];
+            for &i in &idx {
+                let at = i as usize * width;
+                for v in &mut image[at..at + width] {
+                    *v = r.u64();
+                }
+            }
+            Ok(image)
+        }
+        _ => Err(bad("unknown encoding")),
+    }
 }
 
 /// The batch records must be in strictly increasing order and add up to the

@@ -60,8 +60,10 @@ fn documented_offsets_find_the_image() {
     let (n, p, _a, nb, photons, off_t) = (word(16), word(24), word(32), word(40), word(48), word(56));
     assert_eq!((n, p, nb, photons), (8, 4, 20, 5_000));
     let off_image = off_t + 8 * (11 + 4 * n);
+    // Every pixel is hit: the dense encoding (0), m = p·p·n values.
+    assert_eq!((word(off_image as usize), word(off_image as usize + 8)), (0, p * p * n));
     for (i, &v) in t.totals.image.iter().enumerate() {
-        assert_eq!(word(off_image as usize + 8 * i), v);
+        assert_eq!(word(off_image as usize + 16 + 8 * i), v);
     }
     assert_eq!(word(off_t as usize), 5_000);
 }
