@@ -91,6 +91,20 @@ pub fn pm(v: f64, err: f64) -> String {
     }
 }
 
+/// Three significant digits with an SI prefix: `374 k`, `1.23 M`, `950`
+/// (for rates such as photons per second).
+pub fn si3(v: f64) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    let (scaled, prefix) = [(1e9, " G"), (1e6, " M"), (1e3, " k")]
+        .iter()
+        .find(|(f, _)| v.abs() >= 0.9995 * f)
+        .map_or((v, " "), |&(f, p)| (v / f, p));
+    let digits = if scaled.abs() >= 99.95 { 0 } else if scaled.abs() >= 9.995 { 1 } else { 2 };
+    format!("{scaled:.digits$}{prefix}").trim_end().to_string()
+}
+
 /// `v`, or 0 when it is zero up to rounding relative to `scale`.
 pub fn zero_below_rounding(v: f64, scale: f64) -> f64 {
     if v.abs() <= 1e-12 * scale.abs() {
@@ -121,6 +135,10 @@ mod tests {
         assert_eq!(sig4(374418.8219), "374419");
         assert_eq!(sig4(0.0), "0");
         assert_eq!(sig4(0.000123456), "0.0001235");
+        assert_eq!(si3(374418.8219), "374 k");
+        assert_eq!(si3(1_234_567.0), "1.23 M");
+        assert_eq!(si3(999.7), "1.00 k");
+        assert_eq!(si3(950.0), "950");
         assert_eq!(zero_below_rounding(4.44e-16, 1.0), 0.0);
         assert_eq!(zero_below_rounding(1e-9, 1.0), 1e-9);
     }

@@ -249,9 +249,13 @@ pub fn run(args: Args) -> Result<()> {
         let bar = indicatif::ProgressBar::new(todo_photons);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} photons  {per_sec}  ETA {eta}",
+                "{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} photons  {rate}  ETA {eta}",
             )
-            .expect("valid template"),
+            .expect("valid template")
+            // `{per_sec}` would print "374,418.8219/s": three digits and a unit.
+            .with_key("rate", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{}photons/s", analyze::numfmt::si3(s.per_sec()) + " ");
+            }),
         );
         bar.enable_steady_tick(Duration::from_millis(200));
         bar
