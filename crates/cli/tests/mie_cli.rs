@@ -54,6 +54,17 @@ fn mie_json_matches_the_library() {
     }
 }
 
+/// qabs = qext − qsca: for a real index the difference is rounding noise
+/// (4.4·10⁻¹⁶ at x = 5, m = 1.33) and must print as an exact zero.
+#[test]
+fn a_non_absorbing_sphere_absorbs_exactly_nothing() {
+    for x in ["1", "5", "10", "30"] {
+        let v = stokes_json(&["mie", "--x", x, "--m-re", "1.33"]);
+        assert_eq!(v["qabs"].as_f64(), Some(0.0), "x = {x}: {v}");
+        assert!(v["qext"].as_f64().unwrap() > 0.0);
+    }
+}
+
 #[test]
 fn physical_and_dimensionless_forms_agree() {
     // 15 µm, n = 2.0 + 2e-4 i in n = 1.5 at 450 nm: x = π·15000·1.5/450, m = (2.0 + 2e-4 i)/1.5.

@@ -102,9 +102,10 @@ pub fn analyze_file(tally: &Path) -> Result<analyze::Analysis> {
     Ok(a)
 }
 
+/// `v ± e` rounded to the error (`digits` decimals when there is none).
 fn pm(v: f64, e: f64, digits: usize) -> String {
-    if e.is_finite() {
-        format!("{v:.digits$} ± {e:.digits$}")
+    if e.is_finite() && e > 0.0 {
+        analyze::numfmt::pm(v, e)
     } else {
         format!("{v:.digits$}")
     }
@@ -128,7 +129,7 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
     );
     let c = &m.center;
     s += &format!(
-        "  center    R {}  G {}  B {}  d {}\n",
+        "  center    R {}  G {}  B {} (W/mm² per W of source power)  d {}\n",
         pm(c.R, c.R_stderr, 4),
         pm(c.G, c.G_stderr, 4),
         pm(c.B, c.B_stderr, 4),
@@ -146,7 +147,7 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
     );
     let p = &m.power;
     s += &format!(
-        "  power     in {:.4} W  out {:.4} W  Stokes loss {:.4} W  efficiency {:.4}\n",
+        "  power     in {:.4} W  out {:.4} W  Stokes loss {:.4} W  efficiency {:.4} (out/in)\n",
         p.in_w, p.out_w, p.stokes_loss_w, p.efficiency
     );
     s += &format!(

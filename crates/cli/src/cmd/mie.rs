@@ -99,7 +99,9 @@ pub fn mie_json(x: f64, m: C64, angles_deg: &[f64]) -> Result<serde_json::Value>
         "terms": c.terms(),
         "qext": e.qext,
         "qsca": e.qsca,
-        "qabs": e.qabs,
+        // qext − qsca: a non-absorbing sphere absorbs exactly nothing, and
+        // a difference at the rounding level of qext is printed as zero.
+        "qabs": if m.im == 0.0 { 0.0 } else { analyze::numfmt::zero_below_rounding(e.qabs, e.qext) },
         "qback": e.qback,
         "g": e.g,
         "phase": phase,
