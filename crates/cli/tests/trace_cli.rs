@@ -150,9 +150,10 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
     let mut flipped = bytes.clone();
     flipped[bytes.len() / 2] ^= 4;
     std::fs::write(dir.path().join("flipped.tally"), &flipped).unwrap();
-    let mut v2 = bytes.clone();
-    v2[8] = 2;
-    std::fs::write(dir.path().join("v2.tally"), &v2).unwrap();
+    // A version from the future (this build writes 2 and reads 1 and 2).
+    let mut v3 = bytes.clone();
+    v3[8] = 3;
+    std::fs::write(dir.path().join("v3.tally"), &v3).unwrap();
     std::fs::write(dir.path().join("foreign.tally"), b"ply\nformat ascii 1.0\nend_header\n").unwrap();
 
     for (input, needles) in [
@@ -160,7 +161,7 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
         ("s0.tally", &["s0.tally", "batch 0 is already"][..]),
         ("cut.tally", &["cut.tally", "truncated"][..]),
         ("flipped.tally", &["flipped.tally", "checksum"][..]),
-        ("v2.tally", &["v2.tally", "version 2", "reads version 1"][..]),
+        ("v3.tally", &["v3.tally", "version 3", "reads version 2"][..]),
         ("foreign.tally", &["foreign.tally", "not a stokes tally"][..]),
         ("missing.tally", &["missing.tally"][..]),
     ] {
