@@ -119,10 +119,17 @@ fn wls_parabola(pts: &[Point], weights: &[f64]) -> Option<([f64; 3], [[f64; 3]; 
     for a in 0..3 {
         c[a] = (0..3).map(|k| j[a][k] * q[k]).sum();
         for b in 0..3 {
-            cov[a][b] = (0..3).map(|k| (0..3).map(|l| j[a][k] * inv[k][l] * j[b][l]).sum::<f64>()).sum::<f64>() / wmax;
+            cov[a][b] = (0..3)
+                .map(|k| (0..3).map(|l| j[a][k] * inv[k][l] * j[b][l]).sum::<f64>())
+                .sum::<f64>()
+                / wmax;
         }
     }
-    let chi2 = pts.iter().zip(weights).map(|(p, &w)| w * (p.y - c[0] - c[1] * p.x - c[2] * p.x * p.x).powi(2)).sum();
+    let chi2 = pts
+        .iter()
+        .zip(weights)
+        .map(|(p, &w)| w * (p.y - c[0] - c[1] * p.x - c[2] * p.x * p.x).powi(2))
+        .sum();
     Some((c, cov, chi2))
 }
 
@@ -200,7 +207,16 @@ pub fn fit_minimum(
     // the bare die has d_stderr ≈ 0 — must not make the others weightless.
     let sigma_floor = 1e-3 * win.iter().map(|p| p.sigma).fold(0.0, f64::max);
     let sigma_of = |p: &Point| p.sigma.max(sigma_floor);
-    let weights: Vec<f64> = win.iter().map(|p| if weighted { 1.0 / sigma_of(p).powi(2) } else { 1.0 }).collect();
+    let weights: Vec<f64> = win
+        .iter()
+        .map(|p| {
+            if weighted {
+                1.0 / sigma_of(p).powi(2)
+            } else {
+                1.0
+            }
+        })
+        .collect();
     let (c, mut cov, chi2) = wls_parabola(win, &weights).ok_or_else(|| {
         AnalyzeError::Insufficient(
             "the points around the minimum do not determine a parabola".into(),
@@ -370,17 +386,25 @@ pub fn fit_channels_minimum(
     let mut fits = Vec::with_capacity(k);
     let mut weighted_all = true;
     for c in 0..k {
-        let weighted = win.iter().all(|(s, _)| s.sigmas[c].is_finite() && s.sigmas[c] > 0.0);
+        let weighted = win
+            .iter()
+            .all(|(s, _)| s.sigmas[c].is_finite() && s.sigmas[c] > 0.0);
         let floor = 1e-3 * win.iter().map(|(s, _)| s.sigmas[c]).fold(0.0, f64::max);
         let p: Vec<Point> = win
             .iter()
-            .map(|(s, _)| Point { x: s.x, y: s.values[c], sigma: s.sigmas[c].max(floor) })
+            .map(|(s, _)| Point {
+                x: s.x,
+                y: s.values[c],
+                sigma: s.sigmas[c].max(floor),
+            })
             .collect();
         if weighted {
             weights[c] = p.iter().map(|q| 1.0 / (q.sigma * q.sigma)).collect();
         }
         let (coef, _, chi2) = wls_parabola(&p, &weights[c]).ok_or_else(|| {
-            AnalyzeError::Insufficient("the runs around the minimum do not determine a parabola per channel".into())
+            AnalyzeError::Insufficient(
+                "the runs around the minimum do not determine a parabola per channel".into(),
+            )
         })?;
         let dof = width - 3;
         let birge = if !weighted {
@@ -398,26 +422,46 @@ pub fn fit_channels_minimum(
         for (j, q) in p.iter().enumerate() {
             sig[c][j] = if weighted { q.sigma * birge } else { birge };
         }
-        fits.push(ChannelFit { name: names[c].to_string(), coefficients: coef, chi2, dof });
+        fits.push(ChannelFit {
+            name: names[c].to_string(),
+            coefficients: coef,
+            chi2,
+            dof,
+        });
     }
     // The estimator as a function of the window's channel values y[c][j].
     let xs: Vec<f64> = win.iter().map(|(s, _)| s.x).collect();
     let estimate = |y: &[Vec<f64>]| -> Option<(f64, f64, Vec<[f64; 3]>)> {
         let mut coefs = Vec::with_capacity(k);
         for c in 0..k {
-            let p: Vec<Point> = xs.iter().zip(&y[c]).map(|(&x, &v)| Point { x, y: v, sigma: 1.0 }).collect();
+            let p: Vec<Point> = xs
+                .iter()
+                .zip(&y[c])
+                .map(|(&x, &v)| Point {
+                    x,
+                    y: v,
+                    sigma: 1.0,
+                })
+                .collect();
             coefs.push(wls_parabola(&p, &weights[c])?.0);
         }
         let f = |x: f64| {
-            let v: Vec<f64> = coefs.iter().map(|q| q[0] + q[1] * x + q[2] * x * x).collect();
+            let v: Vec<f64> = coefs
+                .iter()
+                .map(|q| q[0] + q[1] * x + q[2] * x * x)
+                .collect();
             objective(&v)
         };
         let (x, y) = minimise_on(&f, lo, hi)?;
         Some((x, y, coefs))
     };
-    let y0: Vec<Vec<f64>> = (0..k).map(|c| win.iter().map(|(s, _)| s.values[c]).collect()).collect();
+    let y0: Vec<Vec<f64>> = (0..k)
+        .map(|c| win.iter().map(|(s, _)| s.values[c]).collect())
+        .collect();
     let (x_opt, y_opt, coefs) = estimate(&y0).ok_or_else(|| {
-        AnalyzeError::Insufficient("the objective of the channel fits has no finite minimum over the runs".into())
+        AnalyzeError::Insufficient(
+            "the objective of the channel fits has no finite minimum over the runs".into(),
+        )
     })?;
 
     // Delta method: ∂x*/∂y_cj by central differences of h·σ.
@@ -445,8 +489,9 @@ pub fn fit_channels_minimum(
     let mut boot = Vec::with_capacity(bootstrap);
     if sig.iter().flatten().all(|s| s.is_finite()) {
         for _ in 0..bootstrap {
-            let y: Vec<Vec<f64>> =
-                (0..k).map(|c| (0..width).map(|j| y0[c][j] + sig[c][j] * rng.z()).collect()).collect();
+            let y: Vec<Vec<f64>> = (0..k)
+                .map(|c| (0..width).map(|j| y0[c][j] + sig[c][j] * rng.z()).collect())
+                .collect();
             if let Some((x, _, _)) = estimate(&y) {
                 boot.push(x);
             }
@@ -455,7 +500,8 @@ pub fn fit_channels_minimum(
     boot.sort_by(f64::total_cmp);
     let (bsd, p16, p84) = if boot.len() >= 10 {
         let m = boot.iter().sum::<f64>() / boot.len() as f64;
-        let sd = (boot.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (boot.len() - 1) as f64).sqrt();
+        let sd =
+            (boot.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (boot.len() - 1) as f64).sqrt();
         let q = |f: f64| boot[((boot.len() - 1) as f64 * f).round() as usize];
         (sd, q(0.16), q(0.84))
     } else {
@@ -466,7 +512,10 @@ pub fn fit_channels_minimum(
     let curve = (0..=CURVE_POINTS)
         .map(|i| lo + (hi - lo) * i as f64 / CURVE_POINTS as f64)
         .map(|x| {
-            let v: Vec<f64> = coefs.iter().map(|q| q[0] + q[1] * x + q[2] * x * x).collect();
+            let v: Vec<f64> = coefs
+                .iter()
+                .map(|q| q[0] + q[1] * x + q[2] * x * x)
+                .collect();
             [x, objective(&v)]
         })
         .collect();
@@ -608,7 +657,11 @@ mod tests {
         let mixed: Vec<Point> = [0.0, 0.1, 0.2]
             .iter()
             .zip([1e-12, 0.01, 0.01])
-            .map(|(&x, s)| Point { x, y: 1.0 - 8.0 * x + 25.0 * x * x, sigma: s })
+            .map(|(&x, s)| Point {
+                x,
+                y: 1.0 - 8.0 * x + 25.0 * x * x,
+                sigma: s,
+            })
             .collect();
         let o = fit_minimum(&mixed, 2, 0, 1).unwrap();
         assert!((o.x_opt - 0.16).abs() < 1e-5, "{o:?}");
@@ -624,7 +677,11 @@ mod tests {
         let pts: Vec<Point> = (2..=10)
             .map(|i| {
                 let x = 0.02 * i as f64;
-                Point { x, y: 0.23 + 5.0 * (x - truth).abs(), sigma: 0.002 }
+                Point {
+                    x,
+                    y: 0.23 + 5.0 * (x - truth).abs(),
+                    sigma: 0.002,
+                }
             })
             .collect();
         let o = fit_minimum(&pts, 2, 0, 1).unwrap();
@@ -645,7 +702,11 @@ mod tests {
         let grid: Vec<f64> = (2..=10).map(|i| 0.02 * i as f64).collect();
         let exact: Vec<ChannelSample> = grid
             .iter()
-            .map(|&x| ChannelSample { x, values: rgb(x).to_vec(), sigmas: vec![0.004; 3] })
+            .map(|&x| ChannelSample {
+                x,
+                values: rgb(x).to_vec(),
+                sigmas: vec![0.004; 3],
+            })
             .collect();
         let o = fit_channels_minimum(&exact, &["R", "G", "B"], &d, 2, 0, 1).unwrap();
         assert!((o.x_opt - x0).abs() < 1e-6, "{o:?}");
@@ -655,10 +716,19 @@ mod tests {
         // its own stated error would allow at this noise level.
         let through_d: Vec<Point> = exact
             .iter()
-            .map(|s| Point { x: s.x, y: d(&s.values), sigma: 0.004 })
+            .map(|s| Point {
+                x: s.x,
+                y: d(&s.values),
+                sigma: 0.004,
+            })
             .collect();
         let p = fit_minimum(&through_d, 2, 0, 1).unwrap();
-        assert!((p.x_opt - x0).abs() > 2e-3, "parabola {} ± {} vs {x0}", p.x_opt, p.x_opt_stderr);
+        assert!(
+            (p.x_opt - x0).abs() > 2e-3,
+            "parabola {} ± {} vs {x0}",
+            p.x_opt,
+            p.x_opt_stderr
+        );
 
         let sigma = 0.004;
         let mut rng = Normal(11);
@@ -672,10 +742,21 @@ mod tests {
                     sigmas: vec![sigma; 3],
                 })
                 .collect();
-            let o = fit_channels_minimum(&noisy, &["R", "G", "B"], &d, 2, if rep == 0 { 300 } else { 0 }, 5).unwrap();
+            let o = fit_channels_minimum(
+                &noisy,
+                &["R", "G", "B"],
+                &d,
+                2,
+                if rep == 0 { 300 } else { 0 },
+                5,
+            )
+            .unwrap();
             if rep == 0 {
                 assert!((o.x_opt - x0).abs() < 3.0 * o.x_opt_stderr, "{o:?}");
-                assert!((o.x_opt_bootstrap_sd / o.x_opt_stderr - 1.0).abs() < 0.3, "{o:?}");
+                assert!(
+                    (o.x_opt_bootstrap_sd / o.x_opt_stderr - 1.0).abs() < 0.3,
+                    "{o:?}"
+                );
             }
             xs.push(o.x_opt);
             ses.push(o.x_opt_stderr);
@@ -684,7 +765,10 @@ mod tests {
         let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (xs.len() - 1) as f64).sqrt();
         let se = ses.iter().sum::<f64>() / ses.len() as f64;
         assert!((se / sd - 1.0).abs() < 0.2, "delta SE {se} vs spread {sd}");
-        assert!((m - x0).abs() < 4.0 * sd / (xs.len() as f64).sqrt(), "mean x* {m} vs {x0} (sd {sd})");
+        assert!(
+            (m - x0).abs() < 4.0 * sd / (xs.len() as f64).sqrt(),
+            "mean x* {m} vs {x0} (sd {sd})"
+        );
     }
 
     #[test]
@@ -692,13 +776,21 @@ mod tests {
         let d = |v: &[f64]| crate::cie::deviation_from_white([v[0], v[1], v[2]]);
         let two: Vec<ChannelSample> = [0.1, 0.2]
             .iter()
-            .map(|&x| ChannelSample { x, values: vec![1.0, 1.0 + x, 1.0 - x], sigmas: vec![0.01; 3] })
+            .map(|&x| ChannelSample {
+                x,
+                values: vec![1.0, 1.0 + x, 1.0 - x],
+                sigmas: vec![0.01; 3],
+            })
             .collect();
         assert!(fit_channels_minimum(&two, &["R", "G", "B"], &d, 2, 0, 1).is_err());
         // Minimum at x = 0, the sweep starts at 0.1: the fit stops at the data's end and says so.
         let edge: Vec<ChannelSample> = [0.1, 0.15, 0.2, 0.25]
             .iter()
-            .map(|&x| ChannelSample { x, values: vec![1.0, 1.0 + x, 1.0 - x], sigmas: vec![0.01; 3] })
+            .map(|&x| ChannelSample {
+                x,
+                values: vec![1.0, 1.0 + x, 1.0 - x],
+                sigmas: vec![0.01; 3],
+            })
             .collect();
         let o = fit_channels_minimum(&edge, &["R", "G", "B"], &d, 2, 0, 1).unwrap();
         assert!(!o.inside && (o.x_opt - 0.1).abs() < 1e-9, "{o:?}");

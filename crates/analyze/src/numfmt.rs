@@ -16,7 +16,11 @@ pub fn error_place(err: f64) -> Option<i32> {
     let e = err.log10().floor() as i32;
     // Leading digit after rounding to two digits decides 2 or 1 digits.
     let lead2 = (err / 10f64.powi(e - 1)).round();
-    let (e, lead2) = if lead2 >= 100.0 { (e + 1, 10.0) } else { (e, lead2) };
+    let (e, lead2) = if lead2 >= 100.0 {
+        (e + 1, 10.0)
+    } else {
+        (e, lead2)
+    };
     Some(if lead2 < 30.0 { 1 - e } else { -e })
 }
 
@@ -24,7 +28,10 @@ pub fn error_place(err: f64) -> Option<i32> {
 fn at_place(v: f64, places: i32) -> String {
     if places >= 0 {
         let s = format!("{:.*}", places as usize, v);
-        if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        if s.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
             // -0.000: no sign on a rounded zero.
             s.trim_start_matches('-').to_string()
         } else {
@@ -101,7 +108,13 @@ pub fn si3(v: f64) -> String {
         .iter()
         .find(|(f, _)| v.abs() >= 0.9995 * f)
         .map_or((v, " "), |&(f, p)| (v / f, p));
-    let digits = if scaled.abs() >= 99.95 { 0 } else if scaled.abs() >= 9.995 { 1 } else { 2 };
+    let digits = if scaled.abs() >= 99.95 {
+        0
+    } else if scaled.abs() >= 9.995 {
+        1
+    } else {
+        2
+    };
     format!("{scaled:.digits$}{prefix}").trim_end().to_string()
 }
 

@@ -26,7 +26,6 @@
 
 use serde::Serialize;
 
-
 /// The inverse golden ratio, (√5 − 1)/2.
 const INV_PHI: f64 = 0.618_033_988_749_894_8;
 
@@ -114,7 +113,10 @@ pub fn golden_section<E>(
             })
         };
         let ends = [flat(fa), flat(fb)];
-        if evals.len() >= opts.min_evals && ends.iter().any(Option::is_some) && ends.iter().flatten().all(|&f| f) {
+        if evals.len() >= opts.min_evals
+            && ends.iter().any(Option::is_some)
+            && ends.iter().flatten().all(|&f| f)
+        {
             break StopReason::NoiseFloor;
         }
         if evals.len() >= opts.max_evals {
@@ -225,12 +227,26 @@ mod tests {
     /// floor, but not before `min_evals` evaluations.
     #[test]
     fn the_noise_floor_waits_for_min_evals() {
-        let opts = SearchOptions { lo: 0.0, hi: 0.2, tol: 1e-6, max_evals: 60, min_evals: 0, noise_k: 1.0 };
+        let opts = SearchOptions {
+            lo: 0.0,
+            hi: 0.2,
+            tol: 1e-6,
+            max_evals: 60,
+            min_evals: 0,
+            noise_k: 1.0,
+        };
         let flat = |x: f64| Ok::<_, ()>(noisy(x, 0.5));
         let r = golden_section(opts, flat).unwrap();
         assert_eq!(r.stop, StopReason::NoiseFloor);
         assert!(r.evaluations.len() < 5, "{}", r.evaluations.len());
-        let r = golden_section(SearchOptions { min_evals: 5, ..opts }, flat).unwrap();
+        let r = golden_section(
+            SearchOptions {
+                min_evals: 5,
+                ..opts
+            },
+            flat,
+        )
+        .unwrap();
         assert_eq!(r.stop, StopReason::NoiseFloor);
         assert_eq!(r.evaluations.len(), 5);
     }

@@ -30,12 +30,19 @@ pub fn flatten(spec: &SceneSpec) -> BTreeMap<String, Value> {
 }
 
 fn leaves(v: &Value, prefix: String, out: &mut BTreeMap<String, Value>) {
-    let key = |k: &str| if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+    let key = |k: &str| {
+        if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        }
+    };
     match v {
         Value::Object(m) if !m.is_empty() => m.iter().for_each(|(k, c)| leaves(c, key(k), out)),
-        Value::Array(a) if !a.is_empty() => {
-            a.iter().enumerate().for_each(|(i, c)| leaves(c, key(&i.to_string()), out))
-        }
+        Value::Array(a) if !a.is_empty() => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, c)| leaves(c, key(&i.to_string()), out)),
         Value::Null => {}
         _ => {
             out.insert(prefix, v.clone());
@@ -54,7 +61,8 @@ pub fn path_for(tally: &Path) -> PathBuf {
 pub fn write_for(tally: &Path, spec: &SceneSpec) -> Result<()> {
     let text = serde_json::to_string_pretty(&flatten(spec)).expect("a map serialises") + "\n";
     let p = path_for(tally);
-    trace::tally_file::write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))
+    trace::tally_file::write_atomic(&p, text.as_bytes())
+        .with_context(|| format!("cannot write {}", p.display()))
 }
 
 /// Reads `<tally>.scene.json`; None when absent or not a JSON object.

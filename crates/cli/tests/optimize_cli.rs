@@ -13,8 +13,16 @@ use common::{stokes, TINY};
 
 fn optimize(scene: &Path, out: &Path, range: &str, extra: &[&str]) -> std::process::Output {
     let mut args = vec![
-        "optimize", scene.to_str().unwrap(), "--param", "cap.height_mm", "--range", range,
-        "--photons", "5000", "-o", out.to_str().unwrap(),
+        "optimize",
+        scene.to_str().unwrap(),
+        "--param",
+        "cap.height_mm",
+        "--range",
+        range,
+        "--photons",
+        "5000",
+        "-o",
+        out.to_str().unwrap(),
     ];
     args.extend(extra);
     stokes(args)
@@ -32,12 +40,24 @@ fn one_answer_no_false_edge_note_and_only_the_best_tally_kept() {
     let o = optimize(&scene, &out, "0.12..0.36", &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(!stdout.contains('{'), "no JSON on stdout without --json: {stdout}");
-    let answers: Vec<&str> = stdout.lines().filter(|l| l.starts_with("cap.height_mm = ")).collect();
+    assert!(
+        !stdout.contains('{'),
+        "no JSON on stdout without --json: {stdout}"
+    );
+    let answers: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.starts_with("cap.height_mm = "))
+        .collect();
     assert_eq!(answers.len(), 1, "{stdout}");
     assert!(answers[0].contains(" ± "), "{stdout}");
-    assert!(!stdout.contains("parabola") && !stdout.contains("best evaluated"), "{stdout}");
-    assert!(!stdout.contains("may lie outside"), "the minimum (≈ 0.22) is inside: {stdout}");
+    assert!(
+        !stdout.contains("parabola") && !stdout.contains("best evaluated"),
+        "{stdout}"
+    );
+    assert!(
+        !stdout.contains("may lie outside"),
+        "the minimum (≈ 0.22) is inside: {stdout}"
+    );
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("optimize.json")).unwrap()).unwrap();
     assert_eq!(doc["seed"], 3, "the scene's run.seed is recorded");
@@ -45,11 +65,19 @@ fn one_answer_no_false_edge_note_and_only_the_best_tally_kept() {
     let x = doc["answer"]["x"].as_f64().unwrap();
     assert!((0.12..=0.36).contains(&x), "{doc}");
     // The printed answer is the recorded one, rounded to its error.
-    let printed: f64 = answers[0]["cap.height_mm = ".len()..].split(" ± ").next().unwrap().parse().unwrap();
+    let printed: f64 = answers[0]["cap.height_mm = ".len()..]
+        .split(" ± ")
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     let se = doc["answer"]["x_stderr"].as_f64().unwrap();
     assert!((printed - x).abs() <= se, "{printed} vs {x} ± {se}");
     let evals = doc["result"]["evaluations"].as_array().unwrap().len();
-    assert!(evals >= 5, "the noise floor waits for 5 evaluations: {evals}");
+    assert!(
+        evals >= 5,
+        "the noise floor waits for 5 evaluations: {evals}"
+    );
     let best = doc["best_run"].as_str().unwrap();
     let mut tallies = 0;
     for i in 1..=evals {
@@ -63,9 +91,17 @@ fn one_answer_no_false_edge_note_and_only_the_best_tally_kept() {
     assert_eq!(tallies, 1);
     // --keep-all keeps them.
     let all = dir.path().join("all");
-    let o = optimize(&scene, &all, "0.12..0.36", &["--keep-all", "--max-evals", "5"]);
+    let o = optimize(
+        &scene,
+        &all,
+        "0.12..0.36",
+        &["--keep-all", "--max-evals", "5"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!((1..=5).all(|i| all.join(format!("eval-{i:02}")).join("scene.tally").exists()));
+    assert!((1..=5).all(|i| all
+        .join(format!("eval-{i:02}"))
+        .join("scene.tally")
+        .exists()));
 }
 
 /// A range that ends above the minimum: the search walks to its low end, and
@@ -80,7 +116,10 @@ fn the_edge_note_appears_at_an_edge() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("may lie outside --range"), "{stdout}");
-    assert!(!stdout.lines().any(|l| l.starts_with("cap.height_mm = ")), "no number for an optimum outside: {stdout}");
+    assert!(
+        !stdout.lines().any(|l| l.starts_with("cap.height_mm = ")),
+        "no number for an optimum outside: {stdout}"
+    );
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("optimize.json")).unwrap()).unwrap();
     assert_eq!(doc["answer"]["at_range_edge"], true, "{doc}");

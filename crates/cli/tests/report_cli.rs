@@ -8,7 +8,6 @@ mod common;
 
 use common::stokes;
 
-
 /// SplitMix64 → standard normal (Box–Muller), for reproducible noise.
 struct Rng(u64);
 impl Rng {
@@ -31,7 +30,14 @@ fn d_of(rgb: [f64; 3]) -> f64 {
 }
 
 /// A metrics.json with the given central R, G, B (± σ each), mode and scene.
-fn write_metrics_full(dir: &Path, f: f64, rgb: [f64; 3], se: f64, mode: &str, scene: serde_json::Value) {
+fn write_metrics_full(
+    dir: &Path,
+    f: f64,
+    rgb: [f64; 3],
+    se: f64,
+    mode: &str,
+    scene: serde_json::Value,
+) {
     std::fs::create_dir_all(dir).unwrap();
     let d = d_of(rgb);
     let m = serde_json::json!({
@@ -42,12 +48,20 @@ fn write_metrics_full(dir: &Path, f: f64, rgb: [f64; 3], se: f64, mode: &str, sc
         "power": {"efficiency": 0.7},
         "scene_params": scene,
     });
-    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    std::fs::write(
+        dir.join("metrics.json"),
+        serde_json::to_string_pretty(&m).unwrap(),
+    )
+    .unwrap();
 }
 
 /// R, G, B linear in f, equal at f₀: d is V-shaped with its minimum at f₀.
 fn rgb_at(f: f64, f0: f64) -> [f64; 3] {
-    [0.3 - 0.8 * (f - f0), 0.3 - 0.1 * (f - f0), 0.3 + 0.4 * (f - f0)]
+    [
+        0.3 - 0.8 * (f - f0),
+        0.3 - 0.1 * (f - f0),
+        0.3 + 0.4 * (f - f0),
+    ]
 }
 
 fn scene_with(f: f64) -> serde_json::Value {
@@ -84,7 +98,10 @@ fn finds_a_known_minimum_from_metrics() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("optimum of d"), "{stdout}");
-    assert!(!stdout.contains("note: the minimum lies at the end"), "{stdout}");
+    assert!(
+        !stdout.contains("note: the minimum lies at the end"),
+        "{stdout}"
+    );
     let opt: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
     let x = opt["fit"]["x_opt"].as_f64().unwrap();
@@ -133,20 +150,39 @@ fn the_table_names_runs_and_units_and_rounds_to_the_errors() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     let lines: Vec<&str> = stdout.lines().collect();
-    assert!(lines[0].starts_with("run ") && lines[0].contains("volume fraction"), "{stdout}");
+    assert!(
+        lines[0].starts_with("run ") && lines[0].contains("volume fraction"),
+        "{stdout}"
+    );
     let row: Vec<&str> = lines[3].split_whitespace().collect();
     assert_eq!(row[0], "run2", "{stdout}");
     assert_eq!(row[1], "0.08", "the parameter as a fraction: {stdout}");
     let rgb = rgb_at(0.08, 0.09);
-    assert_eq!(row[2], format!("{:.4}", rgb[0]), "R rounded to its error 0.0020: {stdout}");
+    assert_eq!(
+        row[2],
+        format!("{:.4}", rgb[0]),
+        "R rounded to its error 0.0020: {stdout}"
+    );
     assert_eq!(row[5], format!("{:.3}", d_of(rgb)), "{stdout}");
     assert_eq!(&row[6..8], ["±", "0.006"], "{stdout}");
     assert_eq!(row[8], "7000", "CCT to tens (± 37 K): {stdout}");
-    assert!(stdout.contains("W/mm² per W"), "R, G, B carry their unit: {stdout}");
-    let opt = lines.iter().find(|l| l.starts_with("optimum of d")).expect("optimum line");
+    assert!(
+        stdout.contains("W/mm² per W"),
+        "R, G, B carry their unit: {stdout}"
+    );
+    let opt = lines
+        .iter()
+        .find(|l| l.starts_with("optimum of d"))
+        .expect("optimum line");
     // x* ± its error: the error with at most two significant digits.
     let pm = opt.split(" = ").nth(1).unwrap();
-    let err = pm.split(" ± ").nth(1).unwrap().split_whitespace().next().unwrap();
+    let err = pm
+        .split(" ± ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap();
     let digits = err.trim_start_matches(['0', '.']).len();
     assert!((1..=2).contains(&digits), "{opt}");
 }
@@ -168,11 +204,17 @@ fn an_optimum_at_the_end_of_the_runs_is_flagged() {
     let o = report(&runs, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("note: the minimum lies at the end of the runs"), "{stdout}");
+    assert!(
+        stdout.contains("note: the minimum lies at the end of the runs"),
+        "{stdout}"
+    );
     let opt: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
     assert_eq!(opt["fit"]["inside"], false);
-    assert!(opt["fit"]["x_opt"].as_f64().unwrap() <= 0.08 + 1e-12, "never beyond the data: {opt}");
+    assert!(
+        opt["fit"]["x_opt"].as_f64().unwrap() <= 0.08 + 1e-12,
+        "never beyond the data: {opt}"
+    );
 }
 
 /// Runs of different modes, or of scenes that differ in more than the
@@ -185,13 +227,28 @@ fn unrelated_runs_are_refused_unless_the_varying_parameter_is_named() {
     for i in 0..4 {
         let f = 0.04 * i as f64;
         let run = dir.path().join(format!("m{i}"));
-        write_metrics_full(&run, f, rgb_at(f, 0.06), 0.002, if i == 3 { "mono" } else { "poly" }, scene_with(f));
+        write_metrics_full(
+            &run,
+            f,
+            rgb_at(f, 0.06),
+            0.002,
+            if i == 3 { "mono" } else { "poly" },
+            scene_with(f),
+        );
         runs.push(run);
     }
     let o = report(&runs, &dir.path().join("r1"), &[]);
-    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stdout));
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("transport modes") && err.contains("mono: m3"), "{err}");
+    assert!(
+        err.contains("transport modes") && err.contains("mono: m3"),
+        "{err}"
+    );
     assert!(!dir.path().join("r1").join("optimum.json").exists());
 
     // A geometry sweep: only cap.height_mm differs.
@@ -206,14 +263,22 @@ fn unrelated_runs_are_refused_unless_the_varying_parameter_is_named() {
     let o = report(&geo, &dir.path().join("r2"), &[]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("cap.height_mm") && err.contains("--param cap.height_mm"), "{err}");
+    assert!(
+        err.contains("cap.height_mm") && err.contains("--param cap.height_mm"),
+        "{err}"
+    );
     let o = report(&geo, &dir.path().join("r3"), &["--param", "cap.height_mm"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(dir.path().join("r3").join("sweep.csv")).unwrap();
     assert!(csv.starts_with("run,cap.height_mm,"), "{csv}");
-    let opt: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r3").join("optimum.json")).unwrap()).unwrap();
-    assert!((opt["fit"]["x_opt"].as_f64().unwrap() - 0.27).abs() < 0.01, "{opt}");
+    let opt: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("r3").join("optimum.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(
+        (opt["fit"]["x_opt"].as_f64().unwrap() - 0.27).abs() < 0.01,
+        "{opt}"
+    );
 
     // A different scene among the concentration runs.
     let other = dir.path().join("dome");
@@ -224,7 +289,10 @@ fn unrelated_runs_are_refused_unless_the_varying_parameter_is_named() {
     let o = report(&mixed, &dir.path().join("r4"), &[]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("different scenes") && err.contains("dome"), "{err}");
+    assert!(
+        err.contains("different scenes") && err.contains("dome"),
+        "{err}"
+    );
 }
 
 /// `stokes run` records the resolved scene in metrics.json, so a sweep of
@@ -238,19 +306,36 @@ fn real_runs_record_their_scene_and_a_geometry_sweep_reports() {
     for h in [0.1, 0.25, 0.4] {
         let run = dir.path().join(format!("h{h}"));
         let o = stokes([
-            "run", scene.to_str().unwrap(), "-o", run.to_str().unwrap(), "--photons", "2000",
-            "--set", &format!("cap.height_mm={h}"), "-q",
+            "run",
+            scene.to_str().unwrap(),
+            "-o",
+            run.to_str().unwrap(),
+            "--photons",
+            "2000",
+            "--set",
+            &format!("cap.height_mm={h}"),
+            "-q",
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap()).unwrap();
-        assert_eq!(m["scene_params"]["cap.height_mm"].as_f64(), Some(h), "{}", m["scene_params"]);
+            serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            m["scene_params"]["cap.height_mm"].as_f64(),
+            Some(h),
+            "{}",
+            m["scene_params"]
+        );
         assert_eq!(m["scene_params"]["name"], "tiny");
         assert!(m["scene_params"].get("run.photons").is_none());
         runs.push(run);
     }
     let o = report(&runs, &dir.path().join("r"), &[]);
-    assert_eq!(o.status.code(), Some(2), "volume_fraction is not what varies");
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "volume_fraction is not what varies"
+    );
     let o = report(&runs, &dir.path().join("r"), &["--param", "cap.height_mm"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("run "));

@@ -46,9 +46,16 @@ fn each_encoding_round_trips_and_the_smallest_is_chosen() {
     let full = sample();
     let n = full.header.layout.n_bins;
     let len = full.totals.image.len();
-    assert!(full.totals.image.iter().all(|&v| v != 0), "the sample fills its image");
+    assert!(
+        full.totals.image.iter().all(|&v| v != 0),
+        "the sample fills its image"
+    );
     let dense = write_tally_bytes(&full);
-    assert_eq!(word(&dense, image_offset(&dense)), 0, "a full image stays dense");
+    assert_eq!(
+        word(&dense, image_offset(&dense)),
+        0,
+        "a full image stays dense"
+    );
 
     // Two entries: by entries, 2 + 2·2 words instead of 2 + p²n.
     let few = with_image(&[(3, 7), (len - 1, 1 << 40)]);
@@ -59,12 +66,18 @@ fn each_encoding_round_trips_and_the_smallest_is_chosen() {
     assert_eq!(read_tally(&b).unwrap(), few);
 
     // Two whole pixels: by pixels, 2 + 2·(1 + n) words.
-    let px: Vec<(usize, u64)> = (0..n).flat_map(|k| [(n + k, 5 + k as u64), (3 * n + k, 9)]).collect();
+    let px: Vec<(usize, u64)> = (0..n)
+        .flat_map(|k| [(n + k, 5 + k as u64), (3 * n + k, 9)])
+        .collect();
     let pixels = with_image(&px);
     let b = write_tally_bytes(&pixels);
     let off = image_offset(&b);
     assert_eq!((word(&b, off), word(&b, off + 8)), (1, 2));
-    assert_eq!((word(&b, off + 16), word(&b, off + 24)), (1, 3), "pixel indices");
+    assert_eq!(
+        (word(&b, off + 16), word(&b, off + 24)),
+        (1, 3),
+        "pixel indices"
+    );
     assert_eq!(read_tally(&b).unwrap(), pixels);
 
     // An empty image: the two words of a sparse encoding with m = 0.
@@ -101,7 +114,10 @@ fn bad_sparse_blocks_are_refused() {
     swapped[off + 16..off + 24].copy_from_slice(&10u64.to_le_bytes());
     swapped[off + 24..off + 32].copy_from_slice(&3u64.to_le_bytes());
     let e = read_tally(&reseal(swapped)).unwrap_err();
-    assert!(matches!(e, TallyFileError::Corrupt(_)) && e.to_string().contains("image block"), "{e}");
+    assert!(
+        matches!(e, TallyFileError::Corrupt(_)) && e.to_string().contains("image block"),
+        "{e}"
+    );
     // An index beyond the image.
     let mut beyond = b.clone();
     beyond[off + 24..off + 32].copy_from_slice(&(len as u64).to_le_bytes());
@@ -112,6 +128,12 @@ fn bad_sparse_blocks_are_refused() {
         let mut bad = b.clone();
         bad[pos..pos + 8].copy_from_slice(&v.to_le_bytes());
         let e = read_tally(&reseal(bad)).unwrap_err();
-        assert!(matches!(e, TallyFileError::Corrupt(_) | TallyFileError::Truncated { .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                TallyFileError::Corrupt(_) | TallyFileError::Truncated { .. }
+            ),
+            "{e}"
+        );
     }
 }

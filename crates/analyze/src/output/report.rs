@@ -8,11 +8,23 @@
 //!   luminous_lm,efficiency,photons` (`<param>` = `volume_fraction` unless
 //!   `--param` says otherwise; R, G, B in the units of `metrics.json`'s
 //!   `center.unit`; efficiency = power out / power in).
-//! - `optimum.json`: `{ "param", "objective": "center.d", "fit": Optimum }`
-//!   (see [`crate::fit::Optimum`]), or `"fit": null` and `"error"` when no
-//!   minimum could be fitted.
+//! - `optimum.json`: `{ "param", "objective": "center.d", "channels":
+//!   ["center.R", "center.G", "center.B"], "runs": [names in parameter
+//!   order], "fit": Optimum }` (see [`crate::fit::Optimum`]; `fit.method` =
+//!   `"objective_of_channel_fits"`: x* minimises d of weighted quadratic
+//!   fits of R, G and B through the 5 runs around the smallest d — d is a
+//!   norm, V-shaped at its minimum, so a parabola through d would be
+//!   biased —, `fit.x_opt_stderr` by the delta method, `fit.curve` the
+//!   fitted d, `fit.coefficients` null), or `"fit": null` and `"error"`
+//!   when no minimum could be fitted. `fit.inside` is false when x* falls
+//!   on the end of the fitted runs (the minimum may lie beyond the sweep);
+//!   x* never leaves the runs' range.
+//! - the table on stdout: a run column, the parameter as in `sweep.csv`,
+//!   every value rounded to its standard error, the units below it.
+//! - The runs must be one sweep ([`check_one_sweep`]): one mode, and
+//!   recorded scenes (`scene_params`) that differ only in the parameter.
 //! - plots, each as `.svg` and `.png`: `rgbd` (R, G, B and d against the
-//!   parameter with ±1 SE error bars, the fitted parabola and the optimum),
+//!   parameter with ±1 SE error bars, d of the R, G, B fits and the optimum),
 //!   `spectra` (top-face spectra of all runs), `angular` (CCT over polar
 //!   angle), `chromaticity` (the runs on the CIE 1976 u′v′ diagram with the
 //!   spectral and Planckian loci).
@@ -70,7 +82,12 @@ pub fn json_number(v: &serde_json::Value, path: &str) -> Option<f64> {
 /// `top.cct_k`) or a scene key path recorded in `scene_params`
 /// (`cap.height_mm`).
 pub fn param_value(metrics: &serde_json::Value, param: &str) -> Option<f64> {
-    json_number(metrics, param).or_else(|| metrics.get("scene_params").and_then(|p| p.get(param)).and_then(|v| v.as_f64()))
+    json_number(metrics, param).or_else(|| {
+        metrics
+            .get("scene_params")
+            .and_then(|p| p.get(param))
+            .and_then(|v| v.as_f64())
+    })
 }
 
 /// The scene keys a sweep over `param` may vary: the key itself, and for the
@@ -87,7 +104,16 @@ fn varies_with(param: &str, key: &str) -> bool {
 /// different scene names). The message names the runs and the differences.
 pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError> {
     let refuse = |msg: String| Err(AnalyzeError::Insufficient(msg));
-    let text = |r: &RunData, k: &str| r.metrics.get(k).map(|v| v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string())).unwrap_or_else(|| "?".into());
+    let text = |r: &RunData, k: &str| {
+        r.metrics
+            .get(k)
+            .map(|v| {
+                v.as_str()
+                    .map(str::to_string)
+                    .unwrap_or_else(|| v.to_string())
+            })
+            .unwrap_or_else(|| "?".into())
+    };
     let group = |k: &str| {
         let mut g: std::collections::BTreeMap<String, Vec<&str>> = Default::default();
         for r in runs {
@@ -96,7 +122,10 @@ pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError
         g
     };
     let list = |g: &std::collections::BTreeMap<String, Vec<&str>>| {
-        g.iter().map(|(k, v)| format!("{k}: {}", v.join(", "))).collect::<Vec<_>>().join("; ")
+        g.iter()
+            .map(|(k, v)| format!("{k}: {}", v.join(", ")))
+            .collect::<Vec<_>>()
+            .join("; ")
     };
     let modes = group("mode");
     if modes.len() > 1 {
@@ -105,25 +134,49 @@ pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError
             list(&modes)
         ));
     }
-    let params: Vec<Option<&serde_json::Map<String, serde_json::Value>>> =
-        runs.iter().map(|r| r.metrics.get("scene_params").and_then(|v| v.as_object())).collect();
+    let params: Vec<Option<&serde_json::Map<String, serde_json::Value>>> = runs
+        .iter()
+        .map(|r| r.metrics.get("scene_params").and_then(|v| v.as_object()))
+        .collect();
     if params.iter().all(Option::is_some) && !runs.is_empty() {
         let maps: Vec<_> = params.into_iter().flatten().collect();
         let mut keys: std::collections::BTreeSet<&String> = Default::default();
         maps.iter().for_each(|m| keys.extend(m.keys()));
-        let differing: Vec<&String> =
-            keys.into_iter().filter(|k| maps.iter().any(|m| m.get(*k) != maps[0].get(*k))).collect();
-        let others: Vec<&&String> = differing.iter().filter(|k| !varies_with(param, k)).collect();
+        let differing: Vec<&String> = keys
+            .into_iter()
+            .filter(|k| maps.iter().any(|m| m.get(*k) != maps[0].get(*k)))
+            .collect();
+        let others: Vec<&&String> = differing
+            .iter()
+            .filter(|k| !varies_with(param, k))
+            .collect();
         if !others.is_empty() {
             let show = |k: &str| {
                 runs.iter()
                     .zip(&maps)
-                    .map(|(r, m)| format!("{} = {}", r.name, m.get(k).map(|v| v.to_string()).unwrap_or_else(|| "(absent)".into())))
+                    .map(|(r, m)| {
+                        format!(
+                            "{} = {}",
+                            r.name,
+                            m.get(k)
+                                .map(|v| v.to_string())
+                                .unwrap_or_else(|| "(absent)".into())
+                        )
+                    })
                     .collect::<Vec<_>>()
                     .join(", ")
             };
-            let detail = others.iter().take(4).map(|k| format!("  {k}: {}", show(k))).collect::<Vec<_>>().join("\n");
-            let more = if others.len() > 4 { format!("\n  … and {} more keys", others.len() - 4) } else { String::new() };
+            let detail = others
+                .iter()
+                .take(4)
+                .map(|k| format!("  {k}: {}", show(k)))
+                .collect::<Vec<_>>()
+                .join("\n");
+            let more = if others.len() > 4 {
+                format!("\n  … and {} more keys", others.len() - 4)
+            } else {
+                String::new()
+            };
             let hint = if others.len() == 1 && !others[0].as_str().eq("name") {
                 format!("this is a sweep over `{0}`: pass --param {0}", others[0])
             } else {
@@ -323,11 +376,15 @@ pub fn write_report(
         .map(|r| ChannelSample {
             x: r.x,
             values: CHANNELS.iter().map(|k| num(r, k)).collect(),
-            sigmas: CHANNELS.iter().map(|k| num(r, &format!("{k}_stderr"))).collect(),
+            sigmas: CHANNELS
+                .iter()
+                .map(|k| num(r, &format!("{k}_stderr")))
+                .collect(),
         })
         .collect();
     let d_of = |v: &[f64]| cie::deviation_from_white([v[0], v[1], v[2]]);
-    let optimum = fit_channels_minimum(&samples, &CHANNELS, &d_of, 2, 2000, 20261214).map_err(|e| e.to_string());
+    let optimum = fit_channels_minimum(&samples, &CHANNELS, &d_of, 2, 2000, 20261214)
+        .map_err(|e| e.to_string());
     let doc = OptimumDoc {
         param,
         objective: "center.d",
@@ -384,10 +441,17 @@ pub fn write_report(
             name: "d of the R, G, B fits".into(),
             color: [140, 140, 140],
             style: Style::Line,
-            points: o.curve.iter().map(|p| (p[0] * x_scale, p[1], None)).collect(),
+            points: o
+                .curve
+                .iter()
+                .map(|p| (p[0] * x_scale, p[1], None))
+                .collect(),
         });
         rgbd.series.push(Series {
-            name: format!("optimum {}", numfmt::pm(o.x_opt * x_scale, o.x_opt_stderr * x_scale)),
+            name: format!(
+                "optimum {}",
+                numfmt::pm(o.x_opt * x_scale, o.x_opt_stderr * x_scale)
+            ),
             color: [230, 120, 0],
             style: Style::Markers,
             points: vec![(o.x_opt * x_scale, o.y_opt, Some(o.y_opt_stderr))],
@@ -474,8 +538,14 @@ pub fn write_report(
     }
 
     // table: every value rounded to its standard error.
-    let col = |r: &RunData, k: &str| numfmt::value_to_error(num(r, k), num(r, &format!("{k}_stderr")));
-    let wrun = runs.iter().map(|r| r.name.chars().count()).max().unwrap_or(3).max(3);
+    let col =
+        |r: &RunData, k: &str| numfmt::value_to_error(num(r, k), num(r, &format!("{k}_stderr")));
+    let wrun = runs
+        .iter()
+        .map(|r| r.name.chars().count())
+        .max()
+        .unwrap_or(3)
+        .max(3);
     let pname = param_short(param);
     let wp = pname.chars().count().max(8);
     let mut table = format!(
@@ -499,8 +569,16 @@ pub fn write_report(
     table += "R, G, B: linear sRGB of the central zone's mean exitance, W/mm² per W of source power; d: deviation from white (dimensionless); CCT, Duv, flux: all light leaving the top face\n";
     match &optimum {
         Ok(o) => {
-            let best = runs.iter().find(|r| r.x == o.best_grid_x).map(|r| r.name.as_str()).unwrap_or("?");
-            let err = if o.x_opt_bootstrap_sd.is_finite() { o.x_opt_bootstrap_sd } else { o.x_opt_stderr };
+            let best = runs
+                .iter()
+                .find(|r| r.x == o.best_grid_x)
+                .map(|r| r.name.as_str())
+                .unwrap_or("?");
+            let err = if o.x_opt_bootstrap_sd.is_finite() {
+                o.x_opt_bootstrap_sd
+            } else {
+                o.x_opt_stderr
+            };
             table += &format!(
                 "optimum of d: {param} = {} (minimum of d of weighted quadratic fits of R, G, B through the {} runs {} … {}; delta method, bootstrap 16–84 %: {} … {}), d = {}; best run {best} (d = {})\n",
                 numfmt::pm(o.x_opt, o.x_opt_stderr),
@@ -510,13 +588,18 @@ pub fn write_report(
                 numfmt::value_to_error(o.x_opt_p16, err),
                 numfmt::value_to_error(o.x_opt_p84, err),
                 numfmt::pm(o.y_opt, o.y_opt_stderr),
-                numfmt::sig4(o.best_grid_y),
+                runs.iter()
+                    .find(|r| r.x == o.best_grid_x)
+                    .map_or_else(|| numfmt::sig4(o.best_grid_y), |r| numfmt::pm(num(r, "center.d"), num(r, "center.d_stderr"))),
             );
             if !o.inside {
                 table += &format!(
                     "note: the minimum lies at the end of the runs ({param} = {}): the true optimum may be beyond it; extend the sweep\n",
                     numfmt::sig4(o.x_opt)
                 );
+            }
+            if o.dof == 0 {
+                table += "note: 3 runs determine the fits exactly: the error covers the noise, not the model; add runs around the optimum\n";
             }
         }
         Err(e) => table += &format!("no optimum: {e}\n"),

@@ -289,8 +289,18 @@ pub fn run(args: Args) -> Result<()> {
                 vec![m.center.R_stderr, m.center.G_stderr, m.center.B_stderr],
             ),
         };
-        runs.push(Run { dir, x, channels, channels_stderr, complete: true });
-        say(format!("{n_eval:>4} {:>12} {:>20}", numfmt::sig4(x), numfmt::pm(v, e)));
+        runs.push(Run {
+            dir,
+            x,
+            channels,
+            channels_stderr,
+            complete: true,
+        });
+        say(format!(
+            "{n_eval:>4} {:>12} {:>20}",
+            numfmt::sig4(x),
+            numfmt::pm(v, e)
+        ));
         Ok((v, e))
     })?;
 
@@ -312,9 +322,20 @@ pub fn run(args: Args) -> Result<()> {
     // Every evaluation takes part: the golden section's first points span the
     // range, which keeps the channel fits from following the noise of the
     // final, narrow bracket.
-    let fit = analyze::fit::fit_channels_minimum(&samples, &channel_keys, &objective_of, runs.len(), 1000, seed);
+    let fit = analyze::fit::fit_channels_minimum(
+        &samples,
+        &channel_keys,
+        &objective_of,
+        runs.len(),
+        1000,
+        seed,
+    );
     let best_i = (0..result.evaluations.len())
-        .min_by(|&a, &b| result.evaluations[a].value.total_cmp(&result.evaluations[b].value))
+        .min_by(|&a, &b| {
+            result.evaluations[a]
+                .value
+                .total_cmp(&result.evaluations[b].value)
+        })
         .expect("two evaluations");
     let best_x = result.evaluations[best_i].x;
     // At the range's edge: the fitted minimum falls on the lowest (highest)
@@ -322,11 +343,18 @@ pub fn run(args: Args) -> Result<()> {
     // --range on the side of the best evaluation.
     let edge = 0.02 * (hi - lo);
     let xs: Vec<f64> = result.evaluations.iter().map(|e| e.x).collect();
-    let (x_min, x_max) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (x_min, x_max) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     let (nearest_lo, nearest_hi) = (x_min == best_x, x_max == best_x);
     let at_range_edge = match &fit {
         Ok(o) => !o.inside,
-        Err(_) => (result.bracket_lo - lo < edge && nearest_lo) || (hi - result.bracket_hi < edge && nearest_hi),
+        Err(_) => {
+            (result.bracket_lo - lo < edge && nearest_lo)
+                || (hi - result.bracket_hi < edge && nearest_hi)
+        }
     };
     let answer = match &fit {
         Ok(o) if o.inside && o.x_opt_stderr.is_finite() => Answer {
@@ -335,12 +363,24 @@ pub fn run(args: Args) -> Result<()> {
             method: "fit",
             at_range_edge,
         },
-        Ok(o) if !o.inside => Answer { x: o.x_opt, x_stderr: f64::NAN, method: "edge", at_range_edge },
-        _ => Answer { x: result.x, x_stderr: result.x_halfwidth, method: "bracket", at_range_edge },
+        Ok(o) if !o.inside => Answer {
+            x: o.x_opt,
+            x_stderr: f64::NAN,
+            method: "edge",
+            at_range_edge,
+        },
+        _ => Answer {
+            x: result.x,
+            x_stderr: result.x_halfwidth,
+            method: "bracket",
+            at_range_edge,
+        },
     };
     let stop = match result.stop {
         analyze::search::StopReason::Tolerance => "the bracket reached --tol",
-        analyze::search::StopReason::NoiseFloor => "the bracket is flat within the noise (more photons would narrow it)",
+        analyze::search::StopReason::NoiseFloor => {
+            "the bracket is flat within the noise (more photons would narrow it)"
+        }
         analyze::search::StopReason::MaxEvaluations => "--max-evals was reached",
     };
     let how = match (&fit, answer.method) {
@@ -361,7 +401,11 @@ pub fn run(args: Args) -> Result<()> {
         (Err(e), _) => format!("the final bracket ({e})"),
     };
     if answer.method == "edge" {
-        let end = if (answer.x - x_min).abs() <= (answer.x - x_max).abs() { lo } else { hi };
+        let end = if (answer.x - x_min).abs() <= (answer.x - x_max).abs() {
+            lo
+        } else {
+            hi
+        };
         say(format!(
             "{}: no minimum inside the evaluated points: {objective} keeps falling toward {} = {} (the fits of {} through all {} evaluations are lowest at the evaluation {}); the optimum may lie outside --range {}: widen the range",
             args.param,
@@ -382,7 +426,10 @@ pub fn run(args: Args) -> Result<()> {
             numfmt::sig4(result.bracket_hi),
         ));
         if let (Ok(o), "fit") = (&fit, answer.method) {
-            say(format!("{objective} there = {}", numfmt::pm(o.y_opt, o.y_opt_stderr)));
+            say(format!(
+                "{objective} there = {}",
+                numfmt::pm(o.y_opt, o.y_opt_stderr)
+            ));
         }
         if answer.at_range_edge {
             say(format!("note: the answer is at the edge of --range {}: the optimum may lie outside it; widen the range", args.range));
@@ -395,7 +442,8 @@ pub fn run(args: Args) -> Result<()> {
             for f in LARGE_FILES {
                 let p = r.dir.join(f);
                 if p.exists() {
-                    std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
+                    std::fs::remove_file(&p)
+                        .with_context(|| format!("cannot remove {}", p.display()))?;
                 }
             }
             r.complete = false;
@@ -406,7 +454,11 @@ pub fn run(args: Args) -> Result<()> {
         best_dir.display(),
         args.param,
         numfmt::sig4(best_x),
-        if args.keep_all { "" } else { "; the other evaluations keep only their small outputs (--keep-all keeps everything)" }
+        if args.keep_all {
+            ""
+        } else {
+            "; the other evaluations keep only their small outputs (--keep-all keeps everything)"
+        }
     ));
     let doc = Doc {
         param: &args.param,

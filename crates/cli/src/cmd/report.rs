@@ -60,7 +60,8 @@ pub fn run(args: Args) -> Result<()> {
             args.param
         );
     }
-    analyze::output::report::check_one_sweep(&runs, &args.param).context("cannot report these runs together")?;
+    analyze::output::report::check_one_sweep(&runs, &args.param)
+        .context("cannot report these runs together")?;
     let (label, scale) = if args.param == "volume_fraction" {
         ("volume fraction (%)", 100.0)
     } else {
