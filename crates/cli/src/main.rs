@@ -17,6 +17,7 @@ macro_rules! outln {
 mod cmd;
 mod files;
 mod scene;
+mod scene_params;
 mod trace_setup;
 
 /// Spectral Monte Carlo photon tracing in fluorescent scattering media.
