@@ -1,14 +1,16 @@
 //! Chi-square tests of every phase-function sampler (Mitsuba style, see
-//! `common::chi2_direction_test`): tabulated Mie at x = 1, 30, 160 and
+//! `testkit::chi2_direction_test`): tabulated Mie at x = 1, 30, 160 and
 //! Henyey–Greenstein at g = 0, 0.5, 0.95. Fixed seeds: deterministic.
 //!
 //! Significance: 1 % for the whole family of 6 tests, Šidák-corrected,
 //! α = 1 − 0.99^{1/6} ≈ 1.67e-3 per test. Each test draws 2·10⁶ samples
 //! into 60 θ bins (edges π(j/60)², resolving the forward peak) × 8 φ bins.
+//! The medium's samplers return cos θ only; the azimuth is drawn here
+//! uniformly (the transport's own azimuths are tested in
+//! `crates/trace/tests/samplers_chi2.rs`). Seeds shift with
+//! `STOKES_TEST_SEED_OFFSET` (`make test-seeds`).
 
-mod common;
-
-use common::{chi2_direction_test, forward_biased_edges};
+use testkit::{chi2_direction_test, forward_biased_edges, SplitMix64};
 use medium::complex::C64;
 use medium::mie::mie;
 use medium::phase::{PhaseFunction, TabulatedPhase};
@@ -20,18 +22,26 @@ fn alpha() -> f64 {
     1.0 - 0.99f64.powf(1.0 / N_TESTS)
 }
 
+/// A unit vector about +z from cos θ and a uniform azimuth.
+fn direction(mu: f64, rng: &mut SplitMix64) -> [f64; 3] {
+    let phi = 2.0 * std::f64::consts::PI * rng.next_f64();
+    let s = (1.0 - mu * mu).max(0.0).sqrt();
+    [s * phi.cos(), s * phi.sin(), mu]
+}
+
 fn check(phase: &PhaseFunction, seed: u64, what: &str) {
     let edges = forward_biased_edges(60);
+    let mut rng = SplitMix64(testkit::seed(seed));
     let out = chi2_direction_test(
-        |rng| {
+        || {
             let mu = phase.sample_cos_theta(rng.next_f64());
-            (mu, 2.0 * std::f64::consts::PI * rng.next_f64())
+            direction(mu, &mut rng)
         },
+        [0.0, 0.0, 1.0],
         |mu| phase.pdf(mu),
         &edges,
         8,
         SAMPLES,
-        seed,
     );
     eprintln!(
         "{what}: chi2 = {:.1}, dof = {}, p = {:.4}, pooled cells = {}",
@@ -94,18 +104,17 @@ fn chi2_hg_g095() {
 fn chi2_rejects_a_wrong_sampler() {
     let wrong = PhaseFunction::HenyeyGreenstein { g: 0.9 };
     let claimed = PhaseFunction::HenyeyGreenstein { g: 0.95 };
+    let mut rng = SplitMix64(5);
     let out = chi2_direction_test(
-        |rng| {
-            (
-                wrong.sample_cos_theta(rng.next_f64()),
-                2.0 * std::f64::consts::PI * rng.next_f64(),
-            )
+        || {
+            let mu = wrong.sample_cos_theta(rng.next_f64());
+            direction(mu, &mut rng)
         },
+        [0.0, 0.0, 1.0],
         |mu| claimed.pdf(mu),
         &forward_biased_edges(60),
         8,
         200_000,
-        5,
     );
     assert!(out.p_value < 1e-6, "{out:?}");
 }
