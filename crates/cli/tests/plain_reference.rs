@@ -196,10 +196,7 @@ fn observables(
         .collect();
     for (f, name) in [(0, "top"), (1, "side")] {
         for (i, band) in faces[f].chunks(5).enumerate() {
-            v.push((
-                format!("{name} band {i}"),
-                band.iter().sum::<f64>() / np,
-            ));
+            v.push((format!("{name} band {i}"), band.iter().sum::<f64>() / np));
         }
     }
     let lam = cmf.grid().centers_nm();
@@ -218,11 +215,27 @@ fn observables(
 fn compare(what: &str, engine: &[BatchSummary], plain: &[PlainBatch], cmf: &Colorimetry) {
     let oe: Vec<_> = engine
         .iter()
-        .map(|b| observables(b.photons, &b.buckets, &b.face_spectra, &b.center_spectrum, cmf))
+        .map(|b| {
+            observables(
+                b.photons,
+                &b.buckets,
+                &b.face_spectra,
+                &b.center_spectrum,
+                cmf,
+            )
+        })
         .collect();
     let op: Vec<_> = plain
         .iter()
-        .map(|b| observables(b.photons, &b.buckets, &b.face_spectra, &b.center_spectrum, cmf))
+        .map(|b| {
+            observables(
+                b.photons,
+                &b.buckets,
+                &b.face_spectra,
+                &b.center_spectrum,
+                cmf,
+            )
+        })
         .collect();
     let ne: u64 = engine.iter().map(|b| b.photons).sum();
     let npl: u64 = plain.iter().map(|b| b.photons).sum();
@@ -247,7 +260,9 @@ fn compare(what: &str, engine: &[BatchSummary], plain: &[PlainBatch], cmf: &Colo
 fn plain_batches(optics: &medium::OpticalData, per_batch: u64, seed: u64) -> Vec<PlainBatch> {
     let scene = PlainScene::new(optics, &geometry());
     let mut rng = SplitMix64(seed);
-    (0..BATCHES).map(|_| scene.trace_batch(&mut rng, per_batch)).collect()
+    (0..BATCHES)
+        .map(|_| scene.trace_batch(&mut rng, per_batch))
+        .collect()
 }
 
 /// The optical data really are what the test claims: Mie tables, the yield
@@ -255,7 +270,9 @@ fn plain_batches(optics: &medium::OpticalData, per_batch: u64, seed: u64) -> Vec
 fn check_optics(o: &medium::OpticalData, qy: f64) {
     let c = &o.components[0];
     assert!(
-        c.phase.iter().all(|p| matches!(p, medium::PhaseFunction::Tabulated(_))),
+        c.phase
+            .iter()
+            .all(|p| matches!(p, medium::PhaseFunction::Tabulated(_))),
         "the phase functions must be Mie tables"
     );
     let f = c.fluorescence.as_ref().expect("fluorescence");
@@ -286,12 +303,9 @@ fn run(name: &str, fluorescence: &str, qy: f64, extra: impl FnOnce(&Path)) {
 
 #[test]
 fn engine_matches_plain_transport_eem_qy_075_with_substrate() {
-    run(
-        "EEM, QY 0.75",
-        r#"{ eem = "eem.csv" }"#,
-        0.75,
-        |dir| std::fs::write(dir.join("eem.csv"), scaled_eem(0.75)).unwrap(),
-    );
+    run("EEM, QY 0.75", r#"{ eem = "eem.csv" }"#, 0.75, |dir| {
+        std::fs::write(dir.join("eem.csv"), scaled_eem(0.75)).unwrap()
+    });
 }
 
 #[test]

@@ -10,10 +10,10 @@
 //! `crates/trace/tests/samplers_chi2.rs`). Seeds shift with
 //! `STOKES_TEST_SEED_OFFSET` (`make test-seeds`).
 
-use testkit::{chi2_direction_test, forward_biased_edges, SplitMix64};
 use medium::complex::C64;
 use medium::mie::mie;
 use medium::phase::{PhaseFunction, TabulatedPhase};
+use testkit::{chi2_direction_test, forward_biased_edges, SplitMix64};
 
 const N_TESTS: f64 = 6.0;
 const SAMPLES: usize = 2_000_000;

@@ -406,7 +406,11 @@ pub fn forward_biased_edges(j: usize) -> Vec<f64> {
 pub fn equal_solid_angle_edges(j: usize, theta_max: f64) -> Vec<f64> {
     let c_max = theta_max.cos();
     (0..=j)
-        .map(|i| (1.0 - (1.0 - c_max) * i as f64 / j as f64).clamp(-1.0, 1.0).acos())
+        .map(|i| {
+            (1.0 - (1.0 - c_max) * i as f64 / j as f64)
+                .clamp(-1.0, 1.0)
+                .acos()
+        })
         .collect()
 }
 

@@ -301,7 +301,15 @@ fn interface(d: V, nrm: V, n1: f64, n2: f64, rng: &mut SplitMix64) -> (V, bool) 
     let eta = n1 / n2;
     let sin_t2 = eta * eta * dot(tangential, tangential);
     let cos_t = (1.0 - sin_t2).max(0.0).sqrt();
-    let t = add([eta * tangential[0], eta * tangential[1], eta * tangential[2]], fwd, cos_t);
+    let t = add(
+        [
+            eta * tangential[0],
+            eta * tangential[1],
+            eta * tangential[2],
+        ],
+        fwd,
+        cos_t,
+    );
     (unit(t), true)
 }
 
