@@ -219,26 +219,37 @@ fn overhead_per_batch_reference_layout() {
     );
 }
 
-/// Batches really run side by side: with a batch function that waits
-/// instead of computing (so the test does not depend on free cores), two
-/// threads take about half the time of one. Serialising the workers (e.g.
-/// holding the tally lock while tracing) would fail this.
+/// Batches really run side by side, shown without a clock: each batch of
+/// the two-thread run waits (on a condition variable) until it has seen
+/// another batch running at the same time. Serialising the workers (e.g.
+/// holding the tally lock while tracing) would leave every batch alone: it
+/// gives up after 20 s (a deadlock guard, not a speed limit) and the test
+/// fails. Speed itself belongs in `stokes bench`.
 #[test]
 fn two_threads_trace_two_batches_at_once() {
+    use std::sync::{Condvar, Mutex};
+    // (batches running now, most running at once so far)
+    let state = (Mutex::new((0usize, 0usize)), Condvar::new());
+    let alone = AtomicU64::new(0);
     let waiting = |rng: &mut Rng, n: u64, out: &mut BatchTally| {
-        std::thread::sleep(Duration::from_millis(25));
+        let (lock, cv) = &state;
+        let mut g = lock.lock().unwrap();
+        g.0 += 1;
+        g.1 = g.1.max(g.0);
+        cv.notify_all();
+        let (mut g, timeout) = cv.wait_timeout_while(g, Duration::from_secs(20), |g| g.1 < 2).unwrap();
+        if timeout.timed_out() {
+            alone.fetch_add(1, Ordering::SeqCst);
+        }
+        g.0 -= 1;
+        drop(g);
         fake_batch(rng, n, out);
     };
-    let mut wall = Vec::new();
-    for threads in [1, 2] {
-        let todo: Vec<u64> = (0..16).collect();
-        let stop = AtomicBool::new(false);
-        let out =
-            runner::run_batches(Tally::new(header(3, 10)), &todo, waiting, &opts(threads), &stop, &mut runner::Silent)
-                .unwrap();
-        assert_eq!(out.threads, threads);
-        wall.push(out.elapsed.as_secs_f64());
-    }
-    // Ideal ratio 0.5; 16 × 25 ms = 0.4 s for one thread.
-    assert!(wall[1] < 0.7 * wall[0], "1 thread {:.3} s, 2 threads {:.3} s", wall[0], wall[1]);
+    let todo: Vec<u64> = (0..16).collect();
+    let stop = AtomicBool::new(false);
+    let out = runner::run_batches(Tally::new(header(3, 10)), &todo, waiting, &opts(2), &stop, &mut runner::Silent)
+        .unwrap();
+    assert_eq!(out.threads, 2);
+    assert_eq!(alone.load(Ordering::SeqCst), 0, "a batch never saw another one running beside it");
+    assert_eq!(state.0.lock().unwrap().1, 2, "two batches ran at once");
 }
