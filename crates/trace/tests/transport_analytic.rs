@@ -55,7 +55,18 @@ fn lambertian_average(f: impl Fn(f64) -> (f64, f64)) -> (f64, f64) {
     (a, b)
 }
 
+/// The z-checks of this file against closed forms and published values,
+/// for the Šidák correction.
+const N_CHECKS: usize = 50;
+
+/// |z| limit for a family false-alarm rate of 1e-3 over the file's
+/// `N_CHECKS` checks, Šidák-corrected (α = 2.0e-5 each, |z| < 4.26). The
+/// `k` a call passes is what it used to be (3σ or 4σ per check) and is now
+/// only a floor.
 fn check(name: &str, got: f64, want: f64, sigma: f64, k: f64) {
+    let k = k.max(testkit::normal_threshold(testkit::sidak_alpha(
+        1e-3, N_CHECKS,
+    )));
     let z = (got - want) / sigma;
     assert!(
         z.abs() < k,

@@ -1,10 +1,15 @@
 //! poly against mono (issue 5, "done" item 3): the two transport modes trace
 //! the same physics, so on a white-LED-like scene (cylindrical cap over a
 //! reflecting die, a Gaussian absorption band, the SPEC §3 Gaussian-shift
-//! EEM with re-absorption) they must agree within 4σ on the buckets, the
-//! top- and side-face spectra in 8 bands and the central-zone XYZ, at weak,
-//! medium and strong conversion. σ combines both modes' batch-means errors
-//! (20 batches each). The four scenes also exercise the phase paths of a
+//! EEM with re-absorption) they must agree on the buckets, the top- and
+//! side-face spectra in 8 bands and the central-zone XYZ, at weak, medium
+//! and strong conversion: Welch's t on batch means (40 batches each, so
+//! the t distribution is near normal), each of the 24 comparisons of a
+//! scene against the Student-t quantile at the Šidák rate for a family
+//! false-alarm rate of 1e-3 per scene (α ≈ 4.2e-5 per comparison,
+//! |t| ≲ 4.4; `testkit::Comparison`). With four scenes the file raises a
+//! false alarm with probability ≈ 4e-3 under any random stream; seeds shift
+//! with `STOKES_TEST_SEED_OFFSET` (`make test-seeds`). The four scenes also exercise the phase paths of a
 //! poly collision: one shared HG, HG with g per bin, two components, and
 //! per-bin tables on different nodes (poly resamples them onto one common
 //! node set, mono samples them as they are).
@@ -18,12 +23,17 @@ mod transport_support;
 use medium::phase::TabulatedPhase;
 use medium::{OpticalData, PhaseFunction};
 use spectra::color::Colorimetry;
+use testkit::Comparison;
 use trace::cap::CapGeometry;
 use trace::setup::{DieModel, Emission, SourceShape};
 use trace::tally::{BatchTally, Bucket};
 use trace::transport::Transport;
 use trace::Mode;
 use transport_support::*;
+
+const BATCHES: u64 = 40;
+/// Family false-alarm rate of one scene's comparisons.
+const FAMILY_ALPHA: f64 = 1e-3;
 
 #[derive(Clone, Copy)]
 enum Phases {
@@ -174,42 +184,26 @@ fn compare_modes_seeded(
 ) {
     let t = led_transport(f, phases);
     let cmf = Colorimetry::new(&t.optics().grid);
-    let mono = run_batches(&t, Mode::Mono, seed, 20, mono_per_batch);
-    let poly = run_batches(&t, Mode::Poly, seed + 1, 20, poly_per_batch);
+    // The same photons as 20 batches of the given size, in 40 batches.
+    let (mono_per_batch, poly_per_batch) = (mono_per_batch / 2, poly_per_batch / 2);
+    let mono = run_batches(&t, Mode::Mono, seed, BATCHES, mono_per_batch);
+    let poly = run_batches(&t, Mode::Poly, seed + 1, BATCHES, poly_per_batch);
     let om: Vec<Vec<(String, f64)>> = mono.iter().map(|b| observables(b, &cmf)).collect();
     let op: Vec<Vec<(String, f64)>> = poly.iter().map(|b| observables(b, &cmf)).collect();
-    let mut worst = 0.0f64;
-    let mut failures = Vec::new();
+    let mut cmp = Comparison::new(&format!("f = {f}"));
+    // Floor each error at one photon's worth of the total, for bands so
+    // sparse that a mode may see none.
+    let floor_m = 1.0 / (BATCHES * mono_per_batch) as f64;
+    let floor_p = 1.0 / (BATCHES * poly_per_batch) as f64;
     for j in 0..om[0].len() {
-        let name = &om[0][j].0;
-        let (mm, sm) = batch_mean(&om.iter().map(|o| o[j].1).collect::<Vec<_>>());
-        let (mp, sp) = batch_mean(&op.iter().map(|o| o[j].1).collect::<Vec<_>>());
-        // Floor each error at one photon's worth of the total, for bands so
-        // sparse that a mode may see none.
-        let floor_m = 1.0 / (20 * mono_per_batch) as f64;
-        let floor_p = 1.0 / (20 * poly_per_batch) as f64;
-        let sigma = (sm.max(floor_m).powi(2) + sp.max(floor_p).powi(2)).sqrt();
-        if sigma == 0.0 {
-            assert_eq!(mm, mp, "{name}");
+        let a: Vec<f64> = om.iter().map(|o| o[j].1).collect();
+        let b: Vec<f64> = op.iter().map(|o| o[j].1).collect();
+        if a.iter().chain(&b).all(|x| *x == 0.0) {
             continue;
         }
-        let z = (mp - mm) / sigma;
-        worst = worst.max(z.abs());
-        eprintln!(
-            "f = {f}: {name:>16}: mono {mm:.5} ± {sm:.1e}, poly {mp:.5} ± {sp:.1e}, {z:+.2}σ"
-        );
-        if z.abs() >= 4.0 {
-            failures.push(format!(
-                "{name}: mono {mm:.5} ± {sm:.1e} vs poly {mp:.5} ± {sp:.1e} ({z:+.2}σ)"
-            ));
-        }
+        cmp.add(&om[0][j].0, &a, &b, floor_m, floor_p);
     }
-    eprintln!("f = {f}: worst |z| = {worst:.2}");
-    assert!(
-        failures.is_empty(),
-        "poly and mono disagree at f = {f}:\n{}",
-        failures.join("\n")
-    );
+    cmp.assert_all(FAMILY_ALPHA);
     // Conversion really happened, and the books balance exactly (run_batches).
     let fl: u64 = mono.iter().map(|b| b.events[1]).sum();
     assert!(fl > 0, "no fluorescence events in mono");

@@ -175,7 +175,10 @@ pub fn setup(
 }
 
 /// Runs `batches` batches of `per_batch` photons (seed, batch index streams)
-/// and returns every batch's tally; asserts the books balance in each.
+/// and returns every batch's tally; asserts the books balance in each. The
+/// seed is shifted by `STOKES_TEST_SEED_OFFSET` (`testkit::seed`), so
+/// `make test-seeds` reruns every statistical transport test on other
+/// random streams.
 pub fn run_batches(
     t: &Transport,
     mode: Mode,
@@ -186,7 +189,7 @@ pub fn run_batches(
     (0..batches)
         .map(|b| {
             let mut out = BatchTally::new(t.tally_layout().clone());
-            let mut rng = Rng::for_batch(seed, b);
+            let mut rng = Rng::for_batch(testkit::seed(seed), b);
             t.trace_batch(mode, &mut rng, per_batch, &mut out);
             assert_eq!(out.photons, per_batch);
             assert_eq!(
