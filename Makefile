@@ -2,6 +2,10 @@
 #
 #   make sweep   build everything and run the reference study (pipelines/sweep.mk)
 #   make test    every test: Rust (release) + the Python cross-checks in tests/python
+#                (needs oiiotool for the EXR tests: installed when run as root
+#                with apt-get, else it stops and says how to install it)
+#   make test-seeds  the statistical tests under ten other random streams
+#                (not part of `make test`), with the failure count
 #
 # Python (colour-science, trimesh, pytest) is only used by tests and by the
 # optional trimesh mesh stage; it lives in .venv, created from
@@ -13,7 +17,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STOKES := $(CURDIR)/target/release/stokes
 
-.PHONY: all build venv test test-rust test-python bench clean-sweep
+.PHONY: all build venv test test-rust test-python test-seeds require-oiiotool bench clean-sweep
 .DEFAULT_GOAL := all
 
 all: build
@@ -28,11 +32,56 @@ $(VENV)/.installed: pipelines/requirements.txt
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r pipelines/requirements.txt
 	touch $@
 
-test: build venv
-	$(CARGO) test --release --workspace
-	STOKES=$(STOKES) $(PY) -m pytest -q tests/python
+# Tests that cannot run on this machine say so at run time (testkit::skip
+# appends a line to this log); the count is printed at the end.
+SKIP_LOG := $(CURDIR)/target/test-skips.log
+
+test: build venv require-oiiotool
+	@mkdir -p target && rm -f $(SKIP_LOG)
+	STOKES_TEST_SKIP_LOG=$(SKIP_LOG) $(CARGO) test --release --workspace
+	STOKES=$(STOKES) $(PY) -m pytest -q -rs tests/python
+	@if [ -s $(SKIP_LOG) ]; then \
+	  echo "make test: $$(wc -l < $(SKIP_LOG)) Rust test(s) skipped at run time:"; cat $(SKIP_LOG); \
+	else echo "make test: no Rust test skipped at run time"; fi
+
+# The EXR tests (tests/python/test_exr.py) read image.exr with OpenImageIO.
+require-oiiotool:
+	@command -v oiiotool >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "make test: installing oiiotool (openimageio-tools) for the EXR tests"; \
+	    apt-get update -qq && apt-get install -y -qq openimageio-tools >/dev/null; \
+	  else \
+	    echo "make test needs oiiotool for the EXR tests. Install it:" >&2; \
+	    echo "  sudo apt-get install openimageio-tools   (Debian/Ubuntu)" >&2; \
+	    echo "  brew install openimageio                 (macOS)" >&2; \
+	    exit 1; \
+	  fi; }
 
 bench: build
 	$(STOKES) bench
+
+# The statistical tests (fixed seeds, thresholds from their estimators'
+# variance with the multiple-comparison correction in each test's doc
+# comment) rerun with STOKES_TEST_SEED_OFFSET = 1 … 10, which shifts every
+# seed they use: a threshold that holds only for the committed seed shows
+# here. Expected failures: about 10 × the files' family false-alarm rates
+# (≈ 1e-3 to 1e-2 each), i.e. almost always 0.
+SEED_TESTS := trace:transport_modes trace:transport_analytic trace:transport_body \
+              trace:samplers_chi2 medium:chi2_phase stokes:plain_reference stokes:absolute_numbers
+
+test-seeds: build
+	@log=$(CURDIR)/target/test-seeds.log; mkdir -p target; : > $$log; fails=0; runs=0; \
+	for k in 1 2 3 4 5 6 7 8 9 10; do \
+	  for t in $(SEED_TESTS); do \
+	    pkg=$${t%%:*}; bin=$${t#*:}; runs=$$((runs+1)); \
+	    echo "== STOKES_TEST_SEED_OFFSET=$$k $$pkg/$$bin" >> $$log; \
+	    if STOKES_TEST_SEED_OFFSET=$$k $(CARGO) test --release -q -p $$pkg --test $$bin >> $$log 2>&1; then :; else \
+	      fails=$$((fails+1)); \
+	      echo "FAILED: STOKES_TEST_SEED_OFFSET=$$k cargo test --release -p $$pkg --test $$bin"; \
+	    fi; \
+	  done; \
+	done; \
+	echo "test-seeds: $$fails of $$runs test-binary runs failed under 10 other seeds (log: $$log)"; \
+	test $$fails -eq 0
 
 include pipelines/sweep.mk

@@ -560,3 +560,25 @@ mod tests {
         assert!(loaded.p_value < 1e-6, "{loaded:?}");
     }
 }
+
+/// The environment variable naming the file where [`skip`] records skips.
+pub const SKIP_LOG_VAR: &str = "STOKES_TEST_SKIP_LOG";
+
+/// Records that test `test` could not check anything on this machine
+/// (Rust has no run-time skip: the test passes, so it must say so): prints
+/// `SKIPPED: test: reason` and appends that line to the file named by
+/// `STOKES_TEST_SKIP_LOG`, which `make test` counts and lists at the end.
+pub fn skip(test: &str, reason: &str) {
+    let line = format!("SKIPPED: {test}: {reason}");
+    eprintln!("{line}");
+    if let Ok(path) = std::env::var(SKIP_LOG_VAR) {
+        use std::io::Write;
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+        {
+            let _ = writeln!(f, "{line}");
+        }
+    }
+}

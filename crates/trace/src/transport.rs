@@ -1454,7 +1454,11 @@ mod tests {
     fn avx2_pass_is_bitwise_the_scalar_pass() {
         let t = Transport::from_setup(reference_like_setup(0.12)).unwrap();
         if !t.avx2 {
-            eprintln!("no AVX2 on this CPU: nothing to compare");
+            // A counted skip (listed at the end of `make test`), not a pass.
+            testkit::skip(
+                "trace::transport::avx2_pass_is_bitwise_the_scalar_pass",
+                "this CPU has no AVX2, so the AVX2 pass cannot be compared",
+            );
             return;
         }
         let mut rng = Rng::for_batch(9, 0);
