@@ -183,6 +183,25 @@ fn flat_spectrum_xyz() -> ([f64; 3], [f64; 3]) {
     (s.map(|x| x / 400.0), s2.map(|x| x * lam / 400.0 / 400.0))
 }
 
+/// Unpolarised Fresnel reflectance in the angle form (Born & Wolf §1.5.2),
+/// R_s = sin²(θi − θt)/sin²(θi + θt), R_p = tan²(θi − θt)/tan²(θi + θt):
+/// not the engine's index form, so the slab's truth does not come from the
+/// code under test.
+fn fresnel_angle_form(cos_i: f64, n1: f64, n2: f64) -> f64 {
+    let ti = cos_i.clamp(0.0, 1.0).acos();
+    let st = n1 / n2 * ti.sin();
+    if st >= 1.0 {
+        return 1.0;
+    }
+    let tt = st.asin();
+    if ti < 1e-7 {
+        return ((n1 - n2) / (n1 + n2)).powi(2);
+    }
+    let rs = ((ti - tt).sin() / (ti + tt).sin()).powi(2);
+    let rp = ((ti - tt).tan() / (ti + tt).tan()).powi(2);
+    0.5 * (rs + rp)
+}
+
 #[test]
 fn bare_die_exitance_central_zone_and_angles_in_closed_form() {
     let dir = tempfile::tempdir().unwrap();
@@ -314,7 +333,7 @@ fn clear_slab_top_exit_follows_the_fresnel_series_and_sweep_csv_holds_the_metric
     let mut want = 0.0;
     for i in 0..k {
         let mu = (i as f64 + 0.5) / k as f64;
-        let r = trace::fresnel::reflectance(mu, 1.0, 1.5).0;
+        let r = fresnel_angle_form(mu, 1.0, 1.5);
         want += (1.0 - r) / (1.0 + r) * 2.0 * mu / k as f64;
     }
     let got = num(&m, "buckets/exit.top");
