@@ -4,11 +4,14 @@
 //! which parameter a sweep varies and refuse runs of unrelated scenes.
 //!
 //! # Format
-//! `<tally>.scene.json`: one JSON object, every leaf of the resolved scene
+//! `<tally>.scene.json`: `{ "scene_hash": "<hex of the tally's scene
+//! hash>", "params": { … } }`, `params` every leaf of the resolved scene
 //! (after `--set` and `--concentration`) under its dotted `--set` key path
 //! (`cap.height_mm`, `cap.components.0.volume_fraction`), keys sorted. The
 //! `run` table is left out (photons may grow; seed and mode are in
-//! `metrics.json` on their own), as it is from the scene hash.
+//! `metrics.json` on their own), as it is from the scene hash. Analyze uses
+//! the file only when its `scene_hash` is the tally's (a stale file next to
+//! a tally of another scene is ignored).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -57,15 +60,26 @@ pub fn path_for(tally: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+fn hex(hash: &[u8; 32]) -> String {
+    hash.iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// Writes `<tally>.scene.json` atomically.
-pub fn write_for(tally: &Path, spec: &SceneSpec) -> Result<()> {
-    let text = serde_json::to_string_pretty(&flatten(spec)).expect("a map serialises") + "\n";
+pub fn write_for(tally: &Path, spec: &SceneSpec, scene_hash: &[u8; 32]) -> Result<()> {
+    let doc = serde_json::json!({ "scene_hash": hex(scene_hash), "params": flatten(spec) });
+    let text = serde_json::to_string_pretty(&doc).expect("a map serialises") + "\n";
     let p = path_for(tally);
     trace::tally_file::write_atomic(&p, text.as_bytes())
         .with_context(|| format!("cannot write {}", p.display()))
 }
 
-/// Reads `<tally>.scene.json`; None when absent or not a JSON object.
-pub fn read_for(tally: &Path) -> Option<BTreeMap<String, Value>> {
-    serde_json::from_str(&std::fs::read_to_string(path_for(tally)).ok()?).ok()
+/// Reads `<tally>.scene.json`; None when absent, unreadable or of another
+/// scene than `scene_hash`.
+pub fn read_for(tally: &Path, scene_hash: &[u8; 32]) -> Option<BTreeMap<String, Value>> {
+    let mut doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(path_for(tally)).ok()?).ok()?;
+    if doc.get("scene_hash")?.as_str()? != hex(scene_hash) {
+        return None;
+    }
+    serde_json::from_value(doc.get_mut("params")?.take()).ok()
 }

@@ -330,6 +330,25 @@ fn real_runs_record_their_scene_and_a_geometry_sweep_reports() {
         assert!(m["scene_params"].get("run.photons").is_none());
         runs.push(run);
     }
+    // A stale scene file (another scene's hash) is not taken for this tally's.
+    let side = runs[0].join("scene.tally.scene.json");
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&side).unwrap()).unwrap();
+    doc["scene_hash"] = serde_json::json!("00".repeat(32));
+    std::fs::write(&side, doc.to_string()).unwrap();
+    let again = dir.path().join("again");
+    let o = stokes([
+        "analyze",
+        "-q",
+        runs[0].join("scene.tally").to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap())
+            .unwrap();
+    assert!(m["scene_params"].is_null(), "{}", m["scene_params"]);
     let o = report(&runs, &dir.path().join("r"), &[]);
     assert_eq!(
         o.status.code(),

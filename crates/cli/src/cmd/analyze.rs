@@ -98,7 +98,7 @@ pub fn analyze_file(tally: &Path) -> Result<analyze::Analysis> {
         .with_context(|| format!("cannot analyze {}", tally.display()))?;
     let elapsed = analyze::output::sidecar_elapsed_s(tally);
     let mut a = analyze::analyze(&t, elapsed).with_context(|| format!("cannot analyze {}", tally.display()))?;
-    a.metrics.scene_params = crate::scene_params::read_for(tally);
+    a.metrics.scene_params = crate::scene_params::read_for(tally, &t.header.scene_hash);
     Ok(a)
 }
 

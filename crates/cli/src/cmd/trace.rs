@@ -221,6 +221,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(dir) = out_path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create the directory {}", dir.display()))?;
     }
+    // The resolved scene beside the tally (for metrics.json), before the
+    // first checkpoint so that an interrupted tally has it too.
+    crate::scene_params::write_for(&out_path, spec, &prepared.scene_hash)?;
     if todo.is_empty() {
         if !resumed {
             tally_file::write_tally_file(&out_path, &tally)?;
@@ -291,7 +294,6 @@ pub fn run(args: Args) -> Result<()> {
         producer: producer(),
     };
     tally_file::write_run_sidecar(&out_path, &info)?;
-    crate::scene_params::write_for(&out_path, spec)?;
     if !args.quiet {
         eprintln!(
             "{}: traced {} photons{shard_note} in {:.2} s ({:.0} photons/s, {} thread(s), {} mode); the tally holds {} photons{}",
