@@ -72,7 +72,8 @@ angle_bins = 18
 photons = 400000
 seed = {seed}
 "#,
-        seed = testkit::seed(3)
+        // TOML integers are i64: keep the shifted seed below 2⁶².
+        seed = testkit::seed(3) & 0x3FFF_FFFF_FFFF_FFFF
     )
 }
 
@@ -202,6 +203,16 @@ fn fresnel_angle_form(cos_i: f64, n1: f64, n2: f64) -> f64 {
     0.5 * (rs + rp)
 }
 
+/// The standard error of a power (W) carried by a fraction p of n photons
+/// of the flat power spectrum over 380–780 nm: a photon of λ carries
+/// e(λ) = ∫λ dλ/(400 λ) of the mean photon power, E[e²] = ∫λ dλ · ∫dλ/λ /
+/// 400² over the photon pdf λ/∫λ dλ, so Var = P² (p E[e²] − p²)/n (more
+/// than the binomial P² p(1 − p)/n: photons differ in energy).
+fn power_sigma(power_w: f64, p: f64, n: f64) -> f64 {
+    let e2 = 0.5 * (780f64.powi(2) - 380f64.powi(2)) * (780f64 / 380.0).ln() / 400f64.powi(2);
+    power_w * ((p * e2 - p * p).max(0.0) / n).sqrt()
+}
+
 #[test]
 fn bare_die_exitance_central_zone_and_angles_in_closed_form() {
     let dir = tempfile::tempdir().unwrap();
@@ -288,7 +299,7 @@ fn bare_die_exitance_central_zone_and_angles_in_closed_form() {
         "top radiant power (W)",
         num(&m, "top/radiant_w"),
         power_in * f_top,
-        power_in * binom(f_top),
+        power_sigma(power_in, f_top, n),
     );
 
     // angular.csv: Lambertian, P (sin²θ₁ − sin²θ₀) per bin (nothing below 90°).
@@ -315,7 +326,7 @@ fn bare_die_exitance_central_zone_and_angles_in_closed_form() {
                 &format!("angular.csv {}–{}°", v[c0], v[c1]),
                 v[cp],
                 power_in * p,
-                power_in * binom(p),
+                power_sigma(power_in, p, n),
             );
         }
         rows += 1;
@@ -347,7 +358,7 @@ fn clear_slab_top_exit_follows_the_fresnel_series_and_sweep_csv_holds_the_metric
         "clear slab top radiant power (W)",
         num(&m, "top/radiant_w"),
         2.0 * want,
-        2.0 * (want * (1.0 - want) / n).sqrt(),
+        power_sigma(2.0, want, n),
     );
 
     // sweep.csv from two runs (this slab and an index-1 cap): each row holds
