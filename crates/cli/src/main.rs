@@ -6,8 +6,10 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cmd;
-mod scene;
 mod trace_setup;
+
+// The scene reader lives in the library target (shared with the fuzz targets).
+use stokes::scene;
 
 /// Spectral Monte Carlo photon tracing in fluorescent scattering media.
 #[derive(Debug, Parser)]
