@@ -36,3 +36,18 @@ bench: build
 	$(STOKES) bench
 
 include pipelines/sweep.mk
+
+# --- fuzzing (optional, never part of `make test`) ---------------------------
+# `make fuzz FUZZ_SECONDS=60` runs every fuzz target of fuzz/ for FUZZ_SECONDS
+# seconds, one after the other, single process. Needs the nightly toolchain
+# and cargo-fuzz (`cargo install cargo-fuzz`); see fuzz/README.md. New inputs
+# land in fuzz/corpus/<target>/, crashes in fuzz/artifacts/<target>/.
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS := scene spectrum_csv eem_csv ply spectra_file tally report_metrics
+
+.PHONY: fuzz
+fuzz:
+	cd fuzz && for t in $(FUZZ_TARGETS); do \
+	  $(CARGO) +nightly fuzz run --sanitizer none --debug-assertions $$t corpus/$$t $$(test -d regressions/$$t && echo regressions/$$t) -- \
+	    -max_total_time=$(FUZZ_SECONDS) -timeout=10 -print_final_stats=1 || exit 1; \
+	done

@@ -109,7 +109,7 @@ fn put_f64(out: &mut Vec<u8>, v: f64) {
 fn totals_words(n: u64, p: u64, a: u64) -> Option<u64> {
     let img = p.checked_mul(p)?.checked_mul(n)?;
     let ang = a.checked_mul(n)?;
-    (1 + N_BUCKETS as u64 + N_EVENTS as u64).checked_add(4 * n)?.checked_add(img)?.checked_add(ang)
+    (1 + N_BUCKETS as u64 + N_EVENTS as u64).checked_add(n.checked_mul(4)?)?.checked_add(img)?.checked_add(ang)
 }
 
 /// Number of 8-byte words of one batch record.
