@@ -170,7 +170,9 @@ pub fn ply(data: &[u8]) -> Result<()> {
 /// Bytes before the body of a `.spectra` file: magic, version, length, SHA-256.
 const SPECTRA_HEADER_LEN: usize = 8 + 4 + 8 + 32;
 
-/// A `.spectra` file ([`medium::optics::decode_optics`]). Input: one mode
+/// A `.spectra` file as `stokes trace` reads it
+/// ([`medium::optics::decode_optics`], then the transport built from it and
+/// a few photons traced, see [`trace_a_few_photons`]). Input: one mode
 /// byte, then the bytes. Mode 0: the bytes as they are; else the bytes are
 /// a body and get a correct header (magic, version, length, checksum) so the
 /// fuzzer reaches the body decoder.
@@ -191,7 +193,45 @@ pub fn spectra_file(data: &[u8]) -> Result<()> {
         framed = b;
         &framed
     };
-    medium::optics::decode_optics(bytes)?;
+    let mut optics = medium::optics::decode_optics(bytes)?;
+    for c in &mut optics.components {
+        // What `stokes trace` does with a scene's volume fraction (refused for bulk).
+        let _ = c.set_volume_fraction(0.1);
+    }
+    trace_a_few_photons(optics)
+}
+
+/// Builds the transport from decoded optical data (which validates it
+/// against its grid) in a fixed small scene and traces a few photons of both
+/// modes: decoded data that pass the checks must trace without a panic.
+fn trace_a_few_photons(optics: medium::OpticalData) -> Result<()> {
+    use trace::setup::{DieModel, Emission, SourceModel, SourceShape, TraceScene};
+    let cap = geometry::Cap::new(geometry::CapShape::Cylinder { radius_mm: 1.0, height_mm: 0.5 }, 0.0)?;
+    let cap = geometry::Body::analytic(cap)?;
+    let tally_layout = trace::tally::TallyLayout {
+        n_bins: optics.grid.len(),
+        pixels: 2,
+        angle_bins: 2,
+        central_zone_mm: [1.0, 1.0],
+        image_half_extent_mm: cap.top_half_extent_mm(),
+    };
+    let scene = TraceScene {
+        optics,
+        source: SourceModel {
+            shape: SourceShape::Square { width_mm: 0.5, depth_mm: 0.5 },
+            emission: Emission::Lambertian,
+            power_w: 1.0,
+        },
+        cap,
+        die: Some(DieModel { size_mm: [0.5, 0.5] }),
+        tally_layout: tally_layout.clone(),
+        max_events: 200,
+    };
+    let transport = trace::transport::Transport::new(scene)?;
+    for mode in [trace::Mode::Poly, trace::Mode::Mono] {
+        let mut out = trace::tally::BatchTally::new(tally_layout.clone());
+        transport.trace_batch(mode, &mut trace::rng::Rng::for_batch(1, 0), 4, &mut out);
+    }
     Ok(())
 }
 

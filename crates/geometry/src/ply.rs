@@ -219,7 +219,7 @@ fn analytic_words(c: &Cap) -> String {
 fn parse_analytic(words: &[&str], lno: usize) -> Result<Cap, String> {
     let bad = |m: String| format!("line {lno}: `comment analytic_cap`: {m}");
     let mut kv: HashMap<&str, &str> = HashMap::new();
-    for w in &words[1..] {
+    for w in words.iter().skip(1) {
         let (k, v) = w
             .split_once('=')
             .ok_or_else(|| bad(format!("expected KEY=VALUE, got `{w}`")))?;

@@ -242,7 +242,7 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
         return Err(FormatError::UnsupportedVersion { found: version });
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
-    let expected = HEADER_LEN as u64 + len;
+    let expected = (HEADER_LEN as u64).saturating_add(len);
     let got = bytes.len() as u64;
     if got < expected {
         return Err(FormatError::Truncated { expected, got });
@@ -256,7 +256,12 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
     if sha256(body) != bytes[20..52] {
         return Err(FormatError::Checksum);
     }
-    postcard::from_bytes(body).map_err(|e| FormatError::Body(e.to_string()))
+    let file: SpectraFile =
+        postcard::from_bytes(body).map_err(|e| FormatError::Body(e.to_string()))?;
+    // Deserialising bypasses the grid's constructor: check it here.
+    spectra::WavelengthGrid::from_centers(file.optics.grid.centers_nm().to_vec())
+        .map_err(|e| FormatError::Body(format!("its wavelength grid: {e}")))?;
+    Ok(file)
 }
 
 /// Decodes a `.spectra` file and returns only its optical data.

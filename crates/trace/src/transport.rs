@@ -268,6 +268,11 @@ struct MonoCollision {
     angle: PendingDraw,
 }
 
+/// Largest attenuation coefficient a scene may have, 1/mm: a mean free path
+/// of 10 nm, far below any wavelength. Above it, transport is meaningless
+/// and the null collisions of a poly packet would never end.
+pub const MAX_COEFFICIENT_PER_MM: f64 = 1e5;
+
 fn check_bins(name: &str, v: &[f64], n: usize, max: Option<f64>) -> Result<(), TraceError> {
     if v.len() != n {
         return Err(TraceError::InvalidSetup(format!(
@@ -373,7 +378,7 @@ impl Transport {
             "cap_absorption_per_mm",
             &optics.cap_absorption_per_mm,
             n,
-            None,
+            Some(MAX_COEFFICIENT_PER_MM),
         )?;
 
         let n_comp = optics.components.len();
@@ -386,8 +391,8 @@ impl Transport {
             let l = &comp.label;
             let mu_s = comp.extinction.mu_s_per_mm();
             let mu_a = comp.extinction.mu_a_per_mm();
-            check_bins(&format!("{l}: scattering coefficient"), &mu_s, n, None)?;
-            check_bins(&format!("{l}: absorption coefficient"), &mu_a, n, None)?;
+            check_bins(&format!("{l}: scattering coefficient"), &mu_s, n, Some(MAX_COEFFICIENT_PER_MM))?;
+            check_bins(&format!("{l}: absorption coefficient"), &mu_a, n, Some(MAX_COEFFICIENT_PER_MM))?;
             if comp.phase.len() != n {
                 return bad(format!(
                     "{l}: {} phase functions for {n} bins",

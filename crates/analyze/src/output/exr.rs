@@ -115,6 +115,24 @@ pub fn spectral_exr_bytes(img: &TopImage) -> std::result::Result<Vec<u8>, String
 /// Reads the R, G, B channels of an EXR written by [`spectral_exr_bytes`]
 /// back into tally row order (row 0 = y = −h). Returns (pixels, rgb).
 pub fn read_rgb(path: &std::path::Path) -> std::result::Result<(usize, Vec<[f64; 3]>), String> {
+    // The exr crate allocates what the header promises: refuse absurd sizes
+    // first (2^28 samples, above any tally image of 2^27 cells plus R, G, B).
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| e.to_string())?;
+    for h in meta.headers.iter() {
+        let samples = h
+            .layer_size
+            .0
+            .checked_mul(h.layer_size.1)
+            .and_then(|n| n.checked_mul(h.channels.list.len()));
+        if samples.is_none_or(|n| n > 1 << 28) {
+            return Err(format!(
+                "image of {}x{} pixels and {} channels is too large for a tally image",
+                h.layer_size.0,
+                h.layer_size.1,
+                h.channels.list.len()
+            ));
+        }
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -139,6 +157,9 @@ pub fn read_rgb(path: &std::path::Path) -> std::result::Result<(usize, Vec<[f64;
             .ok_or_else(|| format!("no `{name}` channel"))
     };
     let (r, g, b) = (get("R")?, get("G")?, get("B")?);
+    if [&r, &g, &b].iter().any(|c| c.len() != p * p) {
+        return Err(format!("R, G, B do not hold {p}x{p} samples each (subsampled channels?)"));
+    }
     let mut rgb = vec![[0.0; 3]; p * p];
     for row in 0..p {
         for c in 0..p {
