@@ -49,7 +49,8 @@ struct Scratch(Vec<PathBuf>);
 
 impl Scratch {
     fn write(&mut self, path: PathBuf, bytes: &[u8]) -> Result<PathBuf> {
-        std::fs::write(&path, bytes).map_err(|e| anyhow!("fuzz scratch {}: {e}", path.display()))?;
+        std::fs::write(&path, bytes)
+            .map_err(|e| anyhow!("fuzz scratch {}: {e}", path.display()))?;
         self.0.push(path.clone());
         Ok(path)
     }
@@ -68,7 +69,9 @@ impl Drop for Scratch {
 fn plain_file_name(name: &str) -> bool {
     (1..=24).contains(&name.len())
         && !name.starts_with('.')
-        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b"._-".contains(&b))
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"._-".contains(&b))
 }
 
 /// The reference grid (380–780 nm, 5 nm) the single-file entries resolve onto.
@@ -85,7 +88,11 @@ pub fn scene(data: &[u8], work_dir: &Path) -> Result<()> {
     let mut parts = data.split(|&b| b == 0);
     let text = parts.next().unwrap_or_default();
     let mut scratch = Scratch(Vec::new());
-    let mut args = SceneArgs { scene: work_dir.join("scene.toml"), set: Vec::new(), concentration: None };
+    let mut args = SceneArgs {
+        scene: work_dir.join("scene.toml"),
+        set: Vec::new(),
+        concentration: None,
+    };
     for part in parts {
         let part = String::from_utf8_lossy(part);
         if let Some(s) = part.strip_prefix("--set ") {
@@ -128,9 +135,17 @@ pub fn spectrum_csv(data: &[u8], work_dir: &Path) -> Result<()> {
     let rules = SPECTRUM_RULES[rule as usize % SPECTRUM_RULES.len()];
     let mut scratch = Scratch(Vec::new());
     scratch.write(work_dir.join("spectrum.csv"), file)?;
-    let values = SpectrumSpec::File("spectrum.csv".into()).resolve(work_dir, &reference_grid(), "fuzz.k", rules)?;
+    let values = SpectrumSpec::File("spectrum.csv".into()).resolve(
+        work_dir,
+        &reference_grid(),
+        "fuzz.k",
+        rules,
+    )?;
     if values.len() != reference_grid().len() || values.iter().any(|v| !v.is_finite()) {
-        bail!("BUG: a spectrum CSV resolved to {} values, some not finite", values.len());
+        bail!(
+            "BUG: a spectrum CSV resolved to {} values, some not finite",
+            values.len()
+        );
     }
     Ok(())
 }
@@ -150,7 +165,13 @@ pub fn eem_csv(data: &[u8]) -> Result<()> {
     let absorption: Vec<f64> = grid
         .centers_nm()
         .iter()
-        .map(|&l| if flags & 2 == 0 || l < 500.0 { 1.0 } else { 0.0 })
+        .map(|&l| {
+            if flags & 2 == 0 || l < 500.0 {
+                1.0
+            } else {
+                0.0
+            }
+        })
         .collect();
     eem.to_fluorescence(&grid, &absorption, anti_stokes, "fuzz")?;
     Ok(())
@@ -206,7 +227,13 @@ pub fn spectra_file(data: &[u8]) -> Result<()> {
 /// modes: decoded data that pass the checks must trace without a panic.
 fn trace_a_few_photons(optics: medium::OpticalData) -> Result<()> {
     use trace::setup::{DieModel, Emission, SourceModel, SourceShape, TraceScene};
-    let cap = geometry::Cap::new(geometry::CapShape::Cylinder { radius_mm: 1.0, height_mm: 0.5 }, 0.0)?;
+    let cap = geometry::Cap::new(
+        geometry::CapShape::Cylinder {
+            radius_mm: 1.0,
+            height_mm: 0.5,
+        },
+        0.0,
+    )?;
     let cap = geometry::Body::analytic(cap)?;
     let tally_layout = trace::tally::TallyLayout {
         n_bins: optics.grid.len(),
@@ -218,12 +245,17 @@ fn trace_a_few_photons(optics: medium::OpticalData) -> Result<()> {
     let scene = TraceScene {
         optics,
         source: SourceModel {
-            shape: SourceShape::Square { width_mm: 0.5, depth_mm: 0.5 },
+            shape: SourceShape::Square {
+                width_mm: 0.5,
+                depth_mm: 0.5,
+            },
             emission: Emission::Lambertian,
             power_w: 1.0,
         },
         cap,
-        die: Some(DieModel { size_mm: [0.5, 0.5] }),
+        die: Some(DieModel {
+            size_mm: [0.5, 0.5],
+        }),
         tally_layout: tally_layout.clone(),
         max_events: 200,
     };
@@ -264,7 +296,12 @@ pub fn report_metrics(data: &[u8], work_dir: &Path) -> Result<()> {
     let dir = work_dir.join("run");
     std::fs::create_dir_all(&dir).map_err(|e| anyhow!("fuzz scratch {}: {e}", dir.display()))?;
     let mut scratch = Scratch(Vec::new());
-    for (i, name) in [(0, "metrics.json"), (1, "spectra.csv"), (2, "angular.csv"), (4, "image.exr")] {
+    for (i, name) in [
+        (0, "metrics.json"),
+        (1, "spectra.csv"),
+        (2, "angular.csv"),
+        (4, "image.exr"),
+    ] {
         match parts.get(i) {
             Some(p) if !p.is_empty() => {
                 scratch.write(dir.join(name), p)?;

@@ -37,12 +37,20 @@ fn replay_corpus(target: &str) {
         let data = std::fs::read(f).unwrap();
         match fuzz_entry::run(target, &data, work.path()) {
             Ok(()) => ok += 1,
-            Err(e) => assert!(!format!("{e:#}").trim().is_empty(), "{}: an error without a message", f.display()),
+            Err(e) => assert!(
+                !format!("{e:#}").trim().is_empty(),
+                "{}: an error without a message",
+                f.display()
+            ),
         }
     }
     // The seeds are valid files: a reader that refuses everything would pass
     // the loop above, so some corpus inputs must still be read.
-    assert!(ok > 0, "fuzz/corpus/{target}: no input was accepted (of {})", files.len());
+    assert!(
+        ok > 0,
+        "fuzz/corpus/{target}: no input was accepted (of {})",
+        files.len()
+    );
 }
 
 fn replay_regressions(target: &str) {
@@ -51,14 +59,28 @@ fn replay_regressions(target: &str) {
         let data = std::fs::read(&f).unwrap();
         let mut note = f.clone().into_os_string();
         note.push(".expected");
-        let expected = std::fs::read_to_string(&note)
-            .unwrap_or_else(|_| panic!("{}: no {} note", f.display(), PathBuf::from(&note).display()));
+        let expected = std::fs::read_to_string(&note).unwrap_or_else(|_| {
+            panic!(
+                "{}: no {} note",
+                f.display(),
+                PathBuf::from(&note).display()
+            )
+        });
         let expected = expected.trim();
         match fuzz_entry::run(target, &data, work.path()) {
-            Ok(()) => assert_eq!(expected, "ok", "{}: accepted, but should be refused with `{expected}`", f.display()),
+            Ok(()) => assert_eq!(
+                expected,
+                "ok",
+                "{}: accepted, but should be refused with `{expected}`",
+                f.display()
+            ),
             Err(e) => {
                 let msg = format!("{e:#}");
-                assert!(msg.contains(expected), "{}: refused with\n  {msg}\nexpected a message containing\n  {expected}", f.display());
+                assert!(
+                    msg.contains(expected),
+                    "{}: refused with\n  {msg}\nexpected a message containing\n  {expected}",
+                    f.display()
+                );
             }
         }
     }
@@ -69,10 +91,24 @@ fn every_target_has_a_replay() {
     // One test pair below per fuzz target; a new target must be added here.
     assert_eq!(
         fuzz_entry::TARGETS,
-        ["scene", "spectrum_csv", "eem_csv", "ply", "spectra_file", "tally", "report_metrics"]
+        [
+            "scene",
+            "spectrum_csv",
+            "eem_csv",
+            "ply",
+            "spectra_file",
+            "tally",
+            "report_metrics"
+        ]
     );
     for t in fuzz_entry::TARGETS {
-        assert!(fuzz_dir().join("fuzz_targets").join(format!("{t}.rs")).is_file(), "no fuzz/fuzz_targets/{t}.rs");
+        assert!(
+            fuzz_dir()
+                .join("fuzz_targets")
+                .join(format!("{t}.rs"))
+                .is_file(),
+            "no fuzz/fuzz_targets/{t}.rs"
+        );
     }
 }
 
@@ -93,4 +129,12 @@ macro_rules! replay {
     };
 }
 
-replay!(scene, spectrum_csv, eem_csv, ply, spectra_file, tally, report_metrics);
+replay!(
+    scene,
+    spectrum_csv,
+    eem_csv,
+    ply,
+    spectra_file,
+    tally,
+    report_metrics
+);
