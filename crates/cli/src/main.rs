@@ -16,9 +16,11 @@ macro_rules! outln {
 
 mod cmd;
 mod files;
-mod scene;
 mod scene_params;
 mod trace_setup;
+
+// The scene reader lives in the library target (shared with the fuzz targets).
+use stokes::scene;
 
 /// Spectral Monte Carlo photon tracing in fluorescent scattering media.
 #[derive(Debug, Parser)]
