@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Calibration check of the absorption peak k of the reference phosphor (SPEC §3).
+# Calibration check of the absorption peak k of the reference phosphor (physics §3).
 #
-# SPEC §3 asks for the peak of k(λ) of the particles in data/scenes/white-led.toml
+# physics §3 asks for the peak of k(λ) of the particles in data/scenes/white-led.toml
 # to be "calibrated so the d minimum falls near 12 %" (d = deviation from white of
 # the central zone, `center.d` in metrics.json; finding 4). This script redoes the
 # check: for each peak k it runs the reference sweep (pipelines/sweep.mk, `make

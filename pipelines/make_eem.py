@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes data/scenes/white-led-eem.csv, the reference EEM of SPEC §3.
+"""Writes data/scenes/white-led-eem.csv, the reference EEM of physics §3.
 
 For excitation wavelength λx (380–540 nm every 5 nm) the emission is a
 Gaussian with centre 545 + 0.5·(λx − 400) nm and σ = 45 + 0.25·(λx − 400) nm,
@@ -34,7 +34,7 @@ def main():
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(root, "data", "scenes", "white-led-eem.csv")
     lines = [
-        "# Reference excitation-emission matrix of SPEC section 3 (written by pipelines/make_eem.py).",
+        "# Reference excitation-emission matrix of physics §3 (written by pipelines/make_eem.py).",
         "# Row: excitation wavelength (nm); columns: emission wavelength (nm);",
         "# value: photons emitted per nm per photon absorbed; each row's photon yield is 1.",
         "excitation_nm," + ",".join(str(e) for e in EMISSION_NM),

@@ -4,7 +4,7 @@
     mesh_trimesh.py SCENE -o FILE.ply [--set K=V ...] [--concentration F]
                     [--segments N] [--rings N] [--ascii]
 
-A drop-in replacement for `stokes mesh` (SPEC section 4): it reads the scene
+A drop-in replacement for `stokes mesh` (docs/reference.md): it reads the scene
 TOML with tomllib, applies `--set` the way stokes does (dotted key, the value
 parsed as TOML, else a bare string; array elements by index), generates the
 same rings and segments analytically (the triangulation documented in

@@ -1,4 +1,4 @@
-# The reference sweep (SPEC §3): spectra → mesh → trace → analyze → report
+# The reference sweep (physics §3): spectra → mesh → trace → analyze → report
 # over concentrations, with make's dependency tracking. Included by ../Makefile
 # (which defines STOKES, PY and build).
 #

@@ -1,5 +1,5 @@
 """`stokes analyze` / `stokes report` cross-checks in Python:
-- metrics.json has every key of SPEC section 4 (nested groups, dotted bucket keys);
+- metrics.json has every key of docs/reference.md (nested groups, dotted bucket keys);
 - d of the central zone equals d computed independently with colour-science
   from the tally's raw central-zone spectrum (read with numpy from the
   documented tally layout) -> XYZ (CIE 1931 2 deg) -> linear sRGB -> d;

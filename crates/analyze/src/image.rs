@@ -1,5 +1,5 @@
 //! The top-face image: per-pixel spectral radiance, XYZ and linear sRGB, and
-//! the shape of the bright spot (SPEC §3, finding 2: square at low
+//! the shape of the bright spot (physics §3, finding 2: square at low
 //! concentration, round at high).
 //!
 //! # Units

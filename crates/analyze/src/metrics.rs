@@ -1,4 +1,4 @@
-//! A tally → every number of `metrics.json` (SPEC §4), the per-face spectra,
+//! A tally → every number of `metrics.json` (docs/reference.md), the per-face spectra,
 //! the colour-over-angle table and the top-face images, each headline
 //! number with its standard error.
 //!
@@ -15,7 +15,7 @@
 //!   M_k = Φ_k / (P_in · A_zone) in W·mm⁻² per W: X = Σ_k M_k x̄_k etc.
 //!   Source-normalised, so concentrations (and sources of other power) compare
 //!   on one absolute scale; d and the chromaticity do not depend on it.
-//! - `center.d` = √Σ(c − W)² / W, W = (R + G + B)/3 (SPEC §3, finding 4).
+//! - `center.d` = √Σ(c − W)² / W, W = (R + G + B)/3 (physics §3, finding 4).
 //!
 //! # Standard errors
 //! Buckets: binomial, √(p(1−p)/N). Everything computed from a spectrum: batch
@@ -52,7 +52,7 @@ pub struct Analysis {
     pub image: TopImage,
 }
 
-/// The `metrics.json` document (SPEC §4 keys plus additions).
+/// The `metrics.json` document (docs/reference.md).
 #[derive(Debug, Clone, Serialize)]
 pub struct Metrics {
     pub format: &'static str,
@@ -78,7 +78,7 @@ pub struct Metrics {
     pub scene_params: Option<std::collections::BTreeMap<String, serde_json::Value>>,
 }
 
-/// Fractions of launched photons per end bucket (keys with dots, SPEC §4).
+/// Fractions of launched photons per end bucket (keys with dots, docs/reference.md).
 #[derive(Debug, Clone, Serialize)]
 pub struct Buckets {
     #[serde(rename = "exit.top")]

@@ -1,4 +1,4 @@
-//! `stokes` — one subcommand per pipeline stage (SPEC §4). Stages talk only
+//! `stokes` — one subcommand per pipeline stage (docs/reference.md). Stages talk only
 //! through files; this binary is the I/O edge of the library crates.
 
 use std::process::ExitCode;

@@ -1,4 +1,4 @@
-//! The scene file (SPEC §5): TOML → `--set` / `--concentration` overrides →
+//! The scene file (docs/reference.md): TOML → `--set` / `--concentration` overrides →
 //! [`SceneSpec`] (plain structs, unknown keys refused) → [`validate`]
 //! (finite numbers, signs, ranges, the grid, every spectrum, the files named),
 //! so every stage refuses a bad scene alike, before writing anything.
@@ -17,7 +17,7 @@ use spectra::SpectrumSpec;
 /// Scene-reading options shared by every subcommand that reads a scene.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SceneArgs {
-    /// The scene file (TOML, SPEC §5).
+    /// The scene file (TOML, docs/reference.md).
     pub scene: PathBuf,
     /// Override a scene key: `--set cap.height_mm=0.3` (dotted path; array
     /// elements by index, e.g. `cap.components.0.volume_fraction=0.1`).

@@ -361,17 +361,16 @@ fn clear_slab_top_exit_follows_the_fresnel_series_and_sweep_csv_holds_the_metric
         power_sigma(2.0, want, n),
     );
 
-    // sweep.csv from two runs (this slab and an index-1 cap): each row holds
-    // its run's metrics.
-    let (out2, m2) = run(dir.path(), "bare2", &scene(1.0, 1.25, 0.4));
+    // sweep.csv from two runs of one scene swept in its cap height (this slab
+    // and a thicker one): each row holds its run's metrics.
+    let (out2, m2) = run(dir.path(), "thick", &scene(1.5, 50.0, 0.4));
     let report = dir.path().join("report");
     let o = stokes([
         "report".as_ref(),
         out.as_os_str(),
         out2.as_os_str(),
-        // Two runs of different geometry: swept by their top power.
         "--param".as_ref(),
-        "top.radiant_w".as_ref(),
+        "cap.height_mm".as_ref(),
         "-o".as_ref(),
         report.as_os_str(),
     ]);
@@ -398,7 +397,7 @@ fn clear_slab_top_exit_follows_the_fresnel_series_and_sweep_csv_holds_the_metric
     for l in lines {
         let cells: Vec<&str> = l.split(',').collect();
         let run_name = cells[0];
-        let metrics = if run_name.contains("bare2") {
+        let metrics = if run_name.contains("thick") {
             &m2
         } else if run_name.contains("slab") {
             &m

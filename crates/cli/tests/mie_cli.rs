@@ -99,7 +99,7 @@ fn physical_and_dimensionless_forms_agree() {
         let (p, q) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
         assert!((p - q).abs() < 1e-12 * p.abs(), "{k}: {p} vs {q}");
     }
-    // FIELD-NOTES: Q_sca ≈ 2.1 for this sphere.
+    // Q_sca ≈ 2.1 for this sphere (x ≈ 157, m = 1.33: near the large-sphere limit 2 with its ripple).
     assert!((a["qsca"].as_f64().unwrap() - 2.1).abs() < 0.1);
 }
 

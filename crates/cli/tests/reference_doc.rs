@@ -529,11 +529,9 @@ fn the_reference_and_the_examples_point_to_nothing_outside_the_repository() {
     assert!(!points_outside("stokes color SPECTRUM.csv"));
 }
 
-/// The whole repository (code, docs, tests, data, pipelines). Ignored until
-/// the sweep of the old specification references lands (the coordinator's
-/// part of issue 17); run with `cargo test -- --ignored`.
+/// The whole repository (code, docs, tests, data, pipelines): nothing cites
+/// a document a user of a clone does not have.
 #[test]
-#[ignore = "enable once every old reference to the outside specification is rewritten"]
 fn nothing_in_the_repository_points_outside_it() {
     let r = root();
     let mut files = vec![

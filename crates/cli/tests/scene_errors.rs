@@ -1,5 +1,4 @@
-//! End-to-end bad-input review of the scene-reading stages (SPEC §5, the
-//! "Errors" rule): the reference scene `data/scenes/white-led.toml` and its
+//! End-to-end bad-input review of the scene-reading stages (docs/reference.md): the reference scene `data/scenes/white-led.toml` and its
 //! EEM are copied into a temp dir and broken one way at a time; every stage
 //! that reads a scene (`spectra`, `mesh`, `trace`, and `run` / `optimize`
 //! where cheap) must exit 2 with a message naming the scene file and the

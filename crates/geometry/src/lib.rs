@@ -1,6 +1,6 @@
 //! # geometry — the cap, the die, tagged meshes and ray intersection
 //!
-//! Shapes of SPEC §5 (`cylinder`, `dome`, `box`, a user's `mesh`), meshed into
+//! Shapes of docs/reference.md (`cylinder`, `dome`, `box`, a user's `mesh`), meshed into
 //! closed, outward-oriented triangle meshes whose faces carry a
 //! [`SurfaceTag`], PLY reading and writing, a BVH with a watertight
 //! ray–triangle test, and exact analytic intersection of the same shapes.

@@ -1,4 +1,4 @@
-//! Analytic shapes of SPEC §5: the cap (`cylinder`, `dome`, `box`) placed with
+//! Analytic shapes of docs/reference.md: the cap (`cylinder`, `dome`, `box`) placed with
 //! its base at z = gap on the z axis, the die (a box whose top face is z = 0),
 //! and exact ray intersection of the cap shapes.
 //!
@@ -24,7 +24,7 @@ use glam::DVec3;
 
 use crate::{GeometryError, SurfaceTag};
 
-/// The cap's shape, centred on the z axis (SPEC §5 `cap.shape`).
+/// The cap's shape, centred on the z axis (docs/reference.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CapShape {
     /// Circular cylinder of radius r and height h.

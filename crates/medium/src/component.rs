@@ -1,4 +1,4 @@
-//! Components of a cap medium → [`ComponentOptics`] (SPEC §2.5).
+//! Components of a cap medium → [`ComponentOptics`] (physics §2.5).
 //!
 //! - `particles`: spheres with a size distribution and complex index
 //!   n_p(λ) + i k_p(λ) in a binder of index n_host(λ), at volume fraction f.

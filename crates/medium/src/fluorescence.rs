@@ -1,5 +1,5 @@
 //! Fluorescence: what a component re-emits of the photons it absorbs
-//! (SPEC §2.5), resolved onto the grid as [`Fluorescence`] — a quantum yield
+//! (physics §2.5), resolved onto the grid as [`Fluorescence`] — a quantum yield
 //! QY(k) per excitation bin and an emission distribution E(m|k) with
 //! Σ_m E(m|k) = 1.
 //!
@@ -12,7 +12,7 @@
 //!   emission wavelength (trapezoid = exact integral of the piecewise-linear
 //!   interpolant).
 //!
-//! Resampling (SPEC §2.1): emission by **bin integration** of the
+//! Resampling (physics §2.1): emission by **bin integration** of the
 //! piecewise-linear interpolant in emission wavelength (zero outside the
 //! sampled range), excitation by **bin averaging** of the rows, linearly
 //! interpolated in excitation wavelength, over the part of each grid bin the
@@ -26,7 +26,7 @@
 //! wavelength, and, for Kasha, the part of the one emission spectrum that
 //! lies below the excitation (photons keep their number, not that part of
 //! the spectrum: "truncated below λ_exc and renormalised", as the reference
-//! EEM of SPEC §3 is defined).
+//! EEM of physics §3 is defined).
 //!
 //! Excitation bins the EEM does not cover get QY = 0 (absorption there is
 //! heat); that is refused when those bins hold more than

@@ -4,7 +4,7 @@
 //! functions and their samplers, bulk components, fluorescence (Kasha or a
 //! full excitation–emission matrix) and [`OpticalData`], the resolved optical
 //! description of a scene on its wavelength grid that the `spectra` stage
-//! writes and the `trace` stage reads (SPEC §2.5).
+//! writes and the `trace` stage reads (physics §2.5).
 //!
 //! Module map:
 //! - [`mie`]: Mie coefficients, efficiencies, amplitudes (Wiscombe 1979);

@@ -1,5 +1,5 @@
 //! [`OpticalData`]: every optical quantity of a scene on its grid — what the
-//! `.spectra` file holds (SPEC §4) and what `trace` consumes — and the
+//! `.spectra` file holds (docs/reference.md) and what `trace` consumes — and the
 //! `.spectra` byte format ([`encode`], [`decode`]).
 //!
 //! The medium helper owns this module: the types below are the contract with
@@ -94,7 +94,7 @@ pub enum Extinction {
     },
 }
 
-/// Fluorescent re-emission of absorbed photons (SPEC §2.5).
+/// Fluorescent re-emission of absorbed photons (physics §2.5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Fluorescence {
     /// Photon quantum yield QY(k) of excitation bin k.

@@ -1,4 +1,4 @@
-//! Phase functions and their samplers (SPEC §2.5).
+//! Phase functions and their samplers (physics §2.5).
 //!
 //! A phase function p(cos θ) is a density per steradian: ∫ p dΩ = 1.
 //! Sampling returns cos θ of the deflection from the incoming direction; the

@@ -1,6 +1,6 @@
 //! Particle size distributions and their quadrature.
 //!
-//! Ensemble quantities are number-weighted (SPEC §2.5): with number weights
+//! Ensemble quantities are number-weighted (physics §2.5): with number weights
 //! w_i (Σ w_i = 1) at diameters d_i,
 //! ⟨σ⟩ = Σ w_i σ(d_i), V̄ = Σ w_i π d_i³/6, and N = f / V̄;
 //! the ensemble phase function is weighted by each size's scattering,

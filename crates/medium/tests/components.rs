@@ -1,4 +1,4 @@
-//! Particle components: the reference phosphor (FIELD-NOTES check), the
+//! Particle components: the reference phosphor (its published-order Mie values), the
 //! Percus–Yevick correction, size distributions, volume-fraction rescaling.
 
 use medium::component::{
@@ -17,7 +17,7 @@ fn reference_model(dep: DependentScattering, phase: PhaseModel) -> ParticleModel
     }
 }
 
-/// FIELD-NOTES: a = 7.5 µm, m = 2.0/1.5 → Q_sca ≈ 2.1, g ≈ 0.86–0.88 over
+/// Expected values: a = 7.5 µm, m = 2.0/1.5 → Q_sca ≈ 2.1, g ≈ 0.86–0.88 over
 /// 450–600 nm, μ_s ≈ 25 /mm and μ_s(1−g) ≈ 3–3.6 /mm at 12 %.
 #[test]
 fn reference_phosphor_matches_the_field_notes() {

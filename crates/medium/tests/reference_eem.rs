@@ -1,5 +1,5 @@
 //! The reference EEM `data/scenes/white-led-eem.csv` (written by
-//! `pipelines/make_eem.py`) against the SPEC §3 formula, and its resampling.
+//! `pipelines/make_eem.py`) against the physics §3 formula, and its resampling.
 
 use medium::fluorescence::Eem;
 use spectra::WavelengthGrid;

@@ -1,4 +1,4 @@
-//! Analytic spectra (SPEC §5): Gaussian lines and Planck blackbodies, with
+//! Analytic spectra (docs/reference.md): Gaussian lines and Planck blackbodies, with
 //! their exact (or converged) bin averages on a grid.
 
 use crate::special::erf_diff;

@@ -1,4 +1,4 @@
-//! The common wavelength grid (SPEC §2.1).
+//! The common wavelength grid (physics §2.1).
 
 use serde::{Deserialize, Serialize};
 

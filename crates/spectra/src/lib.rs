@@ -2,7 +2,7 @@
 //!
 //! Every spectrum (sources, indices, absorption, emission, reflectance, the
 //! CIE colour-matching functions) is converted onto one [`WavelengthGrid`]
-//! before any photon is traced (SPEC §2.1). A grid is a list of bin centres
+//! before any photon is traced (physics §2.1). A grid is a list of bin centres
 //! λ_i; bin i spans from the midpoint with its left neighbour to the midpoint
 //! with its right neighbour, so its width is Δλ_i = (λ_{i+1} − λ_{i−1})/2 and
 //! the two end bins are half bins. The grid therefore covers exactly

@@ -1,9 +1,9 @@
-//! The scene-file form of a spectrum (SPEC §5): a number (constant), a CSV
+//! The scene-file form of a spectrum (docs/reference.md): a number (constant), a CSV
 //! path (relative to the scene file), or an inline table
 //! `{ gaussian = { peak_nm, fwhm_nm, peak } }` / `{ blackbody_k = T }` —
 //! and its resolution onto a grid ([`SpectrumSpec::resolve`]).
 //!
-//! Resolution returns **bin averages** (SPEC §2.1): for a density-like
+//! Resolution returns **bin averages** (physics §2.1): for a density-like
 //! quantity (a source spectrum in W/nm, an emission spectrum per nm) that is
 //! the mean density over each bin, so `value_i · Δλ_i` is the bin's share
 //! (see [`crate::density_to_per_bin`]); for a coefficient (μ_a, k, n) it is

@@ -1,4 +1,4 @@
-//! Tabulated spectra and their exact resampling by bin integration (SPEC §2.1).
+//! Tabulated spectra and their exact resampling by bin integration (physics §2.1).
 //!
 //! A [`Tabulated`] spectrum is the piecewise-linear interpolant f(λ) through
 //! its samples (λ_j, f_j), zero outside [λ_0, λ_{m−1}]. Its value on bin i of

@@ -1,5 +1,5 @@
 //! Unit conversions on a grid: spectral density ↔ power per bin, photon
-//! number ↔ radiant energy (SPEC §2.1: a packet carries power per bin,
+//! number ↔ radiant energy (physics §2.1: a packet carries power per bin,
 //! P_i = φ(λ_i) Δλ_i).
 
 use crate::analytic::{LIGHT_SPEED_M_PER_S, PLANCK_J_S};

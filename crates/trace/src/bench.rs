@@ -4,7 +4,7 @@
 //! HG turn; no geometry, no tallies); (b) the transport kernel in an
 //! unbounded medium; (c) a white-LED-like reference scene in both modes, and
 //! the efficiency 1/(Var(d) × time) of the central-zone deviation from white
-//! d (center spectrum → XYZ → linear sRGB → d, SPEC §3), Var(d) by batch
+//! d (center spectrum → XYZ → linear sRGB → d, physics §3), Var(d) by batch
 //! means.
 
 use std::time::Instant;
@@ -89,7 +89,7 @@ fn gaussian_photon_pdf(g: &WavelengthGrid, peak_nm: f64, fwhm_nm: f64) -> Vec<f6
 /// Optics of the built-in reference-like cap at volume fraction `f`: bulk HG
 /// g = 0.87, μ_s = 25/mm · f/0.12, a Ce:YAG-like absorption band (Gaussian,
 /// 455 nm, FWHM 60 nm, zero outside 380–540 nm, peak 3/mm · f/0.12) that
-/// re-emits with the SPEC §3 Gaussian-shift EEM (QY 1), binder n = 1.5.
+/// re-emits with the physics §3 Gaussian-shift EEM (QY 1), binder n = 1.5.
 pub fn reference_like_optics(f: f64) -> OpticalData {
     let g = reference_grid();
     let n = g.len();
@@ -153,7 +153,7 @@ fn layout(n: usize) -> TallyLayout {
     }
 }
 
-/// The built-in reference-like scene (SPEC §3 geometry: 1 × 1 mm Lambertian
+/// The built-in reference-like scene (physics §3 geometry: 1 × 1 mm Lambertian
 /// die of reflectance 0.6, 5 µm gap, cylinder r = 1.25 mm, h = 0.25 mm).
 pub fn reference_like_setup(f: f64) -> TransportSetup {
     let optics = reference_like_optics(f);

@@ -1,5 +1,5 @@
 //! Smooth dielectric interfaces: unpolarised Fresnel reflectance, Snell
-//! refraction and total internal reflection (SPEC §2.4).
+//! refraction and total internal reflection (physics §2.4).
 //!
 //! For a ray going from index n1 into index n2 with cos θ_i (against the
 //! normal on the incident side), Snell gives n1 sin θ_i = n2 sin θ_t, and the
@@ -96,7 +96,7 @@ mod tests {
 
     #[test]
     fn hemispherical_reflectance_of_air_to_glass() {
-        // ∫ R(μ) 2μ dμ over a Lambertian incidence ≈ 0.092 (FIELD-NOTES).
+        // ∫ R(μ) 2μ dμ over a Lambertian incidence ≈ 0.092 (the hemispherical average of the unpolarised Fresnel formula, computed independently by numerical quadrature).
         let n = 200_000;
         let mut s = 0.0;
         for i in 0..n {

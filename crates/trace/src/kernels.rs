@@ -1,7 +1,7 @@
 //! Small sampling kernels of the transport's inner loop: directions
 //! (isotropic, cosine, deflection by a phase function), and the evaluation of
 //! a component's phase function in every wavelength bin at once (what a poly
-//! real collision needs, SPEC §2.3 step 4).
+//! real collision needs, physics §2.3 step 4).
 //!
 //! All samplers take their random numbers from [`Rng`] and use no
 //! trigonometric calls: azimuths come from a rejection-sampled point of the

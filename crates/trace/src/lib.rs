@@ -1,6 +1,6 @@
 //! # trace — spectral Monte Carlo photon transport and the tally format
 //!
-//! Two transport modes over the same physics (SPEC §2.3): `poly`, packets that
+//! Two transport modes over the same physics (physics §2.3): `poly`, packets that
 //! carry a whole spectrum (the paper's method), and `mono`, analog photons of
 //! one wavelength. Photons are traced in batches; each batch has its own
 //! random stream derived from (seed, batch index) and accumulates a
@@ -31,7 +31,7 @@ pub enum TraceError {
     InvalidSetup(String),
 }
 
-/// Transport mode (SPEC §2.3).
+/// Transport mode (physics §2.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
@@ -44,7 +44,7 @@ pub enum Mode {
 impl Mode {
     /// The mode used when neither `--mode` nor `run.mode` says: the one the
     /// efficiency benchmark (`stokes bench SCENE`, 1 / (Var(d) × time) of the
-    /// central-zone d on the reference scene) shows more efficient (SPEC §2.3).
+    /// central-zone d on the reference scene) shows more efficient (physics §2.3).
     /// Measured 2026-12-15 on the 2-core machine (one thread, idle, 4·10⁵
     /// photons per mode in 200 batches): poly/mono = 0.40 on the calibrated
     /// white-LED scene — poly's Var(d) is ~3.7× lower but it takes ~9.5×

@@ -1,4 +1,4 @@
-//! The primary source on the die top (SPEC §2.2): where a photon starts, in
+//! The primary source on the die top (physics §2.2): where a photon starts, in
 //! which direction, and at which wavelength.
 //!
 //! - Position: uniform over the emitting area at z = 0 — a `square`

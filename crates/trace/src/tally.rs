@@ -24,7 +24,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-/// Where a photon's story ends (SPEC §2.6). The order is the file order.
+/// Where a photon's story ends (physics §2.6). The order is the file order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[repr(u8)]
 pub enum Bucket {
@@ -50,7 +50,7 @@ impl Bucket {
         Bucket::Truncated,
     ];
 
-    /// The `metrics.json` key of the bucket (SPEC §4).
+    /// The `metrics.json` key of the bucket (docs/reference.md).
     pub fn key(self) -> &'static str {
         match self {
             Bucket::ExitTop => "exit.top",
@@ -410,7 +410,7 @@ impl BatchSummary {
 }
 
 /// Everything a tally file holds besides the arrays: enough for `analyze` to
-/// work from the tally alone (SPEC §4).
+/// work from the tally alone (docs/reference.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TallyHeader {
     /// Hash of the resolved scene and optical data (SHA-256).
@@ -540,7 +540,7 @@ impl Tally {
 
     /// Adds batch `index` after checking it: the layout matches, every value
     /// is finite and non-negative, and its photons all ended in one bucket
-    /// each (SPEC §2.6). Totals are exact integer sums, so the result does
+    /// each (physics §2.6). Totals are exact integer sums, so the result does
     /// not depend on the order batches are added in.
     pub fn add_batch(&mut self, index: u64, b: &BatchTally) -> Result<(), TallyError> {
         let pos = match self.batches.binary_search_by_key(&index, |s| s.batch_index) {

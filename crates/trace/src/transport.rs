@@ -1,4 +1,4 @@
-//! Photon transport, poly and mono (SPEC §2.2–2.6): the engine that moves
+//! Photon transport, poly and mono (physics §2.2–2.6): the engine that moves
 //! photons from the source through the air gap, the cap's interfaces and its
 //! fluorescent scattering medium until each ends in exactly one bucket.
 //!
@@ -34,7 +34,7 @@
 //! path −ln ξ / μ_t(k), event chosen ∝ its coefficient, every quantity of
 //! bin k, the bin changing only at a re-emission.
 //!
-//! # poly (SPEC §2.3)
+//! # poly (physics §2.3)
 //! A packet carries an unnormalised spectrum w_k (photon numbers) whose sum
 //! S is kept with it; the packet's photon number is exactly 1 throughout, so
 //! at an escape it carries w_k / S photons in bin k. Per bin, with a
@@ -1065,7 +1065,7 @@ impl Transport {
     }
 
     /// Real collision of a poly packet at a tentative collision already
-    /// accepted as real: roulette, direction, new spectrum (SPEC §2.3 2–5).
+    /// accepted as real: roulette, direction, new spectrum (physics §2.3 2–5).
     /// Returns the new direction, or None if the packet was absorbed.
     #[inline]
     fn poly_real_collision(

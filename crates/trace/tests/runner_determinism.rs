@@ -1,5 +1,5 @@
 //! The same seed and photon count give the same tally bytes whatever the
-//! thread count, sharding, interruptions or growth of the run (SPEC §4) —
+//! thread count, sharding, interruptions or growth of the run (docs/reference.md) —
 //! tested with a fake batch function.
 
 mod runner_support;

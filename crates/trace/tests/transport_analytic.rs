@@ -192,7 +192,7 @@ fn spectrally_varying_absorption_per_band() {
 
 /// van de Hulst / Prahl: matched slab (n = 1), τ = 2, albedo 0.9, g = 0.75,
 /// normal pencil beam: total diffuse reflectance 0.09734, total
-/// transmittance 0.66096 (FIELD-NOTES), within 3σ.
+/// transmittance 0.66096 (van de Hulst's tables as reproduced by Prahl's adding-doubling), within 3σ.
 #[test]
 fn matched_slab_pencil_beam_matches_van_de_hulst() {
     let t = Transport::from_setup(setup(

@@ -1,6 +1,6 @@
 //! poly against mono (issue 5, "done" item 3): the two transport modes trace
 //! the same physics, so on a white-LED-like scene (cylindrical cap over a
-//! reflecting die, a Gaussian absorption band, the SPEC §3 Gaussian-shift
+//! reflecting die, a Gaussian absorption band, the physics §3 Gaussian-shift
 //! EEM with re-absorption) they must agree on the buckets, the top- and
 //! side-face spectra in 8 bands and the central-zone XYZ, at weak, medium
 //! and strong conversion: Welch's t on batch means (40 batches each, so
@@ -14,7 +14,7 @@
 //! per-bin tables on different nodes (poly resamples them onto one common
 //! node set, mono samples them as they are).
 //!
-//! This is the test that catches the subtle poly bugs (FIELD-NOTES: a missed
+//! This is the test that catches the subtle poly bugs (found in a prototype of both estimators: a missed
 //! real-collision reweight, a phase density per unit cos θ instead of per
 //! steradian): they keep the packet weight at 1 and show only here.
 

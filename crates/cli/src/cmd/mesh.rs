@@ -1,4 +1,4 @@
-//! `stokes mesh SCENE -o FILE.ply` — the mesh stage (SPEC §4): meshes the cap
+//! `stokes mesh SCENE -o FILE.ply` — the mesh stage (docs/reference.md): meshes the cap
 //! (`cap.shape` cylinder | dome | box, or validates and copies the user's
 //! `cap.file` for `mesh`) and the die into one PLY file (format: the
 //! `geometry::ply` module doc), written atomically, and prints a summary.

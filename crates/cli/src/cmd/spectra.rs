@@ -22,7 +22,7 @@ use crate::scene::{load_scene, ComponentSpec, FluorescenceSpec, LoadedScene, Sce
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The scene file (TOML, SPEC §5); not needed with --show.
+    /// The scene file (TOML, docs/reference.md); not needed with --show.
     #[arg(required_unless_present = "show")]
     pub scene: Option<PathBuf>,
     /// Override a scene key: `--set cap.height_mm=0.3` (dotted path).

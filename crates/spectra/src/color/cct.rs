@@ -4,7 +4,7 @@
 //! 1931 2° CMFs over their full 360–830 nm range at 1 nm:
 //! (X, Y, Z)(T) = Σ_λ B_λ(λ, T) (x̄, ȳ, z̄)(λ), then CIE 1960 (u, v).
 //! We do not use the `colorimetry` crate's 380–780 nm locus (off by up to
-//! ~6 K against the references; FIELD-NOTES).
+//! ~6 K against 360–830 nm references such as colour-science, as we measured).
 //!
 //! - [`cct_duv_ohno`]: Ohno, Y. (2014) "Practical use and calculation of CCT
 //!   and Duv", LEUKOS 10(1):47–55 ("Ohno 2013"): nearest point of a

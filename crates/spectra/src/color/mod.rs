@@ -158,7 +158,7 @@ pub fn srgb_encode(linear: f64) -> f64 {
     }
 }
 
-/// Deviation from white (SPEC §3 finding 4): d = √(Σ_c (c − W)²) / W with
+/// Deviation from white (physics §3 finding 4): d = √(Σ_c (c − W)²) / W with
 /// W = (R + G + B)/3 of linear sRGB values. Scale-free; NaN if W ≤ 0.
 pub fn deviation_from_white(rgb: [f64; 3]) -> f64 {
     let w = (rgb[0] + rgb[1] + rgb[2]) / 3.0;

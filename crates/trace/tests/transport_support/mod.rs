@@ -1,5 +1,5 @@
 //! Shared support of the transport tests: hand-built optical data (grids,
-//! bulk components, a Gaussian absorption band and the SPEC §3 EEM), batch
+//! bulk components, a Gaussian absorption band and the physics §3 EEM), batch
 //! runs and batch-means statistics.
 #![allow(dead_code)]
 
@@ -90,7 +90,7 @@ pub fn grey_optics(index: f64, mu_s: f64, mu_a: f64, g: f64, die_reflectance: f6
     }
 }
 
-/// The Ce:YAG-like absorption band of SPEC §3 as a coefficient: Gaussian in λ
+/// The Ce:YAG-like absorption band of physics §3 as a coefficient: Gaussian in λ
 /// (centre 455 nm, FWHM 60 nm), zero outside 380–540 nm, peak `peak_per_mm`.
 pub fn absorption_band(g: &WavelengthGrid, peak_per_mm: f64) -> Vec<f64> {
     let sigma = 60.0 / 2.354_820_045;
@@ -106,7 +106,7 @@ pub fn absorption_band(g: &WavelengthGrid, peak_per_mm: f64) -> Vec<f64> {
         .collect()
 }
 
-/// The SPEC §3 EEM: for excitation λx a Gaussian of centre 545 + 0.5 (λx − 400)
+/// The physics §3 EEM: for excitation λx a Gaussian of centre 545 + 0.5 (λx − 400)
 /// and σ 45 + 0.25 (λx − 400) nm, truncated below λx, photon yield 1.
 /// Rows of bins that do not absorb are empty. QY = 1.
 pub fn spec_eem(g: &WavelengthGrid, absorbs: &[f64]) -> Fluorescence {
