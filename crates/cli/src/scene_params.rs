@@ -53,11 +53,10 @@ fn leaves(v: &Value, prefix: String, out: &mut BTreeMap<String, Value>) {
     }
 }
 
-/// `<tally>.scene.json`.
+/// `<tally>.scene.json` (shortened with a hash where the full name would be
+/// too long, like every companion of a tally).
 pub fn path_for(tally: &Path) -> PathBuf {
-    let mut s = tally.as_os_str().to_owned();
-    s.push(".scene.json");
-    PathBuf::from(s)
+    trace::tally_file::companion_path(tally, ".scene.json")
 }
 
 fn hex(hash: &[u8; 32]) -> String {

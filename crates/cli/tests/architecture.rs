@@ -13,6 +13,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("trace", &["spectra", "medium", "geometry"]),
     ("analyze", &["spectra", "trace"]),
     ("stokes", &["spectra", "geometry", "medium", "trace", "analyze"]),
+    // Test support: a dev-dependency of the others only, itself a leaf.
+    ("testkit", &[]),
 ];
 
 #[test]

@@ -9,6 +9,12 @@ use crate::SpectraError;
 /// typo such as `step_nm = 1e-9` is an error, not petabytes of memory.
 pub const MAX_BINS: usize = 100_000;
 
+/// The longest wavelength a grid may reach, nm (100 µm, far infrared): the
+/// spectral integrals (colour-matching functions, Planck and daylight
+/// references) cost in proportion to the grid's span, so a grid up to
+/// 10¹⁵ nm in a scene or a damaged file is refused instead of hanging.
+pub const MAX_NM: f64 = 100_000.0;
+
 /// A strictly increasing list of bin centres in nanometres.
 ///
 /// Bin i spans `[edge(i), edge(i+1)]` where the inner edges are midpoints
@@ -48,6 +54,12 @@ impl WavelengthGrid {
             return Err(SpectraError::InvalidGrid(format!(
                 "min_nm = {min_nm}, max_nm = {max_nm}, step_nm = {step_nm} make {steps:.3e} bins, more than {MAX_BINS}; \
                  use a larger step_nm or a narrower range (e.g. 380 to 780 nm in steps of 5)"
+            )));
+        }
+        if max_nm > MAX_NM {
+            return Err(SpectraError::InvalidGrid(format!(
+                "max_nm = {max_nm} is beyond {MAX_NM} nm (100 µm), the longest wavelength stokes handles; \
+                 choose a range such as 380 to 780 nm"
             )));
         }
         let n = steps.round();
@@ -92,6 +104,12 @@ impl WavelengthGrid {
                     w[0]
                 )));
             }
+        }
+        let last = centers_nm[centers_nm.len() - 1];
+        if last > MAX_NM {
+            return Err(SpectraError::InvalidGrid(format!(
+                "wavelength {last} nm is beyond {MAX_NM} nm (100 µm), the longest wavelength stokes handles"
+            )));
         }
         Ok(Self { centers_nm })
     }
@@ -186,6 +204,12 @@ mod tests {
                 .to_string();
             assert!(e.contains(&MAX_BINS.to_string()), "{e}");
         }
+        // A grid of few bins over an absurd span is refused too (its
+        // spectral integrals would take forever), in both constructors.
+        let e = WavelengthGrid::uniform(380.0, 200_380.0, 1000.0).unwrap_err().to_string();
+        assert!(e.contains("100 µm"), "{e}");
+        let e = WavelengthGrid::from_centers(vec![400.0, 1e9]).unwrap_err().to_string();
+        assert!(e.contains("100 µm"), "{e}");
         // The largest allowed grid still builds.
         let g = WavelengthGrid::uniform(1.0, MAX_BINS as f64, 1.0).unwrap();
         assert_eq!(g.len(), MAX_BINS);
