@@ -360,6 +360,12 @@ fn every_metrics_key_and_csv_column_is_documented_and_no_other() {
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     let mut written = BTreeSet::new();
     leaf_keys(&m, "", &mut written);
+    // `scene_params` is a flat map of the scene's own keys (documented with
+    // the scene file), documented as one row.
+    let written: BTreeSet<String> = written
+        .into_iter()
+        .map(|k| if k.starts_with("scene_params.") { "scene_params".to_string() } else { k })
+        .collect();
     let metrics_section = section(&doc, "## metrics.json");
     let documented: BTreeSet<String> = table_rows(&metrics_section, "key")
         .into_iter()
