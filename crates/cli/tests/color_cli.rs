@@ -56,6 +56,13 @@ fn a_blackbody_has_its_own_temperature_zero_duv_and_ra_100() {
             v["r9"]
         );
         assert_eq!(v["r"].as_array().unwrap().len(), 14);
+        // The labelled form holds the same values under R1 … R14.
+        let labelled = v["r_labelled"].as_object().unwrap();
+        assert_eq!(labelled.len(), 14);
+        for (i, r) in v["r"].as_array().unwrap().iter().enumerate() {
+            assert_eq!(&labelled[&format!("R{}", i + 1)], r);
+        }
+        assert_eq!(labelled["R9"], v["r9"]);
         assert!((v["Y"].as_f64().unwrap() - 100.0).abs() < 1e-9);
         // Robertson agrees with Ohno to its table's interpolation accuracy
         assert!((v["cct_robertson_k"].as_f64().unwrap() / t - 1.0).abs() < 2e-3);

@@ -32,6 +32,7 @@
 //! | `d` | deviation from white √Σ(c−W)²/W, W = (R+G+B)/3 |
 //! | `ler_lm_per_w` | luminous efficacy of radiation, 683.002 Σ P V / Σ P |
 //! | `ra, r9, r` | CIE 13.3 Ra, R9 and R1–R14 (null if the CCT is undefined) |
+//! | `r_labelled` | the same R1–R14 by name: `{"R1": …, …, "R14": …}` |
 //! | `ansi_quadrangle` | ANSI C78.377 nominal CCT ("3000K", …) or null |
 //! | `tm30_rf, tm30_rg` | ANSI/IES TM-30-18 fidelity and gamut indices (null if the CCT is undefined) |
 //! | `tm30_rf_hue, tm30_rcs_hue` | TM-30 Rf and chroma shift Rcs (%) in the 16 hue bins |
@@ -287,6 +288,11 @@ pub fn color_json(
         "ra": opt(cri.map(|c| c.ra)),
         "r9": opt(cri.map(|c| c.r[8])),
         "r": cri.map(|c| json!(c.r)).unwrap_or(Value::Null),
+        "r_labelled": cri
+            .map(|c| {
+                Value::Object(c.r.iter().enumerate().map(|(i, v)| (format!("R{}", i + 1), json!(v))).collect())
+            })
+            .unwrap_or(Value::Null),
         "ansi_quadrangle": quadrangle,
         "tm30_rf": opt(tm30.as_ref().map(|t| t.rf)),
         "tm30_rg": opt(tm30.as_ref().map(|t| t.rg)),
