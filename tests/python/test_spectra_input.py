@@ -18,7 +18,7 @@ BAD = {
     "duplicate_wavelength": (GOOD_HEAD + "400,1\n500,1\n500,1\n", 4, "strictly increase"),
     "decreasing": (GOOD_HEAD + "400,1\n600,1\n500,1\n", 4, "strictly increase"),
     "one_point": (GOOD_HEAD + "550,1\n", 2, "at least two"),
-    "three_columns": (GOOD_HEAD + "400,1,2\n500,1,2\n", 2, "two comma-separated"),
+    "three_columns": (GOOD_HEAD + "400,1,2\n500,1,2\n", 2, "the header has 2 columns"),
 }
 
 
@@ -56,7 +56,7 @@ def test_partial_coverage_is_zero_extended_with_a_note(tmp_path):
     p = tmp_path / "band.csv"
     p.write_text(GOOD_HEAD + "500,1\n600,1\n")
     r = run_stokes("color", p, "--grid", "380:780:5")
-    assert "taken as zero" in r.stderr and "380–500 nm" in r.stderr, r.stderr
+    assert "taken as zero" in r.stderr and "covers 500–600 nm" in r.stderr, r.stderr
     import json
     out = json.loads(r.stdout)
     assert out["grid"] == {"min_nm": 380.0, "max_nm": 780.0, "bins": 81}

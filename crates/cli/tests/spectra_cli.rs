@@ -91,6 +91,14 @@ fn reference_scene_round_trips_through_show() {
         .expect("a 450 nm line");
     let printed: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
     assert!((printed - mu_s[14]).abs() < 1e-4, "{line} vs {}", mu_s[14]);
+    // Outside the absorption band (k = 0 beyond 540 nm) μ_a is shown as an
+    // exact zero, not as the rounding of σ_ext − σ_sca.
+    let line = s
+        .lines()
+        .find(|l| l.trim_start().starts_with("550 "))
+        .expect("a 550 nm line");
+    let mu_a: f64 = line.split_whitespace().nth(2).unwrap().parse().unwrap();
+    assert_eq!(mu_a, 0.0, "{line}");
 }
 
 #[test]

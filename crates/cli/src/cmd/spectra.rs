@@ -471,7 +471,9 @@ pub fn summary(path: &Path, bytes: usize, f: &SpectraFile) -> String {
                 "  {:>8} {:>12.5} {:>12.5e} {:>8.4} {:>6}",
                 g.centers_nm()[b],
                 mu_s[b],
-                mu_a[b],
+                // A Mie absorption that is rounding of σ_ext − σ_sca (below
+                // 1e-12 of the extinction) is shown as the zero it is.
+                if mu_a[b].abs() <= 1e-12 * (mu_s[b] + mu_a[b]).abs() { 0.0 } else { mu_a[b] },
                 c.phase[b].mean_cosine(),
                 qy
             );
