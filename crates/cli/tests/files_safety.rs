@@ -2,53 +2,10 @@
 //! safe file writing, end to end with the `stokes` binary on the tiny scene.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod common;
-use common::TINY;
-
-fn stokes(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run stokes")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: Output) -> Output {
-    assert!(
-        o.status.success(),
-        "exit {:?}: {}",
-        o.status.code(),
-        stderr(&o)
-    );
-    o
-}
-
-/// Exit 2 with every needle in the message.
-fn refused(o: &Output, needles: &[&str]) {
-    let e = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{e}");
-    assert!(!e.contains("panicked"), "{e}");
-    for n in needles {
-        assert!(e.contains(n), "`{n}` not in: {e}");
-    }
-}
-
-/// A temp dir with `tiny.toml` and `tiny.spectra`.
-fn tiny_dir() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
-    ok(stokes(
-        &["spectra", "tiny.toml", "-o", "tiny.spectra"],
-        dir.path(),
-    ));
-    dir
-}
+use common::{ok, refused, stokes_in as stokes, tiny_dir_with_spectra as tiny_dir, TINY};
 
 fn names(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)

@@ -2,33 +2,11 @@
 //! only when it changed, never under a tally traced with the old one, and
 //! returns only when everything is saved — also after Ctrl-C.
 
-use std::path::Path;
-use std::process::{Command, Output};
+
+use std::process::Command;
 
 mod common;
-use common::TINY;
-
-fn stokes(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run stokes")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: Output) -> Output {
-    assert!(
-        o.status.success(),
-        "exit {:?}: {}",
-        o.status.code(),
-        stderr(&o)
-    );
-    o
-}
+use common::{ok, stderr, stokes_in as stokes, TINY};
 
 fn tiny_dir() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();

@@ -49,3 +49,42 @@ pub fn stokes<I: IntoIterator<Item = S>, S: AsRef<std::ffi::OsStr>>(args: I) -> 
         .output()
         .expect("run stokes")
 }
+
+/// Runs the built `stokes` binary with `args` in `dir`.
+pub fn stokes_in(args: &[&str], dir: &std::path::Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stokes"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run stokes")
+}
+
+/// The standard error of a run, as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The run, after asserting it succeeded (its stderr in the message if not).
+pub fn ok(o: Output) -> Output {
+    assert!(o.status.success(), "exit {:?}: {}", o.status.code(), stderr(&o));
+    o
+}
+
+/// Exit 2, no panic, and every needle in the message.
+pub fn refused(o: &Output, needles: &[&str]) {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    for n in needles {
+        assert!(e.contains(n), "`{n}` not in: {e}");
+    }
+}
+
+/// A temp dir with `tiny.toml` (the [`TINY`] scene) and, made from it by
+/// `stokes spectra`, `tiny.spectra`.
+pub fn tiny_dir_with_spectra() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
+    ok(stokes_in(&["spectra", "tiny.toml", "-o", "tiny.spectra"], dir.path()));
+    dir
+}
