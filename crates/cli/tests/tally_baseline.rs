@@ -2,7 +2,8 @@
 //! tally (totals and per-batch records, not the header or the file layout)
 //! of every scene in `data/scenes` and of the CLI tests' tiny scene is
 //! hashed and compared with the hash recorded at the commit before the
-//! Part II work began (e50b999). A change of the transport, the sampling
+//! Part II work began (e50b999); the mesh, example-scene, Kasha-poly and
+//! Percus–Yevick cases were recorded at 261121f, before the house refactor. A change of the transport, the sampling
 //! order, the optics preprocessing or the geometry that moves a single
 //! photon fails here; a change of the tally *file format* does not.
 //!
@@ -73,7 +74,7 @@ fn traced(scene: &Path, extra: &[&str]) -> String {
 }
 
 struct Case {
-    name: &'static str,
+    name: String,
     scene: PathBuf,
     extra: &'static [&'static str],
     hash: &'static str,
@@ -87,32 +88,81 @@ fn todays_scenes_trace_to_the_same_photons() {
     let scenes = repo().join("data/scenes");
     let cases = [
         Case {
-            name: "white-led mono 12 %",
+            name: "white-led mono 12 %".into(),
             scene: scenes.join("white-led.toml"),
             extra: &["--photons", "20000", "--concentration", "0.12"],
             hash: "0791b9a9dc88147dd06787c5f9ea6bed720e8840c0ad77510d591d678829e4c9",
         },
         Case {
-            name: "white-led poly 12 %",
+            name: "white-led poly 12 %".into(),
             scene: scenes.join("white-led.toml"),
             extra: &["--photons", "4000", "--concentration", "0.12", "--mode", "poly"],
             hash: "a1a7487862256eb2df02d5647edc6925a9c7dcfcaf73960f9d9d96625031ff77",
         },
         Case {
-            name: "white-led mono 0 %",
+            name: "white-led mono 0 %".into(),
             scene: scenes.join("white-led.toml"),
             extra: &["--photons", "20000", "--concentration", "0"],
             hash: "f5ff20d0e2ab690381c98cdacd845a1aeb1f26a0102d3b03a53b615bd2fa9ebd",
         },
         Case {
-            name: "white-led-kasha mono",
+            name: "white-led-kasha mono".into(),
             scene: scenes.join("white-led-kasha.toml"),
             extra: &["--photons", "20000"],
             hash: "78d1baa67afec58a4cfbaa298721aa4ae7dc2b9b9930dc80dad0a3256f5b99db",
         },
-        Case { name: "tiny mono", scene: tiny.clone(), extra: &[], hash: "5f536abd44937698803ff6347ce7a60515bf6428fe1df55dd1299b7c18b30b07" },
-        Case { name: "tiny poly", scene: tiny.clone(), extra: &["--mode", "poly"], hash: "a5329a7dbef5bcdeb7ab6961edc8e55e6f93c70138f327863b8b9259e832915e" },
+        Case { name: "tiny mono".into(), scene: tiny.clone(), extra: &[], hash: "5f536abd44937698803ff6347ce7a60515bf6428fe1df55dd1299b7c18b30b07" },
+        Case { name: "tiny poly".into(), scene: tiny.clone(), extra: &["--mode", "poly"], hash: "a5329a7dbef5bcdeb7ab6961edc8e55e6f93c70138f327863b8b9259e832915e" },
+        Case {
+            name: "white-led mesh mono".into(),
+            scene: scenes.join("white-led.toml"),
+            extra: &["--photons", "5000", "--geometry", "mesh"],
+            hash: "55856a6816282655d482eee6202e983a2fba815560aa5c4f33f5cea31ede0da8",
+        },
+        Case {
+            name: "white-led mesh poly".into(),
+            scene: scenes.join("white-led.toml"),
+            extra: &["--photons", "2000", "--geometry", "mesh", "--mode", "poly"],
+            hash: "27bf704f79c7a6486e17306368bf6c1c687ae9724c37299ade1daf99c929a76d",
+        },
+        Case {
+            name: "white-led-kasha poly".into(),
+            scene: scenes.join("white-led-kasha.toml"),
+            extra: &["--photons", "2000", "--mode", "poly"],
+            hash: "d19c78c73ad6166a68f28c7ebd4e11f7cf27a65ba1956d7d6c21cbff2a50f356",
+        },
+        Case {
+            name: "white-led percus-yevick mono".into(),
+            scene: scenes.join("white-led.toml"),
+            extra: &["--photons", "5000", "--set", "cap.components.0.dependent_scattering=percus-yevick"],
+            hash: "5c66438ba821599edf6a4370297b305e4b957cc2f4022e12b3bb2484908fa992",
+        },
     ];
+    // Every example scene, in both modes (recorded at 261121f, before the
+    // house refactor of the transport).
+    let examples: &[(&str, &str, &str)] = &[
+        ("box-bulk-diffuser.toml", "mono", "7127327f85501a20a1eefa160c6b0b0d805d58901b701679e695e282b2b1127c"),
+        ("box-bulk-diffuser.toml", "poly", "f45e0a5347414932b2ca44c2f908895e65cc5e8fc7af38783d05239d9e9b859a"),
+        ("cylinder-particles-eem.toml", "mono", "a234f319c748cd1f85276b449d31c7e0c7332ae43785443fa702d57e637d7268"),
+        ("cylinder-particles-eem.toml", "poly", "1bb8cb89168b18128e24b79e5b7b5f4af1169f4233b4a42050d6e53972ec083e"),
+        ("dome-particles-kasha.toml", "mono", "c3ed4e669aaccc1df8a6d9f75b54c78f62080b1678e150707f67055d529e8f5e"),
+        ("dome-particles-kasha.toml", "poly", "977a58b8b7589e338007cf5603bdd59431623276aed7485bdc4cc6050bcd5e2c"),
+        ("mesh-frustum.toml", "mono", "deeb0ea32461718a63c6dcc4c23faf52440edfd3a4746dd7981f102a152dff61"),
+        ("mesh-frustum.toml", "poly", "303b48e09d48622b565d28e245a048754139a743873a66e1fa22665ae04b8580"),
+        ("particles-histogram.toml", "mono", "41b4fbd4b4e8f560ef32afa7d28be9e09625d4ea63fa78d3276e4991b5f78b94"),
+        ("particles-histogram.toml", "poly", "c8683501815c5bf4aa638b0c6ea6e4a2619cb7bf68b28f2df7ca5d9828888688"),
+        ("particles-lognormal.toml", "mono", "0717a7611f0ee9c1be1ff54ad4a4bd695c2d5bb99c1f01e81962d8678b7f982a"),
+        ("particles-lognormal.toml", "poly", "cc6e22c2fee1c653fb28d1f51e484f81c1101bb58ee9aee4ff982aff09ad24a9"),
+    ];
+    let mut cases = Vec::from(cases);
+    for (file, mode, hash) in examples {
+        cases.push(Case {
+            name: format!("example {file} {mode}"),
+            scene: scenes.join("examples").join(file),
+            extra: if *mode == "poly" { &["--photons", "2000", "--mode", "poly"] } else { &["--photons", "5000", "--mode", "mono"] },
+            hash,
+        });
+    }
     let print = std::env::var_os("STOKES_PRINT_BASELINE").is_some();
     let mut wrong = Vec::new();
     for c in &cases {
