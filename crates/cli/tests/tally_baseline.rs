@@ -3,7 +3,9 @@
 //! of every scene in `data/scenes` and of the CLI tests' tiny scene is
 //! hashed and compared with the hash recorded at the commit before the
 //! Part II work began (e50b999); the mesh, example-scene, Kasha-poly and
-//! Percus–Yevick cases were recorded at 261121f, before the house refactor. A change of the transport, the sampling
+//! Percus–Yevick cases were recorded at 261121f, before the house refactor
+//! (the two Percus–Yevick cases, white-led and particles-lognormal, re-recorded after the fix of its σ_sca ratio:
+//! ∫ i dμ exactly instead of by the trapezoid on the i·S nodes). A change of the transport, the sampling
 //! order, the optics preprocessing or the geometry that moves a single
 //! photon fails here; a change of the tally *file format* does not.
 //!
@@ -135,7 +137,7 @@ fn todays_scenes_trace_to_the_same_photons() {
             name: "white-led percus-yevick mono".into(),
             scene: scenes.join("white-led.toml"),
             extra: &["--photons", "5000", "--set", "cap.components.0.dependent_scattering=percus-yevick"],
-            hash: "5c66438ba821599edf6a4370297b305e4b957cc2f4022e12b3bb2484908fa992",
+            hash: "c79619d8071435491f968c265891cfafbae46882a5645ef81db2d30eb2225e0c",
         },
     ];
     // Every example scene, in both modes (recorded at 261121f, before the
@@ -151,8 +153,8 @@ fn todays_scenes_trace_to_the_same_photons() {
         ("mesh-frustum.toml", "poly", "303b48e09d48622b565d28e245a048754139a743873a66e1fa22665ae04b8580"),
         ("particles-histogram.toml", "mono", "41b4fbd4b4e8f560ef32afa7d28be9e09625d4ea63fa78d3276e4991b5f78b94"),
         ("particles-histogram.toml", "poly", "c8683501815c5bf4aa638b0c6ea6e4a2619cb7bf68b28f2df7ca5d9828888688"),
-        ("particles-lognormal.toml", "mono", "0717a7611f0ee9c1be1ff54ad4a4bd695c2d5bb99c1f01e81962d8678b7f982a"),
-        ("particles-lognormal.toml", "poly", "cc6e22c2fee1c653fb28d1f51e484f81c1101bb58ee9aee4ff982aff09ad24a9"),
+        ("particles-lognormal.toml", "mono", "9e2a99c997853f9dbfabda89e8b790dd6e904d18968b57c8f027f26693f5b8ea"),
+        ("particles-lognormal.toml", "poly", "30e345ee965d59778dfd1757bb8a732e89a6b259b998e0adb9e2e536b231a5d0"),
     ];
     let mut cases = Vec::from(cases);
     for (file, mode, hash) in examples {

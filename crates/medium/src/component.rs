@@ -106,6 +106,12 @@ fn ensemble(
 }
 
 impl Ensemble {
+    /// ∫ Σ w i(μ) dμ over [−1, 1] in closed form: Q_sca x²/2 per sphere,
+    /// since σ_sca = (2π/k²) ∫ i dμ and σ_sca = Q_sca π (d/2)², k d/2 = x.
+    fn integrated_intensity(&self) -> f64 {
+        self.nodes.iter().map(|(_, w, c)| w * c.efficiencies().qsca * c.x * c.x * 0.5).sum()
+    }
+
     /// Number-weighted intensity Σ w_i d_i²-scaled i_i(μ): proportional to the
     /// ensemble's dσ/dΩ (all sizes share k, so i/k² ∝ i).
     fn intensities(&self, mus: &[f64]) -> Vec<f64> {
@@ -207,18 +213,23 @@ pub fn particle_bins(
                     ens.x_max,
                 )
                 .map_err(table_err)?;
-                // ∫ i S dΩ / ∫ i dΩ on the same nodes (trapezoid in μ), so quadrature errors cancel.
-                let (mut with_s, mut without) = (0.0, 0.0);
-                let mut prev: Option<(f64, f64, f64)> = None;
+                // σ_sca,PY / σ_sca = ∫ i S dμ / ∫ i dμ. The numerator by the
+                // trapezoid on the table's nodes, which are placed for i S;
+                // the denominator exactly, ∫ i dμ = Q_sca x²/2 per sphere
+                // (σ_sca = 2π/k² ∫ i dμ): the nodes of i S under-resolve the
+                // forward peak of i that S removes, and the trapezoid of i on
+                // them overestimated it (−0.5 % in μ_s at f = 0.35, x ≈ 21).
+                let mut with_s = 0.0;
+                let mut prev: Option<(f64, f64)> = None;
                 let all_i = ens.intensities(&table.cos_theta);
                 for (&mu, &i) in table.cos_theta.iter().zip(&all_i) {
                     let is = i * s_of(mu);
-                    if let Some((m0, i0, is0)) = prev {
-                        without += 0.5 * (mu - m0) * (i0 + i);
+                    if let Some((m0, is0)) = prev {
                         with_s += 0.5 * (mu - m0) * (is0 + is);
                     }
-                    prev = Some((mu, i, is));
+                    prev = Some((mu, is));
                 }
+                let without = ens.integrated_intensity();
                 let ratio = if without > 0.0 { with_s / without } else { 1.0 };
                 let g = table.g;
                 let phase = match model.phase {

@@ -20,6 +20,10 @@
 //!   environment variable `STOKES_TEST_SEED_OFFSET` (`make test-seeds` runs
 //!   the statistical tests under ten offsets, to show the thresholds hold
 //!   for other random streams too and no seed was picked).
+//! - [`percus_yevick`]: the PY hard-sphere S(q) by a second route (the
+//!   direct correlation function, transformed numerically).
+
+pub mod percus_yevick;
 
 use std::f64::consts::PI;
 

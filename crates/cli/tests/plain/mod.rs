@@ -30,10 +30,13 @@
 
 #![allow(dead_code)]
 
+pub mod engine;
+
 use medium::{Extinction, OpticalData, PhaseFunction};
 use testkit::SplitMix64;
 
 /// A tabulated phase function, sampled by its own CDF.
+#[derive(Clone)]
 pub struct PlainPhase {
     mu: Vec<f64>,
     p: Vec<f64>,
@@ -52,7 +55,8 @@ impl PlainPhase {
         }
     }
 
-    fn from_nodes(mu: &[f64], p: &[f64]) -> Self {
+    /// A density linear in cos θ between the nodes `mu` (ascending, −1 … 1).
+    pub fn from_nodes(mu: &[f64], p: &[f64]) -> Self {
         let mut cdf = vec![0.0; mu.len()];
         for i in 1..mu.len() {
             cdf[i] = cdf[i - 1] + 0.5 * (p[i] + p[i - 1]) * (mu[i] - mu[i - 1]);
@@ -160,6 +164,15 @@ fn scan(cdf: &[f64], u: f64) -> usize {
 }
 
 impl PlainScene {
+    /// Replaces component `c`'s scattering coefficient (1/mm, per bin) and
+    /// phase functions (per bin): for optics computed by the test itself.
+    pub fn set_scattering(&mut self, c: usize, mu_s_per_mm: Vec<f64>, phase: Vec<PlainPhase>) {
+        assert_eq!(mu_s_per_mm.len(), self.n);
+        assert_eq!(phase.len(), self.n);
+        self.comps[c].mu_s = mu_s_per_mm;
+        self.comps[c].phase = phase;
+    }
+
     pub fn new(o: &OpticalData, g: &PlainGeometry) -> Self {
         let n = o.grid.len();
         let comps = o
@@ -322,6 +335,8 @@ pub struct PlainBatch {
     pub buckets: [u64; 7],
     pub face_spectra: [Vec<f64>; 3],
     pub center_spectrum: Vec<f64>,
+    /// Elastic scattering events (the engine's `events[0]` in mono).
+    pub scatters: u64,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -404,6 +419,7 @@ impl PlainScene {
             buckets: [0; 7],
             face_spectra: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             center_spectrum: vec![0.0; n],
+            scatters: 0,
         };
         for _ in 0..photons {
             self.trace_photon(rng, &mut out);
@@ -449,6 +465,7 @@ impl PlainScene {
                 for c in &self.comps {
                     if x < c.mu_s[k] {
                         d = turn(d, c.phase[k].sample_mu(rng.next_f64()), rng);
+                        out.scatters += 1;
                         done = true;
                         break;
                     }
