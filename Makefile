@@ -92,12 +92,18 @@ include pipelines/sweep.mk
 # seconds, one after the other, single process. Needs the nightly toolchain
 # and cargo-fuzz (`cargo install cargo-fuzz`); see fuzz/README.md. New inputs
 # land in fuzz/corpus/<target>/, crashes in fuzz/artifacts/<target>/.
+# `make fuzz FUZZ_RUNS=1000000` runs each target for that many executions
+# instead (no time limit); FUZZ_TARGETS="tally ply" picks targets;
+# FUZZ_TIMEOUT is libFuzzer's per-input limit in seconds.
 FUZZ_SECONDS ?= 60
-FUZZ_TARGETS := scene spectrum_csv eem_csv ply spectra_file tally report_metrics
+FUZZ_RUNS    ?=
+FUZZ_TIMEOUT ?= 10
+FUZZ_TARGETS ?= scene spectrum_csv eem_csv ply spectra_file tally report_metrics
+FUZZ_LIMIT    = $(if $(FUZZ_RUNS),-runs=$(FUZZ_RUNS),-max_total_time=$(FUZZ_SECONDS))
 
 .PHONY: fuzz
 fuzz:
 	cd fuzz && for t in $(FUZZ_TARGETS); do \
 	  $(CARGO) +nightly fuzz run --sanitizer none --debug-assertions $$t corpus/$$t $$(test -d regressions/$$t && echo regressions/$$t) -- \
-	    -max_total_time=$(FUZZ_SECONDS) -timeout=10 -print_final_stats=1 || exit 1; \
+	    $(FUZZ_LIMIT) -timeout=$(FUZZ_TIMEOUT) -print_final_stats=1 || exit 1; \
 	done
