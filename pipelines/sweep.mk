@@ -50,7 +50,7 @@ SWEEP_STAMPS  := $(addsuffix /trace.stamp,$(SWEEP_RUNS))
 # Files the scene refers to (EEM, spectra CSVs) sit next to it.
 SCENE_INPUTS  := $(SCENE) $(wildcard $(dir $(SCENE))*.csv)
 
-.PHONY: sweep sweep-trace analyze clean-sweep FORCE
+.PHONY: sweep sweep-trace sweep-shard analyze clean-sweep FORCE
 .PRECIOUS: $(OUT)/%/scene.tally $(OUT)/%/trace.stamp $(OUT)/scene.spectra $(OUT)/scene.ply
 .DELETE_ON_ERROR:
 
@@ -64,13 +64,16 @@ analyze: build
 	$(MAKE) --no-print-directory sweep
 
 # Value files: rewritten only when the value changes, so they can be prerequisites.
-$(OUT)/photons.txt: FORCE
+# (pipelines/slurm/sweep.sh updates them, then asks `make -q SWEEP_VALUES_FORCE=`
+# what is out of date: with FORCE, -q would find everything out of date.)
+SWEEP_VALUES_FORCE ?= FORCE
+$(OUT)/photons.txt: $(SWEEP_VALUES_FORCE)
 	@mkdir -p $(@D)
 	@echo '$(PHOTONS)' | cmp -s - $@ || echo '$(PHOTONS)' > $@
-$(OUT)/runs.txt: FORCE
+$(OUT)/runs.txt: $(SWEEP_VALUES_FORCE)
 	@mkdir -p $(@D)
 	@echo '$(CONCENTRATIONS)' | cmp -s - $@ || echo '$(CONCENTRATIONS)' > $@
-$(OUT)/config.txt: FORCE
+$(OUT)/config.txt: $(SWEEP_VALUES_FORCE)
 	@mkdir -p $(@D)
 	@echo 'mode=$(MODE) mesher=$(MESHER) flags=$(TRACE_FLAGS)' | cmp -s - $@ || echo 'mode=$(MODE) mesher=$(MESHER) flags=$(TRACE_FLAGS)' > $@
 
@@ -88,15 +91,25 @@ $(OUT)/scene.ply: $(SCENE_INPUTS) $(OUT)/config.txt
 	$(STOKES) mesh $(SCENE) -o $@
 endif
 
-# One trace per concentration (percent → volume fraction with awk).
+# The trace of run c$(1) (percent → volume fraction with awk) into tally $(2).
+sweep_trace = $(STOKES) trace $(SCENE) --concentration $$(awk 'BEGIN { print $(1) / 100 }') \
+  --spectra $(OUT)/scene.spectra --mesh $(OUT)/scene.ply -o $(2) \
+  --photons $(PHOTONS) --threads $(SWEEP_THREADS) $(if $(MODE),--mode $(MODE)) $(TRACE_FLAGS)
+
+# One trace per concentration.
 $(OUT)/c%/trace.stamp: $(OUT)/scene.spectra $(OUT)/scene.ply $(OUT)/config.txt $(SCENE_INPUTS) $(OUT)/photons.txt
 	@mkdir -p $(@D)
 	@if [ -f $@ ] && [ -n "$(filter-out $(OUT)/photons.txt,$?)" ]; then \
 	  echo "inputs changed ($(filter-out $(OUT)/photons.txt,$?)): starting $(@D)/scene.tally afresh"; rm -f $(@D)/scene.tally; fi
-	$(STOKES) trace $(SCENE) --concentration $$(awk 'BEGIN { print $* / 100 }') \
-	  --spectra $(OUT)/scene.spectra --mesh $(OUT)/scene.ply -o $(@D)/scene.tally \
-	  --photons $(PHOTONS) --threads $(SWEEP_THREADS) $(if $(MODE),--mode $(MODE)) $(TRACE_FLAGS)
+	$(call sweep_trace,$*,$(@D)/scene.tally)
 	@touch $@
+
+# One shard of one run, for pipelines/slurm/sweep.sh (a Slurm array task):
+#   make sweep-shard C=10 SHARD=1/3   traces $(OUT)/c10/shards/1of3.tally, continuing it if present
+# `stokes merge` of the N shards gives the bytes of c10/scene.tally above.
+sweep-shard:
+	@mkdir -p $(OUT)/c$(C)/shards
+	$(call sweep_trace,$(C),$(OUT)/c$(C)/shards/$(subst /,of,$(SHARD)).tally) --shard $(SHARD)
 
 $(OUT)/c%/metrics.json: $(OUT)/c%/trace.stamp
 	$(STOKES) analyze -q $(@D)/scene.tally -o $(@D)
@@ -107,3 +120,9 @@ $(OUT)/report/sweep.csv: $(SWEEP_METRICS) $(OUT)/runs.txt
 
 clean-sweep:
 	rm -rf $(OUT)
+
+# The sweep's resolved variables, one NAME=value a line, for pipelines/slurm/sweep.sh.
+.PHONY: sweep-vars
+sweep-vars:
+	@printf '%s=%s\n' SCENE '$(SCENE)' CONCENTRATIONS '$(CONCENTRATIONS)' PHOTONS '$(PHOTONS)' OUT '$(OUT)' \
+	  SCENE_INPUTS '$(SCENE_INPUTS)'

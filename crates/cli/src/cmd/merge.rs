@@ -11,7 +11,8 @@ The tallies must be of one run (same scene and overrides, .spectra, .ply,
 seed, mode, batch size and stokes version) and hold disjoint batches, e.g.
 the shards of `stokes trace ... --shard I/N`. Shards that together hold
 batches 0..B give exactly the bytes one run of B batches would have
-written. The sidecar OUT.run.json sums the pieces' elapsed times.";
+written. The sidecar OUT.run.json sums the pieces' elapsed times, and
+OUT.scene.json is the pieces' scene parameters (for `stokes report --param`).";
 
 /// Merge tallies of one run (see LONG_HELP).
 #[derive(Debug, clap::Args)]
@@ -49,6 +50,13 @@ pub fn run(args: Args) -> Result<()> {
     }
     tally_file::write_tally_file(&args.output, &merged)
         .with_context(|| format!("writing the merged tally {}", args.output.display()))?;
+
+    // The scene parameters (copied into metrics.json by `stokes analyze`): the
+    // pieces are of one scene, so the first piece's file is every piece's.
+    if let Ok(params) = std::fs::read(crate::scene_params::path_for(first_path)) {
+        let p = crate::scene_params::path_for(&args.output);
+        tally_file::write_atomic(&p, &params).with_context(|| format!("cannot write {}", p.display()))?;
+    }
 
     // The sidecar: total cost of the pieces, when every piece has one.
     let infos: Option<Vec<RunInfo>> = args.inputs.iter().map(|p| tally_file::read_run_sidecar(p)).collect();
