@@ -50,8 +50,8 @@ SWEEP_STAMPS  := $(addsuffix /trace.stamp,$(SWEEP_RUNS))
 # Files the scene refers to (EEM, spectra CSVs) sit next to it.
 SCENE_INPUTS  := $(SCENE) $(wildcard $(dir $(SCENE))*.csv)
 
-.PHONY: sweep sweep-trace sweep-shard analyze clean-sweep FORCE
-.PRECIOUS: $(OUT)/%/scene.tally $(OUT)/%/trace.stamp $(OUT)/scene.spectra $(OUT)/scene.ply
+.PHONY: sweep sweep-trace analyze clean-sweep FORCE
+.PRECIOUS: $(OUT)/%/scene.tally $(OUT)/%/trace.stamp $(OUT)/%.shard $(OUT)/scene.spectra $(OUT)/scene.ply
 .DELETE_ON_ERROR:
 
 sweep: build $(OUT)/report/sweep.csv
@@ -105,11 +105,13 @@ $(OUT)/c%/trace.stamp: $(OUT)/scene.spectra $(OUT)/scene.ply $(OUT)/config.txt $
 	@touch $@
 
 # One shard of one run, for pipelines/slurm/sweep.sh (a Slurm array task):
-#   make sweep-shard C=10 SHARD=1/3   traces $(OUT)/c10/shards/1of3.tally, continuing it if present
-# `stokes merge` of the N shards gives the bytes of c10/scene.tally above.
-sweep-shard:
-	@mkdir -p $(OUT)/c$(C)/shards
-	$(call sweep_trace,$(C),$(OUT)/c$(C)/shards/$(subst /,of,$(SHARD)).tally) --shard $(SHARD)
+#   make $(OUT)/c10/shards/1of3.shard   traces shard 1/3 of c10 into c10/shards/1of3.tally
+#                                       (continuing it if present), then stamps it
+# `stokes merge` of the N shard tallies gives the bytes of c10/scene.tally above.
+$(OUT)/c%.shard: $(OUT)/scene.spectra $(OUT)/scene.ply $(OUT)/config.txt $(SCENE_INPUTS) $(OUT)/photons.txt
+	@mkdir -p $(@D)
+	$(call sweep_trace,$(firstword $(subst /, ,$*)),$(basename $@).tally) --shard $(subst of,/,$(notdir $*))
+	@touch $@
 
 $(OUT)/c%/metrics.json: $(OUT)/c%/trace.stamp
 	$(STOKES) analyze -q $(@D)/scene.tally -o $(@D)

@@ -120,28 +120,35 @@ if ! up_to_date "$OUT/scene.spectra" "$OUT/scene.ply"; then
     echo "  prep    job $prep: spectra and mesh → $slurm/prep-$prep.out"
 fi
 
-# Which runs need tracing, by make's rule for c<P>/trace.stamp. A run whose
-# stamp exists but whose inputs other than the photon count changed starts
-# afresh (as `make sweep` does); otherwise its shards are continued.
+# Which shards need tracing, by make's rules for c<P>/trace.stamp and
+# c<P>/shards/<I>of<N>.shard. A stamp whose inputs other than the photon count
+# changed starts its tallies afresh (as `make sweep` does); otherwise an
+# interrupted or shorter shard is continued.
+inputs_changed() { # STAMP: an input other than photons.txt is newer (or spectra/mesh are rebuilt)
+    local input
+    [ -n "$prep" ] && return 0
+    for input in "$OUT/scene.spectra" "$OUT/scene.ply" "$OUT/config.txt" $sweep_SCENE_INPUTS; do
+        case $input in /*) ;; *) input=$ROOT/$input ;; esac # make's relative paths are the repository's
+        [ "$input" -nt "$1" ] && return 0
+    done
+    return 1
+}
 tasks=$submission.tasks
 : > "$tasks"
-trace_runs=()
+declare -A merge_needed
 for c in "${concentrations[@]}"; do
     run=$OUT/c$c
-    if [ -n "$prep" ] || ! up_to_date "$run/trace.stamp"; then
-        if [ -e "$run/trace.stamp" ]; then
-            for input in "$OUT/scene.spectra" "$OUT/scene.ply" "$OUT/config.txt" $sweep_SCENE_INPUTS; do
-                case $input in /*) ;; *) input=$ROOT/$input ;; esac # make's paths are the repository's
-                if [ -n "$prep" ] || [ "$input" -nt "$run/trace.stamp" ]; then
-                    echo "  c$c: inputs changed: starting its shards afresh"
-                    rm -rf "$run/shards" "$run/scene.tally" "$run/trace.stamp"
-                    break
-                fi
-            done
-        fi
-        trace_runs+=("$c")
-        for ((i = 0; i < SHARDS; i++)); do echo "$c $i" >> "$tasks"; done
+    [ -n "$prep" ] || ! up_to_date "$run/trace.stamp" || continue
+    merge_needed[$c]=1
+    if [ -e "$run/trace.stamp" ] && inputs_changed "$run/trace.stamp"; then
+        echo "  c$c: inputs changed: starting afresh"
+        rm -rf "$run/shards" "$run/scene.tally" "$run/trace.stamp"
     fi
+    for ((i = 0; i < SHARDS; i++)); do
+        shard=$run/shards/${i}of$SHARDS
+        if [ -e "$shard.shard" ] && inputs_changed "$shard.shard"; then rm -f "$shard.shard" "$shard.tally"; fi
+        [ -z "$prep" ] && up_to_date "$shard.shard" || echo "$c $i" >> "$tasks"
+    done
 done
 
 declare -A run_tasks
@@ -163,8 +170,9 @@ fi
 merges=()
 for c in "${concentrations[@]}"; do
     run=$OUT/c$c
-    if [ -n "${run_tasks[$c]:-}" ]; then
-        id=$(submit "stokes-merge-c$c" "$slurm/merge-c$c-%j.out" "${run_tasks[$c]#:}" -- merge "$submission.env" "$c" merge)
+    if [ -n "${merge_needed[$c]:-}" ]; then
+        deps=${run_tasks[$c]:-}
+        id=$(submit "stokes-merge-c$c" "$slurm/merge-c$c-%j.out" "${deps#:}" -- merge "$submission.env" "$c" merge)
         echo "  merge   job $id: c$c, merge $SHARDS shards and analyze → $slurm/merge-c$c-$id.out"
     elif ! up_to_date "$run/metrics.json"; then
         id=$(submit "stokes-merge-c$c" "$slurm/merge-c$c-%j.out" "" -- merge "$submission.env" "$c" analyze)

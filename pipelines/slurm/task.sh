@@ -5,8 +5,8 @@
 #
 #   task.sh prep   SUBMISSION         $OUT/scene.spectra and scene.ply (make)
 #   task.sh trace  SUBMISSION TASKS   array task: line SLURM_ARRAY_TASK_ID+1 of TASKS is
-#                                     "P I", traced as `make sweep-shard C=P SHARD=I/SHARDS`
-#                                     in a job step
+#                                     "P I", traced by make's rule for $OUT/cP/shards/IofN.shard,
+#                                     its commands run as one job step
 #   task.sh merge  SUBMISSION P merge|analyze
 #                                     merge: stokes merge of the shards of cP → cP/scene.tally
 #                                     and cP/trace.stamp; then (both) make cP/metrics.json
@@ -39,7 +39,7 @@ trace)
     say "c$c shard $i/$SHARDS (array task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}, restart $restarts) → $tally"
     # The commands of the make rule, run as one job step so that a kill of
     # the step leaves this script to requeue the task.
-    commands=$(mk -n sweep-shard C="$c" SHARD="$i/$SHARDS")
+    commands=$(mk -n SWEEP_VALUES_FORCE= "${tally%.tally}.shard")
     set +e
     srun --ntasks=1 --quiet bash -euo pipefail -c "$commands"
     rc=$?
