@@ -172,6 +172,8 @@ def test_killed_trace_task_is_requeued_and_resumes_byte_identical(tmp_path, slur
 
     log0 = open(tasks[0][2]).read()
     assert "trace step ended by signal 9: requeueing" in log0 and "restart 1)" in log0, log0
+    # stokes' progress lines (one per checkpoint, stderr not a terminal) are in the task's output.
+    assert re.search(r"0of3\.tally: checkpoint, \d+ of \d+ photons of this run", log0), log0
     # The requeued task continued the checkpoint: it traced only the rest.
     before = re.search(r"the tally holds 1000000 photons \((\d+) before\)", log0)
     assert before and 0 < int(before.group(1)) < 1000000, log0

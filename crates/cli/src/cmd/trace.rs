@@ -27,7 +27,9 @@ Re-running on an existing tally of the same run (same scene and overrides,
 .spectra, .ply, seed, mode) continues it: after Ctrl-C, or to a larger
 --photons. A tally of anything else is refused. Ctrl-C finishes the batches
 in flight, saves, and exits with status 130; the tally is also saved every
---checkpoint-s seconds, so even a kill -9 keeps the last checkpoint.
+--checkpoint-s seconds, so even a kill -9 keeps the last checkpoint. Where
+stderr is not a terminal (a batch job's log), each checkpoint prints a
+progress line there instead of the bar.
 
 One process writes a tally at a time: it holds an exclusive lock on
 <tally>.lock (which names it) for the whole run, and a second `stokes trace`
@@ -202,10 +204,13 @@ fn default_output(scene: &Path) -> PathBuf {
     PathBuf::from(stem).with_extension("tally")
 }
 
-/// Writes checkpoints and draws progress.
+/// Writes checkpoints and draws progress: a bar on a terminal, else (a batch
+/// job's log, a pipe) one line per checkpoint when `log_lines`.
 struct CliObserver<'a> {
     path: &'a Path,
     bar: Option<indicatif::ProgressBar>,
+    log_lines: bool,
+    last: Option<Progress>,
 }
 
 impl RunObserver for CliObserver<'_> {
@@ -213,9 +218,24 @@ impl RunObserver for CliObserver<'_> {
         if let Some(bar) = &self.bar {
             bar.set_position(p.photons_done);
         }
+        self.last = Some(*p);
     }
     fn checkpoint(&mut self, tally: &Tally) -> Result<(), String> {
-        tally_file::write_tally_file(self.path, tally).map_err(|e| e.to_string())
+        tally_file::write_tally_file(self.path, tally).map_err(|e| e.to_string())?;
+        if let (true, Some(p)) = (self.log_lines, &self.last) {
+            let rate = p.photons_done as f64 / p.elapsed.as_secs_f64().max(1e-9);
+            let left_s = p.photons_todo.saturating_sub(p.photons_done) as f64 / rate.max(1e-9);
+            eprintln!(
+                "{}: checkpoint, {} of {} photons of this run ({:.0} %), {:.0} photons/s, about {:.0} s left",
+                self.path.display(),
+                p.photons_done,
+                p.photons_todo,
+                100.0 * p.photons_done as f64 / p.photons_todo.max(1) as f64,
+                rate,
+                left_s
+            );
+        }
+        Ok(())
     }
 }
 
@@ -355,7 +375,8 @@ pub fn run(args: Args) -> Result<()> {
         bar.enable_steady_tick(Duration::from_millis(200));
         bar
     });
-    let mut observer = CliObserver { path: &out_path, bar };
+    let log_lines = !args.quiet && bar.is_none();
+    let mut observer = CliObserver { path: &out_path, bar, log_lines, last: None };
     let opts = RunOptions { threads, checkpoint_interval: Duration::from_secs_f64(args.checkpoint_s) };
     let before = tally.photons();
     let outcome = runner::run_batches(
