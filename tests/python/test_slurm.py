@@ -113,8 +113,15 @@ def test_sweep_on_slurm_is_make_sweep_byte_for_byte(tmp_path, slurm_env):
     conc = "CONCENTRATIONS=0 10 20"
     made, slurm = tmp_path / "make", tmp_path / "slurm"
     make_sweep(slurm_env, made, conc, "PHOTONS=20000", "THREADS=1")
-    p = sweep(slurm_env, slurm, conc, "PHOTONS=20000", "SHARDS=3")
+    p = sweep(slurm_env, slurm, conc, "PHOTONS=20000", "SHARDS=3", "PARTITION=debug", "TIME=10",
+              "ACCOUNT=stokes")
     assert p.returncode == 0, p.stdout + p.stderr
+    # PARTITION, TIME and ACCOUNT reach every job.
+    for job in (slurm / "slurm" / "jobs").read_text().split():
+        info = subprocess.run(["scontrol", "-o", "show", "job", job], env=slurm_env,
+                              capture_output=True, text=True).stdout
+        for field in ("Partition=debug", "TimeLimit=00:10:00", "Account=stokes"):
+            assert field in info, (job, info)
     # It names every job and where each trace task's output goes, and says how the sweep ended.
     for job in ("prep    job", "job array", "merge   job", "report  job"):
         assert job in p.stdout, p.stdout
