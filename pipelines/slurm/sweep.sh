@@ -124,9 +124,8 @@ fi
 # c<P>/shards/<I>of<N>.shard. A stamp whose inputs other than the photon count
 # changed starts its tallies afresh (as `make sweep` does); otherwise an
 # interrupted or shorter shard is continued.
-inputs_changed() { # STAMP: an input other than photons.txt is newer (or spectra/mesh are rebuilt)
+inputs_changed() { # FILE: an input other than photons.txt is newer than FILE
     local input
-    [ -n "$prep" ] && return 0
     for input in "$OUT/scene.spectra" "$OUT/scene.ply" "$OUT/config.txt" $sweep_SCENE_INPUTS; do
         case $input in /*) ;; *) input=$ROOT/$input ;; esac # make's relative paths are the repository's
         [ "$input" -nt "$1" ] && return 0
@@ -146,7 +145,10 @@ for c in "${concentrations[@]}"; do
     fi
     for ((i = 0; i < SHARDS; i++)); do
         shard=$run/shards/${i}of$SHARDS
-        if [ -e "$shard.shard" ] && inputs_changed "$shard.shard"; then rm -f "$shard.shard" "$shard.tally"; fi
+        # A shard stamped or checkpointed before its inputs changed is of another run.
+        for f in "$shard.shard" "$shard.tally"; do
+            if [ -e "$f" ] && inputs_changed "$f"; then rm -f "$shard.shard" "$shard.tally"; fi
+        done
         [ -z "$prep" ] && up_to_date "$shard.shard" || echo "$c $i" >> "$tasks"
     done
 done
