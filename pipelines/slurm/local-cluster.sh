@@ -109,8 +109,10 @@ start() {
 
 stop() {
     if running slurmctld; then
-        SLURM_CONF=$conf scancel --full --quiet --state=PENDING --user=root 2>/dev/null || true
-        SLURM_CONF=$conf scancel --full --quiet --user=root 2>/dev/null || true
+        local jobs
+        jobs=$(SLURM_CONF=$conf squeue -h -o %i 2>/dev/null | tr '\n' ' ')
+        # shellcheck disable=SC2086
+        [ -z "$jobs" ] || SLURM_CONF=$conf scancel --quiet $jobs 2>/dev/null || true
         local i
         for i in $(seq 1 30); do
             [ -z "$(SLURM_CONF=$conf squeue -h -o %i 2>/dev/null)" ] && break
@@ -136,7 +138,7 @@ status() {
         if running "$d"; then echo "$d: running (pid $(cat "$dir/run/$d.pid"))"; else echo "$d: stopped"; rc=3; fi
     done
     if [ $rc = 0 ]; then
-        SLURM_CONF=$conf sinfo -N -o "%N %T %c CPUs %m MB"
+        SLURM_CONF=$conf sinfo -N -o "%N %T %c %m"
         SLURM_CONF=$conf squeue
     fi
     return $rc
