@@ -83,8 +83,8 @@ start() {
     for cmd in munged slurmctld slurmd sinfo; do
         command -v "$cmd" >/dev/null || die "$cmd not found: install Slurm and munge (Debian: apt-get install slurm-wlm munge)"
     done
-    if running slurmctld && running slurmd && [ -n "${CPUS:-}" ] && ! grep -q " CPUs=$CPUS " "$conf"; then
-        say "CPUS=$CPUS differs from the running node: restarting"
+    if running slurmctld && ! grep -q " CPUs=${CPUS:-$(nproc)} " "$conf"; then
+        say "the running node has another CPU count than ${CPUS:-$(nproc)}: restarting"
         stop
     fi
     write_config
