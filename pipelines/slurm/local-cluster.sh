@@ -28,8 +28,13 @@ node=$(hostname -s)
 say() { echo "local-cluster: $*"; }
 die() { echo "local-cluster: $*" >&2; exit 1; }
 
-# A daemon of ours is running if its pid file names a live process.
-running() { [ -s "$dir/run/$1.pid" ] && kill -0 "$(cat "$dir/run/$1.pid")" 2>/dev/null; }
+# A daemon of ours is running if its pid file names a live process of that
+# name (a pid file left by a machine's restart may name another process now).
+running() {
+    local pid
+    pid=$(cat "$dir/run/$1.pid" 2>/dev/null) && [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null &&
+        [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$1" ]
+}
 
 node_state() { SLURM_CONF=$conf sinfo -h -n "$node" -o %T 2>/dev/null | head -n1; }
 
@@ -94,7 +99,8 @@ start() {
             --pid-file="$dir/run/munged.pid" --log-file="$dir/log/munged.log" \
             --seed-file="$dir/munge/munged.seed" 2>>"$dir/log/munged.stderr"
     fi
-    running slurmctld || slurmctld -f "$conf"
+    # -c: no jobs from an earlier run (stop cancels them all anyway).
+    running slurmctld || slurmctld -c -f "$conf"
     running slurmd || slurmd -f "$conf"
     local i state
     for i in $(seq 1 60); do
