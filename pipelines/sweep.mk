@@ -14,6 +14,8 @@
 #   $(OUT)/c<P>/scene.tally  (+ trace.stamp)     P = concentration in percent
 #   $(OUT)/c<P>/metrics.json …                   stokes analyze
 #   $(OUT)/report/sweep.csv, optimum.json, plots stokes report
+#   $(OUT)/c<P>/shards/<I>of<N>.tally (+ .shard) one shard of a run: only pipelines/slurm/sweep.sh
+#                                                (the sweep on Slurm) makes these, then merges them
 #
 # - Interrupted trace (Ctrl-C, kill): scene.tally holds the last checkpoint and
 #   trace.stamp is missing, so the next `make sweep` re-runs `stokes trace`,
