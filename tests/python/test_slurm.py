@@ -5,7 +5,8 @@ slurmd from the distribution's packages; .ci/run installs and starts it).
 - A 3-concentration × 3-shard sweep gives every merged tally byte-identical
   to the unsharded `stokes trace` of `make sweep` (same seed and photons),
   metrics and report equal to `make sweep`'s, and a layout `make analyze`
-  and a second sweep.sh take as finished.
+  and a second sweep.sh take as finished; a larger PHOTONS continues every
+  shard to make's continued tallies.
 - A trace task whose job step is SIGKILLed mid-run requeues itself and
   continues its shard from the last checkpoint; a cancelled task cancels the
   chain, and sweep.sh run again submits only that shard, which continues too.
@@ -155,6 +156,17 @@ def test_sweep_on_slurm_is_make_sweep_byte_for_byte(tmp_path, slurm_env):
                         cwd=ROOT, capture_output=True, text=True, env=slurm_env)
     assert p3.returncode == 0, p3.stderr[-3000:]
     assert "stokes analyze" in p3.stdout and "stokes trace" not in p3.stdout
+
+    # A larger PHOTONS continues every shard, and the merge is make sweep's continued tally.
+    make_sweep(slurm_env, made, conc, "PHOTONS=40000", "THREADS=1")
+    p4 = sweep(slurm_env, slurm, conc, "PHOTONS=40000", "SHARDS=3")
+    assert p4.returncode == 0, p4.stdout + p4.stderr
+    more = trace_tasks(p4.stdout)
+    assert len(more) == 9, p4.stdout
+    for c, s, out_file in more.values():
+        assert re.search(r"\([1-9]\d* before\)", open(out_file).read()), out_file
+    for c in ("0", "10", "20"):
+        assert (slurm / f"c{c}" / "scene.tally").read_bytes() == (made / f"c{c}" / "scene.tally").read_bytes(), c
 
 
 def test_killed_trace_task_is_requeued_and_resumes_byte_identical(tmp_path, slurm_env):
