@@ -14,6 +14,8 @@
 #   $(OUT)/c<P>/scene.tally  (+ trace.stamp)     P = concentration in percent
 #   $(OUT)/c<P>/metrics.json …                   stokes analyze
 #   $(OUT)/report/sweep.csv, optimum.json, plots stokes report
+#   $(OUT)/c<P>/shards/<I>of<N>.tally (+ .shard) one shard of a run: only pipelines/slurm/sweep.sh
+#                                                (the sweep on Slurm) makes these, then merges them
 #
 # - Interrupted trace (Ctrl-C, kill): scene.tally holds the last checkpoint and
 #   trace.stamp is missing, so the next `make sweep` re-runs `stokes trace`,
@@ -51,7 +53,7 @@ SWEEP_STAMPS  := $(addsuffix /trace.stamp,$(SWEEP_RUNS))
 SCENE_INPUTS  := $(SCENE) $(wildcard $(dir $(SCENE))*.csv)
 
 .PHONY: sweep sweep-trace analyze clean-sweep FORCE
-.PRECIOUS: $(OUT)/%/scene.tally $(OUT)/%/trace.stamp $(OUT)/scene.spectra $(OUT)/scene.ply
+.PRECIOUS: $(OUT)/%/scene.tally $(OUT)/%/trace.stamp $(OUT)/%.shard $(OUT)/scene.spectra $(OUT)/scene.ply
 .DELETE_ON_ERROR:
 
 sweep: build $(OUT)/report/sweep.csv
@@ -64,13 +66,16 @@ analyze: build
 	$(MAKE) --no-print-directory sweep
 
 # Value files: rewritten only when the value changes, so they can be prerequisites.
-$(OUT)/photons.txt: FORCE
+# (pipelines/slurm/sweep.sh updates them, then asks `make -q SWEEP_VALUES_FORCE=`
+# what is out of date: with FORCE, -q would find everything out of date.)
+SWEEP_VALUES_FORCE ?= FORCE
+$(OUT)/photons.txt: $(SWEEP_VALUES_FORCE)
 	@mkdir -p $(@D)
 	@echo '$(PHOTONS)' | cmp -s - $@ || echo '$(PHOTONS)' > $@
-$(OUT)/runs.txt: FORCE
+$(OUT)/runs.txt: $(SWEEP_VALUES_FORCE)
 	@mkdir -p $(@D)
 	@echo '$(CONCENTRATIONS)' | cmp -s - $@ || echo '$(CONCENTRATIONS)' > $@
-$(OUT)/config.txt: FORCE
+$(OUT)/config.txt: $(SWEEP_VALUES_FORCE)
 	@mkdir -p $(@D)
 	@echo 'mode=$(MODE) mesher=$(MESHER) flags=$(TRACE_FLAGS)' | cmp -s - $@ || echo 'mode=$(MODE) mesher=$(MESHER) flags=$(TRACE_FLAGS)' > $@
 
@@ -88,14 +93,26 @@ $(OUT)/scene.ply: $(SCENE_INPUTS) $(OUT)/config.txt
 	$(STOKES) mesh $(SCENE) -o $@
 endif
 
-# One trace per concentration (percent → volume fraction with awk).
+# The trace of run c$(1) (percent → volume fraction with awk) into tally $(2).
+sweep_trace = $(STOKES) trace $(SCENE) --concentration $$(awk 'BEGIN { print $(1) / 100 }') \
+  --spectra $(OUT)/scene.spectra --mesh $(OUT)/scene.ply -o $(2) \
+  --photons $(PHOTONS) --threads $(SWEEP_THREADS) $(if $(MODE),--mode $(MODE)) $(TRACE_FLAGS)
+
+# One trace per concentration.
 $(OUT)/c%/trace.stamp: $(OUT)/scene.spectra $(OUT)/scene.ply $(OUT)/config.txt $(SCENE_INPUTS) $(OUT)/photons.txt
 	@mkdir -p $(@D)
 	@if [ -f $@ ] && [ -n "$(filter-out $(OUT)/photons.txt,$?)" ]; then \
 	  echo "inputs changed ($(filter-out $(OUT)/photons.txt,$?)): starting $(@D)/scene.tally afresh"; rm -f $(@D)/scene.tally; fi
-	$(STOKES) trace $(SCENE) --concentration $$(awk 'BEGIN { print $* / 100 }') \
-	  --spectra $(OUT)/scene.spectra --mesh $(OUT)/scene.ply -o $(@D)/scene.tally \
-	  --photons $(PHOTONS) --threads $(SWEEP_THREADS) $(if $(MODE),--mode $(MODE)) $(TRACE_FLAGS)
+	$(call sweep_trace,$*,$(@D)/scene.tally)
+	@touch $@
+
+# One shard of one run, for pipelines/slurm/sweep.sh (a Slurm array task):
+#   make $(OUT)/c10/shards/1of3.shard   traces shard 1/3 of c10 into c10/shards/1of3.tally
+#                                       (continuing it if present), then stamps it
+# `stokes merge` of the N shard tallies gives the bytes of c10/scene.tally above.
+$(OUT)/c%.shard: $(OUT)/scene.spectra $(OUT)/scene.ply $(OUT)/config.txt $(SCENE_INPUTS) $(OUT)/photons.txt
+	@mkdir -p $(@D)
+	$(call sweep_trace,$(firstword $(subst /, ,$*)),$(basename $@).tally) --shard $(subst of,/,$(notdir $*))
 	@touch $@
 
 $(OUT)/c%/metrics.json: $(OUT)/c%/trace.stamp
@@ -107,3 +124,9 @@ $(OUT)/report/sweep.csv: $(SWEEP_METRICS) $(OUT)/runs.txt
 
 clean-sweep:
 	rm -rf $(OUT)
+
+# The sweep's resolved variables, one NAME=value a line, for pipelines/slurm/sweep.sh.
+.PHONY: sweep-vars
+sweep-vars:
+	@printf '%s=%s\n' SCENE '$(SCENE)' CONCENTRATIONS '$(CONCENTRATIONS)' PHOTONS '$(PHOTONS)' OUT '$(OUT)' \
+	  SCENE_INPUTS '$(SCENE_INPUTS)'
