@@ -5,7 +5,7 @@
 //! means, spectral images, the spot shape, concentration curves, optima and a
 //! noise-aware one-dimensional search.
 //!
-//! - [`metrics`]: a [`trace::tally::Tally`] → [`metrics::Analysis`] (every
+//! - [`metrics`]: a [`tally::Tally`] → [`metrics::Analysis`] (every
 //!   `metrics.json` key of docs/reference.md plus images, spectra and the angular table);
 //! - [`stats`]: batch means, the delta method, binomial errors;
 //! - [`image`]: the top-face images and the spot-shape measures (finding 2);
@@ -14,8 +14,9 @@
 //! - [`output`]: the **only** module that touches files (metrics.json, CSV,
 //!   OpenEXR, PNG, SVG; all written atomically).
 //!
-//! Architecture invariant: uses `trace::tally` (the format) only, never the
-//! transport.
+//! Architecture invariant: reads tallies through the `tally` crate and
+//! never depends on `trace` (the transport); `crates/cli/tests/architecture.rs`
+//! checks it.
 
 mod cie;
 pub mod fit;

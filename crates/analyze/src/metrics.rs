@@ -30,7 +30,7 @@
 
 use serde::Serialize;
 use spectra::WavelengthGrid;
-use trace::tally::{from_fixed, Bucket, Tally, N_BUCKETS};
+use tally::{from_fixed, Bucket, Tally, N_BUCKETS};
 
 use crate::cie::{self, Colorimetry, Xyz};
 use crate::image::{spot_shape, SpotShape, TopImage};

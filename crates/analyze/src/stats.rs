@@ -16,7 +16,7 @@
 //! differences (step h = 10⁻³ along δ_g), so any f works — a linear map such
 //! as s → XYZ is differentiated exactly, d or CCT to O(h²).
 
-use trace::tally::BatchSummary;
+use tally::BatchSummary;
 
 /// Target number of groups of batches for batch means.
 pub const DEFAULT_GROUPS: usize = 32;

@@ -11,10 +11,10 @@
 //! its direction is Lambertian about +z. Side and bottom exits get
 //! horizontal / downward directions and the same spectrum. Photons are mono
 //! (`Carried::Bin`, weight 1), recorded through the real
-//! [`trace::tally::BatchTally::record_escape`].
+//! [`tally::BatchTally::record_escape`].
 
 use glam::DVec3;
-use trace::tally::{
+use tally::{
     BatchSummary, BatchTally, Bucket, ExitFace, Tally, TallyHeader, TallyLayout, TallyTotals,
 };
 
@@ -206,7 +206,7 @@ impl SyntheticLed {
                     face,
                     point,
                     dir,
-                    trace::tally::Carried::Bin { bin, weight: 1.0 },
+                    tally::Carried::Bin { bin, weight: 1.0 },
                 );
             }
             totals.add_batch(&bt);
@@ -223,7 +223,7 @@ impl SyntheticLed {
                 scene_hash: [7; 32],
                 scene_name: "synthetic-led".into(),
                 seed: self.seed,
-                mode: trace::Mode::Mono,
+                mode: tally::Mode::Mono,
                 batch_photons: self.batch_photons,
                 grid_nm: grid,
                 layout,

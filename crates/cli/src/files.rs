@@ -7,7 +7,7 @@
 //! never created far up the tree), and an existing file there is replaced
 //! only when it is of the output's own format (a `.spectra` is replaced by
 //! a `.spectra`, a scene TOML or a user's PLY never). The writing itself is
-//! `trace::tally_file::write_atomic`.
+//! `tally::write_atomic`.
 
 use std::path::{Path, PathBuf};
 
@@ -55,7 +55,7 @@ impl Kind {
                 (head.starts_with(b"ply\n") || head.starts_with(b"ply\r\n"))
                     && head.windows(19).any(|w| w == b"comment stokes-mesh")
             }
-            Kind::Tally => head.starts_with(trace::tally_file::TALLY_MAGIC),
+            Kind::Tally => head.starts_with(tally::TALLY_MAGIC),
             Kind::Json => head.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{'),
             Kind::Csv(h) => head.starts_with(h.as_bytes()),
             Kind::Png => head.starts_with(b"\x89PNG\r\n\x1a\n"),

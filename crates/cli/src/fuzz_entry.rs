@@ -235,7 +235,7 @@ fn trace_a_few_photons(optics: medium::OpticalData) -> Result<()> {
         0.0,
     )?;
     let cap = geometry::Body::analytic(cap)?;
-    let tally_layout = trace::tally::TallyLayout {
+    let tally_layout = tally::TallyLayout {
         n_bins: optics.grid.len(),
         pixels: 2,
         angle_bins: 2,
@@ -260,15 +260,15 @@ fn trace_a_few_photons(optics: medium::OpticalData) -> Result<()> {
         max_events: 200,
     };
     let transport = trace::transport::Transport::new(scene)?;
-    for mode in [trace::Mode::Poly, trace::Mode::Mono] {
-        let mut out = trace::tally::BatchTally::new(tally_layout.clone());
+    for mode in [tally::Mode::Poly, tally::Mode::Mono] {
+        let mut out = tally::BatchTally::new(tally_layout.clone());
         transport.trace_batch(mode, &mut trace::rng::Rng::for_batch(1, 0), 4, &mut out);
     }
     Ok(())
 }
 
 /// A `.tally` file as `stokes analyze` reads it: decoded and checked
-/// ([`trace::tally_file::read_tally`]), then analysed. Input: one mode byte,
+/// ([`tally::read_tally`]), then analysed. Input: one mode byte,
 /// then the bytes. Mode 0: as they are; else the last 32 bytes are replaced
 /// by the SHA-256 of the rest, so the fuzzer reaches the decoder.
 pub fn tally(data: &[u8]) -> Result<()> {
@@ -281,7 +281,7 @@ pub fn tally(data: &[u8]) -> Result<()> {
         let digest = Sha256::digest(&bytes[..end]);
         bytes[end..].copy_from_slice(&digest);
     }
-    let t = trace::tally_file::read_tally(&bytes)?;
+    let t = tally::read_tally(&bytes)?;
     analyze::analyze(&t, None)?;
     Ok(())
 }

@@ -56,7 +56,7 @@ fn leaves(v: &Value, prefix: String, out: &mut BTreeMap<String, Value>) {
 /// `<tally>.scene.json` (shortened with a hash where the full name would be
 /// too long, like every companion of a tally).
 pub fn path_for(tally: &Path) -> PathBuf {
-    trace::tally_file::companion_path(tally, ".scene.json")
+    tally::companion_path(tally, ".scene.json")
 }
 
 fn hex(hash: &[u8; 32]) -> String {
@@ -68,7 +68,7 @@ pub fn write_for(tally: &Path, spec: &SceneSpec, scene_hash: &[u8; 32]) -> Resul
     let doc = serde_json::json!({ "scene_hash": hex(scene_hash), "params": flatten(spec) });
     let text = serde_json::to_string_pretty(&doc).expect("a map serialises") + "\n";
     let p = path_for(tally);
-    trace::tally_file::write_atomic(&p, text.as_bytes())
+    tally::write_atomic(&p, text.as_bytes())
         .with_context(|| format!("cannot write {}", p.display()))
 }
 

@@ -12,7 +12,7 @@ use geometry::{Body, Cap, CapShape};
 use medium::{Extinction, OpticalData};
 use trace::scene_hash::{scene_hash, GeometrySource};
 use trace::setup::{DieModel, Emission, SourceModel, SourceShape, TraceScene};
-use trace::tally::TallyLayout;
+use tally::TallyLayout;
 
 use crate::scene::{CapShapeSpec, ComponentSpec, EmissionSpec, LoadedScene, SceneSpec, SourceShapeSpec};
 

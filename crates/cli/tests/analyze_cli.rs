@@ -30,11 +30,17 @@ fn writes_every_output_with_every_spec_key() {
         &tally,
         &["--synthetic-pixels", "16", "--synthetic-photons", "50000"],
     );
-    std::fs::write(
-        dir.path().join("s.tally.run.json"),
-        r#"{"elapsed_s": 12.5, "threads": 2}"#,
-    )
-    .unwrap();
+    let info = tally::RunInfo {
+        elapsed_s: 12.5,
+        elapsed_s_last_run: 2.5,
+        photons_last_run: 10_000,
+        photons_per_s: 4000.0,
+        photons_total: 50_000,
+        threads: 2,
+        host: "test".into(),
+        producer: "stokes test".into(),
+    };
+    tally::write_run_sidecar(&tally, &info).unwrap();
     let out = dir.path().join("out");
     let o = stokes(&[&"analyze", &tally, &"-o", &out]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -64,6 +70,16 @@ fn writes_every_output_with_every_spec_key() {
         assert!(m.get(k).is_some(), "{k}");
     }
     assert_eq!(m["elapsed_s"], 12.5);
+    // A sidecar that is not a run record: a warning naming it, no elapsed_s.
+    std::fs::write(dir.path().join("s.tally.run.json"), r#"{"elapsed_s": 12.5, "threads": 2}"#).unwrap();
+    let again = dir.path().join("again");
+    let o = stokes(&[&"analyze", &tally, &"-o", &again]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning") && err.contains("s.tally.run.json"), "{err}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap()).unwrap();
+    assert!(m["elapsed_s"].is_null(), "{}", m["elapsed_s"]);
     for b in [
         "exit.top",
         "exit.side",

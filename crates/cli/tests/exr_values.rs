@@ -13,8 +13,8 @@ mod common;
 
 use common::{stokes, TINY};
 use exr::prelude::*;
-use trace::tally::from_fixed;
-use trace::tally_file::read_tally_file;
+use tally::from_fixed;
+use tally::read_tally_file;
 
 #[test]
 fn exr_pixels_are_the_tally_image_in_radiance_units() {

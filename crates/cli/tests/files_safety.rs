@@ -203,10 +203,10 @@ fn the_longest_file_name_traces_with_its_sidecar() {
         ],
         d,
     ));
-    let t = trace::tally_file::read_tally_file(&d.join(&name)).unwrap();
+    let t = tally::read_tally_file(&d.join(&name)).unwrap();
     assert_eq!(t.photons(), 3200);
     assert!(
-        trace::tally_file::read_run_sidecar(&d.join(&name)).is_some(),
+        tally::read_run_sidecar(&d.join(&name)).unwrap().is_some(),
         "no sidecar: {:?}",
         names(d)
     );
@@ -288,6 +288,6 @@ fn two_traces_on_one_tally_the_second_exits_2_naming_the_first() {
         !d.join("x.tally.lock").exists(),
         "the lock outlived the trace"
     );
-    let t = trace::tally_file::read_tally_file(&d.join("x.tally")).unwrap();
+    let t = tally::read_tally_file(&d.join("x.tally")).unwrap();
     assert_eq!(t.header.seed, 3, "the second run changed the tally");
 }

@@ -75,12 +75,12 @@ fn the_defaults_in_the_help_are_the_codes() {
     let trace_help = help("trace");
     let photons = block(&trace_help, "--photons");
     assert!(
-        photons.contains(&format!("at most {}", trace::runner::MAX_PHOTONS)),
+        photons.contains(&format!("at most {}", tally::MAX_PHOTONS)),
         "{photons}"
     );
     let mode = block(&trace_help, "--mode");
     assert!(
-        mode.contains(&format!("else {}", trace::Mode::DEFAULT.as_str())),
+        mode.contains(&format!("else {}", tally::Mode::DEFAULT.as_str())),
         "{mode}"
     );
     let threads = block(&trace_help, "--threads");
@@ -104,6 +104,13 @@ fn the_defaults_in_the_help_are_the_codes() {
             "{photons}"
         );
     }
+    // ... and the batch counts the help promises.
+    let batches = |p: u64| tally::n_batches(p, trace::runner::default_batch_photons(p));
+    assert_eq!(batches(100), 25);
+    for p in [1_000u64, 1_001, 4_097, 99_999, 320_000] {
+        assert!((31..=32).contains(&batches(p)), "{p} photons: {} batches", batches(p));
+    }
+    assert!(batches(320_001) > 32);
     // ... and what a trace without --batch-photons writes.
     let dir = tempfile::tempdir().unwrap();
     let d: &Path = dir.path();
@@ -128,6 +135,6 @@ fn the_defaults_in_the_help_are_the_codes() {
         "tiny.tally",
         "-q",
     ]);
-    let t = trace::tally_file::read_tally_file(&d.join("tiny.tally")).unwrap();
+    let t = tally::read_tally_file(&d.join("tiny.tally")).unwrap();
     assert_eq!((t.header.batch_photons, t.batches.len()), (20, 32));
 }

@@ -516,8 +516,8 @@ absorption_per_mm = 0.01
             "-q",
         ],
     );
-    let t = trace::tally_file::read_tally_file(&d.join("out/scene.tally")).unwrap();
-    let truncated = t.totals.buckets[trace::tally::Bucket::Truncated as usize];
+    let t = tally::read_tally_file(&d.join("out/scene.tally")).unwrap();
+    let truncated = t.totals.buckets[tally::Bucket::Truncated as usize];
     assert_eq!(t.totals.photons, 20000);
     assert_eq!(truncated, 0, "{truncated} photons trapped");
 }

@@ -27,7 +27,7 @@ fn trace(d: &Path, extra: &[&str]) -> Output {
 fn photon_and_batch_counts_beyond_a_tally_are_refused_before_allocation() {
     let dir = tiny_dir();
     let d = dir.path();
-    let max = trace::runner::MAX_PHOTONS.to_string();
+    let max = tally::MAX_PHOTONS.to_string();
     refused(
         &trace(d, &["-o", "a.tally", "--photons", "1000000000000000"]),
         &["--photons", &max],
@@ -40,7 +40,7 @@ fn photon_and_batch_counts_beyond_a_tally_are_refused_before_allocation() {
         ),
         &["run.photons", &max],
     );
-    let need = trace::runner::n_batches(4_000_000, trace::runner::MAX_BATCHES).to_string();
+    let need = tally::n_batches(4_000_000, tally::MAX_BATCHES).to_string();
     refused(
         &trace(
             d,

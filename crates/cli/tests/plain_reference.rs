@@ -26,8 +26,8 @@ use common::stokes;
 use plain::{PlainBatch, PlainGeometry, PlainScene};
 use spectra::color::Colorimetry;
 use testkit::{Comparison, SplitMix64};
-use trace::tally::BatchSummary;
-use trace::tally_file::read_tally_file;
+use tally::BatchSummary;
+use tally::read_tally_file;
 
 const BATCHES: u64 = 40;
 const FAMILY_ALPHA: f64 = 1e-3;

@@ -96,7 +96,7 @@ fn a_changed_scene_rebuilds_nothing_under_an_existing_tally_and_an_unchanged_one
         after[0] == before[0] && after[1] == before[1],
         "an unchanged stage output was rewritten"
     );
-    let t = trace::tally_file::read_tally_file(&d.join("r/scene.tally")).unwrap();
+    let t = tally::read_tally_file(&d.join("r/scene.tally")).unwrap();
     assert_eq!(t.photons(), 6400);
     let leftovers: Vec<_> = std::fs::read_dir(d.join("r"))
         .unwrap()
@@ -155,6 +155,6 @@ fn ctrl_c_returns_only_after_the_trace_has_saved_even_quiet() {
         !lock.exists(),
         "the trace stage was still running after `run` returned"
     );
-    let t = trace::tally_file::read_tally_file(&d.join("r/scene.tally")).unwrap();
+    let t = tally::read_tally_file(&d.join("r/scene.tally")).unwrap();
     assert!(t.photons() > 0 && t.photons() % 500 == 0);
 }

@@ -16,7 +16,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
-use trace::tally::Tally;
+use tally::Tally;
 
 /// SHA-256 over the tally's photon content, in a fixed order: totals
 /// (photons, buckets, events, face spectra, central zone, image, angular),
@@ -69,7 +69,7 @@ fn traced(scene: &Path, extra: &[&str]) -> String {
     args.extend(extra.iter().map(|s| s.to_string()));
     let o = common::stokes(&args);
     assert!(o.status.success(), "stokes {args:?} failed: {}", String::from_utf8_lossy(&o.stderr));
-    let t = trace::tally_file::read_tally_file(&out.join("scene.tally")).unwrap();
+    let t = tally::read_tally_file(&out.join("scene.tally")).unwrap();
     content_hash(&t)
 }
 

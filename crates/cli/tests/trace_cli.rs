@@ -11,8 +11,8 @@ use std::process::{Command, Output};
 
 use runner_support::*;
 use trace::runner::Shard;
-use trace::tally::Tally;
-use trace::tally_file::{read_tally_file, write_tally_bytes, write_tally_file};
+use tally::Tally;
+use tally::{read_tally_file, write_tally_bytes, write_tally_file};
 
 /// A small bulk-scattering scene; its `.spectra` file is made by `stokes
 /// spectra` (trace checks that it was made from this scene), and these
@@ -161,10 +161,9 @@ fn trace_is_byte_identical_across_threads_shards_and_growth() {
     // Conservation survives the file: every photon in one bucket.
     assert_eq!(t.totals.buckets.iter().sum::<u64>(), 4000);
     // The sidecar, not the tally, holds time, threads and host.
-    let info: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("t1.tally.run.json")).unwrap()).unwrap();
-    assert_eq!(info["threads"], 1);
-    assert!(info["elapsed_s"].as_f64().unwrap() > 0.0 && info["photons_per_s"].as_f64().unwrap() > 0.0);
+    let info = tally::read_run_sidecar(&d.join("t1.tally")).unwrap().expect("t1.tally.run.json");
+    assert_eq!((info.threads, info.photons_total, info.photons_last_run), (1, 4000, 4000));
+    assert!(info.elapsed_s > 0.0 && info.photons_per_s > 0.0);
 
     ok(trace(d, "t2.tally", &[&common[..], &["--threads", "2"]].concat()));
     assert!(std::fs::read(d.join("t2.tally")).unwrap() == one, "2 threads differ from 1");
@@ -349,10 +348,9 @@ fn thread_scaling() {
             d,
         );
         assert!(o.status.success(), "{}", stderr(&o));
-        let info: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(d.join(format!("{out}.run.json"))).unwrap()).unwrap();
-        let r = info["photons_per_s"].as_f64().unwrap();
-        println!("{threads} thread(s): {r:.0} photons/s ({} s)", info["elapsed_s"]);
+        let info = tally::read_run_sidecar(&d.join(&out)).unwrap().expect("the sidecar");
+        let r = info.photons_per_s;
+        println!("{threads} thread(s): {r:.0} photons/s ({} s)", info.elapsed_s);
         rate.push(r);
     }
     println!("speed-up 2 vs 1 thread: {:.2}x", rate[1] / rate[0]);

@@ -2,23 +2,24 @@
 //! `stokes bench`, never by tests' timing):
 //! (a) the speed limit — a bare random walk (xoshiro, exponential flight,
 //! HG turn; no geometry, no tallies); (b) the transport kernel in an
-//! unbounded medium; (c) a white-LED-like reference scene in both modes, and
-//! the efficiency 1/(Var(d) × time) of the central-zone deviation from white
-//! d (center spectrum → XYZ → linear sRGB → d, physics §3), Var(d) by batch
-//! means.
+//! unbounded medium; (c) a white-LED-like reference scene in both modes.
+//! Each timed run returns its [`Tally`], so the caller can estimate what the
+//! time bought: `stokes bench` takes the central-zone d and its standard
+//! error from `analyze` (the estimator of every reported error), and the
+//! efficiency 1/(Var(d) × time) from those — this crate computes no
+//! statistics.
 
 use std::time::Instant;
 
 use geometry::DVec3;
 use medium::{ComponentOptics, Extinction, Fluorescence, OpticalData, PhaseFunction};
-use spectra::color::{deviation_from_white, linear_srgb_from_xyz, Colorimetry};
 use spectra::WavelengthGrid;
 
 use crate::cap::CapGeometry;
 use crate::kernels::deflect;
 use crate::rng::Rng;
 use crate::setup::{DieModel, Emission, SourceModel, SourceShape, TransportSetup};
-use crate::tally::{BatchTally, EventKind, TallyLayout};
+use crate::tally::{BatchTally, EventKind, Tally, TallyError, TallyHeader, TallyLayout};
 use crate::transport::Transport;
 use crate::Mode;
 
@@ -193,67 +194,43 @@ pub fn infinite_medium_setup() -> TransportSetup {
     s
 }
 
-/// Traces `batches` batches of `per_batch` photons on one thread into one
-/// reused tally (cleared per batch, as the runner does), timing the whole;
-/// returns the throughput and each batch's central-zone spectrum.
-pub fn timed_batches(
-    t: &Transport,
-    mode: Mode,
-    seed: u64,
-    batches: u64,
-    per_batch: u64,
-) -> (Throughput, Vec<Vec<f64>>) {
-    let mut centers = Vec::with_capacity(batches as usize);
-    let mut tally = BatchTally::new(t.tally_layout().clone());
+/// The header of a benchmark tally of `t` in `mode`: batches of
+/// `per_batch` photons from `seed`, the transport's grid, layout and source
+/// (no scene file, so no scene hash).
+pub fn bench_header(t: &Transport, mode: Mode, seed: u64, per_batch: u64) -> TallyHeader {
+    let optics = t.optics();
+    TallyHeader {
+        scene_hash: [0; 32],
+        scene_name: "stokes bench".into(),
+        seed,
+        mode,
+        batch_photons: per_batch,
+        grid_nm: optics.grid.centers_nm().to_vec(),
+        layout: t.tally_layout().clone(),
+        power_in_w: t.source_model().power_w,
+        source_photon_pdf: optics.source_photon_pdf.clone(),
+        volume_fraction: None,
+        producer: format!("stokes {} bench", env!("CARGO_PKG_VERSION")),
+    }
+}
+
+/// Traces batches 0 … `batches`−1 of `header` (its mode, seed and batch
+/// size) on one thread into one reused batch tally, cleared per batch as
+/// the runner does. Only the tracing is timed; each batch is then added to
+/// the returned tally (outside the clock).
+pub fn timed_batches(t: &Transport, header: TallyHeader, batches: u64) -> Result<(Throughput, Tally), TallyError> {
+    let (mode, seed, per_batch) = (header.mode, header.seed, header.batch_photons);
+    let mut out = BatchTally::new(t.tally_layout().clone());
+    let mut tally = Tally::new(header);
     let mut events = 0;
-    let start = Instant::now();
+    let mut seconds = 0.0;
     for b in 0..batches {
-        tally.clear();
-        t.trace_batch(mode, &mut Rng::for_batch(seed, b), per_batch, &mut tally);
-        events +=
-            tally.events[EventKind::Scatter as usize] + tally.events[EventKind::Fluoresce as usize];
-        centers.push(tally.center_spectrum.clone());
+        let start = Instant::now();
+        out.clear();
+        t.trace_batch(mode, &mut Rng::for_batch(seed, b), per_batch, &mut out);
+        seconds += start.elapsed().as_secs_f64();
+        events += out.events[EventKind::Scatter as usize] + out.events[EventKind::Fluoresce as usize];
+        tally.add_batch(b, &out)?;
     }
-    let seconds = start.elapsed().as_secs_f64();
-    (
-        Throughput {
-            photons: batches * per_batch,
-            events,
-            seconds,
-        },
-        centers,
-    )
-}
-
-/// d of a photon-number spectrum: photons → power (∝ 1/λ) → XYZ → linear
-/// sRGB → d.
-pub fn deviation_from_white_of_photons(cmf: &Colorimetry, photons_per_bin: &[f64]) -> f64 {
-    let power: Vec<f64> = photons_per_bin
-        .iter()
-        .zip(cmf.grid().centers_nm())
-        .map(|(p, l)| p / l)
-        .collect();
-    deviation_from_white(linear_srgb_from_xyz(cmf.xyz(&power)))
-}
-
-/// The central-zone d of all batches together and its variance by batch
-/// means: Var(d) ≈ Var_b(d_b) / B (delta method; each batch's d from its own
-/// centre spectrum).
-pub fn center_d_with_variance(cmf: &Colorimetry, centers: &[Vec<f64>]) -> (f64, f64) {
-    let n = cmf.grid().len();
-    let mut total = vec![0.0; n];
-    for c in centers {
-        for (t, x) in total.iter_mut().zip(c) {
-            *t += x;
-        }
-    }
-    let d = deviation_from_white_of_photons(cmf, &total);
-    let ds: Vec<f64> = centers
-        .iter()
-        .map(|c| deviation_from_white_of_photons(cmf, c))
-        .collect();
-    let m = ds.len() as f64;
-    let mean = ds.iter().sum::<f64>() / m;
-    let var_b = ds.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0);
-    (d, var_b / m)
+    Ok((Throughput { photons: batches * per_batch, events, seconds }, tally))
 }

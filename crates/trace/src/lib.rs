@@ -1,4 +1,4 @@
-//! # trace — spectral Monte Carlo photon transport and the tally format
+//! # trace — spectral Monte Carlo photon transport
 //!
 //! Two transport modes over the same physics (physics §2.3): `poly`, packets that
 //! carry a whole spectrum (the paper's method), and `mono`, analog photons of
@@ -6,16 +6,14 @@
 //! random stream derived from (seed, batch index) and accumulates a
 //! [`tally::BatchTally`]; batches are added into a [`tally::Tally`] in fixed
 //! point, so the result is bitwise identical whatever the thread count,
-//! sharding or interruptions.
-//!
-//! Architecture invariant: `analyze` may use [`tally`] (the format) but not the
-//! transport modules.
+//! sharding or interruptions. The tally, its file and the atomic writer are
+//! the `tally` crate's (re-exported here as [`tally`] and [`Mode`], so that
+//! `crate::tally::BatchTally` reads as before); `analyze` uses that crate and
+//! never this one.
 
 pub mod rng;
 pub mod setup;
-pub mod tally;
 pub mod transport;
-pub mod tally_file;
 pub mod runner;
 pub mod scene_hash;
 pub mod cap;
@@ -24,6 +22,9 @@ pub mod kernels;
 pub mod source;
 pub mod bench;
 
+pub use ::tally;
+pub use ::tally::Mode;
+
 /// Errors of the trace crate.
 #[derive(Debug, thiserror::Error)]
 pub enum TraceError {
@@ -31,41 +32,3 @@ pub enum TraceError {
     InvalidSetup(String),
 }
 
-/// Transport mode (physics §2.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Mode {
-    /// Polychromatic packets (the paper's method).
-    Poly,
-    /// Single-wavelength analog photons.
-    Mono,
-}
-
-impl Mode {
-    /// The mode used when neither `--mode` nor `run.mode` says: the one the
-    /// efficiency benchmark (`stokes bench SCENE`, 1 / (Var(d) × time) of the
-    /// central-zone d on the reference scene) shows more efficient (physics §2.3).
-    /// Measured 2026-12-15 on the 2-core machine (one thread, idle, 4·10⁵
-    /// photons per mode in 200 batches): poly/mono = 0.40 on the calibrated
-    /// white-LED scene — poly's Var(d) is ~3.7× lower but it takes ~9.5×
-    /// longer — so mono. (0.57 the day before, with a slower mono.)
-    pub const DEFAULT: Mode = Mode::Mono;
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Mode::Poly => "poly",
-            Mode::Mono => "mono",
-        }
-    }
-}
-
-impl std::str::FromStr for Mode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "poly" => Ok(Mode::Poly),
-            "mono" => Ok(Mode::Mono),
-            other => Err(format!("unknown mode `{other}`: use `poly` or `mono`")),
-        }
-    }
-}

@@ -37,22 +37,16 @@ use std::time::{Duration, Instant};
 use crate::rng::Rng;
 use crate::tally::{BatchTally, Tally, TallyError};
 
-/// Photons per batch when a new tally does not say: 10 000, or a 32nd of
-/// the run (rounded up) for runs under 320 000 photons, so that even small
-/// runs have 32 batches — the number of groups `analyze` uses for standard
-/// errors by batch means.
+/// Photons per batch when a new tally does not say: a 32nd of the run
+/// rounded up, at most 10 000 — 32 groups is what `analyze` pools batches
+/// into for standard errors by batch means. Up to 320 000 photons that gives
+/// at most 32 batches: 31 or 32 from 1 000 photons, fewer for tiny runs
+/// (the rounding up: 100 photons are 25 batches of 4); above, more.
 pub fn default_batch_photons(photons: u64) -> u64 {
     photons.div_ceil(32).clamp(1, 10_000)
 }
 
-/// The most photons a tally can hold: its totals are u64 fixed point with
-/// scale 2^32 ([`crate::tally::FIXED_SCALE`]), so one entry holds at most
-/// 2^32 ≈ 4.29e9 photon weights; a photon adds at most 1 to an entry, so
-/// 4e9 photons can never overflow (with room for the rounding of every batch).
-pub const MAX_PHOTONS: u64 = 4_000_000_000;
-/// The most batches a tally can hold (each keeps a record of `12 + 4 n`
-/// words for standard errors; a million is ~13 GB of records at 400 bins).
-pub const MAX_BATCHES: u64 = 1_000_000;
+pub use tally::{n_batches, MAX_BATCHES, MAX_PHOTONS};
 
 /// Checks a run's size before anything is allocated: at most
 /// [`MAX_PHOTONS`] photons in at most [`MAX_BATCHES`] batches. The error
@@ -88,11 +82,6 @@ pub fn useful_threads(requested: usize, batches: usize) -> usize {
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let t = if requested == 0 { cores } else { requested.min(cores) };
     t.min(batches).max(1)
-}
-
-/// Batches of a run of `photons` photons: ceil(photons / batch_photons).
-pub fn n_batches(photons: u64, batch_photons: u64) -> u64 {
-    photons.div_ceil(batch_photons.max(1))
 }
 
 /// A shard `index/count`: the batches b with b mod count = index.

@@ -10,8 +10,7 @@ use std::time::Duration;
 use runner_support::*;
 use trace::rng::Rng;
 use trace::runner::{self, RunError, RunObserver, RunOptions, Shard};
-use trace::tally::{BatchTally, Tally};
-use trace::tally_file::{read_tally, write_tally_bytes};
+use trace::tally::{read_tally, write_tally_bytes, BatchTally, Tally};
 
 const PHOTONS: u64 = 12_000;
 const BATCH: u64 = 300; // 40 batches

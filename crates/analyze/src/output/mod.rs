@@ -38,9 +38,9 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> AnalyzeError {
 
 /// Writes `bytes` to `path` atomically (temp file in the same directory,
 /// fsync, rename): the project's one atomic writer,
-/// `trace::tally_file::write_atomic`, with our error type.
+/// `tally::write_atomic`, with our error type.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), AnalyzeError> {
-    trace::tally_file::write_atomic(path, bytes).map_err(|e| io_err(path, format!("cannot write: {e}")))
+    tally::write_atomic(path, bytes).map_err(|e| io_err(path, format!("cannot write: {e}")))
 }
 
 /// A float for CSV: empty when not finite.
@@ -136,13 +136,6 @@ pub fn write_analysis(a: &Analysis, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeE
         (dir.join(png_name), png_bytes),
         (dir.join(metrics), metrics_json(a).into_bytes()),
     ];
-    trace::tally_file::write_atomic_set(&files).map_err(|e| io_err(dir, format!("cannot write: {e}")))?;
+    tally::write_atomic_set(&files).map_err(|e| io_err(dir, format!("cannot write: {e}")))?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
-}
-
-/// `elapsed_s` from a tally's sidecar `<tally>.run.json`, when present.
-pub fn sidecar_elapsed_s(tally_path: &Path) -> Option<f64> {
-    let text = std::fs::read_to_string(trace::tally_file::sidecar_path(tally_path)).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("elapsed_s")?.as_f64()
 }

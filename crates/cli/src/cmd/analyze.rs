@@ -67,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
             ..Default::default()
         };
         crate::files::guard_output(&args.tally, crate::files::Kind::Tally, &[])?;
-        let bytes = trace::tally_file::write_tally_bytes(&led.tally());
+        let bytes = tally::write_tally_bytes(&led.tally());
         return analyze::output::atomic_write(&args.tally, &bytes).map_err(Into::into);
     }
     let out = args
@@ -81,7 +81,7 @@ pub fn run(args: Args) -> Result<()> {
     crate::files::output_dir(&out)?;
     let inputs = [
         args.tally.clone(),
-        trace::tally_file::sidecar_path(&args.tally),
+        tally::sidecar_path(&args.tally),
     ];
     for (p, kind) in crate::files::analysis_outputs(&out) {
         crate::files::guard_output(&p, kind, &inputs)?;
@@ -105,9 +105,9 @@ pub fn run(args: Args) -> Result<()> {
 
 /// Reads and analyses one tally file (with its sidecar's elapsed time).
 pub fn analyze_file(tally: &Path) -> Result<analyze::Analysis> {
-    let t = trace::tally_file::read_tally_file(tally)
+    let t = tally::read_tally_file(tally)
         .with_context(|| format!("cannot analyze {}", tally.display()))?;
-    let elapsed = analyze::output::sidecar_elapsed_s(tally);
+    let elapsed = crate::cmd::trace::run_record(tally).map(|i| i.elapsed_s);
     let mut a = analyze::analyze(&t, elapsed).with_context(|| format!("cannot analyze {}", tally.display()))?;
     a.metrics.scene_params = crate::scene_params::read_for(tally, &t.header.scene_hash);
     Ok(a)

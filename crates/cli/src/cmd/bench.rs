@@ -1,19 +1,21 @@
 //! `stokes bench`: single-thread speed of the transport and the poly/mono
-//! efficiency on the central-zone d (issue 5). Prints photons/s and
+//! efficiency on the central-zone d. Prints photons/s and
 //! collision events/s for (a) the bare random walk — the speed limit —,
 //! (b) the transport kernel in an unbounded medium, (c) a reference scene in
 //! both modes, each as a fraction of (a), and the efficiency 1/(Var(d) × time)
-//! of d for poly and mono with their ratio. The reference scene is a built-in
+//! of d for poly and mono with their ratio — d and its standard error are
+//! `analyze`'s (`center.d`, `center.d_stderr` of metrics.json: batch means
+//! with the delta method, `analyze::stats`), so `Mode::DEFAULT` rests on the
+//! estimator every run reports. The reference scene is a built-in
 //! equivalent of `white-led.toml` (bulk HG g = 0.87, μ_s = 25/mm, absorption
 //! band and Gaussian-shift EEM), or a scene file with its `.spectra`.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use spectra::color::Colorimetry;
+use tally::{Mode, Tally};
 use trace::bench::{self, Throughput};
 use trace::transport::Transport;
-use trace::Mode;
 
 use crate::scene::{self, SceneArgs};
 use crate::trace_setup::{self, GeometryChoice, TraceInputs};
@@ -133,6 +135,13 @@ fn print_one_mode(
     Ok(())
 }
 
+/// The central-zone d of a tally and its variance, as `stokes analyze`
+/// reports them (`center.d`, `center.d_stderr`²).
+fn center_d_with_variance(tally: &Tally) -> Result<(f64, f64)> {
+    let a = analyze::analyze(tally, None).context("cannot analyse the benchmark tally")?;
+    Ok((a.metrics.center.d, a.metrics.center.d_stderr.powi(2)))
+}
+
 pub fn run(args: Args) -> Result<()> {
     if args.batches < 20 {
         anyhow::bail!(
@@ -175,40 +184,46 @@ pub fn run(args: Args) -> Result<()> {
 
     let repeat = args.repeat.max(1);
     // The fastest of `repeat` identical runs (same seeds: same work).
-    let best = |f: &dyn Fn() -> (Throughput, Vec<Vec<f64>>)| {
-        let mut b = f();
+    let best = |f: &dyn Fn() -> Result<(Throughput, Tally)>| -> Result<(Throughput, Tally)> {
+        let mut b = f()?;
         for _ in 1..repeat {
-            let r = f();
+            let r = f()?;
             if r.0.seconds < b.0.seconds {
                 b = r;
             }
         }
-        b
+        Ok(b)
+    };
+    // Batches 0 … batches−1 of `per_batch` photons of `t` in `mode` from `seed`.
+    let timed = |t: &Transport, mode: Mode, seed: u64, batches: u64, per_batch: u64| {
+        bench::timed_batches(t, bench::bench_header(t, mode, seed, per_batch), batches)
+            .context("the benchmark's batches do not make a tally")
     };
     // (a) the speed limit.
-    let walk = best(&|| (bench::bare_random_walk(args.walk_events, 1).0, Vec::new())).0;
+    let mut walk = bench::bare_random_walk(args.walk_events, 1).0;
+    for _ in 1..repeat {
+        let r = bench::bare_random_walk(args.walk_events, 1).0;
+        if r.seconds < walk.seconds {
+            walk = r;
+        }
+    }
     let limit = walk.events_per_s();
     // (b) the kernel in an unbounded medium.
     let ib = 20u64;
     let ip = args.infinite_photons.div_ceil(ib);
+    let per_batch = args.photons / args.batches;
     if let Some(mode) = args.mode {
-        let per_batch = args.photons / args.batches;
-        let (inf, _) = best(&|| bench::timed_batches(&infinite, mode, 2, ib, ip));
-        let (reference_t, _) =
-            best(&|| bench::timed_batches(&reference, mode, 4, args.batches, per_batch));
+        let (inf, _) = best(&|| timed(&infinite, mode, 2, ib, ip))?;
+        let (reference_t, _) = best(&|| timed(&reference, mode, 4, args.batches, per_batch))?;
         return print_one_mode(&args, mode, limit, &walk, &inf, &reference_t);
     }
-    let (inf_mono, _) = best(&|| bench::timed_batches(&infinite, Mode::Mono, 2, ib, ip));
-    let (inf_poly, _) = best(&|| bench::timed_batches(&infinite, Mode::Poly, 3, ib, ip));
+    let (inf_mono, _) = best(&|| timed(&infinite, Mode::Mono, 2, ib, ip))?;
+    let (inf_poly, _) = best(&|| timed(&infinite, Mode::Poly, 3, ib, ip))?;
     // (c) the reference scene, both modes, same photons.
-    let per_batch = args.photons / args.batches;
-    let cmf = Colorimetry::new(&reference.optics().grid);
-    let (ref_mono, bm) =
-        best(&|| bench::timed_batches(&reference, Mode::Mono, 4, args.batches, per_batch));
-    let (ref_poly, bp) =
-        best(&|| bench::timed_batches(&reference, Mode::Poly, 5, args.batches, per_batch));
-    let (d_mono, var_mono) = bench::center_d_with_variance(&cmf, &bm);
-    let (d_poly, var_poly) = bench::center_d_with_variance(&cmf, &bp);
+    let (ref_mono, tally_mono) = best(&|| timed(&reference, Mode::Mono, 4, args.batches, per_batch))?;
+    let (ref_poly, tally_poly) = best(&|| timed(&reference, Mode::Poly, 5, args.batches, per_batch))?;
+    let (d_mono, var_mono) = center_d_with_variance(&tally_mono)?;
+    let (d_poly, var_poly) = center_d_with_variance(&tally_poly)?;
     let eff_mono = 1.0 / (var_mono * ref_mono.seconds);
     let eff_poly = 1.0 / (var_poly * ref_poly.seconds);
     let ratio = eff_poly / eff_mono;

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use trace::tally_file::{self, RunInfo};
+use tally::RunInfo;
 
 const LONG_HELP: &str = "\
 The tallies must be of one run (same scene and overrides, .spectra, .ply,
@@ -30,14 +30,14 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let mut inputs = args.inputs.clone();
-    inputs.extend(args.inputs.iter().map(|p| tally_file::sidecar_path(p)));
+    inputs.extend(args.inputs.iter().map(|p| tally::sidecar_path(p)));
     crate::files::guard_output(&args.output, crate::files::Kind::Tally, &inputs)?;
-    crate::files::guard_output(&tally_file::sidecar_path(&args.output), crate::files::Kind::Json, &inputs)?;
-    let _lock = tally_file::TallyLock::acquire(&args.output, &crate::cmd::trace::lock_holder("merge"))?;
+    crate::files::guard_output(&tally::sidecar_path(&args.output), crate::files::Kind::Json, &inputs)?;
+    let _lock = tally::TallyLock::acquire(&args.output, &crate::cmd::trace::lock_holder("merge"))?;
     let first_path = &args.inputs[0];
-    let mut merged = tally_file::read_tally_file(first_path)?;
+    let mut merged = tally::read_tally_file(first_path)?;
     for path in &args.inputs[1..] {
-        let t = tally_file::read_tally_file(path)?;
+        let t = tally::read_tally_file(path)?;
         merged.merge(&t).map_err(|e| {
             anyhow::anyhow!(
                 "{} cannot be merged with {}: {e}\n(merge only tallies of one scene, seed, mode and batch size, \
@@ -47,11 +47,11 @@ pub fn run(args: Args) -> Result<()> {
             )
         })?;
     }
-    tally_file::write_tally_file(&args.output, &merged)
+    tally::write_tally_file(&args.output, &merged)
         .with_context(|| format!("writing the merged tally {}", args.output.display()))?;
 
     // The sidecar: total cost of the pieces, when every piece has one.
-    let infos: Option<Vec<RunInfo>> = args.inputs.iter().map(|p| tally_file::read_run_sidecar(p)).collect();
+    let infos: Option<Vec<RunInfo>> = args.inputs.iter().map(|p| crate::cmd::trace::run_record(p)).collect();
     if let Some(infos) = infos {
         let elapsed_s: f64 = infos.iter().map(|i| i.elapsed_s).sum();
         let last = infos.last().expect("at least one input");
@@ -65,7 +65,7 @@ pub fn run(args: Args) -> Result<()> {
             host: last.host.clone(),
             producer: last.producer.clone(),
         };
-        tally_file::write_run_sidecar(&args.output, &info)?;
+        tally::write_run_sidecar(&args.output, &info)?;
     }
 
     if !args.quiet {

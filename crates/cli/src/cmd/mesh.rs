@@ -167,12 +167,12 @@ pub fn build_meshes(
 }
 
 /// Writes `bytes` atomically (temp file, fsync, rename): the one atomic writer
-/// of the project, `trace::tally_file::write_atomic`, with the directory created.
+/// of the project, `tally::write_atomic`, with the directory created.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create directory {}", dir.display()))?;
     }
-    trace::tally_file::write_atomic(path, bytes).map_err(|e| anyhow::anyhow!("{e}"))
+    tally::write_atomic(path, bytes).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 fn summary(name: &str, m: &TaggedMesh, exact_volume: Option<f64>) -> String {

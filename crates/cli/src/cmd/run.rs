@@ -151,7 +151,7 @@ fn build_stage_output(
 ) -> Result<()> {
     let dir = target.parent().unwrap_or(Path::new("."));
     let tmp = tempfile::Builder::new()
-        .prefix(trace::tally_file::TEMP_PREFIX)
+        .prefix(tally::TEMP_PREFIX)
         .tempdir_in(dir)
         .with_context(|| format!("cannot write into {}", dir.display()))?;
     let new = tmp.path().join(target.file_name().expect("a file name"));
@@ -200,7 +200,7 @@ pub fn run_pipeline(
     let mut outputs = crate::files::analysis_outputs(dir);
     outputs.push((tally.clone(), crate::files::Kind::Tally));
     outputs.push((
-        trace::tally_file::sidecar_path(&tally),
+        tally::sidecar_path(&tally),
         crate::files::Kind::Json,
     ));
     if spectra.is_none() {

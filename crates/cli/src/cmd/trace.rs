@@ -8,10 +8,9 @@ use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use trace::runner::{self, Progress, RunObserver, RunOptions, Shard};
-use trace::tally::{Tally, TallyHeader};
-use trace::tally_file::{self, RunInfo};
+use tally::{RunInfo, Tally, TallyHeader};
 use trace::transport::Transport;
-use trace::Mode;
+use tally::Mode;
 
 use crate::files;
 use crate::scene::{self, SceneArgs};
@@ -53,8 +52,9 @@ pub struct TraceFlags {
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub threads: usize,
     /// Photons per batch, fixed for a tally [default: the existing tally's,
-    /// else photons/32 rounded up, at most 10000, so that every run has at
-    /// least 32 batches for standard errors].
+    /// else photons/32 rounded up, at most 10000: up to 320000 photons that
+    /// makes at most 32 batches (31 or 32 from 1000 photons, fewer for tiny
+    /// runs: 100 photons are 25 batches of 4), above it more than 32].
     #[arg(long, value_name = "N", value_parser = parse_count)]
     pub batch_photons: Option<u64>,
     /// Cap geometry to trace in.
@@ -215,7 +215,7 @@ impl RunObserver for CliObserver<'_> {
         }
     }
     fn checkpoint(&mut self, tally: &Tally) -> Result<(), String> {
-        tally_file::write_tally_file(self.path, tally).map_err(|e| e.to_string())
+        tally::write_tally_file(self.path, tally).map_err(|e| e.to_string())
     }
 }
 
@@ -235,14 +235,14 @@ pub fn run(args: Args) -> Result<()> {
     if !(args.checkpoint_s.is_finite() && args.checkpoint_s >= 0.0) {
         bail!("--checkpoint-s must be a non-negative number of seconds, got {}", args.checkpoint_s);
     }
-    let sidecar = tally_file::sidecar_path(&out_path);
+    let sidecar = tally::sidecar_path(&out_path);
     let inputs = [spectra_path.as_path(), mesh_path.as_path()];
     files::guard_scene_output(&out_path, files::Kind::Tally, &loaded, &inputs)?;
     files::guard_scene_output(&sidecar, files::Kind::Json, &loaded, &inputs)?;
     // One writer per tally, for the whole run; then a failed save shows now,
     // not at the first checkpoint.
-    let _lock = tally_file::TallyLock::acquire(&out_path, &lock_holder("trace"))?;
-    tally_file::check_writable(&out_path).context("the tally could not be saved there")?;
+    let _lock = tally::TallyLock::acquire(&out_path, &lock_holder("trace"))?;
+    tally::check_writable(&out_path).context("the tally could not be saved there")?;
 
     let prepared = trace_setup::prepare(&TraceInputs {
         loaded: &loaded,
@@ -252,7 +252,7 @@ pub fn run(args: Args) -> Result<()> {
     })?;
 
     let existing = if out_path.exists() {
-        let t = tally_file::read_tally_file(&out_path).map_err(|e| {
+        let t = tally::read_tally_file(&out_path).map_err(|e| {
             anyhow::anyhow!("{e}\n(the output exists but cannot be continued: delete it or choose another -o)")
         })?;
         Some(t)
@@ -310,7 +310,7 @@ pub fn run(args: Args) -> Result<()> {
     crate::scene_params::write_for(&out_path, spec, &prepared.scene_hash)?;
     if todo.is_empty() {
         if !resumed {
-            tally_file::write_tally_file(&out_path, &tally)?;
+            tally::write_tally_file(&out_path, &tally)?;
         }
         if !args.quiet {
             eprintln!(
@@ -370,10 +370,10 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(bar) = &observer.bar {
         bar.finish_and_clear();
     }
-    tally_file::write_tally_file(&out_path, &outcome.tally)?;
+    tally::write_tally_file(&out_path, &outcome.tally)?;
 
     let elapsed = outcome.elapsed.as_secs_f64();
-    let previous_s = if resumed { tally_file::read_run_sidecar(&out_path).map_or(0.0, |i| i.elapsed_s) } else { 0.0 };
+    let previous_s = if resumed { run_record(&out_path).map_or(0.0, |i| i.elapsed_s) } else { 0.0 };
     let rate = outcome.photons_traced as f64 / elapsed.max(1e-9);
     let info = RunInfo {
         elapsed_s: previous_s + elapsed,
@@ -385,7 +385,7 @@ pub fn run(args: Args) -> Result<()> {
         host: host_name(),
         producer: producer(),
     };
-    tally_file::write_run_sidecar(&out_path, &info)?;
+    tally::write_run_sidecar(&out_path, &info)?;
     if !args.quiet {
         eprintln!(
             "{}: traced {} photons{shard_note} in {:.2} s ({:.0} photons/s, {} thread(s), {} mode); the tally holds {} photons{}",
@@ -408,4 +408,14 @@ pub fn run(args: Args) -> Result<()> {
         .into());
     }
     Ok(())
+}
+
+/// The sidecar `<tally>.run.json` of `tally_path` when there is one; a
+/// sidecar that cannot be read is reported on stderr and treated as absent
+/// (it records only the run's cost, never photons).
+pub fn run_record(tally_path: &Path) -> Option<RunInfo> {
+    tally::read_run_sidecar(tally_path).unwrap_or_else(|e| {
+        eprintln!("warning: {e}; its time is left out");
+        None
+    })
 }

@@ -1,10 +1,7 @@
-//! The `.tally` file: a [`Tally`] as bytes, and the atomic writes of tallies
-//! and their `<tally>.run.json` sidecars. This is the trace crate's one I/O
-//! module (bytes in/out, plus [`write_tally_file`] / [`read_tally_file`] /
-//! [`write_run_sidecar`] for paths, the one atomic writer [`write_atomic`]
-//! of every stokes output, and the one-writer lock [`TallyLock`]); the
-//! runner and the transport do none. A tally is checked on read beyond its
-//! checksum: see [`read_tally`].
+//! The `.tally` file: a [`Tally`] as bytes ([`write_tally_bytes`],
+//! [`read_tally`]) and as a file ([`write_tally_file`], atomically through
+//! [`write_atomic`]; [`read_tally_file`]). A tally is checked on read beyond
+//! its checksum: see [`read_tally`].
 //!
 //! # Format
 //!
@@ -33,7 +30,7 @@
 //! | end − 32 | 32 | SHA-256 of every byte before it |
 //!
 //! Totals block (u64, spectral arrays in fixed point: value = stored / 2^32,
-//! see [`crate::tally`]): `photons`; `buckets[7]` in [`crate::tally::Bucket`]
+//! see [`crate::total`]): `photons`; `buckets[7]` in [`crate::Bucket`]
 //! order (exit.top, exit.side, exit.bottom, absorbed.die, absorbed.substrate,
 //! absorbed.medium, truncated); `events[3]` (scatter, fluoresce, interface);
 //! `face_spectra` top, side, bottom (`n` each); `center_spectrum` (`n`);
@@ -59,7 +56,7 @@
 //!
 //! A tally holds no wall-clock time, host or thread count, so the same seed,
 //! photon count and batch size give the same bytes however the run was split;
-//! those live in the sidecar `<tally>.run.json` ([`RunInfo`]).
+//! those live in the sidecar `<tally>.run.json` ([`crate::RunInfo`]).
 //!
 //! Reading the image with numpy:
 //!
@@ -88,13 +85,14 @@
 //! image = flat.reshape(p, p, n) / 2.0**32 / photons   # [iy, ix, k], per launched photon
 //! ```
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::tally::{BatchSummary, Tally, TallyHeader, TallyTotals, N_BUCKETS, N_EVENTS};
+use crate::atomic::write_atomic;
+use crate::error::TallyFileError;
+use crate::total::{n_batches, BatchSummary, Tally, TallyHeader, TallyTotals, MAX_PHOTONS};
+use crate::batch::{N_BUCKETS, N_EVENTS};
 
 /// The 8 bytes every tally file starts with.
 pub const TALLY_MAGIC: &[u8; 8] = b"STOKESTL";
@@ -104,38 +102,6 @@ pub const TALLY_FORMAT_VERSION: u32 = 2;
 pub const PREAMBLE_LEN: usize = 64;
 const CHECKSUM_LEN: usize = 32;
 
-/// Why a tally could not be read or written.
-#[derive(Debug, thiserror::Error)]
-pub enum TallyFileError {
-    #[error("not a stokes tally file (it does not start with `STOKESTL`, found {found:?}): check the file name")]
-    Foreign { found: String },
-    #[error(
-        "tally format version {found}, but this stokes reads version {supported} and older: \
-         regenerate it with `stokes trace` of this build (or read it with the stokes version that wrote it)"
-    )]
-    UnsupportedVersion { found: u32, supported: u32 },
-    #[error(
-        "truncated tally: {found} bytes, its own header promises {expected}: the file was cut short; \
-         delete it and re-run `stokes trace`"
-    )]
-    Truncated { found: u64, expected: u64 },
-    #[error("damaged tally: {0}; delete it and re-run `stokes trace`")]
-    Corrupt(String),
-    /// An I/O error on `path` (the cause is in the message, not a `source`).
-    #[error("{}: {error}", path.display())]
-    Io { path: PathBuf, error: std::io::Error },
-    /// Another process writes the tally.
-    #[error(
-        "{} is being written by {holder} (it holds the lock {}): two runs on one tally would lose one's photons; \
-         wait for it to finish, or give each run its own -o (e.g. one file per --shard, then `stokes merge`)",
-        tally.display(),
-        lock.display()
-    )]
-    Locked { tally: PathBuf, holder: String, lock: PathBuf },
-    /// A format error in the file at `path`.
-    #[error("{}: {error}", path.display())]
-    File { path: PathBuf, error: Box<TallyFileError> },
-}
 
 fn put_u64(out: &mut Vec<u8>, v: u64) {
     out.extend_from_slice(&v.to_le_bytes());
@@ -462,8 +428,8 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
     if t.totals.photons != preamble_photons {
         return bad("photons in the preamble and the totals differ".into());
     }
-    if t.totals.photons > crate::runner::MAX_PHOTONS {
-        return bad(format!("{} photons, more than a tally can hold ({})", t.totals.photons, crate::runner::MAX_PHOTONS));
+    if t.totals.photons > MAX_PHOTONS {
+        return bad(format!("{} photons, more than a tally can hold ({})", t.totals.photons, MAX_PHOTONS));
     }
     if t.totals.buckets.iter().fold(0u64, |s, &v| s.saturating_add(v)) != t.totals.photons {
         return bad("its buckets do not add up to its photon count".into());
@@ -471,7 +437,7 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
     if t.batches.windows(2).any(|w| w[0].batch_index >= w[1].batch_index) {
         return bad("batch records are not in strictly increasing batch order".into());
     }
-    let max_batches = crate::runner::n_batches(crate::runner::MAX_PHOTONS, h.batch_photons);
+    let max_batches = n_batches(MAX_PHOTONS, h.batch_photons);
     let mut photons = 0u64;
     let mut buckets = [0u64; N_BUCKETS];
     let mut events = [0u64; N_EVENTS];
@@ -519,261 +485,7 @@ pub fn read_tally_file(path: &Path) -> Result<Tally, TallyFileError> {
     read_tally(&bytes).map_err(|e| in_file(path, e))
 }
 
-/// Temporary files of [`write_atomic`] are named `.stokes-<random>.tmp`
-/// in the target directory (short, so that any final name the file system
-/// accepts works).
-pub const TEMP_PREFIX: &str = ".stokes-";
-const TEMP_SUFFIX: &str = ".tmp";
-/// A temporary file older than this, that no live writer holds locked, is
-/// the leftover of a killed run and is removed by the next write into its
-/// directory.
-const STALE_TEMP_AGE: std::time::Duration = std::time::Duration::from_secs(60);
-/// The longest file name (bytes) of common Linux file systems.
-const NAME_MAX: usize = 255;
-
-fn dir_of(path: &Path) -> PathBuf {
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
-
-/// A file written in full to a temporary file next to its final path,
-/// fsynced, and not yet renamed: [`StagedFile::commit`] renames it into
-/// place; dropping it removes the temporary file.
-#[derive(Debug)]
-pub struct StagedFile {
-    tmp: tempfile::NamedTempFile,
-    path: PathBuf,
-}
-
-impl StagedFile {
-    /// The final path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Renames the temporary file over the final path and fsyncs the
-    /// directory.
-    pub fn commit(self) -> Result<(), TallyFileError> {
-        let path = self.path;
-        let io = |error| TallyFileError::Io { path: path.clone(), error };
-        self.tmp.persist(&path).map_err(|e| io(e.error))?;
-        if let Ok(d) = std::fs::File::open(dir_of(&path)) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    }
-}
-
-/// Writes `bytes` to a new temporary file beside `path` (see [`StagedFile`]):
-/// a random name created exclusively (`O_CREAT | O_EXCL`, so a planted file
-/// or symlink is never followed or reused), locked while it is written,
-/// with the permissions of a new file (0666 less the umask), fsynced.
-/// Stale temporary files of killed runs in that directory are removed.
-pub fn stage_file(path: &Path, bytes: &[u8]) -> Result<StagedFile, TallyFileError> {
-    let io = |error| TallyFileError::Io { path: path.to_path_buf(), error };
-    if path.file_name().is_none() {
-        return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name")));
-    }
-    let dir = dir_of(path);
-    remove_stale_temps(&dir);
-    let mut tmp = new_temp_in(&dir).map_err(io)?;
-    let written = (|| {
-        let _ = tmp.as_file().try_lock();
-        tmp.write_all(bytes)?;
-        tmp.as_file().sync_all()
-    })();
-    written.map_err(io)?;
-    Ok(StagedFile { tmp, path: path.to_path_buf() })
-}
-
-fn new_temp_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
-    let mut b = tempfile::Builder::new();
-    b.prefix(TEMP_PREFIX).suffix(TEMP_SUFFIX).rand_bytes(12);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        b.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    b.tempfile_in(dir)
-}
-
-/// Checks that a file can be created in the directory of `path` (creates
-/// and removes a temporary file): run before a long computation, so that a
-/// read-only or missing directory fails at once, not at the first save.
-pub fn check_writable(path: &Path) -> Result<(), TallyFileError> {
-    let dir = dir_of(path);
-    new_temp_in(&dir).map(drop).map_err(|error| TallyFileError::Io { path: path.to_path_buf(), error })
-}
-
-/// Removes `TEMP_PREFIX…TEMP_SUFFIX` regular files in `dir` older than
-/// [`STALE_TEMP_AGE`] that no process holds locked. Best effort.
-fn remove_stale_temps(dir: &Path) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
-    for e in entries.flatten() {
-        let name = e.file_name();
-        let name = name.to_string_lossy();
-        if !(name.starts_with(TEMP_PREFIX) && name.ends_with(TEMP_SUFFIX)) {
-            continue;
-        }
-        let Ok(meta) = std::fs::symlink_metadata(e.path()) else { continue };
-        let old = meta.modified().ok().and_then(|m| m.elapsed().ok()).is_some_and(|age| age > STALE_TEMP_AGE);
-        if !meta.file_type().is_file() || !old {
-            continue;
-        }
-        if let Ok(f) = std::fs::File::open(e.path()) {
-            if f.try_lock().is_ok() {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-}
-
-/// Writes `bytes` to `path` atomically: [`stage_file`], then rename over
-/// `path` and fsync of the directory. A reader (or `make`) sees either the
-/// old file or the whole new one, never a part; on error the temporary
-/// file is removed. This is the one writer of every stokes output.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TallyFileError> {
-    stage_file(path, bytes)?.commit()
-}
-
-/// Writes a set of files all or nothing: every file is staged (written in
-/// full, fsynced) before the first is renamed into place, in the given
-/// order. An error while staging leaves every old file as it was and no
-/// new one.
-pub fn write_atomic_set(files: &[(PathBuf, Vec<u8>)]) -> Result<(), TallyFileError> {
-    let staged = files.iter().map(|(p, b)| stage_file(p, b)).collect::<Result<Vec<_>, _>>()?;
-    for s in staged {
-        s.commit()?;
-    }
-    Ok(())
-}
-
-/// `<path><suffix>` (e.g. `scene.tally.run.json`); when that name would be
-/// longer than the file system allows, the name is shortened and made
-/// unique with a hash of the full name, so every name `path` can have
-/// has a companion.
-pub fn companion_path(path: &Path, suffix: &str) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let full = format!("{name}{suffix}");
-    if full.len() <= NAME_MAX {
-        let mut s = path.as_os_str().to_owned();
-        s.push(suffix);
-        return PathBuf::from(s);
-    }
-    let hash: String = Sha256::digest(name.as_bytes())[..8].iter().map(|b| format!("{b:02x}")).collect();
-    let mut keep = NAME_MAX - suffix.len() - hash.len() - 1;
-    while !name.is_char_boundary(keep) {
-        keep -= 1;
-    }
-    dir_of(path).join(format!("{}~{hash}{suffix}", &name[..keep]))
-}
-
-/// An exclusive advisory lock (`flock`) on `<tally>.lock`, held by the one
-/// writer of a tally for its whole run; the lock file names the holder
-/// (pid and host) and is removed on drop. A killed holder's lock is
-/// released by the kernel.
-#[derive(Debug)]
-pub struct TallyLock {
-    file: std::fs::File,
-    path: PathBuf,
-}
-
-/// `<tally>.lock`.
-pub fn lock_path(tally_path: &Path) -> PathBuf {
-    companion_path(tally_path, ".lock")
-}
-
-impl TallyLock {
-    /// Takes the lock of `tally_path` without waiting; `holder` (e.g.
-    /// `pid 123 on host`) is written into the lock file. Fails with
-    /// [`TallyFileError::Locked`] naming the current holder.
-    pub fn acquire(tally_path: &Path, holder: &str) -> Result<TallyLock, TallyFileError> {
-        let path = lock_path(tally_path);
-        let io = |error| TallyFileError::Io { path: path.clone(), error };
-        loop {
-            let mut file = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
-            match file.try_lock() {
-                Ok(()) => {}
-                Err(std::fs::TryLockError::WouldBlock) => {
-                    let mut held = String::new();
-                    let _ = std::io::Read::read_to_string(&mut file, &mut held);
-                    let held = held.trim();
-                    return Err(TallyFileError::Locked {
-                        tally: tally_path.to_path_buf(),
-                        holder: if held.is_empty() { "another stokes process".into() } else { held.to_string() },
-                        lock: path,
-                    });
-                }
-                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
-            }
-            // The previous holder may have removed the file between our
-            // open and lock: retry unless we hold the file at the path.
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::MetadataExt;
-                let ours = file.metadata().map_err(io)?;
-                match std::fs::metadata(&path) {
-                    Ok(m) if m.ino() == ours.ino() && m.dev() == ours.dev() => {}
-                    _ => continue,
-                }
-            }
-            file.set_len(0).map_err(io)?;
-            file.write_all(format!("{holder}\n").as_bytes()).map_err(io)?;
-            return Ok(TallyLock { file, path });
-        }
-    }
-}
-
-impl Drop for TallyLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
-        let _ = self.file.unlock();
-    }
-}
-
 /// Encodes a tally and writes it atomically to `path`.
 pub fn write_tally_file(path: &Path, tally: &Tally) -> Result<(), TallyFileError> {
     write_atomic(path, &write_tally_bytes(tally))
-}
-
-/// What a `trace` invocation cost — kept out of the tally so the tally stays
-/// reproducible. Written as `<tally>.run.json` (e.g. `scene.tally.run.json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunInfo {
-    /// Wall-clock seconds of all the invocations that built the tally (the
-    /// sum over resumed runs; for a merged tally, the sum over its shards).
-    pub elapsed_s: f64,
-    /// Wall-clock seconds of the last invocation.
-    pub elapsed_s_last_run: f64,
-    /// Photons traced by the last invocation.
-    pub photons_last_run: u64,
-    /// photons_last_run / elapsed_s_last_run.
-    pub photons_per_s: f64,
-    /// Photons in the tally.
-    pub photons_total: u64,
-    /// Worker threads of the last invocation.
-    pub threads: usize,
-    pub host: String,
-    /// `stokes` version of the last invocation.
-    pub producer: String,
-}
-
-/// `<tally>.run.json`: the tally's full file name with `.run.json` appended.
-pub fn sidecar_path(tally_path: &Path) -> PathBuf {
-    companion_path(tally_path, ".run.json")
-}
-
-/// Writes the sidecar of `tally_path` atomically.
-pub fn write_run_sidecar(tally_path: &Path, info: &RunInfo) -> Result<(), TallyFileError> {
-    let mut text = serde_json::to_string_pretty(info).expect("RunInfo serialises");
-    text.push('\n');
-    write_atomic(&sidecar_path(tally_path), text.as_bytes())
-}
-
-/// Reads the sidecar of `tally_path`, None when absent or unreadable.
-pub fn read_run_sidecar(tally_path: &Path) -> Option<RunInfo> {
-    let text = std::fs::read_to_string(sidecar_path(tally_path)).ok()?;
-    serde_json::from_str(&text).ok()
 }

@@ -3,20 +3,18 @@
 //! writer per tally; and a tally whose checksum is valid but whose content
 //! is not is refused on read.
 
-mod runner_support;
+mod support;
 
 use std::path::Path;
 
-use runner_support::*;
-use trace::runner::Shard;
-use trace::tally::Tally;
-use trace::tally_file::{
-    self, companion_path, read_tally, sidecar_path, write_atomic, write_atomic_set,
-    write_tally_bytes, TallyFileError, TallyLock, TEMP_PREFIX,
+use support::*;
+use tally::{
+    companion_path, read_tally, sidecar_path, write_atomic, write_atomic_set,
+    write_tally_bytes, TallyFileError, Tally, TallyLock, TEMP_PREFIX,
 };
 
 fn small_tally() -> Tally {
-    run(Tally::new(header(9, 100)), 1_000, Shard::ALL, 1)
+    filled(Tally::new(header(9, 100)), 1_000, Shard::ALL)
 }
 
 /// Re-encodes a tally after `edit` (so its checksum is valid again).
@@ -81,8 +79,8 @@ fn any_name_the_file_system_accepts_works_with_its_sidecar_and_lock() {
     let dir = tempfile::tempdir().unwrap();
     let name = format!("{}.tally", "n".repeat(249)); // 255 bytes: the longest name
     let path = dir.path().join(&name);
-    tally_file::write_tally_file(&path, &small_tally()).unwrap();
-    assert_eq!(tally_file::read_tally_file(&path).unwrap(), small_tally());
+    tally::write_tally_file(&path, &small_tally()).unwrap();
+    assert_eq!(tally::read_tally_file(&path).unwrap(), small_tally());
     let side = sidecar_path(&path);
     assert!(side.file_name().unwrap().len() <= 255);
     assert_ne!(
@@ -142,7 +140,7 @@ fn one_writer_per_tally_and_the_second_is_told_who() {
     }
     drop(lock);
     assert!(
-        !tally_file::lock_path(&t).exists(),
+        !tally::lock_path(&t).exists(),
         "the lock file outlived its holder"
     );
     TallyLock::acquire(&t, "pid 1 on other").expect("free again after the holder ended");

@@ -3,16 +3,15 @@
 //! dense, version 1 files (dense, no encoding words) are still read, and
 //! sparse indices that are out of order or out of the image are refused.
 
-mod runner_support;
+mod support;
 
-use runner_support::*;
+use support::*;
 use sha2::{Digest, Sha256};
-use trace::runner::Shard;
-use trace::tally::Tally;
-use trace::tally_file::{read_tally, write_tally_bytes, TallyFileError};
+use tally::Tally;
+use tally::{read_tally, write_tally_bytes, TallyFileError};
 
 fn sample() -> Tally {
-    run(Tally::new(header(5, 250)), 5_000, Shard::ALL, 2)
+    filled(Tally::new(header(5, 250)), 5_000, Shard::ALL)
 }
 
 fn word(b: &[u8], off: usize) -> u64 {

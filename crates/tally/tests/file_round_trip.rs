@@ -1,18 +1,17 @@
 //! The tally file: round trip, conservation through it, and refusal of
 //! foreign, truncated, corrupted, other-version and other-scene files.
 
-mod runner_support;
+mod support;
 
-use runner_support::*;
-use trace::runner::Shard;
-use trace::tally::{from_fixed, Tally, TallyError, N_BUCKETS};
-use trace::tally_file::{
+use support::*;
+use tally::{from_fixed, Tally, TallyError, N_BUCKETS};
+use tally::{
     read_run_sidecar, read_tally, read_tally_file, sidecar_path, write_run_sidecar, write_tally_bytes,
     write_tally_file, RunInfo, TallyFileError, TALLY_FORMAT_VERSION,
 };
 
 fn sample() -> Tally {
-    run(Tally::new(header(5, 250)), 5_000, Shard::ALL, 2)
+    filled(Tally::new(header(5, 250)), 5_000, Shard::ALL)
 }
 
 #[test]
@@ -147,20 +146,25 @@ fn file_errors_name_the_file_and_writes_are_atomic() {
     };
     write_run_sidecar(&path, &info).unwrap();
     assert_eq!(sidecar_path(&path), dir.path().join("a.tally.run.json"));
-    assert_eq!(read_run_sidecar(&path), Some(info));
+    assert_eq!(read_run_sidecar(&path).unwrap(), Some(info));
+    // None when there is no sidecar; an error naming the file when it is not a RunInfo.
+    assert_eq!(read_run_sidecar(&dir.path().join("b.tally")).unwrap(), None);
+    std::fs::write(dir.path().join("c.tally.run.json"), r#"{"elapsed_s": 1.0}"#).unwrap();
+    let e = read_run_sidecar(&dir.path().join("c.tally")).unwrap_err();
+    assert!(matches!(e, TallyFileError::Sidecar { .. }) && e.to_string().contains("c.tally.run.json"), "{e}");
 }
 
 #[test]
 fn merging_another_scene_seed_or_overlapping_batches_is_refused() {
-    let a = run(Tally::new(header(5, 250)), 2_500, Shard { index: 0, count: 2 }, 1);
-    let b = run(Tally::new(header(5, 250)), 2_500, Shard { index: 1, count: 2 }, 1);
+    let a = filled(Tally::new(header(5, 250)), 2_500, Shard { index: 0, count: 2 });
+    let b = filled(Tally::new(header(5, 250)), 2_500, Shard { index: 1, count: 2 });
     let mut other_scene = header(5, 250);
     other_scene.scene_hash[0] ^= 1;
-    let c = run(Tally::new(other_scene), 2_500, Shard { index: 1, count: 2 }, 1);
-    let d = run(Tally::new(header(6, 250)), 2_500, Shard { index: 1, count: 2 }, 1);
+    let c = filled(Tally::new(other_scene), 2_500, Shard { index: 1, count: 2 });
+    let d = filled(Tally::new(header(6, 250)), 2_500, Shard { index: 1, count: 2 });
     let mut mono = header(5, 250);
-    mono.mode = trace::Mode::Mono;
-    let e_ = run(Tally::new(mono), 2_500, Shard { index: 1, count: 2 }, 1);
+    mono.mode = tally::Mode::Mono;
+    let e_ = filled(Tally::new(mono), 2_500, Shard { index: 1, count: 2 });
 
     let mut m = a.clone();
     let e = m.merge(&c).unwrap_err();

@@ -1,0 +1,50 @@
+//! # tally — what a stokes trace accumulates, and its files
+//!
+//! The contract between the transport (`trace`, which fills tallies) and the
+//! analysis (`analyze`, which reads them): neither knows the other, both know
+//! this crate. A trace runs in batches; each batch accumulates a
+//! [`BatchTally`] (f64, sequential), and batches are added into a [`Tally`]
+//! in u64 fixed point, so the result is bitwise the same whatever the thread
+//! count, sharding or interruptions.
+//!
+//! Code map:
+//! - [`batch`]: the [`TallyLayout`], one batch's [`BatchTally`], the end
+//!   [`Bucket`]s, [`ExitFace`]s and [`EventKind`]s;
+//! - [`total`]: fixed point, the [`TallyTotals`], per-batch
+//!   [`BatchSummary`] records, the [`TallyHeader`], the [`Tally`] and what
+//!   it can hold ([`MAX_PHOTONS`], [`MAX_BATCHES`]);
+//! - [`mode`]: the transport [`Mode`] (poly or mono) and its default;
+//! - [`file`]: the `.tally` format (`# Format`, with a numpy recipe), its
+//!   writer and its checking reader;
+//! - [`sidecar`]: `<tally>.run.json`, the run's cost, read into one typed
+//!   [`RunInfo`];
+//! - [`atomic`]: the one atomic writer of every stokes output
+//!   ([`write_atomic`], [`write_atomic_set`]) and companion file names;
+//! - [`lock`]: one writer per tally ([`TallyLock`]);
+//! - [`error`]: [`TallyFileError`], the error of every file operation here.
+//!
+//! Architecture invariant: this crate is a leaf (no workspace crate below
+//! it) and holds the only file I/O of the tally, its sidecar and lock.
+
+pub mod atomic;
+pub mod batch;
+pub mod error;
+pub mod file;
+pub mod lock;
+pub mod mode;
+pub mod sidecar;
+pub mod total;
+
+pub use atomic::{check_writable, companion_path, stage_file, write_atomic, write_atomic_set, StagedFile, TEMP_PREFIX};
+pub use batch::{BatchTally, Bucket, Carried, EventKind, ExitFace, TallyLayout, N_BUCKETS, N_EVENTS};
+pub use error::TallyFileError;
+pub use file::{
+    read_tally, read_tally_file, write_tally_bytes, write_tally_file, PREAMBLE_LEN, TALLY_FORMAT_VERSION, TALLY_MAGIC,
+};
+pub use lock::{lock_path, TallyLock};
+pub use mode::Mode;
+pub use sidecar::{read_run_sidecar, sidecar_path, write_run_sidecar, RunInfo};
+pub use total::{
+    from_fixed, n_batches, to_fixed, BatchSummary, Tally, TallyError, TallyHeader, TallyTotals, FIXED_SCALE,
+    MAX_BATCHES, MAX_PHOTONS,
+};
