@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use glam::DVec3;
 
 use super::analytic::{analytic_words, parse_analytic};
-use super::{SceneMeshes, BODY_CAP, BODY_DIE};
+use super::{check_mesh_fits_cap, SceneMeshes, BODY_CAP, BODY_DIE};
 use crate::mesh::TaggedMesh;
 use crate::{GeometryError, SurfaceTag};
 

@@ -1,7 +1,7 @@
 //! Round trips of the PLY contract, users' variants and refusals.
 
 use super::*;
-use crate::{mesh_cap, mesh_die, Cap, CapShape, Die, MeshResolution};
+use crate::{mesh_cap, mesh_die, Cap, CapShape, Die, MeshResolution, SurfaceTag};
 
 fn scene() -> (TaggedMesh, TaggedMesh) {
     let cap = Cap::new(

@@ -5,6 +5,7 @@ use super::analytic::analytic_words;
 use super::{PlyEncoding, BODY_CAP, BODY_DIE, FORMAT_VERSION};
 use crate::mesh::TaggedMesh;
 use crate::shape::Cap;
+use crate::SurfaceTag;
 
 /// Writes the cap (body 0) and the die (body 1) into one PLY file (see the
 /// module doc). `generator` goes into the `comment generator` line.
