@@ -22,6 +22,7 @@ impl Mode {
     /// longer — so mono. (0.57 the day before, with a slower mono.)
     pub const DEFAULT: Mode = Mode::Mono;
 
+    /// The mode's name in scene files, on the command line and in metrics.json.
     pub fn as_str(self) -> &'static str {
         match self {
             Mode::Poly => "poly",

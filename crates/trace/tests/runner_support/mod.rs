@@ -7,7 +7,7 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use glam::DVec3;
+use geometry::DVec3;
 use trace::rng::Rng;
 use trace::runner::{self, RunObserver, RunOptions, Shard};
 use trace::tally::{BatchTally, Bucket, Carried, ExitFace, Tally, TallyHeader, TallyLayout};
