@@ -38,7 +38,7 @@ use plain::engine::{compare, engine_run};
 use plain::{PlainBatch, PlainGeometry, PlainPhase, PlainScene};
 use spectra::color::Colorimetry;
 use testkit::{Comparison, SplitMix64};
-use trace::tally::BatchSummary;
+use tally::BatchSummary;
 
 const BATCHES: u64 = 40;
 const FAMILY_ALPHA: f64 = 1e-3;

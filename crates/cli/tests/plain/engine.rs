@@ -6,8 +6,8 @@ use std::path::Path;
 
 use spectra::color::Colorimetry;
 use testkit::Comparison;
-use trace::tally::BatchSummary;
-use trace::tally_file::read_tally_file;
+use tally::BatchSummary;
+use tally::read_tally_file;
 
 use super::PlainBatch;
 use crate::common::stokes;
