@@ -279,12 +279,21 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
     if sha256(body) != bytes[20..52] {
         return Err(FormatError::Checksum);
     }
-    let file: SpectraFile =
-        postcard::from_bytes(body).map_err(|e| FormatError::Body(e.to_string()))?;
-    // Deserialising bypasses the grid's constructor: check it here.
-    spectra::WavelengthGrid::from_centers(file.optics.grid.centers_nm().to_vec())
-        .map_err(|e| FormatError::Body(format!("its wavelength grid: {e}")))?;
-    Ok(file)
+    // The grid deserialises through its validating constructor.
+    postcard::from_bytes(body).map_err(|e| match e {
+        postcard::Error::SerdeDeCustom => grid_problem(body).unwrap_or(FormatError::Body(e.to_string())),
+        e => FormatError::Body(e.to_string()),
+    })
+}
+
+/// Why the grid of a body was refused. postcard drops the message of a
+/// refusal inside a `Deserialize` (its `SerdeDeCustom` carries none), so the
+/// grid, the body's first table after the provenance, is read again raw and
+/// handed to the constructor for its message.
+fn grid_problem(body: &[u8]) -> Option<FormatError> {
+    let ((_, centers_nm), _): ((Provenance, Vec<f64>), _) = postcard::take_from_bytes(body).ok()?;
+    let e = WavelengthGrid::from_centers(centers_nm).err()?;
+    Some(FormatError::Body(format!("its wavelength grid: {e}")))
 }
 
 /// Decodes a `.spectra` file and returns only its optical data.

@@ -20,9 +20,37 @@ pub const MAX_NM: f64 = 100_000.0;
 /// Bin i spans `[edge(i), edge(i+1)]` where the inner edges are midpoints
 /// between neighbouring centres and the outer edges are the first and last
 /// centre: Δλ_i = (λ_{i+1} − λ_{i−1})/2, half-widths at the ends.
+///
+/// Invariant: at least two centres, strictly increasing, finite, positive,
+/// at most [`MAX_BINS`] of them and none beyond [`MAX_NM`]. The field is
+/// private and deserialising goes through [`WavelengthGrid::from_centers`]
+/// (`serde(try_from)`), so every grid — built or read from a file — holds it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GridCenters", into = "GridCenters")]
 pub struct WavelengthGrid {
     centers_nm: Vec<f64>,
+}
+
+/// The serialised form of a [`WavelengthGrid`]: its centres, unchecked.
+#[derive(Serialize, Deserialize)]
+struct GridCenters {
+    centers_nm: Vec<f64>,
+}
+
+impl TryFrom<GridCenters> for WavelengthGrid {
+    type Error = SpectraError;
+
+    fn try_from(g: GridCenters) -> Result<Self, SpectraError> {
+        WavelengthGrid::from_centers(g.centers_nm)
+    }
+}
+
+impl From<WavelengthGrid> for GridCenters {
+    fn from(g: WavelengthGrid) -> Self {
+        GridCenters {
+            centers_nm: g.centers_nm,
+        }
+    }
 }
 
 impl WavelengthGrid {
@@ -193,6 +221,23 @@ mod tests {
         assert!(WavelengthGrid::uniform(380.0, 781.0, 5.0).is_err());
         assert!(WavelengthGrid::uniform(380.0, 780.0, -5.0).is_err());
         assert!(WavelengthGrid::from_centers(vec![400.0, 400.0]).is_err());
+    }
+
+    #[test]
+    fn deserialising_checks_the_grid_and_keeps_the_layout() {
+        let g = WavelengthGrid::uniform(400.0, 700.0, 100.0).unwrap();
+        let json = serde_json::to_string(&g).unwrap();
+        assert_eq!(json, r#"{"centers_nm":[400.0,500.0,600.0,700.0]}"#);
+        assert_eq!(serde_json::from_str::<WavelengthGrid>(&json).unwrap(), g);
+        for bad in [
+            r#"{"centers_nm":[500.0,400.0]}"#,
+            r#"{"centers_nm":[400.0]}"#,
+            r#"{"centers_nm":[-1.0,400.0]}"#,
+            r#"{"centers_nm":[400.0,1e9]}"#,
+        ] {
+            let e = serde_json::from_str::<WavelengthGrid>(bad).unwrap_err().to_string();
+            assert!(e.contains("invalid wavelength grid"), "{bad}: {e}");
+        }
     }
 
     #[test]
