@@ -8,13 +8,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use geometry::{Body, Cap, CapShape};
+use geometry::{Body, CapShape};
 use medium::{Extinction, OpticalData};
 use trace::scene_hash::{scene_hash, GeometrySource};
-use trace::setup::{DieModel, Emission, SourceModel, SourceShape, TraceScene};
+use trace::setup::{DieModel, TraceScene};
 use trace::tally::TallyLayout;
 
-use crate::scene::{CapShapeSpec, ComponentSpec, EmissionSpec, LoadedScene, SceneSpec, SourceShapeSpec};
+use crate::scene::{check_central_zone, CapShapeSpec, ComponentSpec, LoadedScene, SceneSpec};
 
 /// Which cap body to trace in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -240,43 +240,26 @@ pub fn geometry_entries(loaded: &LoadedScene) -> Result<Vec<(String, String)>> {
     let spec = &loaded.spec;
     let c = &spec.cap;
     let join = |xs: &[f64]| xs.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",");
-    let shape = match c.shape {
-        CapShapeSpec::Cylinder => "cylinder",
-        CapShapeSpec::Dome => "dome",
-        CapShapeSpec::Box => "box",
-        CapShapeSpec::Mesh => "mesh",
-    };
-    let mut e = vec![("cap.shape".to_string(), shape.to_string())];
-    match c.shape {
-        CapShapeSpec::Cylinder | CapShapeSpec::Dome => {
-            if let Some(r) = c.radius_mm {
-                e.push(("cap.radius_mm".into(), r.to_string()));
-            }
-            if let Some(h) = c.height_mm {
-                e.push(("cap.height_mm".into(), h.to_string()));
-            }
+    let mut e = vec![("cap.shape".to_string(), c.shape.name().to_string())];
+    match &c.shape {
+        CapShapeSpec::Cylinder { radius_mm, height_mm } | CapShapeSpec::Dome { radius_mm, height_mm } => {
+            e.push(("cap.radius_mm".into(), radius_mm.to_string()));
+            e.push(("cap.height_mm".into(), height_mm.to_string()));
         }
-        CapShapeSpec::Box => {
-            if let Some(sz) = &c.size_mm {
-                e.push(("cap.size_mm".into(), join(sz)));
-            }
-        }
-        CapShapeSpec::Mesh => {
-            if let Some(f) = &c.file {
-                let path = loaded.resolve_path(f);
-                let bytes = crate::scene::read_data_input(&path)
-                    .with_context(|| format!("{}: cap.file", loaded.path.display()))?;
-                e.push(("cap.file_sha256".into(), trace::scene_hash::sha256_hex(&bytes)));
-            }
+        CapShapeSpec::Box { size_mm } => e.push(("cap.size_mm".into(), join(size_mm))),
+        CapShapeSpec::Mesh { file } => {
+            let path = loaded.resolve_path(file);
+            let bytes = crate::scene::read_data_input(&path)
+                .with_context(|| format!("{}: cap.file", loaded.path.display()))?;
+            e.push(("cap.file_sha256".into(), trace::scene_hash::sha256_hex(&bytes)));
         }
     }
     e.push(("cap.gap_mm".into(), c.gap_mm.to_string()));
-    match &spec.die {
+    match &loaded.model.die {
         None => e.push(("die".into(), "none".into())),
         Some(d) => {
             e.push(("die.size_mm".into(), join(&d.size_mm)));
-            let t = d.thickness_mm.unwrap_or(geometry::Die::DEFAULT_THICKNESS_MM);
-            e.push(("die.thickness_mm".into(), t.to_string()));
+            e.push(("die.thickness_mm".into(), d.thickness_mm.to_string()));
         }
     }
     Ok(e)
@@ -352,13 +335,13 @@ fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_pa
     }
 
     // The die trace uses is the scene's: the file's die must be that one.
-    match (&spec.die, &meshes.die) {
+    match (&loaded.model.die, &meshes.die) {
         (None, None) => {}
         (Some(_), None) => bail!("{file} holds no die mesh but {scene} has a [die]. {fix}"),
         (None, Some(_)) => bail!("{file} holds a die mesh but {scene} has no [die]. {fix}"),
         (Some(d), Some(m)) => {
             let [w, dd] = d.size_mm;
-            let t = d.thickness_mm.unwrap_or(geometry::Die::DEFAULT_THICKNESS_MM);
+            let t = d.thickness_mm;
             let (lo, hi) = m.bounds();
             let want_lo = [-w / 2.0, -dd / 2.0, -t];
             let want_hi = [w / 2.0, dd / 2.0, 0.0];
@@ -376,9 +359,7 @@ fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_pa
     }
 
     // The cap: the scene's exact shape, when it has one.
-    if spec.cap.shape != CapShapeSpec::Mesh {
-        let cap = crate::cmd::mesh::cap_from_spec(&spec.cap, &loaded.path)?
-            .expect("an analytic cap shape has an exact form");
+    if let Some(cap) = loaded.model.cap {
         if let Some(a) = &meshes.analytic_cap {
             let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-300);
             let same_shape = match (a.shape, cap.shape) {
@@ -425,7 +406,7 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
         .map_err(|e| anyhow::anyhow!("{}: {e}", inputs.spectra_path.display()))?;
     check_spectra_scene(inputs.loaded, &file.provenance, inputs.spectra_path)?;
     let mut optics = file.optics;
-    check_grid(spec, &optics, inputs.spectra_path)?;
+    check_grid(&inputs.loaded.model.grid, &optics, inputs.spectra_path)?;
     let volume_fraction = apply_volume_fractions(spec, &mut optics, inputs.spectra_path)?;
     clamp_rounding_of_quantum_yields(&mut optics);
 
@@ -442,27 +423,17 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
             (body, scene_hash(&canonical_scene_json(spec), &spectra_bytes, source))
         }
         GeometryChoice::Analytic => {
-            let body = analytic_body(spec, &inputs.loaded.path)?;
+            let body = analytic_body(inputs.loaded)?;
             (body, scene_hash(&canonical_scene_json(spec), &spectra_bytes, GeometrySource::Analytic))
         }
     };
 
-    let source = source_model(spec, &inputs.loaded.path)?;
+    let source = inputs.loaded.model.source.clone();
     let die = spec.die.as_ref().map(|d| DieModel { size_mm: d.size_mm });
     let t = &spec.tally;
-    if t.pixels == 0 || t.angle_bins == 0 {
-        bail!("{}: tally.pixels and tally.angle_bins must be ≥ 1", inputs.loaded.path.display());
-    }
-    let [hx, hy] = cap.top_half_extent_mm();
-    let [zw, zd] = t.central_zone_mm;
-    if zw / 2.0 > hx * (1.0 + 1e-9) || zd / 2.0 > hy * (1.0 + 1e-9) {
-        bail!(
-            "{}: tally.central_zone_mm = [{zw}, {zd}] is larger than the cap's top ({} × {} mm): give a zone inside it",
-            inputs.loaded.path.display(),
-            2.0 * hx,
-            2.0 * hy
-        );
-    }
+    // A mesh cap's top is known only now (an exact cap's was checked with the scene).
+    check_central_zone(t.central_zone_mm, cap.top_half_extent_mm())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", inputs.loaded.path.display()))?;
     let tally_layout = TallyLayout {
         n_bins: optics.grid.len(),
         pixels: t.pixels as usize,
@@ -509,10 +480,7 @@ fn mesh_body(loaded: &LoadedScene, bytes: &[u8], path: &Path, prefer_exact: bool
 }
 
 /// The scene's grid must be the grid of the `.spectra` file.
-fn check_grid(spec: &SceneSpec, optics: &OpticalData, spectra_path: &Path) -> Result<()> {
-    let g = &spec.grid;
-    let want = spectra::WavelengthGrid::uniform(g.min_nm, g.max_nm, g.step_nm)
-        .map_err(|e| anyhow::anyhow!("scene [grid]: {e}"))?;
+fn check_grid(want: &spectra::WavelengthGrid, optics: &OpticalData, spectra_path: &Path) -> Result<()> {
     let same = want.len() == optics.grid.len()
         && want.centers_nm().iter().zip(optics.grid.centers_nm()).all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs());
     if !same {
@@ -563,51 +531,14 @@ fn apply_volume_fractions(spec: &SceneSpec, optics: &mut OpticalData, spectra_pa
     Ok(first)
 }
 
-fn need<T: Copy>(v: Option<T>, scene: &Path, key: &str, what: &str) -> Result<T> {
-    v.ok_or_else(|| anyhow::anyhow!("{}: `{key}` is required {what}", scene.display()))
-}
-
-/// The analytic cap of the scene.
-pub fn analytic_body(spec: &SceneSpec, scene: &Path) -> Result<Body> {
-    let c = &spec.cap;
-    let shape = match c.shape {
-        CapShapeSpec::Cylinder => CapShape::Cylinder {
-            radius_mm: need(c.radius_mm, scene, "cap.radius_mm", "for a cylinder")?,
-            height_mm: need(c.height_mm, scene, "cap.height_mm", "for a cylinder")?,
-        },
-        CapShapeSpec::Dome => CapShape::Dome {
-            radius_mm: need(c.radius_mm, scene, "cap.radius_mm", "for a dome")?,
-            height_mm: need(c.height_mm, scene, "cap.height_mm", "for a dome")?,
-        },
-        CapShapeSpec::Box => CapShape::Box { size_mm: need(c.size_mm, scene, "cap.size_mm", "for a box")? },
-        CapShapeSpec::Mesh => {
-            bail!("{}: cap.shape = \"mesh\" has no analytic form: use --geometry mesh", scene.display())
-        }
-    };
-    Body::analytic(Cap { shape, gap_mm: c.gap_mm }).map_err(|e| anyhow::anyhow!("{}: {e}", scene.display()))
-}
-
-/// The primary source of the scene.
-pub fn source_model(spec: &SceneSpec, scene: &Path) -> Result<SourceModel> {
-    let s = &spec.source;
-    let shape = match s.shape {
-        SourceShapeSpec::Square => {
-            let [w, d] = need(s.size_mm, scene, "source.size_mm", "for a square source")?;
-            SourceShape::Square { width_mm: w, depth_mm: d }
-        }
-        SourceShapeSpec::Disk => {
-            SourceShape::Disk { radius_mm: need(s.radius_mm, scene, "source.radius_mm", "for a disk source")? }
-        }
-        SourceShapeSpec::Point => SourceShape::Point,
-    };
-    let emission = match s.emission {
-        EmissionSpec::Lambertian => Emission::Lambertian,
-        EmissionSpec::Collimated => Emission::Collimated,
-    };
-    if !(s.power_w.is_finite() && s.power_w > 0.0) {
-        bail!("{}: source.power_w must be a positive number of watts, got {}", scene.display(), s.power_w);
-    }
-    Ok(SourceModel { shape, emission, power_w: s.power_w })
+/// The exact cap of the scene as a body.
+pub fn analytic_body(loaded: &LoadedScene) -> Result<Body> {
+    let scene = loaded.path.display();
+    let cap = loaded
+        .model
+        .cap
+        .with_context(|| format!("{scene}: cap.shape = \"mesh\" has no analytic form: use --geometry mesh"))?;
+    Body::analytic(cap).map_err(|e| anyhow::anyhow!("{scene}: {e}"))
 }
 
 /// `path` with its extension replaced.

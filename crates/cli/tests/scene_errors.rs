@@ -274,12 +274,12 @@ fn nan_and_infinity_are_refused_by_key() {
         (
             "height_mm = 0.25",
             "height_mm = nan",
-            &["cap.height_mm = NaN", "positive length"],
+            &["cap.height_mm", "positive finite length", "got NaN"],
         ),
         (
             "radius_mm = 1.25",
             "radius_mm = inf",
-            &["cap.radius_mm = inf", "positive length"],
+            &["cap.radius_mm", "positive finite length", "got inf"],
         ),
         ("power_w = 1.0", "power_w = nan", &["source.power_w = NaN"]),
         ("index = 1.5", "index = nan", &["cap.index", "finite"]),
@@ -311,17 +311,17 @@ fn negative_and_zero_sizes_are_refused_by_key() {
         (
             "height_mm = 0.25",
             "height_mm = -0.25",
-            &["cap.height_mm = -0.25 must be a positive length in mm"],
+            &["cap.height_mm must be a positive finite length in mm, got -0.25"],
         ),
         (
             "radius_mm = 1.25",
             "radius_mm = -1.25",
-            &["cap.radius_mm = -1.25", "positive length"],
+            &["cap.radius_mm", "positive finite length", "got -1.25"],
         ),
         (
             "gap_mm = 0.005",
             "gap_mm = -0.005",
-            &["cap.gap_mm = -0.005", "≥ 0"],
+            &["cap.gap_mm", "≥ 0", "got -0.005"],
         ),
         ("pixels = 128", "pixels = 0", &["tally.pixels = 0", "≥ 1"]),
         (
@@ -332,7 +332,7 @@ fn negative_and_zero_sizes_are_refused_by_key() {
         (
             "diameter_um = 15.0",
             "diameter_um = 0.0",
-            &["cap.components[0].diameter_um = 0", "positive"],
+            &["cap.components[0].diameter_um", "positive", "got 0"],
         ),
         (
             "reflectance = 0.6",
@@ -428,7 +428,7 @@ fn bad_set_overrides_are_refused() {
         ("cap.height_mm.x=1", &["cap.height_mm", "not a table"]),
         (
             "cap.height_mm=-0.3",
-            &["cap.height_mm = -0.3", "positive length"],
+            &["cap.height_mm", "positive finite length", "got -0.3"],
         ),
     ];
     for (set, words) in cases {
@@ -534,7 +534,7 @@ fn all_problems_are_listed_at_once() {
         &[],
         &[
             "3 problems",
-            "cap.height_mm = -0.25",
+            "cap.height_mm must be a positive finite length in mm, got -0.25",
             "volume_fraction = 1.2",
             "gone.csv",
         ],

@@ -15,6 +15,7 @@
 //!   those of i·S. The result is only valid at that f.
 //! - `bulk`: μ_s(λ), HG g, μ_a(λ) given directly.
 
+use serde::{Deserialize, Serialize};
 use spectra::WavelengthGrid;
 
 use crate::complex::C64;
@@ -25,22 +26,46 @@ use crate::phase::{PhaseFunction, TabulatedPhase};
 use crate::size::SizeDistribution;
 use crate::MediumError;
 
-/// Interference correction for dense packing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Interference correction for dense packing (scene key
+/// `dependent_scattering`: `"none"`, `"percus-yevick"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum DependentScattering {
     #[default]
     None,
     PercusYevick,
 }
 
-/// How the particles' phase function is represented.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// How the particles' phase function is represented (scene key `phase`:
+/// `"mie"`, `"henyey-greenstein"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum PhaseModel {
     /// Tabulated Mie phase function (default).
     #[default]
     Mie,
     /// Henyey–Greenstein with the Mie asymmetry g (for comparison).
     HenyeyGreenstein,
+}
+
+/// The one rule for a particle volume fraction: f ∈ [0, 1). The error reads
+/// after the key: "`KEY = `1.2 must be in [0, 1) (0.12 = 12 %)".
+pub fn check_volume_fraction(f: f64) -> Result<(), String> {
+    if f.is_finite() && (0.0..1.0).contains(&f) {
+        Ok(())
+    } else {
+        Err(format!("{f} must be in [0, 1) (0.12 = 12 %)"))
+    }
+}
+
+/// The one rule for a Henyey–Greenstein asymmetry: g ∈ (−1, 1). The error
+/// reads after the key, like [`check_volume_fraction`]'s.
+pub fn check_anisotropy(g: f64) -> Result<(), String> {
+    if g.is_finite() && g > -1.0 && g < 1.0 {
+        Ok(())
+    } else {
+        Err(format!("{g} must be a Henyey–Greenstein g in (−1, 1)"))
+    }
 }
 
 /// The particle model of one `particles` component.
@@ -131,12 +156,10 @@ pub fn particle_bins(
 ) -> Result<ParticleBins, MediumError> {
     model.size.validate(key)?;
     let f = model.volume_fraction;
-    if !(f.is_finite() && (0.0..1.0).contains(&f)) {
-        return Err(MediumError::Key {
-            key: format!("{key}.volume_fraction"),
-            message: format!("{f} must be in [0, 1) (0.12 = 12 %)"),
-        });
-    }
+    check_volume_fraction(f).map_err(|message| MediumError::Key {
+        key: format!("{key}.volume_fraction"),
+        message,
+    })?;
     if model.dependent_scattering == DependentScattering::PercusYevick && f > 0.55 {
         return Err(MediumError::Key {
             key: format!("{key}.dependent_scattering"),
@@ -270,12 +293,10 @@ pub fn bulk(
     fluorescence: Option<Fluorescence>,
     key: &str,
 ) -> Result<ComponentOptics, MediumError> {
-    if !(anisotropy.is_finite() && anisotropy > -1.0 && anisotropy < 1.0) {
-        return Err(MediumError::Key {
-            key: format!("{key}.anisotropy"),
-            message: format!("Henyey–Greenstein g must be in (−1, 1) (got {anisotropy})"),
-        });
-    }
+    check_anisotropy(anisotropy).map_err(|message| MediumError::Key {
+        key: format!("{key}.anisotropy"),
+        message,
+    })?;
     for (name, v) in [
         ("scattering_per_mm", &mu_s_per_mm),
         ("absorption_per_mm", &mu_a_per_mm),

@@ -13,12 +13,14 @@
 //! - [`phase`]: phase functions, adaptive Mie tables, exact inverse-CDF sampling;
 //! - [`component`]: `particles` and `bulk` components → [`ComponentOptics`];
 //! - [`fluorescence`]: Kasha emission and EEM tables → [`Fluorescence`];
-//! - [`optics`]: the contract types and the `.spectra` byte format.
+//! - [`optics`]: the contract types and the `.spectra` byte format;
+//! - [`build`]: the optics builder, a scene's spectra on its grid → [`OpticalData`].
 //!
 //! Architecture invariant: physics only — values in, values out, no paths.
 //! Parsers take text plus the name of its file (for messages), never a path.
 //! Encoding [`OpticalData`] to and from bytes lives in [`optics`].
 
+pub mod build;
 pub mod complex;
 pub mod component;
 pub mod dense;

@@ -145,12 +145,8 @@ impl ComponentOptics {
     /// components and when the cross-sections include the Percus–Yevick
     /// structure factor computed at another fraction (S(q) depends on f).
     pub fn set_volume_fraction(&mut self, f: f64) -> Result<(), MediumError> {
-        if !(f.is_finite() && (0.0..1.0).contains(&f)) {
-            return Err(MediumError::Invalid(format!(
-                "{}: volume fraction {f} must be in [0, 1) (0.12 = 12 %)",
-                self.label
-            )));
-        }
+        crate::component::check_volume_fraction(f)
+            .map_err(|e| MediumError::Invalid(format!("{}: volume fraction {e}", self.label)))?;
         match &mut self.extinction {
             Extinction::Particles {
                 volume_fraction,

@@ -149,6 +149,8 @@ pub struct ValueRules {
     pub non_negative: bool,
     /// Values must be > 0 (refractive indices).
     pub positive: bool,
+    /// Values must be ≤ 1 (diffuse reflectances).
+    pub at_most_one: bool,
     pub coverage: Coverage,
 }
 
@@ -158,6 +160,7 @@ impl ValueRules {
         Self {
             non_negative: false,
             positive: false,
+            at_most_one: false,
             coverage: Coverage::Require,
         }
     }
@@ -166,6 +169,7 @@ impl ValueRules {
         Self {
             non_negative: true,
             positive: false,
+            at_most_one: false,
             coverage: Coverage::Require,
         }
     }
@@ -174,6 +178,7 @@ impl ValueRules {
         Self {
             non_negative: true,
             positive: true,
+            at_most_one: false,
             coverage: Coverage::Require,
         }
     }
@@ -182,7 +187,17 @@ impl ValueRules {
         Self {
             non_negative: true,
             positive: false,
+            at_most_one: false,
             coverage: Coverage::ZeroExtend,
+        }
+    }
+    /// In [0, 1] (a diffuse reflectance); the data must cover the grid.
+    pub const fn reflectance() -> Self {
+        Self {
+            non_negative: true,
+            positive: false,
+            at_most_one: true,
+            coverage: Coverage::Require,
         }
     }
     /// The same rules with zero-extension allowed. (Zero-extension is
@@ -202,11 +217,17 @@ impl ValueRules {
             Some("must be positive (> 0)".to_string())
         } else if self.non_negative && v < 0.0 {
             Some("is negative; this quantity must be ≥ 0".to_string())
+        } else if self.at_most_one && v > 1.0 + REFLECTANCE_ROUNDING {
+            Some("exceeds 1; give a value in [0, 1]".to_string())
         } else {
             None
         }
     }
 }
+
+/// How far above 1 a value under [`ValueRules::at_most_one`] may be (bin
+/// averages of a CSV at 1 can round above it).
+const REFLECTANCE_ROUNDING: f64 = 1e-12;
 
 /// A resolved spectrum: bin averages on the grid, plus a note for the user
 /// when something was done to the data (zero-extension).
@@ -357,6 +378,14 @@ impl SpectrumSpec {
             if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| **v <= 0.0) {
                 return bad(format!(
                     "the value on bin {i} ({} nm) is {v}, but must be positive",
+                    grid.centers_nm()[i]
+                ));
+            }
+        }
+        if rules.at_most_one {
+            if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| **v > 1.0 + REFLECTANCE_ROUNDING) {
+                return bad(format!(
+                    "the value on bin {i} ({} nm) is {v}, which exceeds 1; give a value in [0, 1]",
                     grid.centers_nm()[i]
                 ));
             }

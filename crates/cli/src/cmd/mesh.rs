@@ -14,11 +14,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use geometry::{
-    mesh_cap, mesh_die, Cap, CapShape, Die, MeshResolution, PlyEncoding, SceneMeshes, TaggedMesh,
-};
+use geometry::{mesh_cap, mesh_die, Cap, MeshResolution, PlyEncoding, SceneMeshes, TaggedMesh};
 
-use crate::scene::{load_scene, CapShapeSpec, CapSpec, DieSpec, LoadedScene, SceneArgs};
+use crate::scene::{load_scene, CapShapeSpec, LoadedScene, SceneArgs};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -36,48 +34,6 @@ pub struct Args {
     /// Rings (overrides `cap.rings`).
     #[arg(long, value_name = "N")]
     pub rings: Option<u32>,
-}
-
-/// The analytic cap of a scene (None for `shape = "mesh"`), validated; errors
-/// name the scene file and the key.
-pub fn cap_from_spec(cap: &CapSpec, scene_path: &Path) -> Result<Option<Cap>> {
-    let need = |v: Option<f64>, key: &str| {
-        v.with_context(|| {
-            format!(
-                "{}: cap.shape = {:?} needs `cap.{key}`",
-                scene_path.display(),
-                cap.shape
-            )
-        })
-    };
-    let shape = match cap.shape {
-        CapShapeSpec::Cylinder => CapShape::Cylinder {
-            radius_mm: need(cap.radius_mm, "radius_mm")?,
-            height_mm: need(cap.height_mm, "height_mm")?,
-        },
-        CapShapeSpec::Dome => CapShape::Dome {
-            radius_mm: need(cap.radius_mm, "radius_mm")?,
-            height_mm: need(cap.height_mm, "height_mm")?,
-        },
-        CapShapeSpec::Box => CapShape::Box {
-            size_mm: cap.size_mm.with_context(|| {
-                format!(
-                    "{}: cap.shape = \"box\" needs `cap.size_mm = [x, y, z]`",
-                    scene_path.display()
-                )
-            })?,
-        },
-        CapShapeSpec::Mesh => return Ok(None),
-    };
-    let cap = Cap::new(shape, cap.gap_mm)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
-    Ok(Some(cap))
-}
-
-/// The die of a scene, validated.
-pub fn die_from_spec(die: &DieSpec, scene_path: &Path) -> Result<Die> {
-    Die::new(die.size_mm, die.thickness_mm)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))
 }
 
 /// Reads and validates a scene PLY (ours, the trimesh mesher's or a user's):
@@ -102,7 +58,7 @@ pub fn build_meshes(
 ) -> Result<(SceneMeshes, Option<Cap>)> {
     let spec = &scene.spec;
     let path = &scene.path;
-    let analytic = cap_from_spec(&spec.cap, path)?;
+    let analytic = scene.model.cap;
     let def = analytic
         .map(|c| MeshResolution::default_for(&c.shape))
         .unwrap_or_default();
@@ -117,12 +73,9 @@ pub fn build_meshes(
     let cap_mesh = match &analytic {
         Some(cap) => mesh_cap(cap, res).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
         None => {
-            let file = spec.cap.file.as_deref().with_context(|| {
-                format!(
-                    "{}: cap.shape = \"mesh\" needs `cap.file = \"cap.ply\"`",
-                    path.display()
-                )
-            })?;
+            let CapShapeSpec::Mesh { file } = &spec.cap.shape else {
+                bail!("internal error: {}: a cap without an exact shape is not a mesh", path.display())
+            };
             let file_path = scene.resolve_path(file);
             let user = load_scene_ply(&file_path)
                 .with_context(|| format!("cap.file in {}", path.display()))?;
@@ -144,10 +97,7 @@ pub fn build_meshes(
             user.cap
         }
     };
-    let die_mesh = match &spec.die {
-        Some(d) => Some(mesh_die(&die_from_spec(d, path)?)),
-        None => None,
-    };
+    let die_mesh = scene.model.die.as_ref().map(mesh_die);
     // What the file records of the scene (`comment scene_geometry`): the
     // geometry keys and the resolution used.
     let mut stamp = crate::trace_setup::geometry_entries(scene)?;

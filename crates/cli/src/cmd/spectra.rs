@@ -8,17 +8,18 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
-use medium::component::{
-    bulk, particle_bins, particles, DependentScattering, ParticleModel, PhaseModel,
-};
-use medium::fluorescence::{kasha, Eem};
+use anyhow::{Context, Result};
+use medium::build::{ComponentInput, FluorescenceInput, OpticsInput};
+use medium::component::ParticleModel;
+use medium::fluorescence::Eem;
 use medium::optics::{decode, encode, Provenance, SpectraFile};
 use medium::size::SizeDistribution;
-use medium::{ComponentOptics, Extinction, Fluorescence, OpticalData, PhaseFunction};
-use spectra::{photon_energy_j, SpectrumSpec, ValueRules, WavelengthGrid};
+use medium::{Extinction, OpticalData, PhaseFunction};
+use spectra::{photon_energy_j, WavelengthGrid};
 
-use crate::scene::{load_scene, ComponentSpec, FluorescenceSpec, LoadedScene, SceneArgs, SizeSpec};
+use crate::scene::{
+    load_scene, ComponentSpec, ComponentSpectra, FluorescenceSpec, LoadedScene, ParticleSizeSpec, SceneArgs,
+};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -93,243 +94,99 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     trace::tally_file::write_atomic(path, bytes).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
-/// Resolves the scene's spectra and computes the optical data; also returns
-/// notes for the user (zero-extended spectra, weakly absorbing bins outside an EEM).
+/// The scene's optical data (`medium::build`, from the spectra the scene
+/// resolved onto its grid and the EEM and size-histogram files it names);
+/// also returns notes for the user (zero-extended spectra, weakly absorbing
+/// bins outside an EEM).
 pub fn build_optics(loaded: &LoadedScene) -> Result<(OpticalData, Vec<String>)> {
     let spec = &loaded.spec;
+    let model = &loaded.model;
+    let s = &model.spectra;
     let scene = loaded.path.display().to_string();
-    let base = &loaded.base_dir;
-    let grid = WavelengthGrid::uniform(spec.grid.min_nm, spec.grid.max_nm, spec.grid.step_nm)
-        .map_err(|e| anyhow::anyhow!("{scene}: [grid]: {e}"))?;
-    let n = grid.len();
-    let mut notes = Vec::new();
-    let mut resolve = |s: &SpectrumSpec, key: &str, rules: ValueRules| -> Result<Vec<f64>> {
-        let r = s
-            .resolve_detailed(base, &grid, key, rules)
-            .map_err(|e| anyhow::anyhow!("{scene}: {e}"))?;
-        if let Some(note) = r.note {
-            notes.push(format!("{key}: {note}"));
-        }
-        Ok(r.values)
-    };
-
-    // Source: power density → photons per bin, P_i/E(λ_i), normalised.
-    let density = resolve(
-        &spec.source.spectrum,
-        "source.spectrum",
-        ValueRules::emission(),
-    )?;
-    let power: Vec<f64> = density
-        .iter()
-        .zip(grid.bin_widths_nm())
-        .map(|(d, w)| d * w)
-        .collect();
-    let photons: Vec<f64> = power
-        .iter()
-        .zip(grid.centers_nm())
-        .map(|(p, &l)| p / photon_energy_j(l))
-        .collect();
-    let total_photons: f64 = photons.iter().sum();
-    if !(total_photons > 0.0) {
-        bail!(
-            "{scene}: source.spectrum is zero over the grid {}–{} nm: nothing to emit",
-            grid.min_nm(),
-            grid.max_nm()
-        );
-    }
-    let source_photon_pdf: Vec<f64> = photons.iter().map(|p| p / total_photons).collect();
-    let source_mean_photon_energy_j = power.iter().sum::<f64>() / total_photons;
-
-    let reflectance = |v: Vec<f64>, key: &str| -> Result<Vec<f64>> {
-        if let Some((i, r)) = v.iter().enumerate().find(|(_, r)| **r > 1.0 + 1e-12) {
-            bail!(
-                "{scene}: {key}: reflectance {r} at {} nm exceeds 1",
-                grid.centers_nm()[i]
-            );
-        }
-        Ok(v)
-    };
-    let die_reflectance = match &spec.die {
-        Some(d) => reflectance(
-            resolve(
-                &d.reflectance,
-                "die.reflectance",
-                ValueRules::non_negative(),
-            )?,
-            "die.reflectance",
-        )?,
-        None => vec![0.0; n],
-    };
-    let substrate_reflectance = match &spec.substrate {
-        Some(s) => Some(reflectance(
-            resolve(
-                &s.reflectance,
-                "substrate.reflectance",
-                ValueRules::non_negative(),
-            )?,
-            "substrate.reflectance",
-        )?),
-        None => None,
-    };
-    let cap_index = resolve(&spec.cap.index, "cap.index", ValueRules::positive())?;
-    let cap_absorption_per_mm = resolve(
-        &spec.cap.absorption_per_mm,
-        "cap.absorption_per_mm",
-        ValueRules::non_negative(),
-    )?;
-
     let mut components = Vec::with_capacity(spec.cap.components.len());
-    let mut eem_notes = Vec::new();
-    for (i, c) in spec.cap.components.iter().enumerate() {
+    for (i, (c, cs)) in spec.cap.components.iter().zip(&s.components).enumerate() {
         let key = format!("cap.components[{i}]");
-        let comp: ComponentOptics = match c {
-            ComponentSpec::Particles(p) => {
-                let size = match (&p.diameter_um, &p.size) {
-                    (Some(d), None) => SizeDistribution::Monodisperse { diameter_um: *d },
-                    (None, Some(SizeSpec::Lognormal { median_um, sigma })) => {
-                        SizeDistribution::Lognormal {
-                            median_um: *median_um,
-                            sigma: *sigma,
-                        }
-                    }
-                    (None, Some(SizeSpec::Histogram(file))) => {
-                        let path = loaded.resolve_path(file);
-                        let text = crate::scene::read_text_input(&path).with_context(|| {
-                            format!("{scene}: {key}.size.histogram: cannot read the histogram")
-                        })?;
-                        SizeDistribution::parse_histogram(&text, &path.display().to_string())
-                            .map_err(|e| anyhow::anyhow!("{scene}: {key}.size.histogram: {e}"))?
-                    }
-                    (Some(_), Some(_)) => {
-                        bail!("{scene}: {key}: give either diameter_um or size, not both")
-                    }
-                    (None, None) => bail!(
-                        "{scene}: {key}: the particle size is missing: give diameter_um = 15.0 or \
-                         size = {{ lognormal = {{ median_um = 15, sigma = 0.35 }} }}"
-                    ),
-                };
-                let dependent_scattering = match p.dependent_scattering.as_deref() {
-                    None | Some("none") => DependentScattering::None,
-                    Some("percus-yevick") => DependentScattering::PercusYevick,
-                    Some(o) => bail!("{scene}: {key}.dependent_scattering = \"{o}\": expected \"none\" or \"percus-yevick\""),
-                };
-                let phase = match p.phase.as_deref() {
-                    None | Some("mie") => PhaseModel::Mie,
-                    Some("henyey-greenstein") => PhaseModel::HenyeyGreenstein,
-                    Some(o) => bail!(
-                        "{scene}: {key}.phase = \"{o}\": expected \"mie\" or \"henyey-greenstein\""
-                    ),
-                };
-                let model = ParticleModel {
-                    size,
+        components.push(match c {
+            ComponentSpec::Particles(p) => ComponentInput::Particles {
+                model: ParticleModel {
+                    size: size_distribution(loaded, &p.size, &key)?,
                     volume_fraction: p.volume_fraction,
-                    dependent_scattering,
-                    phase,
-                };
-                let n_p = resolve(&p.index, &format!("{key}.index"), ValueRules::positive())?;
-                let k_p = resolve(
-                    &p.k,
-                    &format!("{key}.k"),
-                    ValueRules::non_negative().zero_extend(),
-                )?;
-                let bins = particle_bins(&grid, &model, &n_p, &k_p, &cap_index, &key)
-                    .map_err(|e| anyhow::anyhow!("{scene}: {e}"))?;
-                let fl = match &p.fluorescence {
-                    Some(f) => {
-                        let (fl, note) = fluorescence(
-                            loaded,
-                            &grid,
-                            f,
-                            &bins.sigma_abs_mm2,
-                            &key,
-                            &mut resolve,
-                        )?;
-                        eem_notes.extend(note);
-                        Some(fl)
-                    }
-                    None => None,
-                };
-                particles(&format!("particles #{i}"), bins, &model, fl)
-            }
-            ComponentSpec::Bulk(b) => {
-                let mu_s = resolve(
-                    &b.scattering_per_mm,
-                    &format!("{key}.scattering_per_mm"),
-                    ValueRules::non_negative(),
-                )?;
-                let mu_a = resolve(
-                    &b.absorption_per_mm,
-                    &format!("{key}.absorption_per_mm"),
-                    ValueRules::non_negative(),
-                )?;
-                let fl = match &b.fluorescence {
-                    Some(f) => {
-                        let (fl, note) = fluorescence(loaded, &grid, f, &mu_a, &key, &mut resolve)?;
-                        eem_notes.extend(note);
-                        Some(fl)
-                    }
-                    None => None,
-                };
-                bulk(&format!("bulk #{i}"), mu_s, b.anisotropy, mu_a, fl, &key)
-                    .map_err(|e| anyhow::anyhow!("{scene}: {e}"))?
-            }
-        };
-        components.push(comp);
+                    dependent_scattering: p.dependent_scattering.unwrap_or_default(),
+                    phase: p.phase.unwrap_or_default(),
+                },
+                index: cs.first.clone(),
+                k: cs.second.clone(),
+                fluorescence: fluorescence(loaded, p.fluorescence.as_ref(), cs, &key)?,
+            },
+            ComponentSpec::Bulk(b) => ComponentInput::Bulk {
+                scattering_per_mm: cs.first.clone(),
+                anisotropy: b.anisotropy,
+                absorption_per_mm: cs.second.clone(),
+                fluorescence: fluorescence(loaded, b.fluorescence.as_ref(), cs, &key)?,
+            },
+        });
     }
-    notes.extend(eem_notes);
-    let optics = OpticalData {
-        grid,
-        source_photon_pdf,
-        source_mean_photon_energy_j,
-        die_reflectance,
-        substrate_reflectance,
-        cap_index,
-        cap_absorption_per_mm,
+    let input = OpticsInput {
+        grid: model.grid.clone(),
+        source_power_density: s.source.clone(),
+        die_reflectance: s.die_reflectance.clone(),
+        substrate_reflectance: s.substrate_reflectance.clone(),
+        cap_index: s.cap_index.clone(),
+        cap_absorption_per_mm: s.cap_absorption_per_mm.clone(),
         components,
     };
+    let (optics, eem_notes) = medium::build::build_optics(input).map_err(|e| anyhow::anyhow!("{scene}: {e}"))?;
+    let notes = s.notes.iter().cloned().chain(eem_notes).collect();
     Ok((optics, notes))
 }
 
-/// The fluorescence of one component; `absorption` per bin (σ_abs or μ_a).
+/// The size distribution of a `particles` component (a histogram is read
+/// from its file).
+fn size_distribution(loaded: &LoadedScene, size: &ParticleSizeSpec, key: &str) -> Result<SizeDistribution> {
+    Ok(match size {
+        ParticleSizeSpec::Diameter { diameter_um } => SizeDistribution::Monodisperse { diameter_um: *diameter_um },
+        ParticleSizeSpec::Lognormal { median_um, sigma } => {
+            SizeDistribution::Lognormal { median_um: *median_um, sigma: *sigma }
+        }
+        ParticleSizeSpec::Histogram { file } => {
+            let scene = loaded.path.display();
+            let path = loaded.resolve_path(file);
+            let text = crate::scene::read_text_input(&path)
+                .with_context(|| format!("{scene}: {key}.size.histogram: cannot read the histogram"))?;
+            SizeDistribution::parse_histogram(&text, &path.display().to_string())
+                .map_err(|e| anyhow::anyhow!("{scene}: {key}.size.histogram: {e}"))?
+        }
+    })
+}
+
+/// The fluorescence of one component: an EEM read from its file, or the
+/// Kasha spectra the scene resolved.
 fn fluorescence(
     loaded: &LoadedScene,
-    grid: &WavelengthGrid,
-    f: &FluorescenceSpec,
-    absorption: &[f64],
+    f: Option<&FluorescenceSpec>,
+    spectra: &ComponentSpectra,
     key: &str,
-    resolve: &mut impl FnMut(&SpectrumSpec, &str, ValueRules) -> Result<Vec<f64>>,
-) -> Result<(Fluorescence, Option<String>)> {
+) -> Result<Option<FluorescenceInput>> {
     let scene = loaded.path.display().to_string();
     let fkey = format!("{key}.fluorescence");
-    match f {
-        FluorescenceSpec::Eem(e) => {
+    Ok(match f {
+        None => None,
+        Some(FluorescenceSpec::Eem(e)) => {
             let path = loaded.resolve_path(&e.eem);
-            let text = crate::scene::read_text_input(&path).with_context(|| {
-                format!("{scene}: {fkey}.eem: cannot read the EEM file")
-            })?;
+            let text = crate::scene::read_text_input(&path)
+                .with_context(|| format!("{scene}: {fkey}.eem: cannot read the EEM file"))?;
             let eem = Eem::parse_csv(&text, &path.display().to_string(), e.anti_stokes)
                 .map_err(|err| anyhow::anyhow!("{err}\n(in {fkey}.eem of {scene})"))?;
-            let (fl, note) = eem
-                .to_fluorescence(grid, absorption, e.anti_stokes, key)
-                .map_err(|err| anyhow::anyhow!("{err}\n(in {fkey}.eem of {scene})"))?;
-            Ok((fl, note))
+            Some(FluorescenceInput::Eem { eem, anti_stokes: e.anti_stokes })
         }
-        FluorescenceSpec::Kasha(k) => {
-            let em = resolve(
-                &k.emission,
-                &format!("{fkey}.emission"),
-                ValueRules::emission(),
-            )?;
-            let qy = resolve(
-                &k.quantum_yield,
-                &format!("{fkey}.quantum_yield"),
-                ValueRules::non_negative().zero_extend(),
-            )?;
-            let fl = kasha(grid, &em, &qy, absorption, k.anti_stokes, &fkey)
-                .map_err(|e| anyhow::anyhow!("{scene}: {e}"))?;
-            Ok((fl, None))
+        Some(FluorescenceSpec::Kasha(k)) => {
+            let (emission, quantum_yield) = spectra
+                .kasha
+                .clone()
+                .with_context(|| format!("internal error: {scene}: {fkey}: the Kasha spectra were not resolved"))?;
+            Some(FluorescenceInput::Kasha { emission, quantum_yield, anti_stokes: k.anti_stokes })
         }
-    }
+    })
 }
 
 /// Nearest grid bin to λ.

@@ -1,0 +1,151 @@
+//! The optics builder: a scene's spectra on its grid → [`OpticalData`].
+//!
+//! The CLI resolves every spectrum of the scene onto the grid (the spectra
+//! crate's resolver, which reads the CSV files) and parses the EEM and
+//! size-histogram files; this module does the rest, values in and values
+//! out: the source's photon distribution, the reflectances, the binder, and
+//! every component with its fluorescence.
+//!
+//! Source (physics §2.1): the power density φ_i (bin averages, any scale)
+//! gives the power per bin P_i = φ_i Δλ_i and the photons per bin
+//! N_i = P_i / E(λ_i) ([`spectra::power_to_photons`]); the photon pdf is
+//! N_i / Σ N and the mean photon energy Σ P / Σ N.
+
+use spectra::{density_to_per_bin, power_to_photons, WavelengthGrid};
+
+use crate::component::{bulk, particle_bins, particles, ParticleModel};
+use crate::fluorescence::{kasha, Eem};
+use crate::optics::{ComponentOptics, Fluorescence, OpticalData};
+use crate::MediumError;
+
+/// Every optical input of a scene, resolved onto its grid.
+#[derive(Debug, Clone)]
+pub struct OpticsInput {
+    pub grid: WavelengthGrid,
+    /// Source spectral power density per nm (bin averages; only its shape matters).
+    pub source_power_density: Vec<f64>,
+    /// Diffuse reflectance of the die top per bin; None = no die (0).
+    pub die_reflectance: Option<Vec<f64>>,
+    /// Diffuse reflectance of the substrate per bin; None = no substrate.
+    pub substrate_reflectance: Option<Vec<f64>>,
+    /// Real refractive index of the binder per bin.
+    pub cap_index: Vec<f64>,
+    /// Absorption coefficient of the binder per bin, 1/mm.
+    pub cap_absorption_per_mm: Vec<f64>,
+    /// The components, in scene order.
+    pub components: Vec<ComponentInput>,
+}
+
+/// One component of the cap medium, resolved onto the grid.
+#[derive(Debug, Clone)]
+pub enum ComponentInput {
+    /// Spheres: size distribution, fraction and options, and the particle
+    /// index n + i k per bin.
+    Particles {
+        model: ParticleModel,
+        index: Vec<f64>,
+        k: Vec<f64>,
+        fluorescence: Option<FluorescenceInput>,
+    },
+    /// Given coefficients per bin (1/mm) and a Henyey–Greenstein g.
+    Bulk {
+        scattering_per_mm: Vec<f64>,
+        anisotropy: f64,
+        absorption_per_mm: Vec<f64>,
+        fluorescence: Option<FluorescenceInput>,
+    },
+}
+
+/// The re-emission of a component.
+#[derive(Debug, Clone)]
+pub enum FluorescenceInput {
+    /// A measured excitation–emission matrix.
+    Eem { eem: Eem, anti_stokes: bool },
+    /// Kasha's rule: one emission spectrum (density per nm, bin averages)
+    /// and a quantum yield per excitation bin.
+    Kasha {
+        emission: Vec<f64>,
+        quantum_yield: Vec<f64>,
+        anti_stokes: bool,
+    },
+}
+
+/// The optical data of a scene, plus notes for the user (absorbing bins an
+/// EEM does not cover). Component `i` is named `cap.components[i]` in errors.
+pub fn build_optics(input: OpticsInput) -> Result<(OpticalData, Vec<String>), MediumError> {
+    let grid = input.grid;
+    let power = density_to_per_bin(&grid, &input.source_power_density);
+    let photons = power_to_photons(&grid, &power);
+    let total_photons: f64 = photons.iter().sum();
+    if !(total_photons > 0.0) {
+        return Err(MediumError::Key {
+            key: "source.spectrum".into(),
+            message: format!(
+                "zero over the grid {}–{} nm: nothing to emit",
+                grid.min_nm(),
+                grid.max_nm()
+            ),
+        });
+    }
+    let source_photon_pdf: Vec<f64> = photons.iter().map(|p| p / total_photons).collect();
+    let source_mean_photon_energy_j = power.iter().sum::<f64>() / total_photons;
+
+    let mut components = Vec::with_capacity(input.components.len());
+    let mut notes = Vec::new();
+    for (i, c) in input.components.into_iter().enumerate() {
+        let key = format!("cap.components[{i}]");
+        let comp: ComponentOptics = match c {
+            ComponentInput::Particles { model, index, k, fluorescence } => {
+                let bins = particle_bins(&grid, &model, &index, &k, &input.cap_index, &key)?;
+                let fl = fluorescence
+                    .map(|f| component_fluorescence(&grid, f, &bins.sigma_abs_mm2, &key, &mut notes))
+                    .transpose()?;
+                particles(&format!("particles #{i}"), bins, &model, fl)
+            }
+            ComponentInput::Bulk { scattering_per_mm, anisotropy, absorption_per_mm, fluorescence } => {
+                let fl = fluorescence
+                    .map(|f| component_fluorescence(&grid, f, &absorption_per_mm, &key, &mut notes))
+                    .transpose()?;
+                bulk(&format!("bulk #{i}"), scattering_per_mm, anisotropy, absorption_per_mm, fl, &key)?
+            }
+        };
+        components.push(comp);
+    }
+    let n = grid.len();
+    let optics = OpticalData {
+        grid,
+        source_photon_pdf,
+        source_mean_photon_energy_j,
+        die_reflectance: input.die_reflectance.unwrap_or_else(|| vec![0.0; n]),
+        substrate_reflectance: input.substrate_reflectance,
+        cap_index: input.cap_index,
+        cap_absorption_per_mm: input.cap_absorption_per_mm,
+        components,
+    };
+    Ok((optics, notes))
+}
+
+/// The fluorescence of one component; `absorption` per bin (σ_abs or μ_a).
+fn component_fluorescence(
+    grid: &WavelengthGrid,
+    f: FluorescenceInput,
+    absorption: &[f64],
+    key: &str,
+    notes: &mut Vec<String>,
+) -> Result<Fluorescence, MediumError> {
+    match f {
+        FluorescenceInput::Eem { eem, anti_stokes } => {
+            let (fl, note) = eem.to_fluorescence(grid, absorption, anti_stokes, key)?;
+            notes.extend(note);
+            Ok(fl)
+        }
+        FluorescenceInput::Kasha { emission, quantum_yield, anti_stokes } => kasha(
+            grid,
+            &emission,
+            &quantum_yield,
+            absorption,
+            anti_stokes,
+            &format!("{key}.fluorescence"),
+        ),
+    }
+}
