@@ -50,9 +50,34 @@ fn write_metrics_full(
     });
     std::fs::write(
         dir.join("metrics.json"),
-        serde_json::to_string_pretty(&m).unwrap(),
+        serde_json::to_string_pretty(&complete(m)).unwrap(),
     )
     .unwrap();
+}
+
+/// A whole metrics.json (report reads it typed, every key required): the
+/// analysis of the synthetic LED tally with the leaves of `partial` put in.
+fn complete(partial: serde_json::Value) -> serde_json::Value {
+    fn overlay(base: &mut serde_json::Value, over: serde_json::Value) {
+        match (base, over) {
+            (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+                for (k, v) in o {
+                    match b.get_mut(&k) {
+                        Some(slot) if slot.is_object() && v.is_object() => overlay(slot, v),
+                        _ => {
+                            b.insert(k, v);
+                        }
+                    }
+                }
+            }
+            (b, o) => *b = o,
+        }
+    }
+    let tally = analyze::synthetic::SyntheticLed::default().tally();
+    let a = analyze::metrics::analyze(&tally, None).unwrap();
+    let mut doc = serde_json::to_value(&a.metrics).unwrap();
+    overlay(&mut doc, partial);
+    doc
 }
 
 /// R, G, B linear in f, equal at f₀: d is V-shaped with its minimum at f₀.
@@ -428,7 +453,7 @@ fn missing_or_foreign_inputs_exit_2() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("center.d"),
+        String::from_utf8_lossy(&o.stderr).contains("not a metrics.json written by `stokes analyze`"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );

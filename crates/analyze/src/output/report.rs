@@ -40,6 +40,7 @@ use super::plot::{palette, Canvas, Plot, Series, Style};
 use super::{atomic_write, io_err};
 use crate::cie;
 use crate::fit::{fit_channels_minimum, ChannelSample, Optimum};
+use crate::metrics::Metrics;
 use crate::numfmt;
 use crate::AnalyzeError;
 
@@ -48,7 +49,10 @@ use crate::AnalyzeError;
 pub struct RunData {
     pub dir: PathBuf,
     pub name: String,
-    pub metrics: serde_json::Value,
+    /// `metrics.json`, typed.
+    pub metrics: Metrics,
+    /// The same document as JSON, for the user's `--param` key path.
+    pub metrics_json: serde_json::Value,
     /// The swept parameter's value.
     pub x: f64,
     /// (wavelength_nm, top photons per nm per launched photon).
@@ -104,20 +108,10 @@ fn varies_with(param: &str, key: &str) -> bool {
 /// different scene names). The message names the runs and the differences.
 pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError> {
     let refuse = |msg: String| Err(AnalyzeError::Insufficient(msg));
-    let text = |r: &RunData, k: &str| {
-        r.metrics
-            .get(k)
-            .map(|v| {
-                v.as_str()
-                    .map(str::to_string)
-                    .unwrap_or_else(|| v.to_string())
-            })
-            .unwrap_or_else(|| "?".into())
-    };
-    let group = |k: &str| {
+    let group = |text: fn(&Metrics) -> &str| {
         let mut g: std::collections::BTreeMap<String, Vec<&str>> = Default::default();
         for r in runs {
-            g.entry(text(r, k)).or_default().push(&r.name);
+            g.entry(text(&r.metrics).to_string()).or_default().push(&r.name);
         }
         g
     };
@@ -127,17 +121,15 @@ pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError
             .collect::<Vec<_>>()
             .join("; ")
     };
-    let modes = group("mode");
+    let modes = group(|m| &m.mode);
     if modes.len() > 1 {
         return refuse(format!(
             "the runs were traced in different transport modes ({}): a sweep compares one mode; report each mode separately",
             list(&modes)
         ));
     }
-    let params: Vec<Option<&serde_json::Map<String, serde_json::Value>>> = runs
-        .iter()
-        .map(|r| r.metrics.get("scene_params").and_then(|v| v.as_object()))
-        .collect();
+    let params: Vec<Option<&std::collections::BTreeMap<String, serde_json::Value>>> =
+        runs.iter().map(|r| r.metrics.scene_params.as_ref()).collect();
     if params.iter().all(Option::is_some) && !runs.is_empty() {
         let maps: Vec<_> = params.into_iter().flatten().collect();
         let mut keys: std::collections::BTreeSet<&String> = Default::default();
@@ -187,7 +179,7 @@ pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError
             ));
         }
     } else {
-        let names = group("scene");
+        let names = group(|m| &m.scene);
         if names.len() > 1 {
             return refuse(format!(
                 "the runs are of different scenes ({}): report each sweep separately",
@@ -198,17 +190,25 @@ pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError
     Ok(())
 }
 
-fn read_csv(path: &Path) -> Result<Vec<Vec<f64>>, AnalyzeError> {
+/// The columns `names` of a CSV file with a header, by name (rows that do
+/// not parse give NaN); an error names the file and the missing column.
+fn read_csv_columns<const N: usize>(path: &Path, names: [&str; N]) -> Result<Vec<[f64; N]>, AnalyzeError> {
     let text =
         std::fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
-    Ok(text
-        .lines()
-        .skip(1)
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
+    let mut index = [0; N];
+    for (slot, name) in index.iter_mut().zip(names) {
+        *slot = header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| io_err(path, format!("has no column `{name}`")))?;
+    }
+    Ok(lines
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
-            l.split(',')
-                .map(|f| f.trim().parse().unwrap_or(f64::NAN))
-                .collect()
+            let fields: Vec<&str> = l.split(',').collect();
+            index.map(|i| fields.get(i).and_then(|f| f.trim().parse().ok()).unwrap_or(f64::NAN))
         })
         .collect())
 }
@@ -240,30 +240,17 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
             ),
         )
     })?;
-    let metrics: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| io_err(&mpath, format!("not a metrics.json: {e}")))?;
-    if json_number(&metrics, "center.d").is_none() && metrics.pointer("/center/d").is_none() {
-        return Err(io_err(
-            &mpath,
-            "has no center.d: not written by `stokes analyze`",
-        ));
-    }
-    let x = param_value(&metrics, param).unwrap_or(f64::NAN);
-    let spectrum = read_csv(&dir.join("spectra.csv"))
-        .map(|rows| {
-            rows.iter()
-                .filter(|r| r.len() >= 2)
-                .map(|r| (r[0], r[1]))
-                .collect()
-        })
+    let metrics = Metrics::from_json(&text).map_err(|e| {
+        io_err(&mpath, format!("not a metrics.json written by `stokes analyze`: {e}"))
+    })?;
+    let metrics_json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| io_err(&mpath, format!("not a metrics.json: {e}")))?;
+    let x = param_value(&metrics_json, param).unwrap_or(f64::NAN);
+    let spectrum = read_csv_columns(&dir.join("spectra.csv"), ["wavelength_nm", "top"])
+        .map(|rows| rows.into_iter().map(|[l, top]| (l, top)).collect())
         .unwrap_or_default();
-    let angular = read_csv(&dir.join("angular.csv"))
-        .map(|rows| {
-            rows.iter()
-                .filter(|r| r.len() >= 8)
-                .map(|r| (0.5 * (r[0] + r[1]), r[7], r[2]))
-                .collect()
-        })
+    let angular = read_csv_columns(&dir.join("angular.csv"), ["theta_min_deg", "theta_max_deg", "cct_k", "power_w"])
+        .map(|rows| rows.into_iter().map(|[a, b, cct, p]| (0.5 * (a + b), cct, p)).collect())
         .unwrap_or_default();
     let image = super::exr::read_rgb(&dir.join("image.exr")).ok();
     let name = dir
@@ -274,6 +261,7 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
         dir,
         name,
         metrics,
+        metrics_json,
         x,
         spectrum,
         angular,
@@ -301,25 +289,42 @@ pub struct Report {
     pub written: Vec<PathBuf>,
 }
 
-/// The channels whose fits give the optimum of d.
+/// The channels whose fits give the optimum of d (their metrics.json keys),
+/// with their values and standard errors.
 const CHANNELS: [&str; 3] = ["center.R", "center.G", "center.B"];
 
-const ROW_KEYS: [&str; 15] = [
-    "center.R",
-    "center.R_stderr",
-    "center.G",
-    "center.G_stderr",
-    "center.B",
-    "center.B_stderr",
-    "center.d",
-    "center.d_stderr",
-    "top.x",
-    "top.y",
-    "top.cct_k",
-    "top.duv",
-    "top.luminous_lm",
-    "power.efficiency",
-    "photons",
+fn channels(m: &Metrics) -> ([f64; 3], [f64; 3]) {
+    let [(r, r_se), (g, g_se), (b, b_se)] = [CENTER_R, CENTER_G, CENTER_B].map(|c| c(m));
+    ([r, g, b], [r_se, g_se, b_se])
+}
+
+/// A quantity of `metrics.json` with its standard error.
+type Measured = fn(&Metrics) -> (f64, f64);
+const CENTER_R: Measured = |m| (m.center.R, m.center.R_stderr);
+const CENTER_G: Measured = |m| (m.center.G, m.center.G_stderr);
+const CENTER_B: Measured = |m| (m.center.B, m.center.B_stderr);
+const CENTER_D: Measured = |m| (m.center.d, m.center.d_stderr);
+const TOP_CCT: Measured = |m| (m.top.cct_k, m.top.cct_k_stderr);
+const TOP_DUV: Measured = |m| (m.top.duv, m.top.duv_stderr);
+const TOP_FLUX: Measured = |m| (m.top.luminous_lm, m.top.luminous_lm_stderr);
+
+/// The columns of `sweep.csv` after the parameter: header and value.
+const ROW: [(&str, fn(&Metrics) -> f64); 15] = [
+    ("R", |m| m.center.R),
+    ("R_stderr", |m| m.center.R_stderr),
+    ("G", |m| m.center.G),
+    ("G_stderr", |m| m.center.G_stderr),
+    ("B", |m| m.center.B),
+    ("B_stderr", |m| m.center.B_stderr),
+    ("d", |m| m.center.d),
+    ("d_stderr", |m| m.center.d_stderr),
+    ("x", |m| m.top.x),
+    ("y", |m| m.top.y),
+    ("cct_k", |m| m.top.cct_k),
+    ("duv", |m| m.top.duv),
+    ("luminous_lm", |m| m.top.luminous_lm),
+    ("efficiency", |m| m.power.efficiency),
+    ("photons", |m| m.photons as f64),
 ];
 
 /// Builds every report output into `out`. `x_scale` multiplies the
@@ -342,7 +347,6 @@ pub fn write_report(
             written.push(p);
             Ok(())
         };
-    let num = |r: &RunData, k: &str| json_number(&r.metrics, k).unwrap_or(f64::NAN);
     let fmt = |v: f64| {
         if v.is_finite() {
             format!("{v}")
@@ -354,16 +358,12 @@ pub fn write_report(
     // sweep.csv
     let mut csv = format!(
         "run,{param},{}\n",
-        ROW_KEYS
-            .iter()
-            .map(|k| k.rsplit('.').next().unwrap())
-            .collect::<Vec<_>>()
-            .join(",")
+        ROW.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(",")
     );
     for r in runs.iter() {
         csv += &format!("{},{}", r.name.replace(',', "_"), fmt(r.x));
-        for k in ROW_KEYS {
-            csv += &format!(",{}", fmt(num(r, k)));
+        for (_, value) in ROW {
+            csv += &format!(",{}", fmt(value(&r.metrics)));
         }
         csv.push('\n');
     }
@@ -375,11 +375,8 @@ pub fn write_report(
         .iter()
         .map(|r| ChannelSample {
             x: r.x,
-            values: CHANNELS.iter().map(|k| num(r, k)).collect(),
-            sigmas: CHANNELS
-                .iter()
-                .map(|k| num(r, &format!("{k}_stderr")))
-                .collect(),
+            values: channels(&r.metrics).0.to_vec(),
+            sigmas: channels(&r.metrics).1.to_vec(),
         })
         .collect();
     let d_of = |v: &[f64]| cie::deviation_from_white([v[0], v[1], v[2]]);
@@ -400,25 +397,22 @@ pub fn write_report(
     )?;
 
     // rgbd plot
-    let series_of = |key: &str, name: &str, color: [u8; 3], scale: f64| Series {
+    let series_of = |value: Measured, name: &str, color: [u8; 3], scale: f64| Series {
         name: name.into(),
         color,
         style: Style::LineMarkers,
         points: runs
             .iter()
             .map(|r| {
-                (
-                    r.x * x_scale,
-                    num(r, key) * scale,
-                    Some(num(r, &format!("{key}_stderr")) * scale),
-                )
+                let (v, se) = value(&r.metrics);
+                (r.x * x_scale, v * scale, Some(se * scale))
             })
             .collect(),
     };
     let mut plots: Vec<(&str, Plot)> = Vec::new();
     let wmax = runs
         .iter()
-        .map(|r| num(r, "center.W"))
+        .map(|r| r.metrics.center.W)
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
     let rgb_scale = if wmax > 0.0 { 1.0 / wmax } else { 1.0 };
@@ -427,10 +421,10 @@ pub fn write_report(
         x_label: x_label.into(),
         y_label: "R, G, B / max W;  d".into(),
         series: vec![
-            series_of("center.R", "R", [220, 30, 30], rgb_scale),
-            series_of("center.G", "G", [30, 160, 30], rgb_scale),
-            series_of("center.B", "B", [30, 60, 220], rgb_scale),
-            series_of("center.d", "d", [0, 0, 0], 1.0),
+            series_of(CENTER_R, "R", [220, 30, 30], rgb_scale),
+            series_of(CENTER_G, "G", [30, 160, 30], rgb_scale),
+            series_of(CENTER_B, "B", [30, 60, 220], rgb_scale),
+            series_of(CENTER_D, "d", [0, 0, 0], 1.0),
         ],
         x_range: None,
         y_range: None,
@@ -538,8 +532,14 @@ pub fn write_report(
     }
 
     // table: every value rounded to its standard error.
-    let col =
-        |r: &RunData, k: &str| numfmt::value_to_error(num(r, k), num(r, &format!("{k}_stderr")));
+    let col = |r: &RunData, value: Measured| {
+        let (v, se) = value(&r.metrics);
+        numfmt::value_to_error(v, se)
+    };
+    let d_pm = |r: &RunData| {
+        let (d, se) = CENTER_D(&r.metrics);
+        numfmt::pm(d, se)
+    };
     let wrun = runs
         .iter()
         .map(|r| r.name.chars().count())
@@ -557,13 +557,13 @@ pub fn write_report(
             "{:<wrun$} {:>wp$} {:>8} {:>8} {:>8} {:>17} {:>7} {:>8} {:>8}\n",
             r.name,
             numfmt::sig4(r.x),
-            col(r, "center.R"),
-            col(r, "center.G"),
-            col(r, "center.B"),
-            numfmt::pm(num(r, "center.d"), num(r, "center.d_stderr")),
-            col(r, "top.cct_k"),
-            col(r, "top.duv"),
-            col(r, "top.luminous_lm"),
+            col(r, CENTER_R),
+            col(r, CENTER_G),
+            col(r, CENTER_B),
+            d_pm(r),
+            col(r, TOP_CCT),
+            col(r, TOP_DUV),
+            col(r, TOP_FLUX),
         );
     }
     table += "R, G, B: linear sRGB of the central zone's mean exitance, W/mm² per W of source power; d: deviation from white (dimensionless); CCT, Duv, flux: all light leaving the top face\n";
@@ -590,7 +590,7 @@ pub fn write_report(
                 numfmt::pm(o.y_opt, o.y_opt_stderr),
                 runs.iter()
                     .find(|r| r.x == o.best_grid_x)
-                    .map_or_else(|| numfmt::sig4(o.best_grid_y), |r| numfmt::pm(num(r, "center.d"), num(r, "center.d_stderr"))),
+                    .map_or_else(|| numfmt::sig4(o.best_grid_y), d_pm),
             );
             if !o.inside {
                 table += &format!(
@@ -671,8 +671,7 @@ fn chromaticity_plot(runs: &[RunData], label: &dyn Fn(&RunData) -> String) -> Pl
         },
     ];
     for (i, r) in runs.iter().enumerate() {
-        let u = json_number(&r.metrics, "top.u_prime").unwrap_or(f64::NAN);
-        let v = json_number(&r.metrics, "top.v_prime").unwrap_or(f64::NAN);
+        let (u, v) = (r.metrics.top.u_prime, r.metrics.top.v_prime);
         series.push(Series {
             name: label(r),
             color: palette(i, n),

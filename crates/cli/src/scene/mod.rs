@@ -115,6 +115,7 @@ pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
             toml_error(&text, e.message(), e.span())
         )
     })?;
+    let as_written = value.clone();
     for s in &args.set {
         apply_set(&mut value, s).with_context(|| format!("{}: --set {s}", path.display()))?;
     }
@@ -127,9 +128,10 @@ pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
         let located = toml::from_str::<SceneSpec>(&text)
             .err()
             .filter(|t| t.message() == e.message() && t.span().is_some());
-        let shown = match located {
-            Some(t) => toml_error(&text, t.message(), t.span()),
-            None => spectra::io::excerpt_lines(e.message().trim_end()),
+        let shown = match (located, responsible_set(&as_written, &args.set, e.message())) {
+            (Some(t), _) => toml_error(&text, t.message(), t.span()),
+            (None, Some(s)) => format!("--set {s}: {}", spectra::io::excerpt_lines(e.message().trim_end())),
+            (None, None) => spectra::io::excerpt_lines(e.message().trim_end()),
         };
         anyhow::anyhow!(
             "{}: {}\n(see the scene keys in the reference docs; `--set` values are included in this check)",
@@ -144,6 +146,17 @@ pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
         model,
         path: path.clone(),
         base_dir,
+    })
+}
+
+/// The first `--set` after which the scene fails to read with `message`
+/// (the overrides applied one by one to the table as written): an error of
+/// an override has no line in the file, so it is named by its `--set`.
+fn responsible_set<'a>(as_written: &toml::Table, sets: &'a [String], message: &str) -> Option<&'a String> {
+    let mut table = as_written.clone();
+    sets.iter().find(|s| {
+        apply_set(&mut table, s).is_ok()
+            && SceneSpec::deserialize(toml::Value::Table(table.clone())).is_err_and(|e| e.message() == message)
     })
 }
 

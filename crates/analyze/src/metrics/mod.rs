@@ -28,12 +28,16 @@
 //! (measured: SEs 30–40 % too large against replicates). Spot-shape measures and the
 //! angular table have no error (the tally keeps no per-batch image).
 
-use serde::Serialize;
+mod document;
+
+pub use document::{AngularRow, Buckets, Center, Events, Metrics, Power, Top, METRICS_FORMAT};
+pub(crate) use document::{nan, nullable_f64};
+
 use spectra::WavelengthGrid;
 use trace::tally::{from_fixed, Bucket, Tally, N_BUCKETS};
 
 use crate::cie::{self, Colorimetry, Xyz};
-use crate::image::{spot_shape, SpotShape, TopImage};
+use crate::image::{spot_shape, TopImage};
 use crate::stats::{binomial_stderr, Groups, DEFAULT_GROUPS};
 use crate::AnalyzeError;
 
@@ -52,132 +56,6 @@ pub struct Analysis {
     pub image: TopImage,
 }
 
-/// The `metrics.json` document (docs/reference.md).
-#[derive(Debug, Clone, Serialize)]
-pub struct Metrics {
-    pub format: &'static str,
-    pub scene: String,
-    pub scene_hash: String,
-    pub producer: String,
-    pub seed: u64,
-    pub photons: u64,
-    pub mode: String,
-    pub volume_fraction: Option<f64>,
-    pub batches: usize,
-    pub stderr_groups: usize,
-    pub buckets: Buckets,
-    pub center: Center,
-    pub top: Top,
-    pub power: Power,
-    pub events: Events,
-    pub spot: SpotShape,
-    pub elapsed_s: Option<f64>,
-    /// The resolved scene, every leaf under its dotted `--set` key path
-    /// (`cap.height_mm`), when the tally's `<tally>.scene.json` was found
-    /// (the CLI fills it in; null otherwise).
-    pub scene_params: Option<std::collections::BTreeMap<String, serde_json::Value>>,
-}
-
-/// Fractions of launched photons per end bucket (keys with dots, docs/reference.md).
-#[derive(Debug, Clone, Serialize)]
-pub struct Buckets {
-    #[serde(rename = "exit.top")]
-    pub exit_top: f64,
-    #[serde(rename = "exit.top_stderr")]
-    pub exit_top_stderr: f64,
-    #[serde(rename = "exit.side")]
-    pub exit_side: f64,
-    #[serde(rename = "exit.side_stderr")]
-    pub exit_side_stderr: f64,
-    #[serde(rename = "exit.bottom")]
-    pub exit_bottom: f64,
-    #[serde(rename = "exit.bottom_stderr")]
-    pub exit_bottom_stderr: f64,
-    #[serde(rename = "absorbed.die")]
-    pub absorbed_die: f64,
-    #[serde(rename = "absorbed.die_stderr")]
-    pub absorbed_die_stderr: f64,
-    #[serde(rename = "absorbed.substrate")]
-    pub absorbed_substrate: f64,
-    #[serde(rename = "absorbed.substrate_stderr")]
-    pub absorbed_substrate_stderr: f64,
-    #[serde(rename = "absorbed.medium")]
-    pub absorbed_medium: f64,
-    #[serde(rename = "absorbed.medium_stderr")]
-    pub absorbed_medium_stderr: f64,
-    pub truncated: f64,
-    pub truncated_stderr: f64,
-    /// Σ of all bucket fractions (1 when the books balance).
-    pub sum: f64,
-}
-
-/// The central zone (above the die): mean linear sRGB and d.
-#[allow(non_snake_case)]
-#[derive(Debug, Clone, Serialize)]
-pub struct Center {
-    pub unit: &'static str,
-    pub zone_mm: [f64; 2],
-    pub X: f64,
-    pub Y: f64,
-    pub Z: f64,
-    pub R: f64,
-    pub R_stderr: f64,
-    pub G: f64,
-    pub G_stderr: f64,
-    pub B: f64,
-    pub B_stderr: f64,
-    pub W: f64,
-    pub W_stderr: f64,
-    pub d: f64,
-    pub d_stderr: f64,
-    pub x: f64,
-    pub y: f64,
-    /// Photons leaving the zone per launched photon.
-    pub photon_fraction: f64,
-}
-
-/// Colour of everything leaving the top face.
-#[allow(non_snake_case)]
-#[derive(Debug, Clone, Serialize)]
-pub struct Top {
-    pub X: f64,
-    pub X_stderr: f64,
-    pub Y: f64,
-    pub Y_stderr: f64,
-    pub Z: f64,
-    pub Z_stderr: f64,
-    pub x: f64,
-    pub x_stderr: f64,
-    pub y: f64,
-    pub y_stderr: f64,
-    pub u_prime: f64,
-    pub u_prime_stderr: f64,
-    pub v_prime: f64,
-    pub v_prime_stderr: f64,
-    pub cct_k: f64,
-    pub cct_k_stderr: f64,
-    pub duv: f64,
-    pub duv_stderr: f64,
-    pub radiant_w: f64,
-    pub radiant_w_stderr: f64,
-    pub luminous_lm: f64,
-    pub luminous_lm_stderr: f64,
-    /// Luminous efficacy of the radiation, lm/W.
-    pub ler_lm_per_w: f64,
-    /// Colour rendering of the top-face light (see [`colour_quality`]):
-    /// CIE 13.3 general index Ra and special index R9, ANSI/IES TM-30-18
-    /// fidelity Rf and gamut Rg. NaN (null in JSON) where the CCT is
-    /// undefined (light far from the Planckian locus, e.g. the bare blue die).
-    pub ra: f64,
-    pub ra_stderr: f64,
-    pub r9: f64,
-    pub r9_stderr: f64,
-    pub tm30_rf: f64,
-    pub tm30_rf_stderr: f64,
-    pub tm30_rg: f64,
-    pub tm30_rg_stderr: f64,
-}
-
 /// [Ra, R9, Rf, Rg] of a spectral power distribution (power per bin), NaN
 /// each where the method is undefined for it (no CCT: far from the locus).
 /// The same `spectra::color` functions as `stokes color`.
@@ -186,50 +64,6 @@ pub fn colour_quality(grid: &WavelengthGrid, power_per_bin: &[f64]) -> [f64; 4] 
         .map_or((f64::NAN, f64::NAN), |c| (c.ra, c.r[8]));
     let (rf, rg) = cie::tm30(grid, power_per_bin).map_or((f64::NAN, f64::NAN), |t| (t.rf, t.rg));
     [ra, r9, rf, rg]
-}
-
-/// Power balance, W.
-#[derive(Debug, Clone, Serialize)]
-pub struct Power {
-    pub in_w: f64,
-    /// Radiant power leaving the cap (top + side + bottom).
-    pub out_w: f64,
-    pub out_w_stderr: f64,
-    /// P_in × (escaped photon fraction) − out_w: the power the escaping
-    /// photons lost to the Stokes shift, taking the source's mean photon
-    /// energy as their launch energy.
-    pub stokes_loss_w: f64,
-    /// out_w / in_w.
-    pub efficiency: f64,
-    pub mean_source_photon_energy_j: f64,
-}
-
-/// Counted transport events.
-#[derive(Debug, Clone, Serialize)]
-pub struct Events {
-    pub scatter: u64,
-    pub fluoresce: u64,
-    pub interface: u64,
-    pub total: u64,
-    /// total / photons.
-    pub per_photon: f64,
-}
-
-/// One polar-angle bin of the colour-over-angle table (LM-79 style).
-#[derive(Debug, Clone, Serialize)]
-pub struct AngularRow {
-    pub theta_min_deg: f64,
-    pub theta_max_deg: f64,
-    /// Radiant power into this polar band, W.
-    pub power_w: f64,
-    pub x: f64,
-    pub y: f64,
-    pub u_prime: f64,
-    pub v_prime: f64,
-    pub cct_k: f64,
-    pub duv: f64,
-    /// Δu′v′ from the chromaticity of all light leaving into θ < 90°.
-    pub delta_uv_prime: f64,
 }
 
 /// Everything computed from one spectrum-like vector of photon numbers.
@@ -359,7 +193,7 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let cxyz = center_xyz(&full);
     let (cx, cy) = cxyz.chromaticity_xy();
     let center = Center {
-        unit: "linear sRGB of the XYZ (X = sum M*xbar) of the zone's mean exitance M in W/mm^2 per W of source power",
+        unit: "linear sRGB of the XYZ (X = sum M*xbar) of the zone's mean exitance M in W/mm^2 per W of source power".into(),
         zone_mm: zone,
         X: cxyz.x,
         Y: cxyz.y,
@@ -534,7 +368,7 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let center_spectrum_per_nm = per_nm(&full[3 * n..]);
 
     let metrics = Metrics {
-        format: "stokes-metrics/1",
+        format: METRICS_FORMAT.into(),
         scene: h.scene_name.clone(),
         scene_hash: h.scene_hash.iter().map(|b| format!("{b:02x}")).collect(),
         producer: h.producer.clone(),
