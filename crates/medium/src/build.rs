@@ -149,3 +149,65 @@ fn component_fluorescence(
         ),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use spectra::photon_energy_j;
+
+    fn input(source: Vec<f64>) -> OpticsInput {
+        let grid = WavelengthGrid::uniform(400.0, 700.0, 100.0).unwrap();
+        OpticsInput {
+            source_power_density: source,
+            die_reflectance: None,
+            substrate_reflectance: Some(vec![0.5; 4]),
+            cap_index: vec![1.5; 4],
+            cap_absorption_per_mm: vec![0.0; 4],
+            components: vec![ComponentInput::Bulk {
+                scattering_per_mm: vec![1.0; 4],
+                anisotropy: 0.0,
+                absorption_per_mm: vec![0.0; 4],
+                fluorescence: None,
+            }],
+            grid,
+        }
+    }
+
+    #[test]
+    fn the_source_is_counted_in_photons() {
+        // Equal power density on bins of widths 50, 100, 100, 50 nm: the
+        // photons per bin are P_i λ_i / hc, so the pdf ∝ Δλ_i λ_i.
+        let (o, notes) = build_optics(input(vec![2.0; 4])).unwrap();
+        assert!(notes.is_empty());
+        let w = [50.0 * 400.0, 100.0 * 500.0, 100.0 * 600.0, 50.0 * 700.0];
+        let total: f64 = w.iter().sum();
+        for (p, w) in o.source_photon_pdf.iter().zip(w) {
+            assert!((p - w / total).abs() < 1e-15, "{p} vs {}", w / total);
+        }
+        // ⟨E⟩ = Σ P / Σ N.
+        let power: f64 = 2.0 * 300.0;
+        let photons: f64 = [50.0, 100.0, 100.0, 50.0]
+            .iter()
+            .zip([400.0, 500.0, 600.0, 700.0])
+            .map(|(dl, l)| 2.0 * dl / photon_energy_j(l))
+            .sum();
+        assert!((o.source_mean_photon_energy_j / (power / photons) - 1.0).abs() < 1e-14);
+        assert_eq!(o.die_reflectance, vec![0.0; 4]);
+        assert_eq!(o.components[0].label, "bulk #0");
+    }
+
+    #[test]
+    fn a_dark_source_and_a_bad_component_name_their_key() {
+        let e = build_optics(input(vec![0.0; 4])).unwrap_err().to_string();
+        assert!(e.contains("source.spectrum") && e.contains("nothing to emit"), "{e}");
+        let mut i = input(vec![1.0; 4]);
+        i.components[0] = ComponentInput::Bulk {
+            scattering_per_mm: vec![1.0; 4],
+            anisotropy: 1.0,
+            absorption_per_mm: vec![0.0; 4],
+            fluorescence: None,
+        };
+        let e = build_optics(i).unwrap_err().to_string();
+        assert!(e.contains("cap.components[0].anisotropy"), "{e}");
+    }
+}

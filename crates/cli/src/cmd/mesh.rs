@@ -116,15 +116,6 @@ pub fn build_meshes(
     ))
 }
 
-/// Writes `bytes` atomically (temp file, fsync, rename): the one atomic writer
-/// of the project, `trace::tally_file::write_atomic`, with the directory created.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create directory {}", dir.display()))?;
-    }
-    trace::tally_file::write_atomic(path, bytes).map_err(|e| anyhow::anyhow!("{e}"))
-}
-
 fn summary(name: &str, m: &TaggedMesh, exact_volume: Option<f64>) -> String {
     let mut s = format!(
         "{name}: {} triangles, {} vertices, volume {:.9} mm³",
@@ -182,7 +173,7 @@ pub fn run(args: Args) -> Result<()> {
     // Read back what we wrote: the file must pass the same checks as a user's.
     geometry::read_scene_meshes(&bytes, &args.output.display().to_string())
         .context("internal error: the written mesh does not read back")?;
-    write_atomic(&args.output, &bytes)?;
+    crate::cmd::spectra::write_atomically(&args.output, &bytes)?;
     let mut text = format!("wrote {} ({} bytes)\n", args.output.display(), bytes.len());
     text += &summary("cap", &meshes.cap, analytic.map(|c| c.volume_mm3()));
     if let Some(d) = &meshes.die {

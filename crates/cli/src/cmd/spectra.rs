@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use medium::build::{ComponentInput, FluorescenceInput, OpticsInput};
 use medium::component::ParticleModel;
 use medium::fluorescence::Eem;
@@ -18,7 +18,8 @@ use medium::{Extinction, OpticalData, PhaseFunction};
 use spectra::{photon_energy_j, WavelengthGrid};
 
 use crate::scene::{
-    load_scene, ComponentSpec, ComponentSpectra, FluorescenceSpec, LoadedScene, ParticleSizeSpec, SceneArgs,
+    load_scene, ComponentSpec, ComponentSpectra, FluorescenceSpec, KashaSpectra, LoadedScene, ParticleSizeSpec,
+    SceneArgs,
 };
 
 #[derive(Debug, clap::Args)]
@@ -106,24 +107,28 @@ pub fn build_optics(loaded: &LoadedScene) -> Result<(OpticalData, Vec<String>)> 
     let mut components = Vec::with_capacity(spec.cap.components.len());
     for (i, (c, cs)) in spec.cap.components.iter().zip(&s.components).enumerate() {
         let key = format!("cap.components[{i}]");
-        components.push(match c {
-            ComponentSpec::Particles(p) => ComponentInput::Particles {
+        let fluorescence_of = |f| fluorescence(loaded, f, cs, &key);
+        components.push(match (c, cs) {
+            (ComponentSpec::Particles(p), ComponentSpectra::Particles { index, k, .. }) => ComponentInput::Particles {
                 model: ParticleModel {
                     size: size_distribution(loaded, &p.size, &key)?,
                     volume_fraction: p.volume_fraction,
                     dependent_scattering: p.dependent_scattering.unwrap_or_default(),
                     phase: p.phase.unwrap_or_default(),
                 },
-                index: cs.first.clone(),
-                k: cs.second.clone(),
-                fluorescence: fluorescence(loaded, p.fluorescence.as_ref(), cs, &key)?,
+                index: index.clone(),
+                k: k.clone(),
+                fluorescence: fluorescence_of(p.fluorescence.as_ref())?,
             },
-            ComponentSpec::Bulk(b) => ComponentInput::Bulk {
-                scattering_per_mm: cs.first.clone(),
-                anisotropy: b.anisotropy,
-                absorption_per_mm: cs.second.clone(),
-                fluorescence: fluorescence(loaded, b.fluorescence.as_ref(), cs, &key)?,
-            },
+            (ComponentSpec::Bulk(b), ComponentSpectra::Bulk { scattering_per_mm, absorption_per_mm, .. }) => {
+                ComponentInput::Bulk {
+                    scattering_per_mm: scattering_per_mm.clone(),
+                    anisotropy: b.anisotropy,
+                    absorption_per_mm: absorption_per_mm.clone(),
+                    fluorescence: fluorescence_of(b.fluorescence.as_ref())?,
+                }
+            }
+            _ => bail!("internal error: {scene}: {key}: its resolved spectra are of another kind"),
         });
     }
     let input = OpticsInput {
@@ -180,9 +185,9 @@ fn fluorescence(
             Some(FluorescenceInput::Eem { eem, anti_stokes: e.anti_stokes })
         }
         Some(FluorescenceSpec::Kasha(k)) => {
-            let (emission, quantum_yield) = spectra
-                .kasha
-                .clone()
+            let KashaSpectra { emission, quantum_yield } = spectra
+                .kasha()
+                .cloned()
                 .with_context(|| format!("internal error: {scene}: {fkey}: the Kasha spectra were not resolved"))?;
             Some(FluorescenceInput::Kasha { emission, quantum_yield, anti_stokes: k.anti_stokes })
         }

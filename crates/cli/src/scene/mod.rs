@@ -21,7 +21,7 @@ use anyhow::{Context, Result};
 use serde::Deserialize;
 
 pub use overrides::{apply_set, set_concentration};
-pub use resolve::{check_central_zone, ComponentSpectra, SceneModel, SceneSpectra};
+pub use resolve::{check_central_zone, ComponentSpectra, KashaSpectra, SceneModel, SceneSpectra};
 pub use spec::*;
 
 /// Scene-reading options shared by every subcommand that reads a scene.

@@ -69,14 +69,36 @@ pub struct SceneSpectra {
     pub notes: Vec<String>,
 }
 
-/// The spectra of one component.
-#[derive(Debug, Clone, Default)]
-pub struct ComponentSpectra {
-    /// particles: `index`, `k`; bulk: `scattering_per_mm`, `absorption_per_mm`.
-    pub first: Vec<f64>,
-    pub second: Vec<f64>,
-    /// Kasha fluorescence: `emission`, `quantum_yield`.
-    pub kasha: Option<(Vec<f64>, Vec<f64>)>,
+/// The spectra of one component, each under the rules of its key.
+#[derive(Debug, Clone)]
+pub enum ComponentSpectra {
+    Particles {
+        index: Vec<f64>,
+        k: Vec<f64>,
+        kasha: Option<KashaSpectra>,
+    },
+    Bulk {
+        scattering_per_mm: Vec<f64>,
+        absorption_per_mm: Vec<f64>,
+        kasha: Option<KashaSpectra>,
+    },
+}
+
+/// The spectra of a Kasha fluorescence: emission density per nm and the
+/// quantum yield per excitation bin.
+#[derive(Debug, Clone)]
+pub struct KashaSpectra {
+    pub emission: Vec<f64>,
+    pub quantum_yield: Vec<f64>,
+}
+
+impl ComponentSpectra {
+    /// The Kasha spectra, when the component has a Kasha fluorescence.
+    pub fn kasha(&self) -> Option<&KashaSpectra> {
+        match self {
+            ComponentSpectra::Particles { kasha, .. } | ComponentSpectra::Bulk { kasha, .. } => kasha.as_ref(),
+        }
+    }
 }
 
 /// The scene's primary source as the transport takes it.
@@ -288,19 +310,19 @@ impl Resolver {
             let spectra = match comp {
                 ComponentSpec::Particles(p) => self.particles(&key, p),
                 ComponentSpec::Bulk(b) => {
-                    let first = self.spectrum(
+                    let scattering_per_mm = self.spectrum(
                         &format!("{key}.scattering_per_mm"),
                         &b.scattering_per_mm,
                         ValueRules::non_negative(),
                     );
                     self.ok(check_anisotropy(b.anisotropy), |e| format!("{key}.anisotropy = {e}"));
-                    let second = self.spectrum(
+                    let absorption_per_mm = self.spectrum(
                         &format!("{key}.absorption_per_mm"),
                         &b.absorption_per_mm,
                         ValueRules::non_negative(),
                     );
                     let kasha = b.fluorescence.as_ref().and_then(|f| self.fluorescence(&key, f));
-                    ComponentSpectra { first, second, kasha }
+                    ComponentSpectra::Bulk { scattering_per_mm, absorption_per_mm, kasha }
                 }
             };
             self.spectra.components.push(spectra);
@@ -319,14 +341,14 @@ impl Resolver {
             }
             ParticleSizeSpec::Histogram { file } => self.file(&format!("{key}.size.histogram"), file),
         }
-        let first = self.spectrum(&format!("{key}.index"), &p.index, ValueRules::positive());
-        let second = self.spectrum(&format!("{key}.k"), &p.k, ValueRules::non_negative().zero_extend());
+        let index = self.spectrum(&format!("{key}.index"), &p.index, ValueRules::positive());
+        let k = self.spectrum(&format!("{key}.k"), &p.k, ValueRules::non_negative().zero_extend());
         self.ok(check_volume_fraction(p.volume_fraction), |e| format!("{key}.volume_fraction = {e}"));
         let kasha = p.fluorescence.as_ref().and_then(|f| self.fluorescence(key, f));
-        ComponentSpectra { first, second, kasha }
+        ComponentSpectra::Particles { index, k, kasha }
     }
 
-    fn fluorescence(&mut self, key: &str, f: &FluorescenceSpec) -> Option<(Vec<f64>, Vec<f64>)> {
+    fn fluorescence(&mut self, key: &str, f: &FluorescenceSpec) -> Option<KashaSpectra> {
         let fkey = format!("{key}.fluorescence");
         match f {
             FluorescenceSpec::Eem(e) => {
@@ -334,13 +356,13 @@ impl Resolver {
                 None
             }
             FluorescenceSpec::Kasha(k) => {
-                let em = self.spectrum(&format!("{fkey}.emission"), &k.emission, ValueRules::emission());
-                let qy = self.spectrum(
+                let emission = self.spectrum(&format!("{fkey}.emission"), &k.emission, ValueRules::emission());
+                let quantum_yield = self.spectrum(
                     &format!("{fkey}.quantum_yield"),
                     &k.quantum_yield,
                     ValueRules::non_negative().zero_extend(),
                 );
-                Some((em, qy))
+                Some(KashaSpectra { emission, quantum_yield })
             }
         }
     }
