@@ -7,6 +7,7 @@
 //!
 //! - [`metrics`]: a [`trace::tally::Tally`] → [`metrics::Analysis`] (every
 //!   `metrics.json` key of docs/reference.md plus images, spectra and the angular table);
+//!   `metrics::Metrics` is the document, written and read back typed;
 //! - [`stats`]: batch means, the delta method, binomial errors;
 //! - [`image`]: the top-face images and the spot-shape measures (finding 2);
 //! - [`fit`]: the optimum of d(concentration) from a weighted parabola;
