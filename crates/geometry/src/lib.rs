@@ -57,7 +57,7 @@ pub use ply::{
     check_mesh_fits_cap, read_scene_meshes, write_scene_meshes, write_scene_meshes_stamped,
     write_scene_meshes_with, PlyEncoding, SceneMeshes,
 };
-pub use shape::{floor_hit, Cap, CapShape, Die};
+pub use shape::{floor_hit, Cap, CapShape, Cylinder, Die};
 
 /// Which surface of the scene a face (or a hit) belongs to. The numeric value
 /// is the per-face `tag` property in our PLY files.

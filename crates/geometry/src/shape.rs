@@ -175,14 +175,27 @@ impl Cap {
         }
     }
 
+    /// For a cylinder, the shape as the transport traces it. None for
+    /// other shapes.
+    pub fn cylinder(&self) -> Option<Cylinder> {
+        match self.shape {
+            CapShape::Cylinder {
+                radius_mm,
+                height_mm,
+            } => Some(Cylinder {
+                radius_mm,
+                z_bottom_mm: self.gap_mm,
+                z_top_mm: self.gap_mm + height_mm,
+            }),
+            _ => None,
+        }
+    }
+
     /// Whether p is in the closed body.
     pub fn contains(&self, p: DVec3) -> bool {
         let g = self.gap_mm;
         match self.shape {
-            CapShape::Cylinder {
-                radius_mm: r,
-                height_mm: h,
-            } => p.z >= g && p.z <= g + h && p.x * p.x + p.y * p.y <= r * r,
+            CapShape::Cylinder { .. } => self.cylinder().is_some_and(|c| c.contains(p)),
             CapShape::Dome { .. } => {
                 let (r, zc) = self.dome_sphere().unwrap_or((0.0, 0.0));
                 p.z >= g && (p - DVec3::new(0.0, 0.0, zc)).length_squared() <= r * r
@@ -326,6 +339,143 @@ impl Cap {
             q = q.clamp(lo, hi);
         }
         (q, n)
+    }
+}
+
+/// The cap cylinder as the transport traces it: radius `radius_mm` about
+/// the z axis between the planes `z_bottom_mm` and `z_top_mm`, answering
+/// from the side a photon is on ([`Cylinder::exit`] from inside,
+/// [`Cylinder::entry`] from outside). This side-aware form is robust for
+/// rays that start on the surface (after a reflection or refraction) and
+/// needs no ray offset; [`Cylinder::exit`] answers a flight that ends inside
+/// (the common case) without a surface test: the body is convex, so a
+/// segment whose two ends are inside stays inside.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cylinder {
+    pub radius_mm: f64,
+    pub z_bottom_mm: f64,
+    pub z_top_mm: f64,
+}
+
+impl Cylinder {
+    /// Nearest point where a ray from *inside* leaves, with 0 < t ≤ t_max.
+    #[inline(always)]
+    pub fn exit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<crate::Hit> {
+        // The common case (most flights end inside), inlined into the
+        // transport loop; the surface test stays out of line.
+        let end = origin + t_max * dir;
+        if end.z < self.z_top_mm
+            && end.z > self.z_bottom_mm
+            && end.x * end.x + end.y * end.y < self.radius_mm * self.radius_mm
+        {
+            return None;
+        }
+        self.exit_test(origin, dir, t_max)
+    }
+
+    #[inline(never)]
+    fn exit_test(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<crate::Hit> {
+        let mut best = f64::INFINITY;
+        let mut tag = SurfaceTag::CapSide;
+        if dir.z > 0.0 {
+            best = (self.z_top_mm - origin.z) / dir.z;
+            tag = SurfaceTag::CapTop;
+        } else if dir.z < 0.0 {
+            best = (self.z_bottom_mm - origin.z) / dir.z;
+            tag = SurfaceTag::CapBottom;
+        }
+        // Leaving root of |o_xy + t d_xy|² = r².
+        let a = dir.x * dir.x + dir.y * dir.y;
+        if a > 0.0 {
+            let b = origin.x * dir.x + origin.y * dir.y;
+            let c = origin.x * origin.x + origin.y * origin.y - self.radius_mm * self.radius_mm;
+            let disc = (b * b - a * c).max(0.0);
+            let t_side = (-b + disc.sqrt()) / a;
+            if t_side < best {
+                best = t_side;
+                tag = SurfaceTag::CapSide;
+            }
+        }
+        let t = best.max(0.0);
+        if t.is_nan() || t > t_max {
+            return None;
+        }
+        Some(Self::hit_at(origin, dir, t, tag))
+    }
+
+    /// Nearest point where a ray from *outside* enters, with 0 < t ≤ t_max:
+    /// the ray clipped against the slab and the infinite cylinder, the entry
+    /// the largest entering t, valid if below the smallest leaving t.
+    #[inline]
+    pub fn entry(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<crate::Hit> {
+        let mut t_in = 0.0f64;
+        let mut t_out = t_max;
+        let mut tag = None;
+        if dir.z != 0.0 {
+            let ta = (self.z_bottom_mm - origin.z) / dir.z;
+            let tb = (self.z_top_mm - origin.z) / dir.z;
+            let (t0, t1, tag0) = if dir.z > 0.0 {
+                (ta, tb, SurfaceTag::CapBottom)
+            } else {
+                (tb, ta, SurfaceTag::CapTop)
+            };
+            if t0 > t_in {
+                t_in = t0;
+                tag = Some(tag0);
+            }
+            t_out = t_out.min(t1);
+        } else if origin.z < self.z_bottom_mm || origin.z > self.z_top_mm {
+            return None;
+        }
+        let a = dir.x * dir.x + dir.y * dir.y;
+        let c = origin.x * origin.x + origin.y * origin.y - self.radius_mm * self.radius_mm;
+        if a > 0.0 {
+            let b = origin.x * dir.x + origin.y * dir.y;
+            let disc = b * b - a * c;
+            if disc <= 0.0 {
+                return None;
+            }
+            let sq = disc.sqrt();
+            let t0 = (-b - sq) / a;
+            let t1 = (-b + sq) / a;
+            if t0 > t_in {
+                t_in = t0;
+                tag = Some(SurfaceTag::CapSide);
+            }
+            t_out = t_out.min(t1);
+        } else if c > 0.0 {
+            return None;
+        }
+        let tag = tag?;
+        if !(t_in > 0.0 && t_in <= t_out) {
+            return None;
+        }
+        Some(Self::hit_at(origin, dir, t_in, tag))
+    }
+
+    /// The hit at `t` on the face `tag`, with its outward normal.
+    #[inline]
+    fn hit_at(origin: DVec3, dir: DVec3, t: f64, tag: SurfaceTag) -> crate::Hit {
+        let p = origin + t * dir;
+        let normal = match tag {
+            SurfaceTag::CapTop => DVec3::Z,
+            SurfaceTag::CapBottom => DVec3::NEG_Z,
+            _ => DVec3::new(p.x, p.y, 0.0).normalize_or(DVec3::X),
+        };
+        crate::Hit {
+            t,
+            point: p,
+            normal,
+            tag,
+        }
+    }
+
+    /// Whether `p` is inside (boundary included).
+    #[inline]
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.z >= self.z_bottom_mm
+            && p.z <= self.z_top_mm
+            && p.x * p.x + p.y * p.y <= self.radius_mm * self.radius_mm
     }
 }
 
@@ -667,5 +817,52 @@ mod tests {
         let iv = c.interval(DVec3::new(-5.0, 0.0, 0.1), DVec3::X).unwrap();
         assert!((iv.t_in - 3.75).abs() < 1e-15 && iv.tag_in == SurfaceTag::CapSide);
         assert!(c.interval(DVec3::new(-5.0, 0.0, 0.3), DVec3::X).is_none());
+    }
+
+    #[test]
+    fn cylinder_entry_and_exit_from_each_side() {
+        let c = Cylinder {
+            radius_mm: 1.0,
+            z_bottom_mm: 0.1,
+            z_top_mm: 0.3,
+        };
+        // From below, straight up: enters the bottom at t = 0.1, leaves the top at 0.2 more.
+        let h = c.entry(DVec3::ZERO, DVec3::Z, 10.0).unwrap();
+        assert!((h.t - 0.1).abs() < 1e-15 && h.tag == SurfaceTag::CapBottom);
+        let h2 = c.exit(h.point, DVec3::Z, 10.0).unwrap();
+        assert!((h2.t - 0.2).abs() < 1e-15 && h2.tag == SurfaceTag::CapTop);
+        // Horizontal from inside: leaves the side at r = 1.
+        let h3 = c.exit(DVec3::new(0.5, 0.0, 0.2), DVec3::X, 10.0).unwrap();
+        assert!((h3.t - 0.5).abs() < 1e-12 && h3.tag == SurfaceTag::CapSide);
+        assert!((h3.normal - DVec3::X).length() < 1e-12);
+        // From outside the side, horizontal: enters at x = -1.
+        let h4 = c.entry(DVec3::new(-3.0, 0.0, 0.2), DVec3::X, 10.0).unwrap();
+        assert!((h4.t - 2.0).abs() < 1e-12 && h4.tag == SurfaceTag::CapSide);
+        // Misses: passes above, or below going down.
+        assert!(c
+            .entry(DVec3::new(-3.0, 0.0, 0.5), DVec3::X, 10.0)
+            .is_none());
+        assert!(c
+            .entry(DVec3::new(0.0, 0.0, 0.05), DVec3::NEG_Z, 10.0)
+            .is_none());
+        // Beyond t_max.
+        assert!(c.entry(DVec3::ZERO, DVec3::Z, 0.05).is_none());
+        // Oblique from the gap outside the radius, going up and in: enters the side.
+        let d = DVec3::new(-1.0, 0.0, 1.0).normalize();
+        let h5 = c.entry(DVec3::new(1.05, 0.0, 0.08), d, 10.0).unwrap();
+        assert_eq!(h5.tag, SurfaceTag::CapSide);
+        assert!((h5.point.x - 1.0).abs() < 1e-12);
+        // The cap's view of a placed cylinder is the same shape.
+        let cap = Cap::new(
+            CapShape::Cylinder {
+                radius_mm: 1.0,
+                height_mm: 0.2,
+            },
+            0.1,
+        )
+        .unwrap();
+        let v = cap.cylinder().unwrap();
+        assert_eq!((v.radius_mm, v.z_bottom_mm), (1.0, 0.1));
+        assert!((v.z_top_mm - 0.3).abs() < 1e-15);
     }
 }

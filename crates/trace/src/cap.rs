@@ -1,8 +1,8 @@
 //! [`CapGeometry`]: the closed region of binder the transport moves photons
 //! in and out of — either a [`geometry::Body`] (mesh or analytic, from the
-//! geometry crate) or one of a few exact analytic shapes the transport owns
-//! for validation and benchmarks (an infinite slab, a cylinder, unbounded
-//! space).
+//! geometry crate), the geometry crate's side-aware [`geometry::Cylinder`],
+//! or one of two shapes the transport owns for validation and benchmarks
+//! (an infinite slab, unbounded space).
 //!
 //! The transport always knows whether a photon is inside or outside the cap,
 //! so it asks two different questions: [`CapGeometry::exit`] (nearest point
@@ -11,7 +11,7 @@
 //! answered exactly from the side the photon is on, which makes them robust
 //! for rays that start on the surface (after a reflection or refraction).
 
-use geometry::{Body, CapShape, DVec3, Hit, Ray, SurfaceTag};
+use geometry::{Body, Cylinder, DVec3, Hit, Ray, SurfaceTag};
 
 /// How close to z = 0 (mm) a cap bottom, or a point on it, counts as lying on
 /// the floor plane of the die and the substrate.
@@ -44,23 +44,11 @@ impl CapGeometry {
     /// inside (the start is inside by the caller's bookkeeping).
     #[inline(always)]
     pub fn exit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<Hit> {
-        // The common case (most flights end inside), inlined into the
-        // transport loop; the surface test stays out of line.
-        if let CapGeometry::Cylinder {
-            radius_mm,
-            z_bottom_mm,
-            z_top_mm,
-        } = self
-        {
-            let end = origin + t_max * dir;
-            if end.z < *z_top_mm
-                && end.z > *z_bottom_mm
-                && end.x * end.x + end.y * end.y < radius_mm * radius_mm
-            {
-                return None;
-            }
+        match self {
+            // The common case, with its inside test inlined into the walk.
+            CapGeometry::Cylinder { .. } => self.cylinder()?.exit(origin, dir, t_max),
+            _ => self.exit_test(origin, dir, t_max),
         }
-        self.exit_test(origin, dir, t_max)
     }
 
     #[inline(never)]
@@ -97,50 +85,7 @@ impl CapGeometry {
                 let t = t.max(0.0);
                 (t <= t_max).then(|| planar_hit(origin, dir, t, tag, nz))
             }
-            CapGeometry::Cylinder {
-                radius_mm,
-                z_bottom_mm,
-                z_top_mm,
-            } => {
-                // (A flight ending inside was answered by `exit`.)
-                let mut best = f64::INFINITY;
-                let mut tag = SurfaceTag::CapSide;
-                if dir.z > 0.0 {
-                    best = (z_top_mm - origin.z) / dir.z;
-                    tag = SurfaceTag::CapTop;
-                } else if dir.z < 0.0 {
-                    best = (z_bottom_mm - origin.z) / dir.z;
-                    tag = SurfaceTag::CapBottom;
-                }
-                // Leaving root of |o_xy + t d_xy|² = r².
-                let a = dir.x * dir.x + dir.y * dir.y;
-                if a > 0.0 {
-                    let b = origin.x * dir.x + origin.y * dir.y;
-                    let c = origin.x * origin.x + origin.y * origin.y - radius_mm * radius_mm;
-                    let disc = (b * b - a * c).max(0.0);
-                    let t_side = (-b + disc.sqrt()) / a;
-                    if t_side < best {
-                        best = t_side;
-                        tag = SurfaceTag::CapSide;
-                    }
-                }
-                let t = best.max(0.0);
-                if t.is_nan() || t > t_max {
-                    return None;
-                }
-                let p = origin + t * dir;
-                let normal = match tag {
-                    SurfaceTag::CapTop => DVec3::Z,
-                    SurfaceTag::CapBottom => DVec3::NEG_Z,
-                    _ => DVec3::new(p.x, p.y, 0.0).normalize_or(DVec3::X),
-                };
-                Some(Hit {
-                    t,
-                    point: p,
-                    normal,
-                    tag,
-                })
-            }
+            CapGeometry::Cylinder { .. } => self.cylinder()?.exit(origin, dir, t_max),
             CapGeometry::Unbounded => None,
         }
     }
@@ -168,70 +113,26 @@ impl CapGeometry {
                 };
                 (t > 0.0 && t <= t_max).then(|| planar_hit(origin, dir, t, tag, nz))
             }
+            CapGeometry::Cylinder { .. } => self.cylinder()?.entry(origin, dir, t_max),
+            CapGeometry::Unbounded => None,
+        }
+    }
+
+    /// For [`CapGeometry::Cylinder`], the geometry crate's cylinder, which
+    /// traces it.
+    #[inline(always)]
+    fn cylinder(&self) -> Option<Cylinder> {
+        match *self {
             CapGeometry::Cylinder {
                 radius_mm,
                 z_bottom_mm,
                 z_top_mm,
-            } => {
-                // Clip the ray against the three slabs of the convex cylinder:
-                // the entry is the largest entering t, valid if below the
-                // smallest leaving t.
-                let mut t_in = 0.0f64;
-                let mut t_out = t_max;
-                let mut tag = None;
-                if dir.z != 0.0 {
-                    let ta = (z_bottom_mm - origin.z) / dir.z;
-                    let tb = (z_top_mm - origin.z) / dir.z;
-                    let (t0, t1, tag0) = if dir.z > 0.0 {
-                        (ta, tb, SurfaceTag::CapBottom)
-                    } else {
-                        (tb, ta, SurfaceTag::CapTop)
-                    };
-                    if t0 > t_in {
-                        t_in = t0;
-                        tag = Some(tag0);
-                    }
-                    t_out = t_out.min(t1);
-                } else if origin.z < *z_bottom_mm || origin.z > *z_top_mm {
-                    return None;
-                }
-                let a = dir.x * dir.x + dir.y * dir.y;
-                let c = origin.x * origin.x + origin.y * origin.y - radius_mm * radius_mm;
-                if a > 0.0 {
-                    let b = origin.x * dir.x + origin.y * dir.y;
-                    let disc = b * b - a * c;
-                    if disc <= 0.0 {
-                        return None;
-                    }
-                    let sq = disc.sqrt();
-                    let t0 = (-b - sq) / a;
-                    let t1 = (-b + sq) / a;
-                    if t0 > t_in {
-                        t_in = t0;
-                        tag = Some(SurfaceTag::CapSide);
-                    }
-                    t_out = t_out.min(t1);
-                } else if c > 0.0 {
-                    return None;
-                }
-                let tag = tag?;
-                if !(t_in > 0.0 && t_in <= t_out) {
-                    return None;
-                }
-                let p = origin + t_in * dir;
-                let normal = match tag {
-                    SurfaceTag::CapTop => DVec3::Z,
-                    SurfaceTag::CapBottom => DVec3::NEG_Z,
-                    _ => DVec3::new(p.x, p.y, 0.0).normalize_or(DVec3::X),
-                };
-                Some(Hit {
-                    t: t_in,
-                    point: p,
-                    normal,
-                    tag,
-                })
-            }
-            CapGeometry::Unbounded => None,
+            } => Some(Cylinder {
+                radius_mm,
+                z_bottom_mm,
+                z_top_mm,
+            }),
+            _ => None,
         }
     }
 
@@ -239,20 +140,14 @@ impl CapGeometry {
     /// the exact [`CapGeometry::Cylinder`] (the same surface and tags, with the
     /// fast inside test); every other body is used as it is.
     pub fn from_body(body: Body) -> Self {
-        if let Some(cap) = body.as_analytic() {
-            if let CapShape::Cylinder {
-                radius_mm,
-                height_mm,
-            } = cap.shape
-            {
-                return CapGeometry::Cylinder {
-                    radius_mm,
-                    z_bottom_mm: cap.gap_mm,
-                    z_top_mm: cap.gap_mm + height_mm,
-                };
-            }
+        match body.as_analytic().and_then(|cap| cap.cylinder()) {
+            Some(c) => CapGeometry::Cylinder {
+                radius_mm: c.radius_mm,
+                z_bottom_mm: c.z_bottom_mm,
+                z_top_mm: c.z_top_mm,
+            },
+            None => CapGeometry::Body(body),
         }
-        CapGeometry::Body(body)
     }
 
     /// The origin of a ray restarted at surface point `p` (normal `n`) in
@@ -275,15 +170,7 @@ impl CapGeometry {
                 z_bottom_mm,
                 z_top_mm,
             } => p.z >= *z_bottom_mm && p.z <= *z_top_mm,
-            CapGeometry::Cylinder {
-                radius_mm,
-                z_bottom_mm,
-                z_top_mm,
-            } => {
-                p.z >= *z_bottom_mm
-                    && p.z <= *z_top_mm
-                    && p.x * p.x + p.y * p.y <= radius_mm * radius_mm
-            }
+            CapGeometry::Cylinder { .. } => self.cylinder().is_some_and(|c| c.contains(p)),
             CapGeometry::Unbounded => true,
         }
     }
@@ -367,41 +254,6 @@ fn body_hit(b: &Body, origin: DVec3, dir: DVec3, t_max: f64) -> Option<Hit> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn cylinder_entry_and_exit() {
-        let c = CapGeometry::Cylinder {
-            radius_mm: 1.0,
-            z_bottom_mm: 0.1,
-            z_top_mm: 0.3,
-        };
-        // From below, straight up: enters the bottom at t = 0.1, leaves the top at 0.2 more.
-        let h = c.entry(DVec3::ZERO, DVec3::Z, 10.0).unwrap();
-        assert!((h.t - 0.1).abs() < 1e-15 && h.tag == SurfaceTag::CapBottom);
-        let h2 = c.exit(h.point, DVec3::Z, 10.0).unwrap();
-        assert!((h2.t - 0.2).abs() < 1e-15 && h2.tag == SurfaceTag::CapTop);
-        // Horizontal from inside: leaves the side at r = 1.
-        let h3 = c.exit(DVec3::new(0.5, 0.0, 0.2), DVec3::X, 10.0).unwrap();
-        assert!((h3.t - 0.5).abs() < 1e-12 && h3.tag == SurfaceTag::CapSide);
-        assert!((h3.normal - DVec3::X).length() < 1e-12);
-        // From outside the side, horizontal: enters at x = -1.
-        let h4 = c.entry(DVec3::new(-3.0, 0.0, 0.2), DVec3::X, 10.0).unwrap();
-        assert!((h4.t - 2.0).abs() < 1e-12 && h4.tag == SurfaceTag::CapSide);
-        // Misses: passes above, or below going down.
-        assert!(c
-            .entry(DVec3::new(-3.0, 0.0, 0.5), DVec3::X, 10.0)
-            .is_none());
-        assert!(c
-            .entry(DVec3::new(0.0, 0.0, 0.05), DVec3::NEG_Z, 10.0)
-            .is_none());
-        // Beyond t_max.
-        assert!(c.entry(DVec3::ZERO, DVec3::Z, 0.05).is_none());
-        // Oblique from the gap outside the radius, going up and in: enters the side.
-        let d = DVec3::new(-1.0, 0.0, 1.0).normalize();
-        let h5 = c.entry(DVec3::new(1.05, 0.0, 0.08), d, 10.0).unwrap();
-        assert_eq!(h5.tag, SurfaceTag::CapSide);
-        assert!((h5.point.x - 1.0).abs() < 1e-12);
-    }
 
     #[test]
     fn slab_entry_and_exit() {
