@@ -11,6 +11,8 @@
 //! - [`size`]: monodisperse, lognormal and histogram size distributions;
 //! - [`dense`]: the Percus–Yevick hard-sphere structure factor;
 //! - [`phase`]: phase functions, adaptive Mie tables, exact inverse-CDF sampling;
+//! - [`table`]: piecewise-linear table operations: the one linear-piece
+//!   inversion every table sampler uses, resampling onto common nodes;
 //! - [`component`]: `particles` and `bulk` components → [`ComponentOptics`];
 //! - [`fluorescence`]: Kasha emission and EEM tables → [`Fluorescence`];
 //! - [`optics`]: the contract types and the `.spectra` byte format.
@@ -27,6 +29,7 @@ pub mod mie;
 pub mod optics;
 pub mod phase;
 pub mod size;
+pub mod table;
 
 pub use optics::{ComponentOptics, Extinction, Fluorescence, OpticalData};
 pub use phase::PhaseFunction;

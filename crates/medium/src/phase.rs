@@ -12,6 +12,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::table::invert_linear_piece;
+
 /// The closed set of phase functions, matched in the transport inner loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum PhaseFunction {
@@ -231,14 +233,19 @@ impl TabulatedPhase {
     pub fn sample_cos_theta(&self, u: f64) -> f64 {
         let n = self.cdf.len();
         let i = self.cdf.partition_point(|&c| c <= u).clamp(1, n - 1) - 1;
+        self.sample_in_interval(i, u)
+    }
+
+    /// The draw of [`Self::sample_cos_theta`] once the interval i holding u
+    /// (cdf_i ≤ u < cdf_{i+1}) is known, for callers with a faster search:
+    /// [`crate::table::invert_linear_piece`] of the interval's density.
+    #[inline]
+    pub fn sample_in_interval(&self, i: usize, u: f64) -> f64 {
         let (c0, c1) = (self.cos_theta[i], self.cos_theta[i + 1]);
         let (p0, p1) = (self.pdf[i], self.pdf[i + 1]);
         let h = c1 - c0;
         let target = ((u - self.cdf[i]) / (2.0 * std::f64::consts::PI * h)).max(0.0);
-        let disc = (p0 * p0 + 2.0 * (p1 - p0) * target).max(0.0);
-        let den = p0 + disc.sqrt();
-        let t = if den > 0.0 { 2.0 * target / den } else { 0.5 };
-        (c0 + t.clamp(0.0, 1.0) * h).clamp(-1.0, 1.0)
+        invert_linear_piece(c0, c1, p0, p1, target).clamp(-1.0, 1.0)
     }
 
     /// Linear interpolation of p at cos θ (the density [`Self::sample_cos_theta`] draws from).
@@ -249,6 +256,12 @@ impl TabulatedPhase {
             .partition_point(|&c| c <= cos_theta)
             .clamp(1, n - 1)
             - 1;
+        self.pdf_in_interval(i, cos_theta)
+    }
+
+    /// [`Self::pdf`] once the node interval i holding cos θ is known.
+    #[inline]
+    pub fn pdf_in_interval(&self, i: usize, cos_theta: f64) -> f64 {
         let (c0, c1) = (self.cos_theta[i], self.cos_theta[i + 1]);
         let t = ((cos_theta - c0) / (c1 - c0)).clamp(0.0, 1.0);
         self.pdf[i] + t * (self.pdf[i + 1] - self.pdf[i])

@@ -99,7 +99,7 @@
 //! - A poly real collision needs every bin's phase function at s′. Per-bin
 //!   Mie tables have per-bin adaptive nodes, so `from_setup` resamples each
 //!   such component onto one common node set
-//!   ([`crate::kernels::resample_to_common_nodes`]: deviation ≤ 1e-3 of the
+//!   ([`medium::table::resample_to_common_nodes`]: deviation ≤ 1e-3 of the
 //!   value wherever it carries probability; on the white-LED scene 20 214
 //!   nodes for 81 bins, L1 distance ≤ 1.1e-4 and |Δg| ≤ 7e-6 per bin),
 //!   stored node-major, so one guided search and one lerp weight serve all
@@ -182,7 +182,7 @@ pub struct Transport {
     /// What poly samples, `poly_phases[c * n + k]`: the same functions,
     /// except for a component whose per-bin tables have different nodes,
     /// which poly samples (and evaluates, `banks`) on one common node set
-    /// ([`crate::kernels::resample_to_common_nodes`]).
+    /// ([`medium::table::resample_to_common_nodes`]).
     poly_phases: Vec<FastPhase>,
     banks: Vec<PhaseBank>,
     fluor: Vec<Option<FluorBins>>,

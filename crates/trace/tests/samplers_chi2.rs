@@ -35,9 +35,9 @@ use testkit::{
 };
 use trace::cap::CapGeometry;
 use trace::fresnel::{self, Interaction};
+use medium::table::resample_to_common_nodes;
 use trace::kernels::{
-    cosine_hemisphere_up, deflect, isotropic_direction, resample_to_common_nodes, DiscreteAlias,
-    PhaseBank, PhaseSamplers,
+    cosine_hemisphere_up, deflect, isotropic_direction, DiscreteAlias, PhaseBank, PhaseSamplers,
 };
 use trace::rng::Rng;
 use trace::setup::{Emission, SourceShape};

@@ -3,10 +3,11 @@
 //! at a time (the shape of the run, the surfaces, each component, the mono
 //! event table, the poly majorant tables, the Kasha shortcut).
 
+use medium::table::resample_to_common_nodes;
 use medium::{ComponentOptics, Fluorescence, OpticalData, PhaseFunction};
 
 use crate::cap::CapGeometry;
-use crate::kernels::{resample_to_common_nodes, DiscreteAlias, FastPhase, PhaseBank, PhaseSamplers};
+use crate::kernels::{DiscreteAlias, FastPhase, PhaseBank, PhaseSamplers};
 use crate::setup::{DieModel, SourceModel, TransportSetup};
 use crate::source::{self, SourceSampler};
 use crate::tally::TallyLayout;
