@@ -9,19 +9,19 @@
 use geometry::{
     mesh_cap, offset_ray_origin, Body, Cap, CapShape, DVec3, MeshResolution, Ray, TaggedMesh,
 };
+use testkit::SplitMix64;
 
-/// splitmix64: a tiny deterministic generator for the test.
-struct Rng(u64);
+/// The shared test generator (SplitMix64) with this test's draws.
+struct Rng(SplitMix64);
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(SplitMix64(seed))
+    }
     fn u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn f(&mut self) -> f64 {
-        (self.u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        self.0.next_f64()
     }
     fn sphere(&mut self) -> DVec3 {
         let z = 2.0 * self.f() - 1.0;
@@ -245,7 +245,7 @@ fn check_ray(body: &Body, p: DVec3, d: DVec3, rng: &mut Rng, c: &mut Counts) {
 }
 
 fn run(name: &str, body: &Body, mesh: Option<&TaggedMesh>, cap: &Cap, rays: u64, seed: u64) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let mut c = Counts::default();
     let size = {
         let (lo, hi) = body.bounds();

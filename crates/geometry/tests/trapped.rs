@@ -12,19 +12,19 @@
 //! axis alternated inside / outside on the spot until the event limit.
 
 use geometry::{mesh_cap, offset_ray_origin, Body, Cap, CapShape, DVec3, MeshResolution, Ray};
+use testkit::SplitMix64;
 
-/// splitmix64: a tiny deterministic generator for the test.
-struct Rng(u64);
+/// The shared test generator (SplitMix64) with this test's draws.
+struct Rng(SplitMix64);
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(SplitMix64(seed))
+    }
     fn u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn f(&mut self) -> f64 {
-        (self.u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        self.0.next_f64()
     }
     /// A uniform direction in the lower (`down`) or upper hemisphere with
     /// |dir.z| ≥ `min_abs_z`.
@@ -130,7 +130,7 @@ fn bottom_point(body: &Body, u: f64, v: f64) -> Option<DVec3> {
 /// distance from the axis, steep and grazing: exactly one event each.
 #[test]
 fn rays_leaving_into_a_thin_gap_cross_once() {
-    let mut rng = Rng(10);
+    let mut rng = Rng::new(10);
     for (name, body) in bodies() {
         let (lo, hi) = body.bounds();
         let mut worst = 0;
@@ -169,7 +169,7 @@ fn rays_leaving_into_a_thin_gap_cross_once() {
 /// it, steep and grazing: exactly two events each.
 #[test]
 fn rays_entering_from_the_gap_cross_twice() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     for (name, body) in bodies() {
         let mut entered = 0;
         for i in 0..4000 {
@@ -195,7 +195,7 @@ fn rays_entering_from_the_gap_cross_twice() {
 /// off one face leaves the point on the plane of the next): one event out.
 #[test]
 fn rays_through_edges_and_corners_cross_once() {
-    let mut rng = Rng(12);
+    let mut rng = Rng::new(12);
     for (name, body) in bodies().into_iter().filter(|(n, _)| n.starts_with("box")) {
         let (lo, hi) = body.bounds();
         for i in 0..4000 {

@@ -81,6 +81,19 @@ mod tests {
     }
     const GOLDEN: [u64; 3] = [15958931122666888161, 16877557996692476247, 5906174308428342342];
 
+    /// The mixer is SplitMix64 (Steele, Lea & Flood 2014): its published
+    /// first output from state 0, and the same stream as the test kit's
+    /// generator (the one the statistical tests draw from).
+    #[test]
+    fn splitmix64_is_the_published_mixer() {
+        let mut state = 0u64;
+        assert_eq!(splitmix64(&mut state), 0xE220_A839_7B1D_CDAF);
+        let (mut ours, mut kit) = (12345u64, testkit::SplitMix64(12345));
+        for _ in 0..1000 {
+            assert_eq!(splitmix64(&mut ours), kit.next_u64());
+        }
+    }
+
     #[test]
     fn streams_differ_and_are_uniform() {
         let mut a = Rng::for_batch(7, 0);
