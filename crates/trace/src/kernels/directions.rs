@@ -75,17 +75,14 @@ mod tests {
     fn azimuth_is_uniform_and_unit() {
         let mut rng = Rng::for_batch(5, 0);
         let n = 200_000;
-        let mut bins = [0u32; 8];
+        let mut bins = [0u64; 8];
         for _ in 0..n {
             let (c, s) = uniform_azimuth(&mut rng);
             assert!((c * c + s * s - 1.0).abs() < 1e-12);
             let phi = s.atan2(c).rem_euclid(2.0 * std::f64::consts::PI);
             bins[((phi / (2.0 * std::f64::consts::PI) * 8.0) as usize).min(7)] += 1;
         }
-        // Chi-square with 7 degrees of freedom: the 0.9999 quantile is 29.9.
-        let e = n as f64 / 8.0;
-        let chi2: f64 = bins.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
-        assert!(chi2 < 29.9, "chi2 = {chi2}, bins {bins:?}");
+        testkit::chi2_counts(&bins, &[n as f64 / 8.0; 8]).assert_passes("azimuth octants", 1e-4);
     }
 
     #[test]
@@ -93,16 +90,13 @@ mod tests {
         // cos θ of a Lambertian direction: P(cos θ ≤ μ) = μ²; chi-square over 10 bins of μ².
         let mut rng = Rng::for_batch(6, 0);
         let n = 200_000;
-        let mut bins = [0u32; 10];
+        let mut bins = [0u64; 10];
         for _ in 0..n {
             let d = cosine_hemisphere_up(&mut rng);
             assert!(d.z >= 0.0 && (d.length() - 1.0).abs() < 1e-12);
             bins[((d.z * d.z * 10.0) as usize).min(9)] += 1;
         }
-        let e = n as f64 / 10.0;
-        let chi2: f64 = bins.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
-        // 9 degrees of freedom, 0.9999 quantile 33.7.
-        assert!(chi2 < 33.7, "chi2 = {chi2}");
+        testkit::chi2_counts(&bins, &[n as f64 / 10.0; 10]).assert_passes("Lambertian cos² θ", 1e-4);
     }
 
     #[test]

@@ -287,16 +287,14 @@ pub(super) mod tests {
         let n = 200_000;
         for k in [0, 4, 8] {
             let t = table(&res[k]);
-            let mut cells = [0u32; 20];
+            let mut cells = [0u64; 20];
             for _ in 0..n {
                 let mu = bank.sample_cos_theta(k, &mut rng).unwrap();
                 assert!((-1.0..=1.0).contains(&mu));
                 cells[((t.cdf_at(mu) * 20.0) as usize).min(19)] += 1;
             }
-            let e = n as f64 / 20.0;
-            let chi2: f64 = cells.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
-            // 19 degrees of freedom: the 0.9999 quantile is 50.8.
-            assert!(chi2 < 50.8, "bin {k}: chi2 = {chi2}, {cells:?}");
+            testkit::chi2_counts(&cells, &[n as f64 / 20.0; 20])
+                .assert_passes(&format!("bin {k}, cells of equal probability"), 1e-4);
         }
         // The forward peak in detail: P(μ > 0.99) against the table.
         let t = table(&res[8]);

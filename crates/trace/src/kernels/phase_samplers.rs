@@ -364,7 +364,7 @@ mod tests {
 
             let mut rng = Rng::for_batch(43, k as u64);
             let n = 200_000;
-            let mut cells = [0u32; 20];
+            let mut cells = [0u64; 20];
             let mut fwd = 0u32;
             for _ in 0..n {
                 let mu = s.sample_cos_theta(k, &mut rng);
@@ -372,10 +372,8 @@ mod tests {
                 cells[((t.cdf_at(mu) * 20.0) as usize).min(19)] += 1;
                 fwd += (mu > 0.995) as u32;
             }
-            let e = n as f64 / 20.0;
-            let chi2: f64 = cells.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
-            // 19 degrees of freedom: the 0.9999 quantile is 50.8.
-            assert!(chi2 < 50.8, "bin {k}: chi2 = {chi2}, {cells:?}");
+            testkit::chi2_counts(&cells, &[n as f64 / 20.0; 20])
+                .assert_passes(&format!("bin {k}, cells of equal probability"), 1e-4);
             let q = 1.0 - t.cdf_at(0.995);
             let sigma = (n as f64 * q * (1.0 - q)).sqrt();
             assert!(

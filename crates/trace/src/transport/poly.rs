@@ -325,20 +325,10 @@ mod tests {
         let total: f64 = w.iter().zip(&x).map(|(a, b)| a * b).sum();
         let mut rng = Rng::for_batch(12, 0);
         let m = 200_000;
-        let mut counts = vec![0u32; n];
-        for _ in 0..m {
-            counts[Transport::pick_bin(&w, &x, total, rng.uniform())] += 1;
-        }
-        assert_eq!(counts[4], 0, "an empty bin is never drawn");
-        let chi2: f64 = (0..n)
-            .filter(|&k| k != 4)
-            .map(|k| {
-                let e = w[k] * x[k] / total * m as f64;
-                (counts[k] as f64 - e).powi(2) / e
-            })
-            .sum();
-        // 11 degrees of freedom: the 0.9999 quantile is 37.4.
-        assert!(chi2 < 37.4, "chi2 = {chi2}, {counts:?}");
+        let p: Vec<f64> = (0..n).map(|k| w[k] * x[k] / total).collect();
+        let out = testkit::chi2_discrete(|| Transport::pick_bin(&w, &x, total, rng.uniform()), &p, m);
+        // An empty bin drawn would make the statistic infinite.
+        out.assert_passes("pick_bin ∝ w x", 1e-4);
         assert_eq!(Transport::pick_bin(&w, &x, total, 0.999_999_999_999), n - 1);
     }
 }
