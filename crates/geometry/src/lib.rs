@@ -10,7 +10,10 @@
 //!
 //! ## Code map
 //! - [`shape`]: [`Cap`] (= [`CapShape`] + gap) and [`Die`], validated
-//!   constructors, exact volume, and the convex-interval intersection.
+//!   constructors, exact volume, and the convex-interval intersection;
+//!   [`Cylinder`], the cap cylinder as the transport traces it (exit from
+//!   inside, entry from outside, a flight ending inside answered without a
+//!   surface test).
 //! - [`mesh`]: [`TaggedMesh`], [`mesh_cap`] / [`mesh_die`] at a
 //!   [`MeshResolution`], [`TaggedMesh::check_closed_oriented`].
 //! - [`bvh`]: binned-SAH BVH + watertight ray–triangle test.

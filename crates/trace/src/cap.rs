@@ -200,11 +200,7 @@ impl CapGeometry {
                 z_bottom_mm,
                 z_top_mm,
             } => {
-                if z_bottom_mm.is_finite()
-                    && z_top_mm.is_finite()
-                    && *z_bottom_mm >= 0.0
-                    && z_top_mm > z_bottom_mm
-                {
+                if z_range_ok(*z_bottom_mm, *z_top_mm) {
                     Ok(())
                 } else {
                     Err(format!(
@@ -217,13 +213,7 @@ impl CapGeometry {
                 z_bottom_mm,
                 z_top_mm,
             } => {
-                if radius_mm.is_finite()
-                    && *radius_mm > 0.0
-                    && z_bottom_mm.is_finite()
-                    && z_top_mm.is_finite()
-                    && *z_bottom_mm >= 0.0
-                    && z_top_mm > z_bottom_mm
-                {
+                if radius_mm.is_finite() && *radius_mm > 0.0 && z_range_ok(*z_bottom_mm, *z_top_mm) {
                     Ok(())
                 } else {
                     Err(format!(
@@ -233,6 +223,11 @@ impl CapGeometry {
             }
         }
     }
+}
+
+/// 0 ≤ z_bottom < z_top, both finite.
+fn z_range_ok(z_bottom_mm: f64, z_top_mm: f64) -> bool {
+    z_bottom_mm.is_finite() && z_top_mm.is_finite() && z_bottom_mm >= 0.0 && z_top_mm > z_bottom_mm
 }
 
 #[inline]

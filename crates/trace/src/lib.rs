@@ -10,6 +10,22 @@
 //!
 //! Architecture invariant: `analyze` may use [`tally`] (the format) but not the
 //! transport modules.
+//!
+//! # Code map
+//! - [`transport`]: [`transport::Transport`], a scene prepared for tracing,
+//!   and the one walk over the geometry that both modes share (submodules
+//!   `walk`, `mono`, `poly`, `spectral_pass`, `prepare`).
+//! - [`kernels`]: the inner loop's samplers: directions, phase banks,
+//!   guided tables, mono's compact phase samplers, alias tables.
+//! - [`cap`]: [`cap::CapGeometry`], the cap as the walk asks it (exit from
+//!   inside, entry from outside).
+//! - [`fresnel`]: the smooth dielectric interface.
+//! - [`source`]: the emitter's position, direction and bin.
+//! - [`rng`]: the per-batch random stream (xoshiro256++ seeded by SplitMix64).
+//! - [`setup`]: what a transport is built from ([`setup::TransportSetup`]).
+//! - [`tally`], [`tally_file`]: the tally and its file format.
+//! - [`runner`]: batches over threads, checkpoints, the observer.
+//! - [`scene_hash`], [`bench`]: the resolved-input hash; `stokes bench`.
 
 pub mod rng;
 pub mod setup;

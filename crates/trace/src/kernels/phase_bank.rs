@@ -198,22 +198,15 @@ pub(super) mod tests {
     use medium::table::resample_to_common_nodes;
 
     /// Forward-peaked, rippled tables on different adaptive node sets (as
-    /// per-bin Mie tables are): HG g_k times (1 + 0.3 cos(x_k θ)).
+    /// per-bin Mie tables are): HG g_k times (1 + 0.3 cos(x_k θ)), for
+    /// g_k = 0.8 + 0.015 k and x_k = 40 + 7 k, k = 0 … 8.
     pub(in crate::kernels) fn rippled_tables() -> Vec<PhaseFunction> {
-        (0..9)
-            .map(|k| {
-                let g = 0.8 + 0.015 * k as f64;
-                let x = 40.0 + 7.0 * k as f64;
-                let hg = PhaseFunction::HenyeyGreenstein { g };
-                PhaseFunction::Tabulated(
-                    TabulatedPhase::adaptive(
-                        |mu| hg.pdf(mu) * (1.0 + 0.3 * (x * mu.clamp(-1.0, 1.0).acos()).cos()),
-                        x,
-                    )
-                    .unwrap(),
-                )
-            })
-            .collect()
+        let rippled = |k: f64| {
+            let (hg, x) = (PhaseFunction::HenyeyGreenstein { g: 0.8 + 0.015 * k }, 40.0 + 7.0 * k);
+            let f = |mu: f64| hg.pdf(mu) * (1.0 + 0.3 * (x * mu.clamp(-1.0, 1.0).acos()).cos());
+            PhaseFunction::Tabulated(TabulatedPhase::adaptive(f, x).unwrap())
+        };
+        (0..9).map(|k| rippled(k as f64)).collect()
     }
 
     pub(in crate::kernels) fn table(p: &PhaseFunction) -> &TabulatedPhase {
