@@ -210,8 +210,8 @@ pub fn particle_bins(
                 // ∫ i S dΩ / ∫ i dΩ on the same nodes (trapezoid in μ), so quadrature errors cancel.
                 let (mut with_s, mut without) = (0.0, 0.0);
                 let mut prev: Option<(f64, f64, f64)> = None;
-                let all_i = ens.intensities(&table.cos_theta);
-                for (&mu, &i) in table.cos_theta.iter().zip(&all_i) {
+                let all_i = ens.intensities(&table.cos_theta());
+                for (&mu, &i) in table.cos_theta().iter().zip(&all_i) {
                     let is = i * s_of(mu);
                     if let Some((m0, i0, is0)) = prev {
                         without += 0.5 * (mu - m0) * (i0 + i);
@@ -220,7 +220,7 @@ pub fn particle_bins(
                     prev = Some((mu, i, is));
                 }
                 let ratio = if without > 0.0 { with_s / without } else { 1.0 };
-                let g = table.g;
+                let g = table.g();
                 let phase = match model.phase {
                     PhaseModel::Mie => PhaseFunction::Tabulated(table),
                     PhaseModel::HenyeyGreenstein => PhaseFunction::HenyeyGreenstein { g },

@@ -30,16 +30,90 @@ pub enum PhaseFunction {
 /// [`TabulatedPhase::adaptive_batch`] (Mie tables, `medium::component`) or
 /// [`TabulatedPhase::from_nodes`]; [`TabulatedPhase::pdf`] evaluates exactly
 /// the density that [`TabulatedPhase::sample_cos_theta`] samples.
+///
+/// Its invariants hold by construction (the fields are private): at least
+/// two strictly increasing nodes from −1 to 1, one finite non-negative
+/// value and one cumulative probability per node, the probabilities
+/// non-decreasing from 0 to 1, g finite in [−1, 1]. A deserialised table is
+/// checked for the same ([`TabulatedPhaseData`], `serde(try_from)`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TabulatedPhaseData", into = "TabulatedPhaseData")]
 pub struct TabulatedPhase {
     /// Strictly increasing cos θ nodes from −1 to 1.
-    pub cos_theta: Vec<f64>,
+    cos_theta: Vec<f64>,
     /// p(cos θ) per steradian at the nodes (normalised: ∫ p dΩ = 1).
-    pub pdf: Vec<f64>,
+    pdf: Vec<f64>,
     /// Cumulative probability at the nodes (0 … 1).
-    pub cdf: Vec<f64>,
+    cdf: Vec<f64>,
     /// Mean cosine g of the table.
+    g: f64,
+}
+
+/// A [`TabulatedPhase`] as stored (the `.spectra` body encodes these four
+/// fields in this order); [`TabulatedPhase::try_from`] checks it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TabulatedPhaseData {
+    pub cos_theta: Vec<f64>,
+    pub pdf: Vec<f64>,
+    pub cdf: Vec<f64>,
     pub g: f64,
+}
+
+impl TryFrom<TabulatedPhaseData> for TabulatedPhase {
+    type Error = String;
+
+    fn try_from(d: TabulatedPhaseData) -> Result<Self, String> {
+        let n = d.cos_theta.len();
+        if n < 2 || d.pdf.len() != n || d.cdf.len() != n {
+            return Err(format!(
+                "a phase table needs ≥ 2 nodes and one value and one probability per node (got {n} nodes, {} values, {} probabilities)",
+                d.pdf.len(),
+                d.cdf.len()
+            ));
+        }
+        check_nodes(&d.cos_theta)?;
+        if d.pdf.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err("phase table values must be finite and non-negative".into());
+        }
+        let monotone = d.cdf.windows(2).all(|w| w[1] >= w[0]);
+        if !(monotone && d.cdf[0] == 0.0 && d.cdf[n - 1] == 1.0) {
+            return Err("phase table probabilities must rise from 0 to 1".into());
+        }
+        if !(d.g.is_finite() && d.g.abs() <= 1.0) {
+            return Err(format!("phase table mean cosine g = {} must be in [−1, 1]", d.g));
+        }
+        Ok(Self {
+            cos_theta: d.cos_theta,
+            pdf: d.pdf,
+            cdf: d.cdf,
+            g: d.g,
+        })
+    }
+}
+
+impl From<TabulatedPhase> for TabulatedPhaseData {
+    fn from(t: TabulatedPhase) -> Self {
+        Self {
+            cos_theta: t.cos_theta,
+            pdf: t.pdf,
+            cdf: t.cdf,
+            g: t.g,
+        }
+    }
+}
+
+/// Nodes strictly increasing from cos θ = −1 to 1 (to 1e-12 at the ends).
+fn check_nodes(cos_theta: &[f64]) -> Result<(), String> {
+    if (cos_theta[0] + 1.0).abs() > 1e-12 || (cos_theta[cos_theta.len() - 1] - 1.0).abs() > 1e-12 {
+        return Err("phase table nodes must run from cos θ = −1 to 1".into());
+    }
+    if cos_theta
+        .windows(2)
+        .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
+        return Err("phase table nodes must strictly increase".into());
+    }
+    Ok(())
 }
 
 impl PhaseFunction {
@@ -78,7 +152,7 @@ impl PhaseFunction {
         match self {
             PhaseFunction::Isotropic => 0.0,
             PhaseFunction::HenyeyGreenstein { g } => *g,
-            PhaseFunction::Tabulated(t) => t.g,
+            PhaseFunction::Tabulated(t) => t.g(),
         }
     }
 }
@@ -99,17 +173,7 @@ impl TabulatedPhase {
                 values.len()
             ));
         }
-        if (cos_theta[0] + 1.0).abs() > 1e-12
-            || (cos_theta[cos_theta.len() - 1] - 1.0).abs() > 1e-12
-        {
-            return Err("phase table nodes must run from cos θ = −1 to 1".into());
-        }
-        if cos_theta
-            .windows(2)
-            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-        {
-            return Err("phase table nodes must strictly increase".into());
-        }
+        check_nodes(&cos_theta)?;
         if values.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
             return Err("phase table values must be finite and non-negative".into());
         }
@@ -226,6 +290,30 @@ impl TabulatedPhase {
         Self::from_nodes(keep_mu, keep_v)
     }
 
+    /// The strictly increasing cos θ nodes, from −1 to 1.
+    #[inline]
+    pub fn cos_theta(&self) -> &[f64] {
+        &self.cos_theta
+    }
+
+    /// p(cos θ) per steradian at the nodes (∫ p dΩ = 1).
+    #[inline]
+    pub fn pdf_values(&self) -> &[f64] {
+        &self.pdf
+    }
+
+    /// The cumulative probability at the nodes, 0 … 1.
+    #[inline]
+    pub fn cdf(&self) -> &[f64] {
+        &self.cdf
+    }
+
+    /// The mean cosine g of the table.
+    #[inline]
+    pub fn g(&self) -> f64 {
+        self.g
+    }
+
     /// Samples cos θ by inverting the exact CDF of the piecewise-linear pdf:
     /// in the interval [μ_i, μ_{i+1}] (width h, p_i → p_{i+1}) the mass up to
     /// μ_i + t h is 2π h (p_i t + Δp t²/2); solving for t with the cancellation-
@@ -292,6 +380,26 @@ impl TabulatedPhase {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A stored table is checked like a built one: a valid table passes
+    /// through its stored form unchanged, broken invariants are refused.
+    #[test]
+    fn stored_tables_keep_the_invariants() {
+        let t = TabulatedPhase::from_nodes(vec![-1.0, 0.0, 1.0], vec![1.0, 2.0, 4.0]).unwrap();
+        let data = TabulatedPhaseData::from(t.clone());
+        assert_eq!(TabulatedPhase::try_from(data.clone()).unwrap(), t);
+        let broken = |f: &dyn Fn(&mut TabulatedPhaseData)| {
+            let mut d = data.clone();
+            f(&mut d);
+            TabulatedPhase::try_from(d).unwrap_err()
+        };
+        assert!(broken(&|d| d.cos_theta[1] = -1.0).contains("strictly increase"));
+        assert!(broken(&|d| d.cos_theta[2] = 0.5).contains("from cos θ = −1 to 1"));
+        assert!(broken(&|d| d.pdf[0] = f64::NAN).contains("finite and non-negative"));
+        assert!(broken(&|d| d.cdf[1] = 1.5).contains("rise from 0 to 1"));
+        assert!(broken(&|d| d.cdf.pop().map_or((), drop)).contains("one probability per node"));
+        assert!(broken(&|d| d.g = 2.0).contains("mean cosine"));
+    }
 
     #[test]
     fn table_sampler_inverts_its_cdf() {

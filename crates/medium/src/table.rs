@@ -78,17 +78,17 @@ pub fn resample_to_common_nodes(phases: &[PhaseFunction]) -> Option<Vec<PhaseFun
         })
         .collect::<Option<Vec<_>>>()?;
     let first = tabs.first()?;
-    if tabs.iter().all(|t| t.cos_theta == first.cos_theta) {
+    if tabs.iter().all(|t| t.cos_theta() == first.cos_theta()) {
         return None;
     }
-    let finest = tabs.iter().max_by_key(|t| t.cos_theta.len())?;
-    let mut nodes = finest.cos_theta.clone();
+    let finest = tabs.iter().max_by_key(|t| t.cos_theta().len())?;
+    let mut nodes = finest.cos_theta().to_vec();
     let two_pi = 2.0 * std::f64::consts::PI;
     for _level in 0..30 {
         let mut split = vec![false; nodes.len() - 1];
         for t in &tabs {
             let vals = values_at(t, &nodes);
-            let (x, p) = (&t.cos_theta, &t.pdf);
+            let (x, p) = (&t.cos_theta(), &t.pdf_values());
             let mut j = 0;
             for i in 0..nodes.len() - 1 {
                 let (a, b) = (nodes[i], nodes[i + 1]);
@@ -149,7 +149,7 @@ pub fn resample_to_common_nodes(phases: &[PhaseFunction]) -> Option<Vec<PhaseFun
 /// The piecewise-linear table `t` at the increasing points `xs` (the same
 /// interval choice and weight as `TabulatedPhase::pdf`, by a merged walk).
 fn values_at(t: &TabulatedPhase, xs: &[f64]) -> Vec<f64> {
-    let (c, p) = (&t.cos_theta, &t.pdf);
+    let (c, p) = (&t.cos_theta(), &t.pdf_values());
     let n = c.len();
     let mut j = 0;
     xs.iter()
@@ -221,14 +221,14 @@ mod tests {
     #[test]
     fn resampling_keeps_the_tables() {
         let orig = rippled_tables();
-        assert!(table(&orig[0]).cos_theta != table(&orig[1]).cos_theta);
+        assert!(table(&orig[0]).cos_theta() != table(&orig[1]).cos_theta());
         let res = resample_to_common_nodes(&orig).expect("different nodes: resampled");
-        let nodes = &table(&res[0]).cos_theta;
+        let nodes = table(&res[0]).cos_theta();
         for (a, b) in orig.iter().zip(&res) {
             let (a, b) = (table(a), table(b));
-            assert_eq!(&b.cos_theta, nodes);
+            assert_eq!(b.cos_theta(), nodes);
             // |a − b| is piecewise linear on the union of both node sets.
-            let mut xs: Vec<f64> = a.cos_theta.iter().chain(nodes).cloned().collect();
+            let mut xs: Vec<f64> = a.cos_theta().iter().chain(nodes).cloned().collect();
             xs.sort_by(|x, y| x.partial_cmp(y).unwrap());
             xs.dedup();
             let d: Vec<f64> = xs.iter().map(|&x| (a.pdf(x) - b.pdf(x)).abs()).collect();
@@ -240,7 +240,7 @@ mod tests {
                     .sum::<f64>();
             // Pointwise relative deviation ≤ 1e-3 where it matters bounds L1 by ~1e-3.
             assert!(l1 < 1e-3, "L1 = {l1}");
-            assert!((a.g - b.g).abs() < 1e-4, "g {} vs {}", a.g, b.g);
+            assert!((a.g() - b.g()).abs() < 1e-4, "g {} vs {}", a.g(), b.g());
         }
         assert!(resample_to_common_nodes(&res).is_none(), "already common");
     }

@@ -50,7 +50,7 @@ fn bench_reference_study_mie() {
                 .phase
                 .iter()
                 .map(|p| match p {
-                    medium::PhaseFunction::Tabulated(t) => t.cos_theta.len(),
+                    medium::PhaseFunction::Tabulated(t) => t.cos_theta().len(),
                     _ => 0,
                 })
                 .sum();

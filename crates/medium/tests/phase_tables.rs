@@ -47,9 +47,9 @@ fn adaptive_tables_follow_mie_including_the_diffraction_peak() {
         let t = TabulatedPhase::adaptive(|mu| c.intensity(mu), x).unwrap();
         // g of the table vs the Mie series.
         assert!(
-            (t.g - e.g).abs() < 1e-3,
+            (t.g() - e.g).abs() < 1e-3,
             "x={x}: table g {} vs Mie {}",
-            t.g,
+            t.g(),
             e.g
         );
         // L1 distance between table and analytic p over the sphere.
@@ -68,8 +68,8 @@ fn adaptive_tables_follow_mie_including_the_diffraction_peak() {
         );
         eprintln!(
             "x = {x}: {} nodes, g table {:.6} vs Mie {:.6}, L1 {l1:.2e}",
-            t.cos_theta.len(),
-            t.g,
+            t.cos_theta().len(),
+            t.g(),
             e.g
         );
     }

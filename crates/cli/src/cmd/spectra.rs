@@ -438,7 +438,7 @@ pub fn summary(path: &Path, bytes: usize, f: &SpectraFile) -> String {
             .phase
             .iter()
             .filter_map(|p| match p {
-                PhaseFunction::Tabulated(t) => Some(t.cos_theta.len()),
+                PhaseFunction::Tabulated(t) => Some(t.cos_theta().len()),
                 _ => None,
             })
             .collect();

@@ -44,7 +44,7 @@ pub struct PlainPhase {
 impl PlainPhase {
     pub fn from_phase(ph: &PhaseFunction) -> Self {
         match ph {
-            PhaseFunction::Tabulated(t) => Self::from_nodes(&t.cos_theta, &t.pdf),
+            PhaseFunction::Tabulated(t) => Self::from_nodes(&t.cos_theta(), &t.pdf_values()),
             PhaseFunction::Isotropic => Self::from_nodes(&[-1.0, 1.0], &[1.0, 1.0]),
             PhaseFunction::HenyeyGreenstein { .. } => {
                 panic!("the plain transport takes real (tabulated) phase functions")

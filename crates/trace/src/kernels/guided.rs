@@ -90,9 +90,9 @@ pub struct GuidedTable {
 
 impl GuidedTable {
     pub fn new(table: &medium::phase::TabulatedPhase) -> Self {
-        let cells = table.cos_theta.len().clamp(16, 4096);
-        let by_u = Guide::new(&table.cdf, cells, KeyMap::Unit);
-        let by_mu = Guide::new(&table.cos_theta, cells, KeyMap::ForwardPeak);
+        let cells = table.cos_theta().len().clamp(16, 4096);
+        let by_u = Guide::new(&table.cdf(), cells, KeyMap::Unit);
+        let by_mu = Guide::new(&table.cos_theta(), cells, KeyMap::ForwardPeak);
         Self {
             table: table.clone(),
             by_u,
@@ -104,8 +104,8 @@ impl GuidedTable {
     #[inline]
     pub fn sample_cos_theta(&self, u: f64) -> f64 {
         let t = &self.table;
-        let n = t.cdf.len();
-        let i = self.by_u.find(&t.cdf, u).clamp(1, n - 1) - 1;
+        let n = t.cdf().len();
+        let i = self.by_u.find(&t.cdf(), u).clamp(1, n - 1) - 1;
         t.sample_in_interval(i, u)
     }
 
@@ -113,8 +113,8 @@ impl GuidedTable {
     #[inline]
     pub fn pdf(&self, cos_theta: f64) -> f64 {
         let t = &self.table;
-        let n = t.cos_theta.len();
-        let i = self.by_mu.find(&t.cos_theta, cos_theta).clamp(1, n - 1) - 1;
+        let n = t.cos_theta().len();
+        let i = self.by_mu.find(&t.cos_theta(), cos_theta).clamp(1, n - 1) - 1;
         t.pdf_in_interval(i, cos_theta)
     }
 }
@@ -181,12 +181,12 @@ mod tests {
             -1.0,
             1.0,
             0.0,
-            t.cos_theta[5],
-            t.cos_theta[t.cos_theta.len() - 2],
+            t.cos_theta()[5],
+            t.cos_theta()[t.cos_theta().len() - 2],
         ] {
             assert_eq!(g.pdf(x).to_bits(), direct.pdf(x).to_bits());
         }
-        for &u in &[0.0, t.cdf[3], 0.999_999_999] {
+        for &u in &[0.0, t.cdf()[3], 0.999_999_999] {
             assert_eq!(
                 g.sample_cos_theta(u).to_bits(),
                 direct.sample_cos_theta(u).to_bits()

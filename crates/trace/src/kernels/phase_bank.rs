@@ -74,14 +74,14 @@ impl PhaseBank {
         if let PhaseFunction::Tabulated(t0) = first {
             let same_nodes = phases
                 .iter()
-                .all(|p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta == t0.cos_theta));
+                .all(|p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta() == t0.cos_theta()));
             if same_nodes {
-                let m = t0.cos_theta.len();
+                let m = t0.cos_theta().len();
                 let stride = phases.len().div_ceil(4) * 4;
                 let mut pdf = vec![0.0; m * stride];
                 for (k, p) in phases.iter().enumerate() {
                     if let PhaseFunction::Tabulated(t) = p {
-                        for (i, v) in t.pdf.iter().enumerate() {
+                        for (i, v) in t.pdf_values().iter().enumerate() {
                             pdf[i * stride + k] = *v;
                         }
                     }
@@ -89,12 +89,12 @@ impl PhaseBank {
                 let mut alias = Vec::with_capacity(phases.len() * (m - 1));
                 for p in phases {
                     if let PhaseFunction::Tabulated(t) = p {
-                        alias.extend(alias_slots(&t.cos_theta, &t.pdf));
+                        alias.extend(alias_slots(&t.cos_theta(), &t.pdf_values()));
                     }
                 }
                 return PhaseBank::TabulatedShared {
-                    guide: Guide::new(&t0.cos_theta, m.clamp(16, 4096), KeyMap::ForwardPeak),
-                    nodes: t0.cos_theta.clone(),
+                    guide: Guide::new(&t0.cos_theta(), m.clamp(16, 4096), KeyMap::ForwardPeak),
+                    nodes: t0.cos_theta().to_vec(),
                     stride,
                     pdf,
                     alias,
@@ -234,12 +234,8 @@ pub(super) mod tests {
         }
         let nodes = vec![-1.0, 0.0, 0.5, 1.0];
         let tab = |s: f64| {
-            PhaseFunction::Tabulated(TabulatedPhase {
-                cos_theta: nodes.clone(),
-                pdf: vec![0.05 * s, 0.07 * s, 0.1 * s, 0.3 * s],
-                cdf: vec![0.0, 0.3, 0.6, 1.0],
-                g: 0.2,
-            })
+            let values = vec![0.05, 0.07 * s, 0.1, 0.3 / s];
+            PhaseFunction::Tabulated(TabulatedPhase::from_nodes(nodes.clone(), values).unwrap())
         };
         let tabs = vec![tab(1.0), tab(1.1), tab(0.9)];
         let bank = PhaseBank::new(&tabs);

@@ -164,18 +164,18 @@ impl PhaseSamplers {
         &mut self,
         t: &medium::phase::TabulatedPhase,
     ) -> Result<SamplerSlot, SamplerError> {
-        let n = t.cdf.len();
+        let n = t.cdf().len();
         if n > usize::from(u16::MAX) + 1 {
             return Err(SamplerError::TooManyNodes(n));
         }
-        let total = t.cdf[n - 1];
+        let total = t.cdf()[n - 1];
         // F_i in 2⁻³² units, monotone; interior nodes stay below 2³².
         let fixed: Vec<u64> = (0..n)
             .map(|i| {
                 if i == n - 1 {
                     1u64 << 32
                 } else {
-                    ((t.cdf[i] / total * TWO_32_F64).round() as u64).min((1u64 << 32) - 1)
+                    ((t.cdf()[i] / total * TWO_32_F64).round() as u64).min((1u64 << 32) - 1)
                 }
             })
             .collect();
@@ -195,8 +195,8 @@ impl PhaseSamplers {
         }));
         self.nodes.extend((0..n).map(|i| CompactNode {
             cdf_fixed: fixed[i] as u32,
-            one_minus_mu: (1.0 - t.cos_theta[i]) as f32,
-            pdf: t.pdf[i] as f32,
+            one_minus_mu: (1.0 - t.cos_theta()[i]) as f32,
+            pdf: t.pdf_values()[i] as f32,
         }));
         Ok(slot)
     }
@@ -341,18 +341,18 @@ mod tests {
         for (k, p) in tabs.iter().enumerate() {
             let t = table(p);
             let mut tv = 0.0;
-            for i in 0..t.cos_theta.len() - 1 {
+            for i in 0..t.cos_theta().len() - 1 {
                 let (mass, [m0, q0], [m1, q1]) = s.interval(k, i).unwrap();
-                let exact = t.cdf[i + 1] - t.cdf[i];
+                let exact = t.cdf()[i + 1] - t.cdf()[i];
                 assert!((mass - exact).abs() <= 1.0 / TWO_32, "bin {k} interval {i}");
-                assert!((m0 - t.cos_theta[i]).abs() <= 1e-7 * (1.0 - t.cos_theta[i]).max(1e-300));
+                assert!((m0 - t.cos_theta()[i]).abs() <= 1e-7 * (1.0 - t.cos_theta()[i]).max(1e-300));
                 assert!(
-                    (m1 - t.cos_theta[i + 1]).abs()
-                        <= 1e-7 * (1.0 - t.cos_theta[i + 1]).max(1e-300) + 1e-300
+                    (m1 - t.cos_theta()[i + 1]).abs()
+                        <= 1e-7 * (1.0 - t.cos_theta()[i + 1]).max(1e-300) + 1e-300
                 );
                 assert!(
-                    (q0 - t.pdf[i]).abs() <= 1e-7 * t.pdf[i]
-                        && (q1 - t.pdf[i + 1]).abs() <= 1e-7 * t.pdf[i + 1]
+                    (q0 - t.pdf_values()[i]).abs() <= 1e-7 * t.pdf_values()[i]
+                        && (q1 - t.pdf_values()[i + 1]).abs() <= 1e-7 * t.pdf_values()[i + 1]
                 );
                 // Within the interval both densities are linear with the
                 // same mass; their shapes differ by the f32 rounding of the
@@ -360,7 +360,7 @@ mod tests {
                 tv += (mass - exact).abs() + exact * 2e-7;
             }
             assert!(tv < 1e-5, "bin {k}: TV bound {tv}");
-            assert!(s.interval(k, t.cos_theta.len() - 1).is_none());
+            assert!(s.interval(k, t.cos_theta().len() - 1).is_none());
 
             let mut rng = Rng::for_batch(43, k as u64);
             let n = 200_000;

@@ -149,27 +149,19 @@ fn prepare_component(comp: &ComponentOptics, optics: &OpticalData, n: usize) -> 
     })
 }
 
-/// One phase function per bin, each usable.
+/// One phase function per bin, each usable (a table is valid by
+/// construction: `medium::phase::TabulatedPhase` checks its invariants).
 fn check_phases(l: &str, phase: &[PhaseFunction], n: usize) -> Result<(), TraceError> {
     if phase.len() != n {
         return invalid(format!("{l}: {} phase functions for {n} bins", phase.len()));
     }
     for (k, p) in phase.iter().enumerate() {
-        match p {
-            PhaseFunction::HenyeyGreenstein { g } if !(g.is_finite() && g.abs() < 1.0) => {
+        if let PhaseFunction::HenyeyGreenstein { g } = p {
+            if !(g.is_finite() && g.abs() < 1.0) {
                 return invalid(format!(
                     "{l}: Henyey–Greenstein g = {g} in bin {k} must be in (−1, 1)"
                 ));
             }
-            PhaseFunction::Tabulated(t)
-                if t.cos_theta.len() < 2
-                    || t.pdf.len() != t.cos_theta.len()
-                    || t.cdf.len() != t.cos_theta.len()
-                    || t.pdf.iter().any(|x| !x.is_finite() || *x < 0.0) =>
-            {
-                return invalid(format!("{l}: malformed phase table in bin {k}"));
-            }
-            _ => {}
         }
     }
     Ok(())
