@@ -67,9 +67,7 @@ fn floor_hits_die_then_substrate() {
     };
     let h = floor_hit(&down(0.0), f64::INFINITY, Some(&die), false).unwrap();
     assert_eq!(h.tag, SurfaceTag::DieTop);
-    assert!(
-        (h.t - 0.625).abs() < 1e-15 && (h.point.x - 0.375).abs() < 1e-15 && h.point.z == 0.0
-    );
+    assert!((h.t - 0.625).abs() < 1e-15 && (h.point.x - 0.375).abs() < 1e-15 && h.point.z == 0.0);
     assert!(floor_hit(&down(0.2), f64::INFINITY, Some(&die), false).is_none()); // x = 0.575 > 0.5
     assert_eq!(
         floor_hit(&down(0.2), f64::INFINITY, Some(&die), true)

@@ -163,7 +163,6 @@ fn values_at(t: &TabulatedPhase, xs: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -244,5 +243,4 @@ mod tests {
         }
         assert!(resample_to_common_nodes(&res).is_none(), "already common");
     }
-
 }

@@ -96,7 +96,8 @@ mod tests {
             assert!(d.z >= 0.0 && (d.length() - 1.0).abs() < 1e-12);
             bins[((d.z * d.z * 10.0) as usize).min(9)] += 1;
         }
-        testkit::chi2_counts(&bins, &[n as f64 / 10.0; 10]).assert_passes("Lambertian cos² θ", 1e-4);
+        testkit::chi2_counts(&bins, &[n as f64 / 10.0; 10])
+            .assert_passes("Lambertian cos² θ", 1e-4);
     }
 
     #[test]

@@ -72,9 +72,9 @@ impl PhaseBank {
             };
         }
         if let PhaseFunction::Tabulated(t0) = first {
-            let same_nodes = phases
-                .iter()
-                .all(|p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta() == t0.cos_theta()));
+            let same_nodes = phases.iter().all(
+                |p| matches!(p, PhaseFunction::Tabulated(t) if t.cos_theta() == t0.cos_theta()),
+            );
             if same_nodes {
                 let m = t0.cos_theta().len();
                 let stride = phases.len().div_ceil(4) * 4;
@@ -202,7 +202,10 @@ pub(super) mod tests {
     /// g_k = 0.8 + 0.015 k and x_k = 40 + 7 k, k = 0 … 8.
     pub(in crate::kernels) fn rippled_tables() -> Vec<PhaseFunction> {
         let rippled = |k: f64| {
-            let (hg, x) = (PhaseFunction::HenyeyGreenstein { g: 0.8 + 0.015 * k }, 40.0 + 7.0 * k);
+            let (hg, x) = (
+                PhaseFunction::HenyeyGreenstein { g: 0.8 + 0.015 * k },
+                40.0 + 7.0 * k,
+            );
             let f = |mu: f64| hg.pdf(mu) * (1.0 + 0.3 * (x * mu.clamp(-1.0, 1.0).acos()).cos());
             PhaseFunction::Tabulated(TabulatedPhase::adaptive(f, x).unwrap())
         };

@@ -345,7 +345,9 @@ mod tests {
                 let (mass, [m0, q0], [m1, q1]) = s.interval(k, i).unwrap();
                 let exact = t.cdf()[i + 1] - t.cdf()[i];
                 assert!((mass - exact).abs() <= 1.0 / TWO_32, "bin {k} interval {i}");
-                assert!((m0 - t.cos_theta()[i]).abs() <= 1e-7 * (1.0 - t.cos_theta()[i]).max(1e-300));
+                assert!(
+                    (m0 - t.cos_theta()[i]).abs() <= 1e-7 * (1.0 - t.cos_theta()[i]).max(1e-300)
+                );
                 assert!(
                     (m1 - t.cos_theta()[i + 1]).abs()
                         <= 1e-7 * (1.0 - t.cos_theta()[i + 1]).max(1e-300) + 1e-300

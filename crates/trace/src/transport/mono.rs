@@ -51,7 +51,13 @@ impl Carrier for MonoPhoton {
     }
 
     #[inline(always)]
-    fn collide(&mut self, tr: &Transport, dir: DVec3, rng: &mut Rng, out: &mut BatchTally) -> Collision {
+    fn collide(
+        &mut self,
+        tr: &Transport,
+        dir: DVec3,
+        rng: &mut Rng,
+        out: &mut BatchTally,
+    ) -> Collision {
         let bin = self.bin;
         let MonoCollision { outcome: j, angle } = self.next;
         if j < tr.n_comp {

@@ -67,7 +67,13 @@ impl Carrier for Packet {
     }
 
     #[inline(always)]
-    fn collide(&mut self, tr: &Transport, dir: DVec3, rng: &mut Rng, out: &mut BatchTally) -> Collision {
+    fn collide(
+        &mut self,
+        tr: &Transport,
+        dir: DVec3,
+        rng: &mut Rng,
+        out: &mut BatchTally,
+    ) -> Collision {
         // 1. real with probability T/S, else null (reweight).
         if rng.uniform() * self.s < self.t {
             match tr.poly_real_collision(self, dir, rng, out) {
@@ -108,7 +114,6 @@ impl Transport {
         p.one_hot = None;
         (p.s, p.t, p.a, p.b) = self.source_sums;
     }
-
 
     /// Draws bin k ∝ w_k · x_k where Σ_k w_k x_k = total: a scan in chunks
     /// of four bins (one dependent add per chunk), resolved inside the chunk
@@ -306,13 +311,11 @@ impl Transport {
             }
         }
     }
-
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
 
     /// Drawing a bin ∝ w_k x_k: chi-square over the bins.
     #[test]
@@ -326,7 +329,8 @@ mod tests {
         let mut rng = Rng::for_batch(12, 0);
         let m = 200_000;
         let p: Vec<f64> = (0..n).map(|k| w[k] * x[k] / total).collect();
-        let out = testkit::chi2_discrete(|| Transport::pick_bin(&w, &x, total, rng.uniform()), &p, m);
+        let out =
+            testkit::chi2_discrete(|| Transport::pick_bin(&w, &x, total, rng.uniform()), &p, m);
         // An empty bin drawn would make the statistic infinite.
         out.assert_passes("pick_bin ∝ w x", 1e-4);
         assert_eq!(Transport::pick_bin(&w, &x, total, 0.999_999_999_999), n - 1);

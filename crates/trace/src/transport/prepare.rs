@@ -88,7 +88,10 @@ fn check_run_shape(
     cap.validate().map_err(TraceError::InvalidSetup)?;
     if let Some(d) = die {
         if !d.size_mm.iter().all(|s| s.is_finite() && *s > 0.0) {
-            return invalid(format!("die size_mm must be positive (got {:?})", d.size_mm));
+            return invalid(format!(
+                "die size_mm must be positive (got {:?})",
+                d.size_mm
+            ));
         }
     }
     Ok(())
@@ -99,7 +102,10 @@ fn check_run_shape(
 fn check_surfaces(optics: &OpticalData, n: usize) -> Result<(), TraceError> {
     check_bins("source_photon_pdf", &optics.source_photon_pdf, n, None)?;
     if optics.source_photon_pdf.iter().sum::<f64>() <= 0.0 {
-        return invalid("the source spectrum has no photons on the grid: move the grid or the source spectrum".into());
+        return invalid(
+            "the source spectrum has no photons on the grid: move the grid or the source spectrum"
+                .into(),
+        );
     }
     check_bins("die_reflectance", &optics.die_reflectance, n, Some(1.0))?;
     if let Some(s) = &optics.substrate_reflectance {
@@ -128,12 +134,26 @@ struct ComponentBins {
 }
 
 /// Checks one component and flattens it.
-fn prepare_component(comp: &ComponentOptics, optics: &OpticalData, n: usize) -> Result<ComponentBins, TraceError> {
+fn prepare_component(
+    comp: &ComponentOptics,
+    optics: &OpticalData,
+    n: usize,
+) -> Result<ComponentBins, TraceError> {
     let l = &comp.label;
     let mu_s = comp.extinction.mu_s_per_mm();
     let mu_a = comp.extinction.mu_a_per_mm();
-    check_bins(&format!("{l}: scattering coefficient"), &mu_s, n, Some(MAX_COEFFICIENT_PER_MM))?;
-    check_bins(&format!("{l}: absorption coefficient"), &mu_a, n, Some(MAX_COEFFICIENT_PER_MM))?;
+    check_bins(
+        &format!("{l}: scattering coefficient"),
+        &mu_s,
+        n,
+        Some(MAX_COEFFICIENT_PER_MM),
+    )?;
+    check_bins(
+        &format!("{l}: absorption coefficient"),
+        &mu_a,
+        n,
+        Some(MAX_COEFFICIENT_PER_MM),
+    )?;
     check_phases(l, &comp.phase, n)?;
     let (poly_phases, bank) = poly_phase_tables(&comp.phase);
     let fluor = match &comp.fluorescence {
@@ -172,8 +192,14 @@ fn check_phases(l: &str, phase: &[PhaseFunction], n: usize) -> Result<(), TraceE
 /// functions as they are.
 fn poly_phase_tables(phase: &[PhaseFunction]) -> (Vec<FastPhase>, PhaseBank) {
     match resample_to_common_nodes(phase) {
-        Some(common) => (common.iter().map(FastPhase::new).collect(), PhaseBank::new(&common)),
-        None => (phase.iter().map(FastPhase::new).collect(), PhaseBank::new(phase)),
+        Some(common) => (
+            common.iter().map(FastPhase::new).collect(),
+            PhaseBank::new(&common),
+        ),
+        None => (
+            phase.iter().map(FastPhase::new).collect(),
+            PhaseBank::new(phase),
+        ),
     }
 }
 
@@ -188,7 +214,12 @@ fn fluorescence_bins(
 ) -> Result<FluorBins, TraceError> {
     // Yields computed as row integrals may exceed 1 by rounding:
     // accept 1 + 1e-6 and clamp.
-    check_bins(&format!("{l}: quantum_yield"), &f.quantum_yield, n, Some(1.0 + 1e-6))?;
+    check_bins(
+        &format!("{l}: quantum_yield"),
+        &f.quantum_yield,
+        n,
+        Some(1.0 + 1e-6),
+    )?;
     let qy: Vec<f64> = f.quantum_yield.iter().map(|q| q.min(1.0)).collect();
     check_bins(&format!("{l}: emission_pdf"), &f.emission_pdf, n * n, None).map_err(|_| {
         TraceError::InvalidSetup(format!(
@@ -380,7 +411,10 @@ impl Transport {
         let dispersive = uniform_value(&cap_index).is_none();
         let die_refl = padded(&optics.die_reflectance, np);
         let die_uniform = uniform_value(&optics.die_reflectance);
-        let substrate = optics.substrate_reflectance.as_deref().map(|s| padded(s, np));
+        let substrate = optics
+            .substrate_reflectance
+            .as_deref()
+            .map(|s| padded(s, np));
         let substrate_uniform = optics
             .substrate_reflectance
             .as_deref()

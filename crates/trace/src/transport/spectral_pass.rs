@@ -150,7 +150,6 @@ mod tests {
     use crate::bench::reference_like_setup;
     use crate::rng::Rng;
 
-
     /// The AVX2 pass must give bitwise the same spectrum and sums as the
     /// scalar one (tallies are reproducible whichever the CPU runs).
     #[test]

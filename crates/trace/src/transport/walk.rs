@@ -70,7 +70,13 @@ pub(super) trait Carrier {
     /// Whether the carrier survives a bounce off `reflector` (by roulette).
     fn survives(&mut self, tr: &Transport, reflector: Reflector, rng: &mut Rng) -> bool;
     /// The collision at the end of a flight inside the cap.
-    fn collide(&mut self, tr: &Transport, dir: DVec3, rng: &mut Rng, out: &mut BatchTally) -> Collision;
+    fn collide(
+        &mut self,
+        tr: &Transport,
+        dir: DVec3,
+        rng: &mut Rng,
+        out: &mut BatchTally,
+    ) -> Collision;
     /// What the carrier brings to the tally when it escapes.
     fn carried(&self, tr: &Transport) -> Carried<'_>;
     /// Called where the carrier leaves the cap through its top face (a
