@@ -10,7 +10,10 @@
 //!
 //! ## Code map
 //! - [`shape`]: [`Cap`] (= [`CapShape`] + gap) and [`Die`], validated
-//!   constructors, exact volume, and the convex-interval intersection.
+//!   constructors, exact volume, and the convex-interval intersection;
+//!   [`Cylinder`], the cap cylinder as the transport traces it (exit from
+//!   inside, entry from outside, a flight ending inside answered without a
+//!   surface test).
 //! - [`mesh`]: [`TaggedMesh`], [`mesh_cap`] / [`mesh_die`] at a
 //!   [`MeshResolution`], [`TaggedMesh::check_closed_oriented`].
 //! - [`bvh`]: binned-SAH BVH + watertight ray–triangle test.
@@ -57,7 +60,7 @@ pub use ply::{
     check_mesh_fits_cap, read_scene_meshes, write_scene_meshes, write_scene_meshes_stamped,
     write_scene_meshes_with, PlyEncoding, SceneMeshes,
 };
-pub use shape::{floor_hit, Cap, CapShape, Die};
+pub use shape::{floor_hit, Cap, CapShape, Cylinder, Die};
 
 /// Which surface of the scene a face (or a hit) belongs to. The numeric value
 /// is the per-face `tag` property in our PLY files.

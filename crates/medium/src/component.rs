@@ -244,8 +244,8 @@ pub fn particle_bins(
                 // them overestimated it (−0.5 % in μ_s at f = 0.35, x ≈ 21).
                 let mut with_s = 0.0;
                 let mut prev: Option<(f64, f64)> = None;
-                let all_i = ens.intensities(&table.cos_theta);
-                for (&mu, &i) in table.cos_theta.iter().zip(&all_i) {
+                let all_i = ens.intensities(&table.cos_theta());
+                for (&mu, &i) in table.cos_theta().iter().zip(&all_i) {
                     let is = i * s_of(mu);
                     if let Some((m0, is0)) = prev {
                         with_s += 0.5 * (mu - m0) * (is0 + is);
@@ -254,7 +254,7 @@ pub fn particle_bins(
                 }
                 let without = ens.integrated_intensity();
                 let ratio = if without > 0.0 { with_s / without } else { 1.0 };
-                let g = table.g;
+                let g = table.g();
                 let phase = match model.phase {
                     PhaseModel::Mie => PhaseFunction::Tabulated(table),
                     PhaseModel::HenyeyGreenstein => PhaseFunction::HenyeyGreenstein { g },
