@@ -1,5 +1,5 @@
 """The .tally file read from numpy exactly as its `# Format` docs say
-(crates/trace/src/tally_file.rs): offsets, block sizes, checksum, the image
+(crates/tally/src/file.rs): offsets, block sizes, checksum, the image
 block in whichever encoding the file chose, and the photon books of the
 totals and batch records."""
 import hashlib
@@ -55,8 +55,8 @@ def read_image(raw):
 
 
 def doc_recipe():
-    """The numpy snippet of the `# Format` section of tally_file.rs."""
-    src = (ROOT / "crates" / "trace" / "src" / "tally_file.rs").read_text()
+    """The numpy snippet of the `# Format` section of crates/tally/src/file.rs."""
+    src = (ROOT / "crates" / "tally" / "src" / "file.rs").read_text()
     lines = [l[4:] if l.startswith("//! ") else l[3:] for l in src.splitlines() if l.startswith("//!")]
     start = lines.index("```python") + 1
     return "\n".join(lines[start : lines.index("```", start)])

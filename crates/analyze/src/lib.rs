@@ -10,8 +10,11 @@
 //!   `metrics::Metrics` is the document, written and read back typed;
 //! - [`stats`]: batch means, the delta method, binomial errors;
 //! - [`image`]: the top-face images and the spot-shape measures (finding 2);
-//! - [`fit`]: the optimum of d(concentration) from a weighted parabola;
+//! - [`fit`]: the optimum of d from weighted quadratic fits of the smooth
+//!   R, G, B (d itself is V-shaped), delta method and bootstrap;
 //! - [`search`]: golden-section search with common random numbers;
+//! - [`numfmt`]: numbers rounded to their standard errors;
+//! - [`synthetic`]: tallies with known answers, for tests and examples;
 //! - [`output`]: the **only** module that touches files (metrics.json, CSV,
 //!   OpenEXR, PNG, SVG; all written atomically).
 //!

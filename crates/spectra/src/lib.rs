@@ -20,6 +20,15 @@
 //! luminous efficacy, sRGB, the deviation from white d), built on CIE tables
 //! embedded in the binary.
 //!
+//! # Code map
+//! - [`grid`]: [`WavelengthGrid`], bins and their widths;
+//! - [`tabulated`], [`analytic`]: piecewise-linear and analytic spectra,
+//!   integrated exactly over bins;
+//! - [`spec`]: [`SpectrumSpec`] (a scene's spectrum) resolved under [`ValueRules`];
+//! - [`io`]: the one input reader and spectrum CSV parsing;
+//! - [`color`]: CIE colorimetry, CCT/Duv, CRI, TM-30, sRGB, d;
+//! - [`units`]: photons ↔ watts; [`special`]: erf and friends.
+//!
 //! Architecture invariant: this crate does no I/O except in [`io`], which
 //! reads spectrum CSV files and names the file and line in every error.
 

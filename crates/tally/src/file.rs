@@ -451,7 +451,7 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
         if b.photons == 0 || b.photons > h.batch_photons {
             return bad(format!("batch {} holds {} photons (batches hold 1 … {})", b.batch_index, b.photons, h.batch_photons));
         }
-        if b.buckets.iter().sum::<u64>() != b.photons {
+        if b.buckets.iter().fold(0u64, |s, &v| s.saturating_add(v)) != b.photons {
             return bad(format!("the buckets of batch {} do not add up to its photons", b.batch_index));
         }
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
