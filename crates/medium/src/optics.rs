@@ -145,12 +145,8 @@ impl ComponentOptics {
     /// components and when the cross-sections include the Percus–Yevick
     /// structure factor computed at another fraction (S(q) depends on f).
     pub fn set_volume_fraction(&mut self, f: f64) -> Result<(), MediumError> {
-        if !(f.is_finite() && (0.0..1.0).contains(&f)) {
-            return Err(MediumError::Invalid(format!(
-                "{}: volume fraction {f} must be in [0, 1) (0.12 = 12 %)",
-                self.label
-            )));
-        }
+        crate::component::check_volume_fraction(f)
+            .map_err(|e| MediumError::Invalid(format!("{}: volume fraction {e}", self.label)))?;
         match &mut self.extinction {
             Extinction::Particles {
                 volume_fraction,
@@ -279,12 +275,21 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
     if sha256(body) != bytes[20..52] {
         return Err(FormatError::Checksum);
     }
-    let file: SpectraFile =
-        postcard::from_bytes(body).map_err(|e| FormatError::Body(e.to_string()))?;
-    // Deserialising bypasses the grid's constructor: check it here.
-    spectra::WavelengthGrid::from_centers(file.optics.grid.centers_nm().to_vec())
-        .map_err(|e| FormatError::Body(format!("its wavelength grid: {e}")))?;
-    Ok(file)
+    // The grid deserialises through its validating constructor.
+    postcard::from_bytes(body).map_err(|e| match e {
+        postcard::Error::SerdeDeCustom => grid_problem(body).unwrap_or(FormatError::Body(e.to_string())),
+        e => FormatError::Body(e.to_string()),
+    })
+}
+
+/// Why the grid of a body was refused. postcard drops the message of a
+/// refusal inside a `Deserialize` (its `SerdeDeCustom` carries none), so the
+/// grid, the body's first table after the provenance, is read again raw and
+/// handed to the constructor for its message.
+fn grid_problem(body: &[u8]) -> Option<FormatError> {
+    let ((_, centers_nm), _): ((Provenance, Vec<f64>), _) = postcard::take_from_bytes(body).ok()?;
+    let e = WavelengthGrid::from_centers(centers_nm).err()?;
+    Some(FormatError::Body(format!("its wavelength grid: {e}")))
 }
 
 /// Decodes a `.spectra` file and returns only its optical data.
