@@ -39,7 +39,10 @@ use serde::Serialize;
 use super::plot::{palette, Canvas, Plot, Series, Style};
 use super::{atomic_write, io_err};
 use crate::cie;
-use crate::fit::{fit_channels_minimum, ChannelSample, Optimum};
+use crate::fit::{
+    fit_channels_minimum, fit_channels_minimum_grid, ChannelSample, GridOptimum, GridSample,
+    Optimum,
+};
 use crate::metrics::Metrics;
 use crate::numfmt;
 use crate::AnalyzeError;
@@ -53,8 +56,11 @@ pub struct RunData {
     pub metrics: Metrics,
     /// The same document as JSON, for the user's `--param` key path.
     pub metrics_json: serde_json::Value,
-    /// The swept parameter's value.
+    /// The swept parameter's value (the first parameter's in a study).
     pub x: f64,
+    /// Every parameter's value, in the order of the report's parameters
+    /// (`[x]` for one parameter; see [`read_run_params`]).
+    pub xs: Vec<f64>,
     /// (wavelength_nm, top photons per nm per launched photon).
     pub spectrum: Vec<(f64, f64)>,
     /// (θ centre in degrees, cct_k, power_w).
@@ -107,6 +113,12 @@ fn varies_with(param: &str, key: &str) -> bool {
 /// in anything but `param` (or, for runs without recorded scenes, carry
 /// different scene names). The message names the runs and the differences.
 pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError> {
+    check_one_study(runs, &[param])
+}
+
+/// [`check_one_sweep`] for a design study over several parameters: the
+/// recorded scenes may differ only in `params`.
+pub fn check_one_study(runs: &[RunData], swept: &[&str]) -> Result<(), AnalyzeError> {
     let refuse = |msg: String| Err(AnalyzeError::Insufficient(msg));
     let group = |text: fn(&Metrics) -> &str| {
         let mut g: std::collections::BTreeMap<String, Vec<&str>> = Default::default();
@@ -140,7 +152,7 @@ pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError
             .collect();
         let others: Vec<&&String> = differing
             .iter()
-            .filter(|k| !varies_with(param, k))
+            .filter(|k| !swept.iter().any(|p| varies_with(p, k)))
             .collect();
         if !others.is_empty() {
             let show = |k: &str| {
@@ -169,13 +181,25 @@ pub fn check_one_sweep(runs: &[RunData], param: &str) -> Result<(), AnalyzeError
             } else {
                 String::new()
             };
-            let hint = if others.len() == 1 && !others[0].as_str().eq("name") {
+            let hint = if others.len() == 1 && !others[0].as_str().eq("name") && swept.len() == 1 {
                 format!("this is a sweep over `{0}`: pass --param {0}", others[0])
+            } else if others.iter().all(|k| k.as_str() != "name") && others.len() <= 3 {
+                format!(
+                    "if this is a design study over these keys too, pass {}",
+                    others.iter().map(|k| format!("--param {k}")).collect::<Vec<_>>().join(" ")
+                )
             } else {
                 "these are runs of different scenes: report each sweep separately".to_string()
             };
+            let swept = match swept {
+                [one] => format!("the swept parameter `{one}`"),
+                _ => format!(
+                    "the study's parameters {}",
+                    swept.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>().join(", ")
+                ),
+            };
             return refuse(format!(
-                "the runs differ in more than the swept parameter `{param}`:\n{detail}{more}\n{hint}"
+                "the runs differ in more than {swept}:\n{detail}{more}\n{hint}"
             ));
         }
     } else {
@@ -263,10 +287,19 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
         metrics,
         metrics_json,
         x,
+        xs: vec![x],
         spectrum,
         angular,
         image,
     })
+}
+
+/// [`read_run`] for a study over `params` (at least one): `x` is the
+/// first parameter's value, `xs` every parameter's (NaN where absent).
+pub fn read_run_params(path: &Path, params: &[&str]) -> Result<RunData, AnalyzeError> {
+    let mut run = read_run(path, params.first().copied().unwrap_or("volume_fraction"))?;
+    run.xs = params.iter().map(|p| param_value(&run.metrics_json, p).unwrap_or(f64::NAN)).collect();
+    Ok(run)
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -327,18 +360,50 @@ const ROW: [(&str, fn(&Metrics) -> f64); 15] = [
     ("photons", |m| m.photons as f64),
 ];
 
-/// Builds every report output into `out`. `x_scale` multiplies the
-/// parameter for the plots' axis (100 for a volume fraction shown in %).
+/// The best-d run of a design study, for `optimum.json`.
+#[derive(Debug, Clone, Serialize)]
+struct BestPoint {
+    run: String,
+    /// The parameters' values, in the order of `params`.
+    x: Vec<f64>,
+    d: f64,
+    d_stderr: f64,
+}
+
+/// `optimum.json` of a design study over several parameters.
+#[derive(Debug, Clone, Serialize)]
+struct StudyOptimumDoc<'a> {
+    params: &'a [&'a str],
+    objective: &'static str,
+    channels: [&'static str; 3],
+    /// The runs, sorted by the parameters (the first varying slowest).
+    runs: Vec<String>,
+    best: Option<BestPoint>,
+    surface: Option<GridOptimum>,
+    surface_error: Option<String>,
+}
+
+/// Builds every report output into `out` for a sweep over `params[0]` or a
+/// design study over all of `params` (runs' `xs`). `x_scale` multiplies the
+/// first parameter for the plots' axis (100 for a volume fraction shown in %).
 pub fn write_report(
     runs: &mut [RunData],
-    param: &str,
+    params: &[&str],
     out: &Path,
     x_label: &str,
     x_scale: f64,
 ) -> Result<Report, AnalyzeError> {
     std::fs::create_dir_all(out)
         .map_err(|e| io_err(out, format!("cannot create the output directory: {e}")))?;
-    runs.sort_by(|a, b| a.x.total_cmp(&b.x));
+    let param = params.first().copied().unwrap_or("volume_fraction");
+    let study = params.len() > 1;
+    runs.sort_by(|a, b| {
+        a.xs.iter()
+            .zip(&b.xs)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     let mut written = Vec::new();
     let put =
         |name: &str, bytes: Vec<u8>, written: &mut Vec<PathBuf>| -> Result<(), AnalyzeError> {
@@ -357,11 +422,15 @@ pub fn write_report(
 
     // sweep.csv
     let mut csv = format!(
-        "run,{param},{}\n",
+        "run,{},{}\n",
+        params.join(","),
         ROW.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(",")
     );
     for r in runs.iter() {
-        csv += &format!("{},{}", r.name.replace(',', "_"), fmt(r.x));
+        csv += &r.name.replace(',', "_");
+        for x in &r.xs {
+            csv += &format!(",{}", fmt(*x));
+        }
         for (_, value) in ROW {
             csv += &format!(",{}", fmt(value(&r.metrics)));
         }
@@ -380,8 +449,28 @@ pub fn write_report(
         })
         .collect();
     let d_of = |v: &[f64]| cie::deviation_from_white([v[0], v[1], v[2]]);
-    let optimum = fit_channels_minimum(&samples, &CHANNELS, &d_of, 2, 2000, 20261214)
-        .map_err(|e| e.to_string());
+    let optimum = if study {
+        Err("a design study over several parameters: see `surface`".to_string())
+    } else {
+        fit_channels_minimum(&samples, &CHANNELS, &d_of, 2, 2000, 20261214).map_err(|e| e.to_string())
+    };
+    let best = runs
+        .iter()
+        .filter(|r| r.metrics.center.d.is_finite())
+        .min_by(|a, b| a.metrics.center.d.total_cmp(&b.metrics.center.d));
+    let surface = if study {
+        let grid: Vec<GridSample> = runs
+            .iter()
+            .map(|r| GridSample {
+                x: r.xs.clone(),
+                values: channels(&r.metrics).0.to_vec(),
+                sigmas: channels(&r.metrics).1.to_vec(),
+            })
+            .collect();
+        fit_channels_minimum_grid(&grid, &CHANNELS, &d_of, 2, 2000, 20261214).map_err(|e| e.to_string())
+    } else {
+        Err(String::new())
+    };
     let doc = OptimumDoc {
         param,
         objective: "center.d",
@@ -390,9 +479,27 @@ pub fn write_report(
         fit: optimum.clone().ok(),
         error: optimum.clone().err(),
     };
+    let doc = if study {
+        serde_json::to_string_pretty(&StudyOptimumDoc {
+            params,
+            objective: doc.objective,
+            channels: doc.channels,
+            runs: doc.runs,
+            best: best.map(|r| BestPoint {
+                run: r.name.clone(),
+                x: r.xs.clone(),
+                d: r.metrics.center.d,
+                d_stderr: r.metrics.center.d_stderr,
+            }),
+            surface: surface.clone().ok(),
+            surface_error: surface.clone().err(),
+        })
+    } else {
+        serde_json::to_string_pretty(&doc)
+    };
     put(
         "optimum.json",
-        (serde_json::to_string_pretty(&doc).expect("serialise") + "\n").into_bytes(),
+        (doc.expect("serialise") + "\n").into_bytes(),
         &mut written,
     )?;
 
@@ -451,11 +558,17 @@ pub fn write_report(
             points: vec![(o.x_opt * x_scale, o.y_opt, Some(o.y_opt_stderr))],
         });
     }
-    plots.push(("rgbd", rgbd));
+    if study {
+        plots.push(("d", study_plot(runs, params, x_label, x_scale)));
+    } else {
+        plots.push(("rgbd", rgbd));
+    }
 
     let n = runs.len();
     let label = |r: &RunData| {
-        if r.x.is_finite() {
+        if study {
+            r.name.clone()
+        } else if r.x.is_finite() {
             format!("{}", fmt_short(r.x * x_scale))
         } else {
             r.name.clone()
@@ -546,17 +659,24 @@ pub fn write_report(
         .max()
         .unwrap_or(3)
         .max(3);
-    let pname = param_short(param);
-    let wp = pname.chars().count().max(8);
-    let mut table = format!(
-        "{:<wrun$} {:>wp$} {:>8} {:>8} {:>8} {:>17} {:>7} {:>8} {:>8}\n",
-        "run", pname, "R", "G", "B", "d", "CCT (K)", "Duv", "flux (lm)"
+    let mut table = format!("{:<wrun$}", "run");
+    for p in params {
+        let pname = param_short(p);
+        let wp = pname.chars().count().max(8);
+        table += &format!(" {pname:>wp$}");
+    }
+    table += &format!(
+        " {:>8} {:>8} {:>8} {:>17} {:>7} {:>8} {:>8}\n",
+        "R", "G", "B", "d", "CCT (K)", "Duv", "flux (lm)"
     );
     for r in runs.iter() {
+        table += &format!("{:<wrun$}", r.name);
+        for (p, x) in params.iter().zip(&r.xs) {
+            let wp = param_short(p).chars().count().max(8);
+            table += &format!(" {:>wp$}", numfmt::sig4(*x));
+        }
         table += &format!(
-            "{:<wrun$} {:>wp$} {:>8} {:>8} {:>8} {:>17} {:>7} {:>8} {:>8}\n",
-            r.name,
-            numfmt::sig4(r.x),
+            " {:>8} {:>8} {:>8} {:>17} {:>7} {:>8} {:>8}\n",
             col(r, CENTER_R),
             col(r, CENTER_G),
             col(r, CENTER_B),
@@ -567,6 +687,14 @@ pub fn write_report(
         );
     }
     table += "R, G, B: linear sRGB of the central zone's mean exitance, W/mm² per W of source power; d: deviation from white (dimensionless); CCT, Duv, flux: all light leaving the top face\n";
+    if study {
+        table += &study_summary(params, best, &surface, d_pm);
+        return Ok(Report {
+            table,
+            optimum,
+            written,
+        });
+    }
     match &optimum {
         Ok(o) => {
             let best = runs
@@ -609,6 +737,96 @@ pub fn write_report(
         optimum,
         written,
     })
+}
+
+/// The table's lines after the runs for a design study: the best run and
+/// the optimum of the response surfaces.
+fn study_summary(
+    params: &[&str],
+    best: Option<&RunData>,
+    surface: &Result<GridOptimum, String>,
+    d_pm: impl Fn(&RunData) -> String,
+) -> String {
+    let mut t = String::new();
+    let at = |xs: &[f64], se: Option<&[f64]>| {
+        params
+            .iter()
+            .enumerate()
+            .map(|(i, p)| match se {
+                Some(se) => format!("{p} = {}", numfmt::pm(xs[i], se[i])),
+                None => format!("{p} = {}", numfmt::sig4(xs[i])),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match best {
+        Some(r) => t += &format!("best run: {} ({}), d = {}\n", r.name, at(&r.xs, None), d_pm(r)),
+        None => t += "best run: none (no run has a finite d)\n",
+    }
+    match surface {
+        Ok(o) => {
+            let range = |i: usize| {
+                format!(
+                    "{} {} … {}",
+                    params[i],
+                    numfmt::sig4(o.fit_lower[i]),
+                    numfmt::sig4(o.fit_upper[i])
+                )
+            };
+            t += &format!(
+                "optimum of d: {} (minimum of d of weighted quadratic response surfaces of R, G, B through the {} runs with {}; delta method), d = {}\n",
+                at(&o.x_opt, Some(&o.x_opt_stderr)),
+                o.fit_x.len(),
+                (0..params.len()).map(range).collect::<Vec<_>>().join(", "),
+                numfmt::pm(o.y_opt, o.y_opt_stderr),
+            );
+            if !o.inside {
+                t += "note: the minimum lies on the edge of the study in at least one parameter: the true optimum may be beyond it; extend the study\n";
+            }
+            if o.dof == 0 {
+                t += "note: the runs determine the surfaces exactly: the error covers the noise, not the model; add runs around the optimum\n";
+            }
+        }
+        Err(e) => t += &format!("no response-surface optimum: {e}\n"),
+    }
+    t
+}
+
+/// d against the first parameter, one line per combination of the others.
+fn study_plot(runs: &[RunData], params: &[&str], x_label: &str, x_scale: f64) -> Plot {
+    let mut groups: Vec<(Vec<f64>, Vec<(f64, f64, Option<f64>)>)> = Vec::new();
+    for r in runs {
+        let rest = r.xs[1..].to_vec();
+        let point = (r.x * x_scale, r.metrics.center.d, Some(r.metrics.center.d_stderr));
+        match groups.iter_mut().find(|g| g.0 == rest) {
+            Some(g) => g.1.push(point),
+            None => groups.push((rest, vec![point])),
+        }
+    }
+    let n = groups.len();
+    Plot {
+        title: "central zone: d over the study".into(),
+        x_label: x_label.into(),
+        y_label: "d".into(),
+        series: groups
+            .into_iter()
+            .enumerate()
+            .map(|(i, (rest, points))| Series {
+                name: params[1..]
+                    .iter()
+                    .zip(&rest)
+                    .map(|(p, v)| format!("{} = {}", param_short(p), fmt_short(*v)))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                color: palette(i, n),
+                style: Style::LineMarkers,
+                points,
+            })
+            .collect(),
+        x_range: None,
+        y_range: None,
+        equal_aspect: false,
+    }
 }
 
 fn fmt_short(v: f64) -> String {

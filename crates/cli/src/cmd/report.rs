@@ -17,6 +17,10 @@ angular.csv, image.exr), or a metrics.json inside one. Outputs in OUT:
 The runs must be one sweep: one transport mode, and scenes (as recorded in
 metrics.json's scene_params) that differ only in --param; anything else is
 refused with the differences named.
+A design study over several parameters (--param A --param B, or --param A,B):
+sweep.csv and the table get one column per parameter, and optimum.json holds the
+best run and the minimum of d of weighted quadratic response surfaces of R, G, B
+in all the parameters (needs at least 3 values of each), with standard errors.
   rgbd, spectra, angular,       plots, each as .svg and .png
   chromaticity
   montage.png                   top-face images: normalised per image, and on one scale";
@@ -37,38 +41,44 @@ pub struct Args {
     )]
     pub output: PathBuf,
     /// The swept parameter: a metrics.json key path or a scene key path
-    /// (`cap.height_mm`) [default: the volume fraction].
-    #[arg(long, value_name = "KEY", default_value = "volume_fraction")]
-    pub param: String,
+    /// (`cap.height_mm`) [default: the volume fraction]; repeat it (or
+    /// separate keys by commas) for a design study over several parameters.
+    #[arg(long, value_name = "KEY", default_value = "volume_fraction", value_delimiter = ',', action = clap::ArgAction::Append)]
+    pub param: Vec<String>,
     /// No table on stdout.
     #[arg(short, long)]
     pub quiet: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let params: Vec<&str> = args.param.iter().map(String::as_str).collect();
+    if let Some(p) = params.iter().enumerate().find(|(i, p)| params[..*i].contains(p)) {
+        bail!("--param {} is given twice", p.1);
+    }
     let mut runs = Vec::new();
     for d in &args.runs {
         runs.push(
-            analyze::output::report::read_run(d, &args.param)
+            analyze::output::report::read_run_params(d, &params)
                 .with_context(|| format!("cannot report on {}", d.display()))?,
         );
     }
-    if let Some(r) = runs.iter().find(|r| !r.x.is_finite()) {
-        bail!(
-            "{}: metrics.json has no number at `{}` (neither a metrics key nor a recorded scene key); pass the swept parameter with --param, e.g. --param cap.height_mm",
-            r.dir.display(),
-            args.param
-        );
+    for r in &runs {
+        if let Some((p, _)) = params.iter().zip(&r.xs).find(|(_, x)| !x.is_finite()) {
+            bail!(
+                "{}: metrics.json has no number at `{p}` (neither a metrics key nor a recorded scene key); pass the swept parameter with --param, e.g. --param cap.height_mm",
+                r.dir.display(),
+            );
+        }
     }
-    analyze::output::report::check_one_sweep(&runs, &args.param)
+    analyze::output::report::check_one_study(&runs, &params)
         .context("cannot report these runs together")?;
-    let (label, scale) = if args.param == "volume_fraction" {
+    let (label, scale) = if params[0] == "volume_fraction" {
         ("volume fraction (%)", 100.0)
     } else {
-        (args.param.as_str(), 1.0)
+        (params[0], 1.0)
     };
     let rep =
-        analyze::output::report::write_report(&mut runs, &args.param, &args.output, label, scale)
+        analyze::output::report::write_report(&mut runs, &params, &args.output, label, scale)
             .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
     if !args.quiet {
         out!("{}", rep.table)?;
