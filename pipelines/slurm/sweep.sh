@@ -3,9 +3,11 @@
 #
 #   pipelines/slurm/sweep.sh [VAR=VALUE ...]
 #   pipelines/slurm/sweep.sh SHARDS=8 PHOTONS=100000000 CONCENTRATIONS="6 8 10 12 14" OUT=$SCRATCH/led
+#   pipelines/slurm/sweep.sh SHARDS=4 PARAMS="concentration=0.08,0.10,0.12 cap.height_mm=0.2,0.25,0.3"
 #
 # Variables (arguments or environment), those of `make sweep`:
-#   SCENE CONCENTRATIONS PHOTONS MODE MESHER OUT TRACE_FLAGS STOKES PY
+#   SCENE CONCENTRATIONS PARAMS PHOTONS MODE MESHER OUT TRACE_FLAGS STOKES PY
+# (PARAMS: a design study, one run per grid point, as in pipelines/sweep.mk)
 # and for Slurm:
 #   SHARDS=N         shards per concentration (default 4): one array task each
 #   CPUS_PER_TASK=N  CPUs (= trace threads) per array task (default 1; THREADS overrides the threads)
@@ -16,10 +18,12 @@
 #
 # Jobs, chained with --dependency=afterok (and --kill-on-invalid-dep, so a
 # failure cancels what depends on it instead of leaving it pending):
-#   prep    stokes spectra + mesh (skipped when $OUT/scene.spectra and .ply are up to date)
-#   trace   one job array, index → (concentration, shard) as listed by this script:
-#           `stokes trace --shard I/N` into $OUT/c<P>/shards/<I>of<N>.tally, --requeue
-#   merge   one per concentration: stokes merge → $OUT/c<P>/scene.tally, stokes analyze
+#   prep    stokes spectra + mesh (skipped when $OUT/scene.spectra and .ply are up to date;
+#           with PARAMS, every point's own $OUT/<point>/scene.spectra and .ply)
+#   trace   one job array, index → (run, shard) as listed by this script, a run being a
+#           concentration c<P> or a design study's point: `stokes trace --shard I/N`
+#           into $OUT/<run>/shards/<I>of<N>.tally, --requeue
+#   merge   one per run: stokes merge → $OUT/<run>/scene.tally, stokes analyze
 #   report  stokes report → $OUT/report/
 # The output directory has `make sweep`'s layout (plus c<P>/shards/ and slurm/,
 # which holds the jobs' output files), so `make analyze OUT=…` and
@@ -35,7 +39,7 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 die() { echo "sweep.sh: $*" >&2; exit 2; }
 
-sweep_vars=(SCENE CONCENTRATIONS PHOTONS MODE MESHER OUT THREADS TRACE_FLAGS STOKES PY)
+sweep_vars=(SCENE CONCENTRATIONS PARAMS PHOTONS MODE MESHER OUT THREADS TRACE_FLAGS STOKES PY)
 for arg in "$@"; do
     case $arg in
         *=*) declare "${arg%%=*}=${arg#*=}"; export "${arg%%=*}" ;;
@@ -72,8 +76,19 @@ up_to_date() { mk -q SWEEP_VALUES_FORCE= "$@"; }
 while IFS='=' read -r k v; do declare "sweep_$k=$v"; done < <(mk -s sweep-vars)
 OUT=$(absolute "$sweep_OUT")
 MAKE_VARS+=("OUT=$OUT")
-read -ra concentrations <<<"$sweep_CONCENTRATIONS"
-[ ${#concentrations[@]} -gt 0 ] || die "CONCENTRATIONS is empty"
+read -ra runs <<<"$sweep_RUNS"
+[ ${#runs[@]} -gt 0 ] || die "CONCENTRATIONS (or PARAMS) is empty"
+# The spectra and mesh a run is traced with: one pair for a concentration
+# sweep, a pair per point for a design study.
+run_inputs() { # RUN
+    if [ -n "$sweep_PARAMS" ]; then echo "$OUT/$1/scene.spectra $OUT/$1/scene.ply"; else echo "$OUT/scene.spectra $OUT/scene.ply"; fi
+}
+PREP=()
+if [ -n "$sweep_PARAMS" ]; then
+    for run in "${runs[@]}"; do PREP+=("$OUT/$run/scene.spectra" "$OUT/$run/scene.ply"); done
+else
+    PREP=("$OUT/scene.spectra" "$OUT/scene.ply")
+fi
 
 slurm=$OUT/slurm
 mkdir -p "$slurm"
@@ -89,7 +104,7 @@ mk -s "$OUT/photons.txt" "$OUT/runs.txt" "$OUT/config.txt"
 
 submission=$slurm/submission-$(date -u +%Y%m%dT%H%M%SZ)-$$
 {
-    declare -p ROOT OUT STOKES SHARDS MAX_REQUEUE MAKE_VARS
+    declare -p ROOT OUT STOKES SHARDS MAX_REQUEUE MAKE_VARS PREP
 } > "$submission.env"
 task=$ROOT/pipelines/slurm/task.sh
 
@@ -112,44 +127,48 @@ submit() { # submit NAME OUTPUT DEPENDENCIES SBATCH-OPTIONS... -- TASK-ARGS...
     echo "$id"
 }
 
-echo "sweep.sh: $OUT: ${#concentrations[@]} concentration(s) × $SHARDS shard(s) of $sweep_PHOTONS photons each run (${sweep_SCENE})"
+if [ -n "$sweep_PARAMS" ]; then
+    echo "sweep.sh: $OUT: design study over $sweep_PARAMS: ${#runs[@]} point(s) × $SHARDS shard(s) of $sweep_PHOTONS photons each run (${sweep_SCENE})"
+else
+    echo "sweep.sh: $OUT: ${#runs[@]} concentration(s) × $SHARDS shard(s) of $sweep_PHOTONS photons each run (${sweep_SCENE})"
+fi
 
 prep=
-if ! up_to_date "$OUT/scene.spectra" "$OUT/scene.ply"; then
+if ! up_to_date "${PREP[@]}"; then
     prep=$(submit stokes-prep "$slurm/prep-%j.out" "" -- prep "$submission.env")
     echo "  prep    job $prep: spectra and mesh → $slurm/prep-$prep.out"
 fi
 
-# Which shards need tracing, by make's rules for c<P>/trace.stamp and
-# c<P>/shards/<I>of<N>.shard. A stamp whose inputs other than the photon count
+# Which shards need tracing, by make's rules for <run>/trace.stamp and
+# <run>/shards/<I>of<N>.shard. A stamp whose inputs other than the photon count
 # changed starts its tallies afresh (as `make sweep` does); otherwise an
 # interrupted or shorter shard is continued.
-inputs_changed() { # FILE: an input other than photons.txt is newer than FILE
+inputs_changed() { # RUN FILE: an input of RUN other than photons.txt is newer than FILE
     local input
-    for input in "$OUT/scene.spectra" "$OUT/scene.ply" "$OUT/config.txt" $sweep_SCENE_INPUTS; do
+    for input in $(run_inputs "$1") "$OUT/config.txt" $sweep_SCENE_INPUTS; do
         case $input in /*) ;; *) input=$ROOT/$input ;; esac # make's relative paths are the repository's
-        [ "$input" -nt "$1" ] && return 0
+        [ "$input" -nt "$2" ] && return 0
     done
     return 1
 }
 tasks=$submission.tasks
 : > "$tasks"
 declare -A merge_needed
-for c in "${concentrations[@]}"; do
-    run=$OUT/c$c
+for r in "${runs[@]}"; do
+    run=$OUT/$r
     [ -n "$prep" ] || ! up_to_date "$run/trace.stamp" || continue
-    merge_needed[$c]=1
-    if [ -e "$run/trace.stamp" ] && inputs_changed "$run/trace.stamp"; then
-        echo "  c$c: inputs changed: starting afresh"
+    merge_needed[$r]=1
+    if [ -e "$run/trace.stamp" ] && inputs_changed "$r" "$run/trace.stamp"; then
+        echo "  $r: inputs changed: starting afresh"
         rm -rf "$run/shards" "$run/scene.tally" "$run/trace.stamp"
     fi
     for ((i = 0; i < SHARDS; i++)); do
         shard=$run/shards/${i}of$SHARDS
         # A shard stamped or checkpointed before its inputs changed is of another run.
         for f in "$shard.shard" "$shard.tally"; do
-            if [ -e "$f" ] && inputs_changed "$f"; then rm -f "$shard.shard" "$shard.tally"; fi
+            if [ -e "$f" ] && inputs_changed "$r" "$f"; then rm -f "$shard.shard" "$shard.tally"; fi
         done
-        [ -z "$prep" ] && up_to_date "$shard.shard" || echo "$c $i" >> "$tasks"
+        [ -z "$prep" ] && up_to_date "$shard.shard" || echo "$r $i" >> "$tasks"
     done
 done
 
@@ -162,23 +181,23 @@ if [ -s "$tasks" ]; then
         -- trace "$submission.env" "$tasks")
     echo "  trace   job array $array: $n task(s), each \`stokes trace --shard I/$SHARDS\` with $THREADS thread(s); output and summary line:"
     k=0
-    while read -r c i; do
-        echo "          task $k  c$c shard $i/$SHARDS → $slurm/trace-${array}_$k.out"
-        run_tasks[$c]+=":${array}_$k"
+    while read -r r i; do
+        echo "          task $k  $r shard $i/$SHARDS → $slurm/trace-${array}_$k.out"
+        run_tasks[$r]+=":${array}_$k"
         k=$((k + 1))
     done < "$tasks"
 fi
 
 merges=()
-for c in "${concentrations[@]}"; do
-    run=$OUT/c$c
-    if [ -n "${merge_needed[$c]:-}" ]; then
-        deps=${run_tasks[$c]:-}
-        id=$(submit "stokes-merge-c$c" "$slurm/merge-c$c-%j.out" "${deps#:}" -- merge "$submission.env" "$c" merge)
-        echo "  merge   job $id: c$c, merge $SHARDS shards and analyze → $slurm/merge-c$c-$id.out"
+for r in "${runs[@]}"; do
+    run=$OUT/$r
+    if [ -n "${merge_needed[$r]:-}" ]; then
+        deps=${run_tasks[$r]:-}
+        id=$(submit "stokes-merge-$r" "$slurm/merge-$r-%j.out" "${deps#:}" -- merge "$submission.env" "$r" merge)
+        echo "  merge   job $id: $r, merge $SHARDS shards and analyze → $slurm/merge-$r-$id.out"
     elif ! up_to_date "$run/metrics.json"; then
-        id=$(submit "stokes-merge-c$c" "$slurm/merge-c$c-%j.out" "" -- merge "$submission.env" "$c" analyze)
-        echo "  analyze job $id: c$c → $slurm/merge-c$c-$id.out"
+        id=$(submit "stokes-merge-$r" "$slurm/merge-$r-%j.out" "" -- merge "$submission.env" "$r" analyze)
+        echo "  analyze job $id: $r → $slurm/merge-$r-$id.out"
     else
         continue
     fi

@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # One job of pipelines/slurm/sweep.sh, which submits it (not for running by hand).
 # SUBMISSION is the sweep's pipelines/slurm file of variables (ROOT, MAKE_VARS,
-# OUT, SHARDS, MAX_REQUEUE) that sweep.sh wrote into $OUT/slurm/.
+# OUT, SHARDS, MAX_REQUEUE, PREP) that sweep.sh wrote into $OUT/slurm/.
 #
-#   task.sh prep   SUBMISSION         $OUT/scene.spectra and scene.ply (make)
+#   task.sh prep   SUBMISSION         the spectra and meshes PREP lists (make): $OUT/scene.spectra
+#                                     and scene.ply, or each design-study point's own
 #   task.sh trace  SUBMISSION TASKS   array task: line SLURM_ARRAY_TASK_ID+1 of TASKS is
-#                                     "P I", traced by make's rule for $OUT/cP/shards/IofN.shard,
-#                                     its commands run as one job step
-#   task.sh merge  SUBMISSION P merge|analyze
-#                                     merge: stokes merge of the shards of cP → cP/scene.tally
-#                                     and cP/trace.stamp; then (both) make cP/metrics.json
+#                                     "RUN I", traced by make's rule for $OUT/RUN/shards/IofN.shard,
+#                                     its commands run as one job step (RUN: cP or a point)
+#   task.sh merge  SUBMISSION RUN merge|analyze
+#                                     merge: stokes merge of the shards of RUN → RUN/scene.tally
+#                                     and RUN/trace.stamp; then (both) make RUN/metrics.json
 #   task.sh report SUBMISSION         make report/sweep.csv; prints the table
 #
 # A trace step that dies of a signal (SIGKILL from the OOM killer or a
@@ -30,13 +31,13 @@ say() { echo "stokes sweep [$(date -u +%FT%TZ) ${SLURM_JOB_ID:-} on $(hostname -
 case $job in
 prep)
     say "spectra and mesh"
-    mk "$OUT/scene.spectra" "$OUT/scene.ply"
+    mk "${PREP[@]}"
     ;;
 trace)
-    read -r c i < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$3")
+    read -r r i < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$3")
     restarts=${SLURM_RESTART_COUNT:-0}
-    tally=$OUT/c$c/shards/${i}of$SHARDS.tally
-    say "c$c shard $i/$SHARDS (array task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}, restart $restarts) → $tally"
+    tally=$OUT/$r/shards/${i}of$SHARDS.tally
+    say "$r shard $i/$SHARDS (array task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}, restart $restarts) → $tally"
     # The commands of the make rule, run as one job step so that a kill of
     # the step leaves this script to requeue the task.
     commands=$(mk -n SWEEP_VALUES_FORCE= "${tally%.tally}.shard")
@@ -53,22 +54,22 @@ trace)
     exit $rc
     ;;
 merge)
-    c=$3
-    run=$OUT/c$c
+    r=$3
+    run=$OUT/$r
     if [ "$4" = merge ]; then
         shards=()
         for ((i = 0; i < SHARDS; i++)); do shards+=("$run/shards/${i}of$SHARDS.tally"); done
-        say "merging ${#shards[@]} shards of c$c"
+        say "merging ${#shards[@]} shards of $r"
         "$STOKES" merge "${shards[@]}" -o "$run/scene.tally"
         touch "$run/trace.stamp"
     fi
     # The stamp is fresh now, so make only analyzes; if it would trace, the
     # inputs changed after the submission.
     if ! up_to_date "$run/trace.stamp"; then
-        echo "c$c: the scene or the sweep's settings changed after the traces were submitted; run sweep.sh again" >&2
+        echo "$r: the scene or the sweep's settings changed after the traces were submitted; run sweep.sh again" >&2
         exit 1
     fi
-    say "analyzing c$c"
+    say "analyzing $r"
     mk "$run/metrics.json"
     ;;
 report)
