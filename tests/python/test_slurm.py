@@ -7,6 +7,9 @@ slurmd from the distribution's packages; .ci/run installs and starts it).
   metrics and report equal to `make sweep`'s, and a layout `make analyze`
   and a second sweep.sh take as finished; a larger PHOTONS continues every
   shard to make's continued tallies.
+- A 2 × 3 design study (PARAMS, concentration × cap.height_mm) × 2 shards:
+  the array maps indices to (point, shard), every point's merged tally is
+  byte-identical to `make sweep PARAMS=…`'s, and so is the report.
 - A trace task whose job step is SIGKILLed mid-run requeues itself and
   continues its shard from the last checkpoint; a cancelled task cancels the
   chain, and sweep.sh run again submits only that shard, which continues too.
@@ -77,6 +80,11 @@ def trace_tasks(stdout):
     """{array index: (concentration, shard, output file)} from sweep.sh's listing."""
     return {int(k): (c, s, f) for k, c, s, f in
             re.findall(r"task (\d+)\s+c(\d+) shard (\d+)/\d+ → (\S+)", stdout)}
+
+
+def study_tasks(stdout):
+    """{array index: (point, shard)} from sweep.sh's listing of a design study."""
+    return {int(k): (p, s) for k, p, s in re.findall(r"task (\d+)\s+(\S+) shard (\d+)/\d+ → ", stdout)}
 
 
 def array_id(stdout):
@@ -211,3 +219,26 @@ def test_killed_trace_task_is_requeued_and_resumes_byte_identical(tmp_path, slur
     run_stokes("trace", SCENE, "--concentration", "0.2", "--spectra", out / "scene.spectra",
                "--mesh", out / "scene.ply", "--photons", "3000000", "--threads", "0", "-q", "-o", ref)
     assert (out / "c20" / "scene.tally").read_bytes() == ref.read_bytes()
+
+
+def test_design_study_on_slurm_is_make_sweep_byte_for_byte(tmp_path, slurm_env):
+    params = "PARAMS=concentration=0.08,0.12 cap.height_mm=0.2,0.25,0.3"
+    made, slurm = tmp_path / "make", tmp_path / "slurm"
+    make_sweep(slurm_env, made, params, "PHOTONS=20000", "THREADS=1")
+    p = sweep(slurm_env, slurm, params, "PHOTONS=20000", "SHARDS=2")
+    assert p.returncode == 0, p.stdout + p.stderr
+    points = [f"concentration-{f}_cap.height_mm-{h}" for f in ("0.08", "0.12") for h in ("0.2", "0.25", "0.3")]
+    tasks = study_tasks(p.stdout)
+    assert sorted(tasks.values()) == sorted((pt, s) for pt in points for s in "01"), p.stdout
+    for pt in points:
+        assert (slurm / pt / "scene.tally").read_bytes() == (made / pt / "scene.tally").read_bytes(), pt
+        assert metrics_without_timing(slurm / pt / "metrics.json") == \
+            metrics_without_timing(made / pt / "metrics.json"), pt
+    for name in ("sweep.csv", "optimum.json"):
+        assert (slurm / "report" / name).read_bytes() == (made / "report" / name).read_bytes(), name
+    table = (made / "report" / "table.txt").read_text()
+    assert all(any(line.startswith(pt + " ") for line in table.splitlines()) for pt in points), table
+    assert "best run: " in table and "`volume_fraction` has 2" in table, table
+    # Finished: a second submission submits nothing.
+    p2 = sweep(slurm_env, slurm, params, "PHOTONS=20000", "SHARDS=2")
+    assert p2.returncode == 0 and "nothing submitted" in p2.stdout, p2.stdout + p2.stderr

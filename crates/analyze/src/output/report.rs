@@ -19,6 +19,17 @@
 //!   when no minimum could be fitted. `fit.inside` is false when x* falls
 //!   on the end of the fitted runs (the minimum may lie beyond the sweep);
 //!   x* never leaves the runs' range.
+//! - A design study over several parameters (`params.len() > 1`):
+//!   `sweep.csv` has a column per parameter after `run`; `optimum.json` is
+//!   `{ "params", "objective", "channels", "runs", "best": { "run", "x",
+//!   "d", "d_stderr" } | null, "surface": GridOptimum | null,
+//!   "surface_error" }` (see [`crate::fit::GridOptimum`], found by
+//!   [`crate::fit::fit_channels_minimum_grid`]: d of weighted quadratic
+//!   response surfaces of R, G, B through the runs within 2 grid values of
+//!   the best in every parameter; every parameter needs ≥ 3 values); the
+//!   plot `d` (d against the first parameter, a line per value of the
+//!   others) replaces `rgbd`, and the runs are labelled by name. One
+//!   parameter gives exactly the outputs above.
 //! - the table on stdout: a run column, the parameter as in `sweep.csv`,
 //!   every value rounded to its standard error, the units below it.
 //! - The runs must be one sweep ([`check_one_sweep`]): one mode, and
@@ -467,7 +478,19 @@ pub fn write_report(
                 sigmas: channels(&r.metrics).1.to_vec(),
             })
             .collect();
-        fit_channels_minimum_grid(&grid, &CHANNELS, &d_of, 2, 2000, 20261214).map_err(|e| e.to_string())
+        let few = params.iter().enumerate().find_map(|(i, p)| {
+            let mut v: Vec<f64> = runs.iter().map(|r| r.xs[i]).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            (v.len() < 3).then(|| format!("`{p}` has {}", v.len()))
+        });
+        match few {
+            Some(few) => Err(format!(
+                "a quadratic response surface needs at least 3 values of every parameter; {few}: the optimum is the best run"
+            )),
+            None => fit_channels_minimum_grid(&grid, &CHANNELS, &d_of, 2, 2000, 20261214)
+                .map_err(|e| e.to_string()),
+        }
     } else {
         Err(String::new())
     };
