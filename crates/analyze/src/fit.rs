@@ -590,7 +590,11 @@ fn propagate(
     if sig.iter().flatten().all(|s| s.is_finite()) {
         for _ in 0..bootstrap {
             let y: Vec<Vec<f64>> = (0..y0.len())
-                .map(|c| (0..y0[c].len()).map(|j| y0[c][j] + sig[c][j] * rng.z()).collect())
+                .map(|c| {
+                    (0..y0[c].len())
+                        .map(|j| y0[c][j] + sig[c][j] * rng.z())
+                        .collect()
+                })
                 .collect();
             if let Some((x, _)) = estimate(&y) {
                 boot.iter_mut().zip(x).for_each(|(b, x)| b.push(x));
@@ -603,8 +607,8 @@ fn propagate(
             b.sort_by(f64::total_cmp);
             if b.len() >= 10 {
                 let m = b.iter().sum::<f64>() / b.len() as f64;
-                let sd = (b.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (b.len() - 1) as f64)
-                    .sqrt();
+                let sd =
+                    (b.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (b.len() - 1) as f64).sqrt();
                 let q = |f: f64| b[((b.len() - 1) as f64 * f).round() as usize];
                 (sd, q(0.16), q(0.84))
             } else {
@@ -739,7 +743,10 @@ fn wls(f: &[Vec<f64>], y: &[f64], w: &[f64]) -> Option<(Vec<f64>, f64)> {
             a[i][m] += wv * row[i] * yv;
         }
     }
-    let scale = a.iter().map(|r| r[..m].iter().fold(0.0f64, |s, v| s.max(v.abs()))).fold(0.0, f64::max);
+    let scale = a
+        .iter()
+        .map(|r| r[..m].iter().fold(0.0f64, |s, v| s.max(v.abs())))
+        .fold(0.0, f64::max);
     for col in 0..m {
         let piv = (col..m).max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs()))?;
         if !(a[piv][col].abs() > 1e-12 * scale) {
@@ -762,7 +769,9 @@ fn wls(f: &[Vec<f64>], y: &[f64], w: &[f64]) -> Option<(Vec<f64>, f64)> {
         .iter()
         .zip(y)
         .zip(w)
-        .map(|((row, &yv), &wv)| wv * (yv - row.iter().zip(&q).map(|(a, b)| a * b).sum::<f64>()).powi(2))
+        .map(|((row, &yv), &wv)| {
+            wv * (yv - row.iter().zip(&q).map(|(a, b)| a * b).sum::<f64>()).powi(2)
+        })
         .sum();
     Some((q, chi2))
 }
@@ -774,7 +783,9 @@ fn minimise_in_box(f: &dyn Fn(&[f64]) -> f64, lo: &[f64], hi: &[f64]) -> Option<
     let p = lo.len();
     let n = ((4000f64).powf(1.0 / p as f64).floor() as usize).max(8);
     let at = |idx: &[usize]| -> Vec<f64> {
-        (0..p).map(|i| lo[i] + (hi[i] - lo[i]) * idx[i] as f64 / n as f64).collect()
+        (0..p)
+            .map(|i| lo[i] + (hi[i] - lo[i]) * idx[i] as f64 / n as f64)
+            .collect()
     };
     let mut idx = vec![0usize; p];
     let (mut xb, mut fb) = (at(&idx), f64::INFINITY);
@@ -932,7 +943,9 @@ pub fn fit_channels_minimum_grid(
     let mut sig = vec![vec![0.0; n]; k];
     let mut fits = Vec::with_capacity(k);
     for c in 0..k {
-        let weighted = win.iter().all(|s| s.sigmas[c].is_finite() && s.sigmas[c] > 0.0);
+        let weighted = win
+            .iter()
+            .all(|s| s.sigmas[c].is_finite() && s.sigmas[c] > 0.0);
         let floor = 1e-3 * win.iter().map(|s| s.sigmas[c]).fold(0.0, f64::max);
         let sigma: Vec<f64> = win.iter().map(|s| s.sigmas[c].max(floor)).collect();
         if weighted {
@@ -967,7 +980,9 @@ pub fn fit_channels_minimum_grid(
         };
         minimise_in_box(&f, &lo, &hi)
     };
-    let y0: Vec<Vec<f64>> = (0..k).map(|c| win.iter().map(|s| s.values[c]).collect()).collect();
+    let y0: Vec<Vec<f64>> = (0..k)
+        .map(|c| win.iter().map(|s| s.values[c]).collect())
+        .collect();
     let (x_opt, y_opt) = estimate(&y0).ok_or_else(|| {
         AnalyzeError::Insufficient(
             "the objective of the channel surfaces has no finite minimum over the runs".into(),

@@ -46,12 +46,20 @@ fn grid(nf: usize, nh: usize, f0: f64, h0: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
-fn samples(points: &[[f64; 2]], truth: [f64; 2], sigma: f64, rng: &mut SplitMix64) -> Vec<GridSample> {
+fn samples(
+    points: &[[f64; 2]],
+    truth: [f64; 2],
+    sigma: f64,
+    rng: &mut SplitMix64,
+) -> Vec<GridSample> {
     points
         .iter()
         .map(|x| GridSample {
             x: x.to_vec(),
-            values: rgb(x, truth).iter().map(|v| v + sigma * normal(rng)).collect(),
+            values: rgb(x, truth)
+                .iter()
+                .map(|v| v + sigma * normal(rng))
+                .collect(),
             sigmas: vec![sigma; 3],
         })
         .collect()
@@ -65,11 +73,17 @@ fn exact_surfaces_give_the_known_minimum() {
         // σ = 0 everywhere: unweighted, σ from the residuals (which are 0).
         let o = fit_channels_minimum_grid(&s, &NAMES, &d, 2, 0, 1).unwrap();
         for i in 0..2 {
-            assert!((o.x_opt[i] - TRUTH[i]).abs() < 1e-6 * STEP[i], "{nf}×{nh}: {o:?}");
+            assert!(
+                (o.x_opt[i] - TRUTH[i]).abs() < 1e-6 * STEP[i],
+                "{nf}×{nh}: {o:?}"
+            );
         }
         assert!(o.inside && o.y_opt.abs() < 1e-6, "{o:?}");
         assert_eq!(o.method, "objective_of_channel_surfaces");
-        assert_eq!(o.channels[0].terms, ["1", "t0", "t1", "t0*t0", "t0*t1", "t1*t1"]);
+        assert_eq!(
+            o.channels[0].terms,
+            ["1", "t0", "t1", "t0*t0", "t0*t1", "t1*t1"]
+        );
         assert_eq!(o.fit_x.len(), nf.min(5) * nh.min(5));
     }
 }
@@ -84,11 +98,18 @@ fn noisy_surfaces_have_honest_errors() {
     let reps = 150;
     for rep in 0..reps {
         let s = samples(&points, TRUTH, sigma, &mut rng);
-        let o = fit_channels_minimum_grid(&s, &NAMES, &d, 2, if rep == 0 { 300 } else { 0 }, 5).unwrap();
+        let o = fit_channels_minimum_grid(&s, &NAMES, &d, 2, if rep == 0 { 300 } else { 0 }, 5)
+            .unwrap();
         if rep == 0 {
             for i in 0..2 {
-                assert!((o.x_opt[i] - TRUTH[i]).abs() < 3.0 * o.x_opt_stderr[i], "{o:?}");
-                assert!((o.x_opt_bootstrap_sd[i] / o.x_opt_stderr[i] - 1.0).abs() < 0.3, "{o:?}");
+                assert!(
+                    (o.x_opt[i] - TRUTH[i]).abs() < 3.0 * o.x_opt_stderr[i],
+                    "{o:?}"
+                );
+                assert!(
+                    (o.x_opt_bootstrap_sd[i] / o.x_opt_stderr[i] - 1.0).abs() < 0.3,
+                    "{o:?}"
+                );
                 assert!(o.x_opt_p16[i] < o.x_opt_p84[i]);
             }
             assert_eq!(o.dof, 3 * 3, "9 runs − 6 coefficients, 3 channels");
@@ -103,8 +124,14 @@ fn noisy_surfaces_have_honest_errors() {
         let m = xs[i].iter().sum::<f64>() / n;
         let sd = (xs[i].iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
         let se = ses[i].iter().sum::<f64>() / n;
-        assert!((se / sd - 1.0).abs() < 0.25, "parameter {i}: delta SE {se} vs spread {sd}");
-        assert!((m - TRUTH[i]).abs() < 4.0 * sd / n.sqrt(), "parameter {i}: mean x* {m} (sd {sd})");
+        assert!(
+            (se / sd - 1.0).abs() < 0.25,
+            "parameter {i}: delta SE {se} vs spread {sd}"
+        );
+        assert!(
+            (m - TRUTH[i]).abs() < 4.0 * sd / n.sqrt(),
+            "parameter {i}: mean x* {m} (sd {sd})"
+        );
     }
 }
 
@@ -128,17 +155,29 @@ fn with_one_parameter_it_is_the_one_parameter_fit() {
         .iter()
         .map(|&x| ChannelSample {
             x,
-            values: rgb(&[x, TRUTH[1]], TRUTH).iter().map(|v| v + 0.004 * normal(&mut rng)).collect(),
+            values: rgb(&[x, TRUTH[1]], TRUTH)
+                .iter()
+                .map(|v| v + 0.004 * normal(&mut rng))
+                .collect(),
             sigmas: vec![0.004; 3],
         })
         .collect();
     let a = fit_channels_minimum(&one, &NAMES, &d, 2, 0, 1).unwrap();
     let grid: Vec<GridSample> = one
         .iter()
-        .map(|s| GridSample { x: vec![s.x], values: s.values.clone(), sigmas: s.sigmas.clone() })
+        .map(|s| GridSample {
+            x: vec![s.x],
+            values: s.values.clone(),
+            sigmas: s.sigmas.clone(),
+        })
         .collect();
     let b = fit_channels_minimum_grid(&grid, &NAMES, &d, 2, 0, 1).unwrap();
-    assert!((a.x_opt - b.x_opt[0]).abs() < 1e-7, "{} vs {}", a.x_opt, b.x_opt[0]);
+    assert!(
+        (a.x_opt - b.x_opt[0]).abs() < 1e-7,
+        "{} vs {}",
+        a.x_opt,
+        b.x_opt[0]
+    );
     assert!((a.x_opt_stderr / b.x_opt_stderr[0] - 1.0).abs() < 1e-3);
     assert_eq!(a.fit_x, b.fit_x.iter().map(|x| x[0]).collect::<Vec<_>>());
 }

@@ -48,14 +48,29 @@ fn make_sweep_runs_a_design_study_over_two_parameters() {
         for h in ["0.2", "0.25", "0.3"] {
             let name = format!("concentration-{f}_cap.height_mm-{h}");
             let run = out.join(&name);
-            for file in ["scene.spectra", "scene.ply", "scene.tally", "trace.stamp", "metrics.json"] {
+            for file in [
+                "scene.spectra",
+                "scene.ply",
+                "scene.tally",
+                "trace.stamp",
+                "metrics.json",
+            ] {
                 assert!(run.join(file).is_file(), "{name}/{file} missing");
             }
             let m: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap()).unwrap();
+                serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap())
+                    .unwrap();
             let p = &m["scene_params"];
-            assert_eq!(p["cap.height_mm"].as_f64(), Some(h.parse().unwrap()), "{name}: {p}");
-            assert_eq!(m["volume_fraction"].as_f64(), Some(f.parse().unwrap()), "{name}");
+            assert_eq!(
+                p["cap.height_mm"].as_f64(),
+                Some(h.parse().unwrap()),
+                "{name}: {p}"
+            );
+            assert_eq!(
+                m["volume_fraction"].as_f64(),
+                Some(f.parse().unwrap()),
+                "{name}"
+            );
             let d = m["center"]["d"].as_f64().unwrap();
             if d < best.0 {
                 best = (d, name.clone());
@@ -64,16 +79,37 @@ fn make_sweep_runs_a_design_study_over_two_parameters() {
         }
     }
     let table = std::fs::read_to_string(out.join("report/table.txt")).unwrap();
-    assert!(stdout.contains(table.lines().next().unwrap()), "make sweep prints the table");
+    assert!(
+        stdout.contains(table.lines().next().unwrap()),
+        "make sweep prints the table"
+    );
     let header = table.lines().next().unwrap();
-    assert!(header.contains("volume fraction") && header.contains("height_mm"), "{table}");
+    assert!(
+        header.contains("volume fraction") && header.contains("height_mm"),
+        "{table}"
+    );
     for n in &names {
-        assert_eq!(table.lines().filter(|l| l.starts_with(&format!("{n} "))).count(), 1, "{n}:\n{table}");
+        assert_eq!(
+            table
+                .lines()
+                .filter(|l| l.starts_with(&format!("{n} ")))
+                .count(),
+            1,
+            "{n}:\n{table}"
+        );
     }
-    assert!(table.contains(&format!("best run: {} ", best.1)), "best {}:\n{table}", best.1);
+    assert!(
+        table.contains(&format!("best run: {} ", best.1)),
+        "best {}:\n{table}",
+        best.1
+    );
     let opt: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report/optimum.json")).unwrap()).unwrap();
-    assert_eq!(opt["params"], serde_json::json!(["volume_fraction", "cap.height_mm"]));
+        serde_json::from_str(&std::fs::read_to_string(out.join("report/optimum.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        opt["params"],
+        serde_json::json!(["volume_fraction", "cap.height_mm"])
+    );
     assert_eq!(opt["best"]["run"], best.1.as_str());
     assert_eq!(opt["runs"].as_array().unwrap().len(), 9);
     // The surface is fitted over the 3 × 3 grid, or its absence is explained.
@@ -82,16 +118,25 @@ fn make_sweep_runs_a_design_study_over_two_parameters() {
             assert_eq!(s["fit_x"].as_array().unwrap().len(), 9);
             for i in 0..2 {
                 let x = s["x_opt"][i].as_f64().unwrap();
-                let (lo, hi) = (s["fit_lower"][i].as_f64().unwrap(), s["fit_upper"][i].as_f64().unwrap());
+                let (lo, hi) = (
+                    s["fit_lower"][i].as_f64().unwrap(),
+                    s["fit_upper"][i].as_f64().unwrap(),
+                );
                 assert!(lo <= x && x <= hi, "{s:?}");
             }
         }
         None => assert!(opt["surface_error"].is_string(), "{opt}"),
     }
     let csv = std::fs::read_to_string(out.join("report/sweep.csv")).unwrap();
-    assert!(csv.starts_with("run,volume_fraction,cap.height_mm,"), "{csv}");
+    assert!(
+        csv.starts_with("run,volume_fraction,cap.height_mm,"),
+        "{csv}"
+    );
 
     // Up to date: nothing is traced again.
     let (again, _) = make_sweep(&out);
-    assert!(!again.contains("stokes trace") && !again.contains(" trace "), "{again}");
+    assert!(
+        !again.contains("stokes trace") && !again.contains(" trace "),
+        "{again}"
+    );
 }

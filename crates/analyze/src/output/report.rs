@@ -134,7 +134,9 @@ pub fn check_one_study(runs: &[RunData], swept: &[&str]) -> Result<(), AnalyzeEr
     let group = |text: fn(&Metrics) -> &str| {
         let mut g: std::collections::BTreeMap<String, Vec<&str>> = Default::default();
         for r in runs {
-            g.entry(text(&r.metrics).to_string()).or_default().push(&r.name);
+            g.entry(text(&r.metrics).to_string())
+                .or_default()
+                .push(&r.name);
         }
         g
     };
@@ -151,8 +153,10 @@ pub fn check_one_study(runs: &[RunData], swept: &[&str]) -> Result<(), AnalyzeEr
             list(&modes)
         ));
     }
-    let params: Vec<Option<&std::collections::BTreeMap<String, serde_json::Value>>> =
-        runs.iter().map(|r| r.metrics.scene_params.as_ref()).collect();
+    let params: Vec<Option<&std::collections::BTreeMap<String, serde_json::Value>>> = runs
+        .iter()
+        .map(|r| r.metrics.scene_params.as_ref())
+        .collect();
     if params.iter().all(Option::is_some) && !runs.is_empty() {
         let maps: Vec<_> = params.into_iter().flatten().collect();
         let mut keys: std::collections::BTreeSet<&String> = Default::default();
@@ -197,7 +201,11 @@ pub fn check_one_study(runs: &[RunData], swept: &[&str]) -> Result<(), AnalyzeEr
             } else if others.iter().all(|k| k.as_str() != "name") && others.len() <= 3 {
                 format!(
                     "if this is a design study over these keys too, pass {}",
-                    others.iter().map(|k| format!("--param {k}")).collect::<Vec<_>>().join(" ")
+                    others
+                        .iter()
+                        .map(|k| format!("--param {k}"))
+                        .collect::<Vec<_>>()
+                        .join(" ")
                 )
             } else {
                 "these are runs of different scenes: report each sweep separately".to_string()
@@ -206,7 +214,11 @@ pub fn check_one_study(runs: &[RunData], swept: &[&str]) -> Result<(), AnalyzeEr
                 [one] => format!("the swept parameter `{one}`"),
                 _ => format!(
                     "the study's parameters {}",
-                    swept.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>().join(", ")
+                    swept
+                        .iter()
+                        .map(|p| format!("`{p}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             };
             return refuse(format!(
@@ -227,11 +239,19 @@ pub fn check_one_study(runs: &[RunData], swept: &[&str]) -> Result<(), AnalyzeEr
 
 /// The columns `names` of a CSV file with a header, by name (rows that do
 /// not parse give NaN); an error names the file and the missing column.
-fn read_csv_columns<const N: usize>(path: &Path, names: [&str; N]) -> Result<Vec<[f64; N]>, AnalyzeError> {
+fn read_csv_columns<const N: usize>(
+    path: &Path,
+    names: [&str; N],
+) -> Result<Vec<[f64; N]>, AnalyzeError> {
     let text =
         std::fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
     let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
+    let header: Vec<&str> = lines
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(str::trim)
+        .collect();
     let mut index = [0; N];
     for (slot, name) in index.iter_mut().zip(names) {
         *slot = header
@@ -243,7 +263,12 @@ fn read_csv_columns<const N: usize>(path: &Path, names: [&str; N]) -> Result<Vec
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
             let fields: Vec<&str> = l.split(',').collect();
-            index.map(|i| fields.get(i).and_then(|f| f.trim().parse().ok()).unwrap_or(f64::NAN))
+            index.map(|i| {
+                fields
+                    .get(i)
+                    .and_then(|f| f.trim().parse().ok())
+                    .unwrap_or(f64::NAN)
+            })
         })
         .collect())
 }
@@ -276,17 +301,27 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
         )
     })?;
     let metrics = Metrics::from_json(&text).map_err(|e| {
-        io_err(&mpath, format!("not a metrics.json written by `stokes analyze`: {e}"))
+        io_err(
+            &mpath,
+            format!("not a metrics.json written by `stokes analyze`: {e}"),
+        )
     })?;
-    let metrics_json: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| io_err(&mpath, format!("not a metrics.json: {e}")))?;
+    let metrics_json: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| io_err(&mpath, format!("not a metrics.json: {e}")))?;
     let x = param_value(&metrics_json, param).unwrap_or(f64::NAN);
     let spectrum = read_csv_columns(&dir.join("spectra.csv"), ["wavelength_nm", "top"])
         .map(|rows| rows.into_iter().map(|[l, top]| (l, top)).collect())
         .unwrap_or_default();
-    let angular = read_csv_columns(&dir.join("angular.csv"), ["theta_min_deg", "theta_max_deg", "cct_k", "power_w"])
-        .map(|rows| rows.into_iter().map(|[a, b, cct, p]| (0.5 * (a + b), cct, p)).collect())
-        .unwrap_or_default();
+    let angular = read_csv_columns(
+        &dir.join("angular.csv"),
+        ["theta_min_deg", "theta_max_deg", "cct_k", "power_w"],
+    )
+    .map(|rows| {
+        rows.into_iter()
+            .map(|[a, b, cct, p]| (0.5 * (a + b), cct, p))
+            .collect()
+    })
+    .unwrap_or_default();
     let image = super::exr::read_rgb(&dir.join("image.exr")).ok();
     let name = dir
         .file_name()
@@ -309,7 +344,10 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
 /// first parameter's value, `xs` every parameter's (NaN where absent).
 pub fn read_run_params(path: &Path, params: &[&str]) -> Result<RunData, AnalyzeError> {
     let mut run = read_run(path, params.first().copied().unwrap_or("volume_fraction"))?;
-    run.xs = params.iter().map(|p| param_value(&run.metrics_json, p).unwrap_or(f64::NAN)).collect();
+    run.xs = params
+        .iter()
+        .map(|p| param_value(&run.metrics_json, p).unwrap_or(f64::NAN))
+        .collect();
     Ok(run)
 }
 
@@ -435,7 +473,10 @@ pub fn write_report(
     let mut csv = format!(
         "run,{},{}\n",
         params.join(","),
-        ROW.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(",")
+        ROW.iter()
+            .map(|(name, _)| *name)
+            .collect::<Vec<_>>()
+            .join(",")
     );
     for r in runs.iter() {
         csv += &r.name.replace(',', "_");
@@ -463,7 +504,8 @@ pub fn write_report(
     let optimum = if study {
         Err("a design study over several parameters: see `surface`".to_string())
     } else {
-        fit_channels_minimum(&samples, &CHANNELS, &d_of, 2, 2000, 20261214).map_err(|e| e.to_string())
+        fit_channels_minimum(&samples, &CHANNELS, &d_of, 2, 2000, 20261214)
+            .map_err(|e| e.to_string())
     };
     let best = runs
         .iter()
@@ -783,7 +825,14 @@ fn study_summary(
             .join(", ")
     };
     match best {
-        Some(r) => t += &format!("best run: {} ({}), d = {}\n", r.name, at(&r.xs, None), d_pm(r)),
+        Some(r) => {
+            t += &format!(
+                "best run: {} ({}), d = {}\n",
+                r.name,
+                at(&r.xs, None),
+                d_pm(r)
+            )
+        }
         None => t += "best run: none (no run has a finite d)\n",
     }
     match surface {
@@ -820,7 +869,11 @@ fn study_plot(runs: &[RunData], params: &[&str], x_label: &str, x_scale: f64) ->
     let mut groups: Vec<(Vec<f64>, Vec<(f64, f64, Option<f64>)>)> = Vec::new();
     for r in runs {
         let rest = r.xs[1..].to_vec();
-        let point = (r.x * x_scale, r.metrics.center.d, Some(r.metrics.center.d_stderr));
+        let point = (
+            r.x * x_scale,
+            r.metrics.center.d,
+            Some(r.metrics.center.d_stderr),
+        );
         match groups.iter_mut().find(|g| g.0 == rest) {
             Some(g) => g.1.push(point),
             None => groups.push((rest, vec![point])),

@@ -52,7 +52,11 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let params: Vec<&str> = args.param.iter().map(String::as_str).collect();
-    if let Some(p) = params.iter().enumerate().find(|(i, p)| params[..*i].contains(p)) {
+    if let Some(p) = params
+        .iter()
+        .enumerate()
+        .find(|(i, p)| params[..*i].contains(p))
+    {
         bail!("--param {} is given twice", p.1);
     }
     let mut runs = Vec::new();
@@ -77,9 +81,8 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         (params[0], 1.0)
     };
-    let rep =
-        analyze::output::report::write_report(&mut runs, &params, &args.output, label, scale)
-            .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
+    let rep = analyze::output::report::write_report(&mut runs, &params, &args.output, label, scale)
+        .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
     if !args.quiet {
         out!("{}", rep.table)?;
         outln!(
