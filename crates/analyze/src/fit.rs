@@ -860,10 +860,27 @@ fn minimise_in_box(f: &dyn Fn(&[f64]) -> f64, lo: &[f64], hi: &[f64]) -> Option<
         }
     }
     simplex.push((xb, fb));
-    simplex
+    let (mut x, mut v) = simplex
         .into_iter()
         .filter(|s| s.1.is_finite())
-        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    // A minimum on a face of the box: Nelder–Mead approaches the face but
+    // need not reach it; within a scan step of it, the face itself is taken
+    // when it is no worse, so `inside` can tell.
+    for i in 0..p {
+        let step = (hi[i] - lo[i]) / n as f64;
+        for bound in [lo[i], hi[i]] {
+            if (x[i] - bound).abs() < step {
+                let mut y = x.clone();
+                y[i] = bound;
+                let fy = eval(&y);
+                if fy <= v {
+                    (x, v) = (y, fy);
+                }
+            }
+        }
+    }
+    Some((x, v))
 }
 
 /// [`fit_channels_minimum`] over several parameters: each channel is fitted
