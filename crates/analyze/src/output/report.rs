@@ -854,6 +854,20 @@ fn study_summary(
             );
             if !o.inside {
                 t += "note: the minimum lies on the edge of the study in at least one parameter: the true optimum may be beyond it; extend the study\n";
+            } else {
+                let near: Vec<&str> = (0..params.len())
+                    .filter(|&i| {
+                        let se = o.x_opt_stderr[i];
+                        o.x_opt[i] - o.fit_lower[i] < se || o.fit_upper[i] - o.x_opt[i] < se
+                    })
+                    .map(|i| params[i])
+                    .collect();
+                if !near.is_empty() {
+                    t += &format!(
+                        "note: the minimum lies within one standard error of the study's edge in {}: the optimum may be beyond it; extend the study there\n",
+                        near.join(", ")
+                    );
+                }
             }
             if o.dof == 0 {
                 t += "note: the runs determine the surfaces exactly: the error covers the noise, not the model; add runs around the optimum\n";
