@@ -5,8 +5,9 @@
 //! means, spectral images, the spot shape, concentration curves, optima and a
 //! noise-aware one-dimensional search.
 //!
-//! - [`metrics`]: a [`trace::tally::Tally`] → [`metrics::Analysis`] (every
+//! - [`metrics`]: a [`tally::Tally`] → [`metrics::Analysis`] (every
 //!   `metrics.json` key of docs/reference.md plus images, spectra and the angular table);
+//!   `metrics::Metrics` is the document, written and read back typed;
 //! - [`stats`]: batch means, the delta method, binomial errors;
 //! - [`image`]: the top-face images and the spot-shape measures (finding 2);
 //! - [`fit`]: the optimum of d(concentration) from a weighted parabola;
@@ -14,8 +15,9 @@
 //! - [`output`]: the **only** module that touches files (metrics.json, CSV,
 //!   OpenEXR, PNG, SVG; all written atomically).
 //!
-//! Architecture invariant: uses `trace::tally` (the format) only, never the
-//! transport.
+//! Architecture invariant: reads tallies through the `tally` crate and
+//! never depends on `trace` (the transport); `crates/cli/tests/architecture.rs`
+//! checks it.
 
 mod cie;
 pub mod fit;

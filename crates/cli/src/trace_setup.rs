@@ -12,7 +12,7 @@ use geometry::{Body, CapShape};
 use medium::{Extinction, OpticalData};
 use trace::scene_hash::{scene_hash, GeometrySource};
 use trace::setup::{DieModel, TraceScene};
-use trace::tally::TallyLayout;
+use tally::TallyLayout;
 
 use crate::scene::{check_central_zone, CapShapeSpec, ComponentSpec, LoadedScene, SceneSpec};
 

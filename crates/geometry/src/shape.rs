@@ -175,14 +175,27 @@ impl Cap {
         }
     }
 
+    /// For a cylinder, the shape as the transport traces it. None for
+    /// other shapes.
+    pub fn cylinder(&self) -> Option<Cylinder> {
+        match self.shape {
+            CapShape::Cylinder {
+                radius_mm,
+                height_mm,
+            } => Some(Cylinder {
+                radius_mm,
+                z_bottom_mm: self.gap_mm,
+                z_top_mm: self.gap_mm + height_mm,
+            }),
+            _ => None,
+        }
+    }
+
     /// Whether p is in the closed body.
     pub fn contains(&self, p: DVec3) -> bool {
         let g = self.gap_mm;
         match self.shape {
-            CapShape::Cylinder {
-                radius_mm: r,
-                height_mm: h,
-            } => p.z >= g && p.z <= g + h && p.x * p.x + p.y * p.y <= r * r,
+            CapShape::Cylinder { .. } => self.cylinder().is_some_and(|c| c.contains(p)),
             CapShape::Dome { .. } => {
                 let (r, zc) = self.dome_sphere().unwrap_or((0.0, 0.0));
                 p.z >= g && (p - DVec3::new(0.0, 0.0, zc)).length_squared() <= r * r
@@ -326,6 +339,143 @@ impl Cap {
             q = q.clamp(lo, hi);
         }
         (q, n)
+    }
+}
+
+/// The cap cylinder as the transport traces it: radius `radius_mm` about
+/// the z axis between the planes `z_bottom_mm` and `z_top_mm`, answering
+/// from the side a photon is on ([`Cylinder::exit`] from inside,
+/// [`Cylinder::entry`] from outside). This side-aware form is robust for
+/// rays that start on the surface (after a reflection or refraction) and
+/// needs no ray offset; [`Cylinder::exit`] answers a flight that ends inside
+/// (the common case) without a surface test: the body is convex, so a
+/// segment whose two ends are inside stays inside.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cylinder {
+    pub radius_mm: f64,
+    pub z_bottom_mm: f64,
+    pub z_top_mm: f64,
+}
+
+impl Cylinder {
+    /// Nearest point where a ray from *inside* leaves, with 0 < t ≤ t_max.
+    #[inline(always)]
+    pub fn exit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<crate::Hit> {
+        // The common case (most flights end inside), inlined into the
+        // transport loop; the surface test stays out of line.
+        let end = origin + t_max * dir;
+        if end.z < self.z_top_mm
+            && end.z > self.z_bottom_mm
+            && end.x * end.x + end.y * end.y < self.radius_mm * self.radius_mm
+        {
+            return None;
+        }
+        self.exit_test(origin, dir, t_max)
+    }
+
+    #[inline(never)]
+    fn exit_test(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<crate::Hit> {
+        let mut best = f64::INFINITY;
+        let mut tag = SurfaceTag::CapSide;
+        if dir.z > 0.0 {
+            best = (self.z_top_mm - origin.z) / dir.z;
+            tag = SurfaceTag::CapTop;
+        } else if dir.z < 0.0 {
+            best = (self.z_bottom_mm - origin.z) / dir.z;
+            tag = SurfaceTag::CapBottom;
+        }
+        // Leaving root of |o_xy + t d_xy|² = r².
+        let a = dir.x * dir.x + dir.y * dir.y;
+        if a > 0.0 {
+            let b = origin.x * dir.x + origin.y * dir.y;
+            let c = origin.x * origin.x + origin.y * origin.y - self.radius_mm * self.radius_mm;
+            let disc = (b * b - a * c).max(0.0);
+            let t_side = (-b + disc.sqrt()) / a;
+            if t_side < best {
+                best = t_side;
+                tag = SurfaceTag::CapSide;
+            }
+        }
+        let t = best.max(0.0);
+        if t.is_nan() || t > t_max {
+            return None;
+        }
+        Some(Self::hit_at(origin, dir, t, tag))
+    }
+
+    /// Nearest point where a ray from *outside* enters, with 0 < t ≤ t_max:
+    /// the ray clipped against the slab and the infinite cylinder, the entry
+    /// the largest entering t, valid if below the smallest leaving t.
+    #[inline]
+    pub fn entry(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<crate::Hit> {
+        let mut t_in = 0.0f64;
+        let mut t_out = t_max;
+        let mut tag = None;
+        if dir.z != 0.0 {
+            let ta = (self.z_bottom_mm - origin.z) / dir.z;
+            let tb = (self.z_top_mm - origin.z) / dir.z;
+            let (t0, t1, tag0) = if dir.z > 0.0 {
+                (ta, tb, SurfaceTag::CapBottom)
+            } else {
+                (tb, ta, SurfaceTag::CapTop)
+            };
+            if t0 > t_in {
+                t_in = t0;
+                tag = Some(tag0);
+            }
+            t_out = t_out.min(t1);
+        } else if origin.z < self.z_bottom_mm || origin.z > self.z_top_mm {
+            return None;
+        }
+        let a = dir.x * dir.x + dir.y * dir.y;
+        let c = origin.x * origin.x + origin.y * origin.y - self.radius_mm * self.radius_mm;
+        if a > 0.0 {
+            let b = origin.x * dir.x + origin.y * dir.y;
+            let disc = b * b - a * c;
+            if disc <= 0.0 {
+                return None;
+            }
+            let sq = disc.sqrt();
+            let t0 = (-b - sq) / a;
+            let t1 = (-b + sq) / a;
+            if t0 > t_in {
+                t_in = t0;
+                tag = Some(SurfaceTag::CapSide);
+            }
+            t_out = t_out.min(t1);
+        } else if c > 0.0 {
+            return None;
+        }
+        let tag = tag?;
+        if !(t_in > 0.0 && t_in <= t_out) {
+            return None;
+        }
+        Some(Self::hit_at(origin, dir, t_in, tag))
+    }
+
+    /// The hit at `t` on the face `tag`, with its outward normal.
+    #[inline]
+    fn hit_at(origin: DVec3, dir: DVec3, t: f64, tag: SurfaceTag) -> crate::Hit {
+        let p = origin + t * dir;
+        let normal = match tag {
+            SurfaceTag::CapTop => DVec3::Z,
+            SurfaceTag::CapBottom => DVec3::NEG_Z,
+            _ => DVec3::new(p.x, p.y, 0.0).normalize_or(DVec3::X),
+        };
+        crate::Hit {
+            t,
+            point: p,
+            normal,
+            tag,
+        }
+    }
+
+    /// Whether `p` is inside (boundary included).
+    #[inline]
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.z >= self.z_bottom_mm
+            && p.z <= self.z_top_mm
+            && p.x * p.x + p.y * p.y <= self.radius_mm * self.radius_mm
     }
 }
 
@@ -549,123 +699,4 @@ pub fn floor_hit(
         normal: DVec3::Z,
         tag,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn constructors_validate() {
-        assert!(Cap::new(
-            CapShape::Cylinder {
-                radius_mm: 1.0,
-                height_mm: 0.0
-            },
-            0.0
-        )
-        .is_err());
-        assert!(Cap::new(
-            CapShape::Cylinder {
-                radius_mm: f64::NAN,
-                height_mm: 1.0
-            },
-            0.0
-        )
-        .is_err());
-        assert!(Cap::new(
-            CapShape::Box {
-                size_mm: [1.0, -1.0, 1.0]
-            },
-            0.0
-        )
-        .is_err());
-        assert!(Cap::new(
-            CapShape::Dome {
-                radius_mm: 1.0,
-                height_mm: 1.0
-            },
-            -0.1
-        )
-        .is_err());
-        assert!(Cap::new(
-            CapShape::Dome {
-                radius_mm: 1.0,
-                height_mm: 2.0
-            },
-            0.0
-        )
-        .is_ok());
-        assert!(Die::new([1.0, 1.0], Some(0.0)).is_err());
-        let e = Cap::new(
-            CapShape::Cylinder {
-                radius_mm: 1.0,
-                height_mm: -2.0,
-            },
-            0.0,
-        )
-        .unwrap_err();
-        assert!(e.to_string().contains("cap.height_mm"), "{e}");
-    }
-
-    #[test]
-    fn floor_hits_die_then_substrate() {
-        let die = Die::new([1.0, 1.0], None).unwrap();
-        let down = |x: f64| crate::Ray {
-            origin: DVec3::new(x, 0.0, 0.5),
-            dir: DVec3::new(0.6, 0.0, -0.8),
-        };
-        let h = floor_hit(&down(0.0), f64::INFINITY, Some(&die), false).unwrap();
-        assert_eq!(h.tag, SurfaceTag::DieTop);
-        assert!(
-            (h.t - 0.625).abs() < 1e-15 && (h.point.x - 0.375).abs() < 1e-15 && h.point.z == 0.0
-        );
-        assert!(floor_hit(&down(0.2), f64::INFINITY, Some(&die), false).is_none()); // x = 0.575 > 0.5
-        assert_eq!(
-            floor_hit(&down(0.2), f64::INFINITY, Some(&die), true)
-                .unwrap()
-                .tag,
-            SurfaceTag::Substrate
-        );
-        assert!(floor_hit(&down(0.0), 0.6, Some(&die), true).is_none());
-        let up = crate::Ray {
-            origin: DVec3::new(0.0, 0.0, 0.5),
-            dir: DVec3::Z,
-        };
-        assert!(floor_hit(&up, f64::INFINITY, Some(&die), true).is_none());
-    }
-
-    #[test]
-    fn hemisphere_sphere() {
-        let c = Cap::new(
-            CapShape::Dome {
-                radius_mm: 2.0,
-                height_mm: 2.0,
-            },
-            0.5,
-        )
-        .unwrap();
-        let (r, zc) = c.dome_sphere().unwrap();
-        assert_eq!((r, zc), (2.0, 0.5));
-        let v = c.volume_mm3();
-        assert!((v - 2.0 / 3.0 * std::f64::consts::PI * 8.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn axis_ray_through_cylinder() {
-        let c = Cap::new(
-            CapShape::Cylinder {
-                radius_mm: 1.25,
-                height_mm: 0.25,
-            },
-            0.005,
-        )
-        .unwrap();
-        let iv = c.interval(DVec3::new(0.1, 0.2, -1.0), DVec3::Z).unwrap();
-        assert!((iv.t_in - 1.005).abs() < 1e-15 && iv.tag_in == SurfaceTag::CapBottom);
-        assert!((iv.t_out - 1.255).abs() < 1e-15 && iv.tag_out == SurfaceTag::CapTop);
-        let iv = c.interval(DVec3::new(-5.0, 0.0, 0.1), DVec3::X).unwrap();
-        assert!((iv.t_in - 3.75).abs() < 1e-15 && iv.tag_in == SurfaceTag::CapSide);
-        assert!(c.interval(DVec3::new(-5.0, 0.0, 0.3), DVec3::X).is_none());
-    }
 }

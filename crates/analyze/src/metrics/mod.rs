@@ -34,7 +34,7 @@ pub use document::{AngularRow, Buckets, Center, Events, Metrics, Power, Top, MET
 pub(crate) use document::{nan, nullable_f64};
 
 use spectra::WavelengthGrid;
-use trace::tally::{from_fixed, Bucket, Tally, N_BUCKETS};
+use tally::{from_fixed, Bucket, Tally, N_BUCKETS};
 
 use crate::cie::{self, Colorimetry, Xyz};
 use crate::image::{spot_shape, TopImage};

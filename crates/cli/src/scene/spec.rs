@@ -525,7 +525,7 @@ pub struct RunSpec {
     pub photons: u64,
     #[serde(default = "default_seed")]
     pub seed: u64,
-    /// "poly" or "mono" (`trace::tally::Mode`'s names, checked in
+    /// "poly" or "mono" (`tally::Mode`'s names, checked in
     /// [`super::resolve`]); absent = the default mode.
     #[serde(default)]
     pub mode: Option<String>,
