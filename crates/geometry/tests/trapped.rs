@@ -20,9 +20,6 @@ impl Rng {
     fn new(seed: u64) -> Self {
         Rng(SplitMix64(seed))
     }
-    fn u64(&mut self) -> u64 {
-        self.0.next_u64()
-    }
     fn f(&mut self) -> f64 {
         self.0.next_f64()
     }
