@@ -35,6 +35,8 @@ pub mod mode;
 pub mod sidecar;
 pub mod total;
 
+/// The vector type of exit points and directions ([`BatchTally::record_escape`]).
+pub use glam::DVec3;
 pub use atomic::{check_writable, companion_path, stage_file, write_atomic, write_atomic_set, StagedFile, TEMP_PREFIX};
 pub use batch::{BatchTally, Bucket, Carried, EventKind, ExitFace, TallyLayout, N_BUCKETS, N_EVENTS};
 pub use error::TallyFileError;

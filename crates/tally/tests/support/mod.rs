@@ -4,8 +4,7 @@
 
 #![allow(dead_code)]
 
-use glam::DVec3;
-use tally::{BatchTally, Bucket, Carried, EventKind, ExitFace, Mode, Tally, TallyHeader, TallyLayout};
+use tally::{DVec3, BatchTally, Bucket, Carried, EventKind, ExitFace, Mode, Tally, TallyHeader, TallyLayout};
 use testkit::SplitMix64;
 
 pub fn layout() -> TallyLayout {

@@ -10,28 +10,13 @@ use std::time::Duration;
 use geometry::DVec3;
 use trace::rng::Rng;
 use trace::runner::{self, RunObserver, RunOptions, Shard};
-use trace::tally::{BatchTally, Bucket, Carried, ExitFace, Tally, TallyHeader, TallyLayout};
-use trace::Mode;
+use trace::tally::{BatchTally, Bucket, Carried, ExitFace, Tally};
 
-pub fn layout() -> TallyLayout {
-    TallyLayout { n_bins: 8, pixels: 4, angle_bins: 3, central_zone_mm: [1.0, 1.0], image_half_extent_mm: [1.25, 1.25] }
-}
-
-pub fn header(seed: u64, batch_photons: u64) -> TallyHeader {
-    TallyHeader {
-        scene_hash: [7; 32],
-        scene_name: "fake".into(),
-        seed,
-        mode: Mode::Poly,
-        batch_photons,
-        grid_nm: (0..8).map(|k| 400.0 + 50.0 * k as f64).collect(),
-        layout: layout(),
-        power_in_w: 1.0,
-        source_photon_pdf: vec![0.125; 8],
-        volume_fraction: Some(0.12),
-        producer: "stokes test".into(),
-    }
-}
+// The fake layout and header are the tally tests' own.
+#[path = "../../../tally/tests/support/mod.rs"]
+mod tally_support;
+#[allow(unused_imports)]
+pub use tally_support::{header, layout};
 
 /// A deterministic stand-in for `Transport::trace_batch`: every photon ends in
 /// one bucket; escapes carry a random poly spectrum or a mono bin with
