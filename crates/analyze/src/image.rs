@@ -68,30 +68,54 @@ impl TopImage {
 #[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq)]
 pub struct SpotShape {
     /// Luminance-weighted centroid, mm.
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub centroid_x_mm: f64,
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub centroid_y_mm: f64,
     /// √E[r²] of the luminance distribution, mm.
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub rms_radius_mm: f64,
     /// κ of the luminance-weighted distribution over the whole top face.
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub kurtosis_ratio: f64,
     /// κ of the region brighter than half the maximum (luminance smoothed
     /// over 3 × 3 pixels first), each pixel weighted 1.
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub half_max_kurtosis_ratio: f64,
     /// Area of the half-maximum region, mm².
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub half_max_area_mm2: f64,
     /// (half_max_kurtosis_ratio − 1) · 3: 0 round, 1 square.
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub squareness: f64,
     /// "square" when squareness > 0.5, else "round".
     pub shape: String,
     /// Peak / mean luminance over the half-maximum region (flatness).
-    #[serde(default = "crate::metrics::nan", deserialize_with = "crate::metrics::nullable_f64")]
+    #[serde(
+        default = "crate::metrics::nan",
+        deserialize_with = "crate::metrics::nullable_f64"
+    )]
     pub peak_to_mean: f64,
 }
 

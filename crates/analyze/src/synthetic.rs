@@ -202,12 +202,7 @@ impl SyntheticLed {
                     .normalize(),
                     ExitFace::Bottom => DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), -cos_t),
                 };
-                bt.record_escape(
-                    face,
-                    point,
-                    dir,
-                    tally::Carried::Bin { bin, weight: 1.0 },
-                );
+                bt.record_escape(face, point, dir, tally::Carried::Bin { bin, weight: 1.0 });
             }
             totals.add_batch(&bt);
             batches.push(BatchSummary::of(b, &bt));

@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use geometry::{Body, CapShape};
 use medium::{Extinction, OpticalData};
+use tally::TallyLayout;
 use trace::scene_hash::{scene_hash, GeometrySource};
 use trace::setup::{DieModel, TraceScene};
-use tally::TallyLayout;
 
 use crate::scene::{check_central_zone, CapShapeSpec, ComponentSpec, LoadedScene, SceneSpec};
 
@@ -149,14 +149,23 @@ pub fn optical_scene_json(spec: &SceneSpec) -> String {
 fn json_differences(a: &serde_json::Value, b: &serde_json::Value) -> Vec<(String, String, String)> {
     use serde_json::Value;
     fn walk(a: &Value, b: &Value, key: &str, out: &mut Vec<(String, String, String)>) {
-        let sub = |k: &str| if key.is_empty() { k.to_string() } else { format!("{key}.{k}") };
+        let sub = |k: &str| {
+            if key.is_empty() {
+                k.to_string()
+            } else {
+                format!("{key}.{k}")
+            }
+        };
         match (a, b) {
             (Value::Object(x), Value::Object(y)) => {
                 let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
                 keys.sort();
                 keys.dedup();
                 for k in keys {
-                    let (va, vb) = (x.get(k).unwrap_or(&Value::Null), y.get(k).unwrap_or(&Value::Null));
+                    let (va, vb) = (
+                        x.get(k).unwrap_or(&Value::Null),
+                        y.get(k).unwrap_or(&Value::Null),
+                    );
                     walk(va, vb, &sub(k), out);
                 }
             }
@@ -167,7 +176,11 @@ fn json_differences(a: &serde_json::Value, b: &serde_json::Value) -> Vec<(String
             }
             _ if same_json(a, b) => {}
             _ => out.push((
-                if key.is_empty() { "(the whole scene)".into() } else { key.to_string() },
+                if key.is_empty() {
+                    "(the whole scene)".into()
+                } else {
+                    key.to_string()
+                },
                 shown(a),
                 shown(b),
             )),
@@ -218,7 +231,8 @@ pub fn check_spectra_scene(
         return Ok(());
     }
     let file = spectra_path.display().to_string();
-    let parse = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap_or(serde_json::Value::Null);
+    let parse =
+        |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap_or(serde_json::Value::Null);
     let diffs = json_differences(&parse(&provenance.optical_scene_json), &parse(&want));
     let what = if diffs.is_empty() {
         "its recorded optical scene does not match its hash (the file was edited)".to_string()
@@ -239,10 +253,22 @@ pub fn check_spectra_scene(
 pub fn geometry_entries(loaded: &LoadedScene) -> Result<Vec<(String, String)>> {
     let spec = &loaded.spec;
     let c = &spec.cap;
-    let join = |xs: &[f64]| xs.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",");
+    let join = |xs: &[f64]| {
+        xs.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
     let mut e = vec![("cap.shape".to_string(), c.shape.name().to_string())];
     match &c.shape {
-        CapShapeSpec::Cylinder { radius_mm, height_mm } | CapShapeSpec::Dome { radius_mm, height_mm } => {
+        CapShapeSpec::Cylinder {
+            radius_mm,
+            height_mm,
+        }
+        | CapShapeSpec::Dome {
+            radius_mm,
+            height_mm,
+        } => {
             e.push(("cap.radius_mm".into(), radius_mm.to_string()));
             e.push(("cap.height_mm".into(), height_mm.to_string()));
         }
@@ -251,7 +277,10 @@ pub fn geometry_entries(loaded: &LoadedScene) -> Result<Vec<(String, String)>> {
             let path = loaded.resolve_path(file);
             let bytes = crate::scene::read_data_input(&path)
                 .with_context(|| format!("{}: cap.file", loaded.path.display()))?;
-            e.push(("cap.file_sha256".into(), trace::scene_hash::sha256_hex(&bytes)));
+            e.push((
+                "cap.file_sha256".into(),
+                trace::scene_hash::sha256_hex(&bytes),
+            ));
         }
     }
     e.push(("cap.gap_mm".into(), c.gap_mm.to_string()));
@@ -268,7 +297,11 @@ pub fn geometry_entries(loaded: &LoadedScene) -> Result<Vec<(String, String)>> {
 /// Checks the meshes of a `.ply` against the scene: the geometry keys it
 /// records, its die (where trace puts the die: `die.size_mm`, top at
 /// z = 0) and its cap (the scene's exact shape, when it has one).
-fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_path: &Path) -> Result<()> {
+fn check_mesh_scene(
+    loaded: &LoadedScene,
+    meshes: &geometry::SceneMeshes,
+    ply_path: &Path,
+) -> Result<()> {
     let file = ply_path.display().to_string();
     let scene = loaded.path.display().to_string();
     let fix = format!(
@@ -303,12 +336,17 @@ fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_pa
     let same = |a: &str, b: &str| {
         let (xa, xb): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
         xa.len() == xb.len()
-            && xa.iter().zip(&xb).all(|(p, q)| match (p.parse::<f64>(), q.parse::<f64>()) {
-                (Ok(x), Ok(y)) => x == y,
-                _ => p == q,
-            })
+            && xa
+                .iter()
+                .zip(&xb)
+                .all(|(p, q)| match (p.parse::<f64>(), q.parse::<f64>()) {
+                    (Ok(x), Ok(y)) => x == y,
+                    _ => p == q,
+                })
     };
-    let lookup = |list: &[(String, String)], k: &str| list.iter().find(|(x, _)| x == k).map(|(_, v)| v.clone());
+    let lookup = |list: &[(String, String)], k: &str| {
+        list.iter().find(|(x, _)| x == k).map(|(_, v)| v.clone())
+    };
     let mut keys: Vec<String> = want.iter().map(|(k, _)| k.clone()).collect();
     for (k, _) in &have {
         if !keys.contains(k) && !matches!(k.as_str(), "cap.segments" | "cap.rings") {
@@ -323,7 +361,10 @@ fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_pa
             _ => false,
         };
         if !ok {
-            let show = |v: &Option<String>| v.as_deref().map_or("absent".to_string(), spectra::io::excerpt);
+            let show = |v: &Option<String>| {
+                v.as_deref()
+                    .map_or("absent".to_string(), spectra::io::excerpt)
+            };
             diffs.push((k, show(&a), show(&b)));
         }
     }
@@ -346,7 +387,8 @@ fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_pa
             let want_lo = [-w / 2.0, -dd / 2.0, -t];
             let want_hi = [w / 2.0, dd / 2.0, 0.0];
             let tol = 1e-9 * w.max(dd).max(t);
-            let off = (0..3).any(|i| (lo[i] - want_lo[i]).abs() > tol || (hi[i] - want_hi[i]).abs() > tol);
+            let off = (0..3)
+                .any(|i| (lo[i] - want_lo[i]).abs() > tol || (hi[i] - want_hi[i]).abs() > tol);
             if off {
                 bail!(
                     "{file}: its die mesh spans x {}..{}, y {}..{}, z {}..{} mm, but the die of {scene} \
@@ -364,12 +406,25 @@ fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_pa
             let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-300);
             let same_shape = match (a.shape, cap.shape) {
                 (
-                    CapShape::Cylinder { radius_mm: r1, height_mm: h1 },
-                    CapShape::Cylinder { radius_mm: r2, height_mm: h2 },
+                    CapShape::Cylinder {
+                        radius_mm: r1,
+                        height_mm: h1,
+                    },
+                    CapShape::Cylinder {
+                        radius_mm: r2,
+                        height_mm: h2,
+                    },
                 )
-                | (CapShape::Dome { radius_mm: r1, height_mm: h1 }, CapShape::Dome { radius_mm: r2, height_mm: h2 }) => {
-                    close(r1, r2) && close(h1, h2)
-                }
+                | (
+                    CapShape::Dome {
+                        radius_mm: r1,
+                        height_mm: h1,
+                    },
+                    CapShape::Dome {
+                        radius_mm: r2,
+                        height_mm: h2,
+                    },
+                ) => close(r1, r2) && close(h1, h2),
                 (CapShape::Box { size_mm: s1 }, CapShape::Box { size_mm: s2 }) => {
                     (0..3).all(|i| close(s1[i], s2[i]))
                 }
@@ -384,7 +439,11 @@ fn check_mesh_scene(loaded: &LoadedScene, meshes: &geometry::SceneMeshes, ply_pa
             }
         }
         geometry::check_mesh_fits_cap(&meshes.cap, &cap).map_err(|m| {
-            anyhow::anyhow!("{file}: its cap mesh is not the cap of {scene} ({:?}, gap {} mm): {m}. {fix}", cap.shape, cap.gap_mm)
+            anyhow::anyhow!(
+                "{file}: its cap mesh is not the cap of {scene} ({:?}, gap {} mm): {m}. {fix}",
+                cap.shape,
+                cap.gap_mm
+            )
         })?;
     }
     Ok(())
@@ -417,14 +476,32 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
                 ".ply mesh",
                 "write it with `stokes mesh SCENE -o FILE.ply`, pass --mesh, or use --geometry analytic",
             )?;
-            let (body, exact) =
-                mesh_body(inputs.loaded, &ply, inputs.mesh_path, inputs.geometry == GeometryChoice::Auto)?;
-            let source = if exact { GeometrySource::MeshExact(&ply) } else { GeometrySource::Mesh(&ply) };
-            (body, scene_hash(&canonical_scene_json(spec), &spectra_bytes, source))
+            let (body, exact) = mesh_body(
+                inputs.loaded,
+                &ply,
+                inputs.mesh_path,
+                inputs.geometry == GeometryChoice::Auto,
+            )?;
+            let source = if exact {
+                GeometrySource::MeshExact(&ply)
+            } else {
+                GeometrySource::Mesh(&ply)
+            };
+            (
+                body,
+                scene_hash(&canonical_scene_json(spec), &spectra_bytes, source),
+            )
         }
         GeometryChoice::Analytic => {
             let body = analytic_body(inputs.loaded)?;
-            (body, scene_hash(&canonical_scene_json(spec), &spectra_bytes, GeometrySource::Analytic))
+            (
+                body,
+                scene_hash(
+                    &canonical_scene_json(spec),
+                    &spectra_bytes,
+                    GeometrySource::Analytic,
+                ),
+            )
         }
     };
 
@@ -441,8 +518,19 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
         central_zone_mm: t.central_zone_mm,
         image_half_extent_mm: cap.top_half_extent_mm(),
     };
-    let scene = TraceScene { optics, source, cap, die, tally_layout, max_events: MAX_EVENTS };
-    Ok(PreparedScene { scene, scene_hash: hash, volume_fraction })
+    let scene = TraceScene {
+        optics,
+        source,
+        cap,
+        die,
+        tally_layout,
+        max_events: MAX_EVENTS,
+    };
+    Ok(PreparedScene {
+        scene,
+        scene_hash: hash,
+        volume_fraction,
+    })
 }
 
 /// Quantum yields computed as 1 can come out of the EEM integration as
@@ -465,7 +553,12 @@ fn clamp_rounding_of_quantum_yields(optics: &mut OpticalData) {
 /// The cap body of a `.ply` file and whether it is the exact shape the file
 /// declares (`prefer_exact`) rather than its triangles.
 /// The meshes are checked against the scene first ([`check_mesh_scene`]).
-fn mesh_body(loaded: &LoadedScene, bytes: &[u8], path: &Path, prefer_exact: bool) -> Result<(Body, bool)> {
+fn mesh_body(
+    loaded: &LoadedScene,
+    bytes: &[u8],
+    path: &Path,
+    prefer_exact: bool,
+) -> Result<(Body, bool)> {
     let name = path.display().to_string();
     // The reader may quote words of the file: escaped and cut at the boundary.
     let meshes = geometry::read_scene_meshes(bytes, &name)
@@ -475,14 +568,29 @@ fn mesh_body(loaded: &LoadedScene, bytes: &[u8], path: &Path, prefer_exact: bool
         eprintln!("warning: {name}: {}", spectra::io::excerpt_lines(w));
     }
     let exact = prefer_exact && meshes.analytic_cap.is_some();
-    let body = if exact { meshes.cap_body() } else { Body::from_mesh(&meshes.cap) };
-    Ok((body.map_err(|e| anyhow::anyhow!("{name}: the cap mesh: {e}"))?, exact))
+    let body = if exact {
+        meshes.cap_body()
+    } else {
+        Body::from_mesh(&meshes.cap)
+    };
+    Ok((
+        body.map_err(|e| anyhow::anyhow!("{name}: the cap mesh: {e}"))?,
+        exact,
+    ))
 }
 
 /// The scene's grid must be the grid of the `.spectra` file.
-fn check_grid(want: &spectra::WavelengthGrid, optics: &OpticalData, spectra_path: &Path) -> Result<()> {
+fn check_grid(
+    want: &spectra::WavelengthGrid,
+    optics: &OpticalData,
+    spectra_path: &Path,
+) -> Result<()> {
     let same = want.len() == optics.grid.len()
-        && want.centers_nm().iter().zip(optics.grid.centers_nm()).all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs());
+        && want
+            .centers_nm()
+            .iter()
+            .zip(optics.grid.centers_nm())
+            .all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs());
     if !same {
         bail!(
             "{}: its grid ({} bins, {}–{} nm) is not the scene's [grid] ({} bins, {}–{} nm): \
@@ -501,7 +609,11 @@ fn check_grid(want: &spectra::WavelengthGrid, optics: &OpticalData, spectra_path
 
 /// Sets each particle component of the optics to the scene's volume fraction
 /// (after `--concentration` / `--set`); returns that of the first one.
-fn apply_volume_fractions(spec: &SceneSpec, optics: &mut OpticalData, spectra_path: &Path) -> Result<Option<f64>> {
+fn apply_volume_fractions(
+    spec: &SceneSpec,
+    optics: &mut OpticalData,
+    spectra_path: &Path,
+) -> Result<Option<f64>> {
     let comps = &spec.cap.components;
     if comps.len() != optics.components.len() {
         bail!(
@@ -534,10 +646,9 @@ fn apply_volume_fractions(spec: &SceneSpec, optics: &mut OpticalData, spectra_pa
 /// The exact cap of the scene as a body.
 pub fn analytic_body(loaded: &LoadedScene) -> Result<Body> {
     let scene = loaded.path.display();
-    let cap = loaded
-        .model
-        .cap
-        .with_context(|| format!("{scene}: cap.shape = \"mesh\" has no analytic form: use --geometry mesh"))?;
+    let cap = loaded.model.cap.with_context(|| {
+        format!("{scene}: cap.shape = \"mesh\" has no analytic form: use --geometry mesh")
+    })?;
     Body::analytic(cap).map_err(|e| anyhow::anyhow!("{scene}: {e}"))
 }
 
@@ -552,8 +663,15 @@ mod tests {
     use crate::scene::{load_scene, SceneArgs};
 
     fn json(set: &[&str], conc: Option<f64>) -> String {
-        let scene = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/scenes/white-led.toml"));
-        let args = SceneArgs { scene, set: set.iter().map(|s| s.to_string()).collect(), concentration: conc };
+        let scene = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/scenes/white-led.toml"
+        ));
+        let args = SceneArgs {
+            scene,
+            set: set.iter().map(|s| s.to_string()).collect(),
+            concentration: conc,
+        };
         String::from_utf8(canonical_scene_json(&load_scene(&args).unwrap().spec)).unwrap()
     }
 
@@ -563,24 +681,46 @@ mod tests {
         assert!(!base.contains("\"run\"") && !base.contains(' '), "{base}");
         // Keys sorted at the top level: cap < die < grid < name < source < tally.
         let pos = |k: &str| base.find(&format!("\"{k}\":")).unwrap();
-        assert!(pos("cap") < pos("die") && pos("die") < pos("grid") && pos("source") < pos("tally"));
-        assert_eq!(base, json(&["run.photons=5", "run.seed=9", "run.mode=mono"], None));
+        assert!(
+            pos("cap") < pos("die") && pos("die") < pos("grid") && pos("source") < pos("tally")
+        );
+        assert_eq!(
+            base,
+            json(&["run.photons=5", "run.seed=9", "run.mode=mono"], None)
+        );
         assert_ne!(base, json(&["cap.height_mm=0.3"], None));
         assert_ne!(base, json(&[], Some(0.04)));
     }
 
     fn optical(set: &[&str], conc: Option<f64>) -> String {
-        let scene = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/scenes/white-led.toml"));
-        let args = SceneArgs { scene, set: set.iter().map(|s| s.to_string()).collect(), concentration: conc };
+        let scene = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/scenes/white-led.toml"
+        ));
+        let args = SceneArgs {
+            scene,
+            set: set.iter().map(|s| s.to_string()).collect(),
+            concentration: conc,
+        };
         optical_scene_json(&load_scene(&args).unwrap().spec)
     }
 
     #[test]
     fn the_optical_scene_holds_the_optical_keys_only() {
         let base = optical(&[], None);
-        assert!(!base.contains(' ') && !base.contains("volume_fraction"), "{base}");
+        assert!(
+            !base.contains(' ') && !base.contains("volume_fraction"),
+            "{base}"
+        );
         // Not optical: volume fractions, geometry, source shape, tally, run, name.
-        for set in ["cap.height_mm=0.3", "cap.gap_mm=0", "source.power_w=2", "tally.pixels=8", "name=x", "run.seed=3"] {
+        for set in [
+            "cap.height_mm=0.3",
+            "cap.gap_mm=0",
+            "source.power_w=2",
+            "tally.pixels=8",
+            "name=x",
+            "run.seed=3",
+        ] {
             assert_eq!(base, optical(&[set], None), "{set}");
         }
         assert_eq!(base, optical(&[], Some(0.04)));
@@ -597,7 +737,9 @@ mod tests {
             assert_ne!(base, optical(&[set], None), "{set}");
         }
         let a: serde_json::Value = serde_json::from_str(&base).unwrap();
-        let b: serde_json::Value = serde_json::from_str(&optical(&["cap.index=1.4", "die.reflectance=0.3"], None)).unwrap();
+        let b: serde_json::Value =
+            serde_json::from_str(&optical(&["cap.index=1.4", "die.reflectance=0.3"], None))
+                .unwrap();
         let keys: Vec<String> = json_differences(&a, &b).into_iter().map(|d| d.0).collect();
         assert_eq!(keys, ["cap.index", "die.reflectance"]);
     }

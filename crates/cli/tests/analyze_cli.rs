@@ -71,14 +71,22 @@ fn writes_every_output_with_every_spec_key() {
     }
     assert_eq!(m["elapsed_s"], 12.5);
     // A sidecar that is not a run record: a warning naming it, no elapsed_s.
-    std::fs::write(dir.path().join("s.tally.run.json"), r#"{"elapsed_s": 12.5, "threads": 2}"#).unwrap();
+    std::fs::write(
+        dir.path().join("s.tally.run.json"),
+        r#"{"elapsed_s": 12.5, "threads": 2}"#,
+    )
+    .unwrap();
     let again = dir.path().join("again");
     let o = stokes(&[&"analyze", &tally, &"-o", &again]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("warning") && err.contains("s.tally.run.json"), "{err}");
+    assert!(
+        err.contains("warning") && err.contains("s.tally.run.json"),
+        "{err}"
+    );
     let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap())
+            .unwrap();
     assert!(m["elapsed_s"].is_null(), "{}", m["elapsed_s"]);
     for b in [
         "exit.top",

@@ -108,7 +108,11 @@ fn the_defaults_in_the_help_are_the_codes() {
     let batches = |p: u64| tally::n_batches(p, trace::runner::default_batch_photons(p));
     assert_eq!(batches(100), 25);
     for p in [1_000u64, 1_001, 4_097, 99_999, 320_000] {
-        assert!((31..=32).contains(&batches(p)), "{p} photons: {} batches", batches(p));
+        assert!(
+            (31..=32).contains(&batches(p)),
+            "{p} photons: {} batches",
+            batches(p)
+        );
     }
     assert!(batches(320_001) > 32);
     // ... and what a trace without --batch-photons writes.

@@ -37,8 +37,8 @@ use medium::mie::{mie, size_parameter};
 use plain::engine::{compare, engine_run};
 use plain::{PlainBatch, PlainGeometry, PlainPhase, PlainScene};
 use spectra::color::Colorimetry;
-use testkit::{Comparison, SplitMix64};
 use tally::BatchSummary;
+use testkit::{Comparison, SplitMix64};
 
 const BATCHES: u64 = 40;
 const FAMILY_ALPHA: f64 = 1e-3;
@@ -116,7 +116,9 @@ struct BinOptics {
 fn simpson(h: f64, f: &[f64]) -> f64 {
     let n = f.len() - 1;
     assert!(n % 2 == 0);
-    let inner: f64 = (1..n).map(|i| if i % 2 == 1 { 4.0 } else { 2.0 } * f[i]).sum();
+    let inner: f64 = (1..n)
+        .map(|i| if i % 2 == 1 { 4.0 } else { 2.0 } * f[i])
+        .sum();
     (f[0] + f[n] + inner) * h / 3.0
 }
 
@@ -125,10 +127,13 @@ fn bin_optics(lambda_nm: f64) -> BinOptics {
     let sphere = mie(x, C64::new(N_PARTICLE / N_BINDER, 0.0)).unwrap();
     let area_mm2 = std::f64::consts::PI * 0.25 * (DIAMETER_UM * 1e-3).powi(2);
     let sigma_mie_mm2 = sphere.efficiencies().qsca * area_mm2;
-    let number_per_mm3 = VOLUME_FRACTION / (std::f64::consts::PI / 6.0 * (DIAMETER_UM * 1e-3).powi(3));
+    let number_per_mm3 =
+        VOLUME_FRACTION / (std::f64::consts::PI / 6.0 * (DIAMETER_UM * 1e-3).powi(3));
     let nodes = 20_000;
     let h = 2.0 / nodes as f64;
-    let mu: Vec<f64> = (0..=nodes).map(|i| (-1.0 + i as f64 * h).min(1.0)).collect();
+    let mu: Vec<f64> = (0..=nodes)
+        .map(|i| (-1.0 + i as f64 * h).min(1.0))
+        .collect();
     let i_mie = sphere.intensities(&mu);
     let s: Vec<f64> = mu
         .iter()
@@ -140,7 +145,10 @@ fn bin_optics(lambda_nm: f64) -> BinOptics {
     // The quadrature is good to 1e-5: ∫ i dμ = Q_sca x²/2 exactly.
     let qsca = sphere.efficiencies().qsca;
     let exact = qsca * x * x / 2.0;
-    assert!((simpson(h, &i_mie) / exact - 1.0).abs() < 1e-5, "{lambda_nm} nm: quadrature of i");
+    assert!(
+        (simpson(h, &i_mie) / exact - 1.0).abs() < 1e-5,
+        "{lambda_nm} nm: quadrature of i"
+    );
     let i_py: Vec<f64> = i_mie.iter().zip(&s).map(|(i, s)| i * s).collect();
     let ratio = simpson(h, &i_py) / simpson(h, &i_mie);
     let first_moment: Vec<f64> = i_py.iter().zip(&mu).map(|(i, m)| i * m).collect();
@@ -156,8 +164,14 @@ fn bin_optics(lambda_nm: f64) -> BinOptics {
 /// Scattering events per photon, the observable most directly ∝ μ_s (mono
 /// only: a poly packet's collisions are not photon scatterings).
 fn add_scatters(cmp: &mut Comparison, engine: &[BatchSummary], plain: &[PlainBatch]) {
-    let a: Vec<f64> = engine.iter().map(|b| b.events[0] as f64 / b.photons as f64).collect();
-    let b: Vec<f64> = plain.iter().map(|b| b.scatters as f64 / b.photons as f64).collect();
+    let a: Vec<f64> = engine
+        .iter()
+        .map(|b| b.events[0] as f64 / b.photons as f64)
+        .collect();
+    let b: Vec<f64> = plain
+        .iter()
+        .map(|b| b.scatters as f64 / b.photons as f64)
+        .collect();
     let n = |v: &[f64]| 1.0 / v.len() as f64 / 4_000.0;
     cmp.add("scatters per photon", &a, &b, n(&a), n(&b));
 }
@@ -186,9 +200,18 @@ fn percus_yevick_scene_matches_an_independent_estimate_of_its_mu_s_and_g() {
             mu_s[k],
             b.mu_s_py
         );
-        assert!((g - b.g_py).abs() < 2e-3, "{} nm: g {g} vs independent {}", lambda[k], b.g_py);
+        assert!(
+            (g - b.g_py).abs() < 2e-3,
+            "{} nm: g {g} vs independent {}",
+            lambda[k],
+            b.g_py
+        );
         // The structure factor matters here, so the comparison has power.
-        assert!(b.mu_s_py < 0.9 * b.mu_s_independent, "{} nm: S barely acts", lambda[k]);
+        assert!(
+            b.mu_s_py < 0.9 * b.mu_s_independent,
+            "{} nm: S barely acts",
+            lambda[k]
+        );
     }
 
     // 2. The engine's transport against the plain one on independent optics.
@@ -207,7 +230,9 @@ fn percus_yevick_scene_matches_an_independent_estimate_of_its_mu_s_and_g() {
             .unzip();
         scene.set_scattering(0, mu_s, phase);
         let mut rng = SplitMix64(seed);
-        (0..BATCHES).map(|_| scene.trace_batch(&mut rng, per_batch)).collect::<Vec<_>>()
+        (0..BATCHES)
+            .map(|_| scene.trace_batch(&mut rng, per_batch))
+            .collect::<Vec<_>>()
     };
     let plain_py = plain_with(true, seed ^ 0x5A5A, 4_000);
     let mut mono_cmp = compare("PY scene, mono", &mono, &plain_py, &cmf);
@@ -218,7 +243,12 @@ fn percus_yevick_scene_matches_an_independent_estimate_of_its_mu_s_and_g() {
 
     // 3. Without the structure factor the plain transport is told apart.
     let plain_independent = plain_with(false, seed ^ 0x5A5A, 4_000);
-    let mut against = compare("PY scene vs independent scattering", &mono, &plain_independent, &cmf);
+    let mut against = compare(
+        "PY scene vs independent scattering",
+        &mono,
+        &plain_independent,
+        &cmf,
+    );
     add_scatters(&mut against, &mono, &plain_independent);
     let worst = against.worst(FAMILY_ALPHA);
     eprintln!("PY scene vs independent scattering: worst |t| / threshold {worst:.1}");

@@ -364,7 +364,13 @@ fn every_metrics_key_and_csv_column_is_documented_and_no_other() {
     // the scene file), documented as one row.
     let written: BTreeSet<String> = written
         .into_iter()
-        .map(|k| if k.starts_with("scene_params.") { "scene_params".to_string() } else { k })
+        .map(|k| {
+            if k.starts_with("scene_params.") {
+                "scene_params".to_string()
+            } else {
+                k
+            }
+        })
         .collect();
     let metrics_section = section(&doc, "## metrics.json");
     let documented: BTreeSet<String> = table_rows(&metrics_section, "key")

@@ -453,7 +453,8 @@ fn missing_or_foreign_inputs_exit_2() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("not a metrics.json written by `stokes analyze`"),
+        String::from_utf8_lossy(&o.stderr)
+            .contains("not a metrics.json written by `stokes analyze`"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -470,7 +471,11 @@ fn a_design_study_over_two_parameters_reports_the_grid_and_its_optimum() {
     let truth = [0.103, 0.262];
     let rgb = |f: f64, h: f64| {
         let (a, b) = ((f - truth[0]) / 0.02, (h - truth[1]) / 0.05);
-        [0.3 - 0.09 * a + 0.03 * b, 0.3 + 0.015 * a - 0.06 * b, 0.3 + 0.06 * a + 0.045 * b + 0.003 * b * b]
+        [
+            0.3 - 0.09 * a + 0.03 * b,
+            0.3 + 0.015 * a - 0.06 * b,
+            0.3 + 0.06 * a + 0.045 * b + 0.003 * b * b,
+        ]
     };
     let dir = tempfile::tempdir().unwrap();
     let mut rng = Rng(17);
@@ -482,11 +487,17 @@ fn a_design_study_over_two_parameters_reports_the_grid_and_its_optimum() {
             for j in 0..3 {
                 let (f, h) = (0.08 + 0.02 * i as f64, 0.2 + 0.05 * j as f64);
                 let v = rgb(f, h).map(|c| c + sigma * rng.z());
-                let run = dir.path().join(name).join(format!("concentration-{f}_cap.height_mm-{h}"));
+                let run = dir
+                    .path()
+                    .join(name)
+                    .join(format!("concentration-{f}_cap.height_mm-{h}"));
                 let scene = serde_json::json!({"name": "synthetic", "cap.height_mm": h, "cap.components.0.volume_fraction": f});
                 write_metrics_full(&run, f, v, sigma, "poly", scene);
                 if d_of(v) < best.0 {
-                    best = (d_of(v), run.file_name().unwrap().to_string_lossy().into_owned());
+                    best = (
+                        d_of(v),
+                        run.file_name().unwrap().to_string_lossy().into_owned(),
+                    );
                 }
                 runs.push(run);
             }
@@ -495,38 +506,74 @@ fn a_design_study_over_two_parameters_reports_the_grid_and_its_optimum() {
         // One parameter is refused (the height varies too), with the fix named.
         let o = report(&runs, &out, &[]);
         assert_eq!(o.status.code(), Some(2));
-        assert!(String::from_utf8_lossy(&o.stderr).contains("--param cap.height_mm"), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--param cap.height_mm"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let o = report(&runs, &out, &["--param", "volume_fraction,cap.height_mm"]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let table = String::from_utf8_lossy(&o.stdout);
         let header = table.lines().next().unwrap();
-        assert!(header.contains("volume fraction") && header.contains("height_mm"), "{table}");
+        assert!(
+            header.contains("volume fraction") && header.contains("height_mm"),
+            "{table}"
+        );
         for r in &runs {
             let n = r.file_name().unwrap().to_string_lossy();
-            assert!(table.lines().any(|l| l.starts_with(&*n)), "{n} missing:\n{table}");
+            assert!(
+                table.lines().any(|l| l.starts_with(&*n)),
+                "{n} missing:\n{table}"
+            );
         }
         assert!(table.contains(&format!("best run: {}", best.1)), "{table}");
         let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
-        assert!(csv.starts_with("run,volume_fraction,cap.height_mm,R,"), "{csv}");
+        assert!(
+            csv.starts_with("run,volume_fraction,cap.height_mm,R,"),
+            "{csv}"
+        );
         assert_eq!(csv.lines().count(), 1 + runs.len());
         let opt: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
-        assert_eq!(opt["params"], serde_json::json!(["volume_fraction", "cap.height_mm"]));
+            serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            opt["params"],
+            serde_json::json!(["volume_fraction", "cap.height_mm"])
+        );
         assert_eq!(opt["best"]["run"], best.1.as_str());
-        assert!(opt.get("fit").is_none() && opt.get("param").is_none(), "{opt}");
+        assert!(
+            opt.get("fit").is_none() && opt.get("param").is_none(),
+            "{opt}"
+        );
         assert_eq!(opt["runs"].as_array().unwrap().len(), runs.len());
         if nf == 3 {
             let s = &opt["surface"];
             assert_eq!(s["method"], "objective_of_channel_surfaces");
             for i in 0..2 {
-                let (x, se) = (s["x_opt"][i].as_f64().unwrap(), s["x_opt_stderr"][i].as_f64().unwrap());
-                assert!(se > 0.0 && (x - truth[i]).abs() < 3.0 * se, "parameter {i}: {x} ± {se} vs {}", truth[i]);
+                let (x, se) = (
+                    s["x_opt"][i].as_f64().unwrap(),
+                    s["x_opt_stderr"][i].as_f64().unwrap(),
+                );
+                assert!(
+                    se > 0.0 && (x - truth[i]).abs() < 3.0 * se,
+                    "parameter {i}: {x} ± {se} vs {}",
+                    truth[i]
+                );
             }
             assert!(s["inside"].as_bool().unwrap(), "{s}");
-            assert!(table.contains("optimum of d: volume_fraction = "), "{table}");
+            assert!(
+                table.contains("optimum of d: volume_fraction = "),
+                "{table}"
+            );
         } else {
             assert!(opt["surface"].is_null(), "{opt}");
-            assert!(opt["surface_error"].as_str().unwrap().contains("at least 3 values"), "{opt}");
+            assert!(
+                opt["surface_error"]
+                    .as_str()
+                    .unwrap()
+                    .contains("at least 3 values"),
+                "{opt}"
+            );
             assert!(table.contains("no response-surface optimum"), "{table}");
         }
     }

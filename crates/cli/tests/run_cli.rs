@@ -6,9 +6,6 @@ mod common;
 
 use common::{stokes, TINY};
 
-
-
-
 fn metrics(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap()
 }

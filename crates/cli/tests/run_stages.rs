@@ -2,7 +2,6 @@
 //! only when it changed, never under a tally traced with the old one, and
 //! returns only when everything is saved — also after Ctrl-C.
 
-
 use std::process::Command;
 
 mod common;

@@ -31,7 +31,11 @@ fn content_hash(t: &Tally) -> String {
     for v in tot.buckets.iter().chain(tot.events.iter()) {
         h.update(v.to_le_bytes());
     }
-    for s in tot.face_spectra.iter().chain([&tot.center_spectrum, &tot.image, &tot.angular]) {
+    for s in tot
+        .face_spectra
+        .iter()
+        .chain([&tot.center_spectrum, &tot.image, &tot.angular])
+    {
         for v in s {
             h.update(v.to_le_bytes());
         }
@@ -70,7 +74,11 @@ fn traced(scene: &Path, extra: &[&str]) -> String {
     ];
     args.extend(extra.iter().map(|s| s.to_string()));
     let o = common::stokes(&args);
-    assert!(o.status.success(), "stokes {args:?} failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "stokes {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let t = tally::read_tally_file(&out.join("scene.tally")).unwrap();
     content_hash(&t)
 }
@@ -98,7 +106,14 @@ fn todays_scenes_trace_to_the_same_photons() {
         Case {
             name: "white-led poly 12 %".into(),
             scene: scenes.join("white-led.toml"),
-            extra: &["--photons", "4000", "--concentration", "0.12", "--mode", "poly"],
+            extra: &[
+                "--photons",
+                "4000",
+                "--concentration",
+                "0.12",
+                "--mode",
+                "poly",
+            ],
             hash: "a1a7487862256eb2df02d5647edc6925a9c7dcfcaf73960f9d9d96625031ff77",
         },
         Case {
@@ -113,8 +128,18 @@ fn todays_scenes_trace_to_the_same_photons() {
             extra: &["--photons", "20000"],
             hash: "78d1baa67afec58a4cfbaa298721aa4ae7dc2b9b9930dc80dad0a3256f5b99db",
         },
-        Case { name: "tiny mono".into(), scene: tiny.clone(), extra: &[], hash: "5f536abd44937698803ff6347ce7a60515bf6428fe1df55dd1299b7c18b30b07" },
-        Case { name: "tiny poly".into(), scene: tiny.clone(), extra: &["--mode", "poly"], hash: "a5329a7dbef5bcdeb7ab6961edc8e55e6f93c70138f327863b8b9259e832915e" },
+        Case {
+            name: "tiny mono".into(),
+            scene: tiny.clone(),
+            extra: &[],
+            hash: "5f536abd44937698803ff6347ce7a60515bf6428fe1df55dd1299b7c18b30b07",
+        },
+        Case {
+            name: "tiny poly".into(),
+            scene: tiny.clone(),
+            extra: &["--mode", "poly"],
+            hash: "a5329a7dbef5bcdeb7ab6961edc8e55e6f93c70138f327863b8b9259e832915e",
+        },
         Case {
             name: "white-led mesh mono".into(),
             scene: scenes.join("white-led.toml"),
@@ -136,32 +161,89 @@ fn todays_scenes_trace_to_the_same_photons() {
         Case {
             name: "white-led percus-yevick mono".into(),
             scene: scenes.join("white-led.toml"),
-            extra: &["--photons", "5000", "--set", "cap.components.0.dependent_scattering=percus-yevick"],
+            extra: &[
+                "--photons",
+                "5000",
+                "--set",
+                "cap.components.0.dependent_scattering=percus-yevick",
+            ],
             hash: "c79619d8071435491f968c265891cfafbae46882a5645ef81db2d30eb2225e0c",
         },
     ];
     // Every example scene, in both modes (recorded at 261121f, before the
     // house refactor of the transport).
     let examples: &[(&str, &str, &str)] = &[
-        ("box-bulk-diffuser.toml", "mono", "7127327f85501a20a1eefa160c6b0b0d805d58901b701679e695e282b2b1127c"),
-        ("box-bulk-diffuser.toml", "poly", "f45e0a5347414932b2ca44c2f908895e65cc5e8fc7af38783d05239d9e9b859a"),
-        ("cylinder-particles-eem.toml", "mono", "a234f319c748cd1f85276b449d31c7e0c7332ae43785443fa702d57e637d7268"),
-        ("cylinder-particles-eem.toml", "poly", "1bb8cb89168b18128e24b79e5b7b5f4af1169f4233b4a42050d6e53972ec083e"),
-        ("dome-particles-kasha.toml", "mono", "c3ed4e669aaccc1df8a6d9f75b54c78f62080b1678e150707f67055d529e8f5e"),
-        ("dome-particles-kasha.toml", "poly", "977a58b8b7589e338007cf5603bdd59431623276aed7485bdc4cc6050bcd5e2c"),
-        ("mesh-frustum.toml", "mono", "deeb0ea32461718a63c6dcc4c23faf52440edfd3a4746dd7981f102a152dff61"),
-        ("mesh-frustum.toml", "poly", "303b48e09d48622b565d28e245a048754139a743873a66e1fa22665ae04b8580"),
-        ("particles-histogram.toml", "mono", "41b4fbd4b4e8f560ef32afa7d28be9e09625d4ea63fa78d3276e4991b5f78b94"),
-        ("particles-histogram.toml", "poly", "c8683501815c5bf4aa638b0c6ea6e4a2619cb7bf68b28f2df7ca5d9828888688"),
-        ("particles-lognormal.toml", "mono", "9e2a99c997853f9dbfabda89e8b790dd6e904d18968b57c8f027f26693f5b8ea"),
-        ("particles-lognormal.toml", "poly", "30e345ee965d59778dfd1757bb8a732e89a6b259b998e0adb9e2e536b231a5d0"),
+        (
+            "box-bulk-diffuser.toml",
+            "mono",
+            "7127327f85501a20a1eefa160c6b0b0d805d58901b701679e695e282b2b1127c",
+        ),
+        (
+            "box-bulk-diffuser.toml",
+            "poly",
+            "f45e0a5347414932b2ca44c2f908895e65cc5e8fc7af38783d05239d9e9b859a",
+        ),
+        (
+            "cylinder-particles-eem.toml",
+            "mono",
+            "a234f319c748cd1f85276b449d31c7e0c7332ae43785443fa702d57e637d7268",
+        ),
+        (
+            "cylinder-particles-eem.toml",
+            "poly",
+            "1bb8cb89168b18128e24b79e5b7b5f4af1169f4233b4a42050d6e53972ec083e",
+        ),
+        (
+            "dome-particles-kasha.toml",
+            "mono",
+            "c3ed4e669aaccc1df8a6d9f75b54c78f62080b1678e150707f67055d529e8f5e",
+        ),
+        (
+            "dome-particles-kasha.toml",
+            "poly",
+            "977a58b8b7589e338007cf5603bdd59431623276aed7485bdc4cc6050bcd5e2c",
+        ),
+        (
+            "mesh-frustum.toml",
+            "mono",
+            "deeb0ea32461718a63c6dcc4c23faf52440edfd3a4746dd7981f102a152dff61",
+        ),
+        (
+            "mesh-frustum.toml",
+            "poly",
+            "303b48e09d48622b565d28e245a048754139a743873a66e1fa22665ae04b8580",
+        ),
+        (
+            "particles-histogram.toml",
+            "mono",
+            "41b4fbd4b4e8f560ef32afa7d28be9e09625d4ea63fa78d3276e4991b5f78b94",
+        ),
+        (
+            "particles-histogram.toml",
+            "poly",
+            "c8683501815c5bf4aa638b0c6ea6e4a2619cb7bf68b28f2df7ca5d9828888688",
+        ),
+        (
+            "particles-lognormal.toml",
+            "mono",
+            "9e2a99c997853f9dbfabda89e8b790dd6e904d18968b57c8f027f26693f5b8ea",
+        ),
+        (
+            "particles-lognormal.toml",
+            "poly",
+            "30e345ee965d59778dfd1757bb8a732e89a6b259b998e0adb9e2e536b231a5d0",
+        ),
     ];
     let mut cases = Vec::from(cases);
     for (file, mode, hash) in examples {
         cases.push(Case {
             name: format!("example {file} {mode}"),
             scene: scenes.join("examples").join(file),
-            extra: if *mode == "poly" { &["--photons", "2000", "--mode", "poly"] } else { &["--photons", "5000", "--mode", "mono"] },
+            extra: if *mode == "poly" {
+                &["--photons", "2000", "--mode", "poly"]
+            } else {
+                &["--photons", "5000", "--mode", "mono"]
+            },
             hash,
         });
     }
@@ -175,5 +257,9 @@ fn todays_scenes_trace_to_the_same_photons() {
             wrong.push(format!("{}: recorded {}, now {got}", c.name, c.hash));
         }
     }
-    assert!(wrong.is_empty(), "tally content changed:\n{}", wrong.join("\n"));
+    assert!(
+        wrong.is_empty(),
+        "tally content changed:\n{}",
+        wrong.join("\n")
+    );
 }

@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use runner_support::*;
-use trace::runner::Shard;
 use tally::Tally;
 use tally::{read_tally_file, write_tally_bytes, write_tally_file};
+use trace::runner::Shard;
 
 /// A small bulk-scattering scene; its `.spectra` file is made by `stokes
 /// spectra` (trace checks that it was made from this scene), and these
@@ -56,24 +56,45 @@ seed = 1
 fn scene_dir() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("scene.toml"), SCENE).unwrap();
-    ok(stokes(&["spectra", "scene.toml", "-o", "scene.spectra"], dir.path()));
+    ok(stokes(
+        &["spectra", "scene.toml", "-o", "scene.spectra"],
+        dir.path(),
+    ));
     dir
 }
 
 /// `stokes trace scene.toml --geometry analytic -o OUT` plus `extra`.
 fn trace(dir: &Path, out: &str, extra: &[&str]) -> Output {
-    let mut args = vec!["trace", "scene.toml", "--geometry", "analytic", "--spectra", "scene.spectra", "-o", out];
+    let mut args = vec![
+        "trace",
+        "scene.toml",
+        "--geometry",
+        "analytic",
+        "--spectra",
+        "scene.spectra",
+        "-o",
+        out,
+    ];
     args.extend_from_slice(extra);
     stokes(&args, dir)
 }
 
 fn ok(o: Output) -> Output {
-    assert!(o.status.success(), "exit {:?}: {}", o.status.code(), stderr(&o));
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        stderr(&o)
+    );
     o
 }
 
 fn stokes(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stokes")).args(args).current_dir(dir).output().expect("run stokes")
+    Command::new(env!("CARGO_BIN_EXE_stokes"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run stokes")
 }
 
 fn stderr(o: &Output) -> String {
@@ -84,7 +105,12 @@ fn fake_shards(dir: &Path) -> (Vec<u8>, Vec<PathBuf>) {
     let one = write_tally_bytes(&run(Tally::new(header(9, 100)), 3_000, Shard::ALL, 1));
     let paths = (0..3)
         .map(|i| {
-            let t = run(Tally::new(header(9, 100)), 3_000, Shard { index: i, count: 3 }, 1);
+            let t = run(
+                Tally::new(header(9, 100)),
+                3_000,
+                Shard { index: i, count: 3 },
+                1,
+            );
             let p = dir.join(format!("s{i}.tally"));
             write_tally_file(&p, &t).unwrap();
             p
@@ -97,16 +123,34 @@ fn fake_shards(dir: &Path) -> (Vec<u8>, Vec<PathBuf>) {
 fn merge_of_three_shards_is_byte_identical_to_one_run() {
     let dir = tempfile::tempdir().unwrap();
     let (one, _) = fake_shards(dir.path());
-    let o = stokes(&["merge", "s2.tally", "s0.tally", "s1.tally", "-o", "all.tally"], dir.path());
+    let o = stokes(
+        &[
+            "merge",
+            "s2.tally",
+            "s0.tally",
+            "s1.tally",
+            "-o",
+            "all.tally",
+        ],
+        dir.path(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::read(dir.path().join("all.tally")).unwrap() == one);
     assert!(stderr(&o).contains("batches 0..30"), "{}", stderr(&o));
 
     // Two of three: a valid tally with a gap, said so.
-    let o = stokes(&["merge", "s0.tally", "s2.tally", "-o", "part.tally"], dir.path());
+    let o = stokes(
+        &["merge", "s0.tally", "s2.tally", "-o", "part.tally"],
+        dir.path(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("gaps"), "{}", stderr(&o));
-    assert_eq!(read_tally_file(&dir.path().join("part.tally")).unwrap().photons(), 2_000);
+    assert_eq!(
+        read_tally_file(&dir.path().join("part.tally"))
+            .unwrap()
+            .photons(),
+        2_000
+    );
 }
 
 #[test]
@@ -115,8 +159,11 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
     fake_shards(dir.path());
     let mut h = header(9, 100);
     h.scene_hash[3] ^= 0xff;
-    write_tally_file(&dir.path().join("other.tally"), &run(Tally::new(h), 3_000, Shard { index: 1, count: 3 }, 1))
-        .unwrap();
+    write_tally_file(
+        &dir.path().join("other.tally"),
+        &run(Tally::new(h), 3_000, Shard { index: 1, count: 3 }, 1),
+    )
+    .unwrap();
     let bytes = std::fs::read(dir.path().join("s1.tally")).unwrap();
     std::fs::write(dir.path().join("cut.tally"), &bytes[..bytes.len() - 100]).unwrap();
     let mut flipped = bytes.clone();
@@ -126,15 +173,28 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
     let mut v3 = bytes.clone();
     v3[8] = 3;
     std::fs::write(dir.path().join("v3.tally"), &v3).unwrap();
-    std::fs::write(dir.path().join("foreign.tally"), b"ply\nformat ascii 1.0\nend_header\n").unwrap();
+    std::fs::write(
+        dir.path().join("foreign.tally"),
+        b"ply\nformat ascii 1.0\nend_header\n",
+    )
+    .unwrap();
 
     for (input, needles) in [
-        ("other.tally", &["other.tally", "cannot be merged", "scene hash"][..]),
+        (
+            "other.tally",
+            &["other.tally", "cannot be merged", "scene hash"][..],
+        ),
         ("s0.tally", &["s0.tally", "batch 0 is already"][..]),
         ("cut.tally", &["cut.tally", "truncated"][..]),
         ("flipped.tally", &["flipped.tally", "checksum"][..]),
-        ("v3.tally", &["v3.tally", "version 3", "reads version 2"][..]),
-        ("foreign.tally", &["foreign.tally", "not a stokes tally"][..]),
+        (
+            "v3.tally",
+            &["v3.tally", "version 3", "reads version 2"][..],
+        ),
+        (
+            "foreign.tally",
+            &["foreign.tally", "not a stokes tally"][..],
+        ),
         ("missing.tally", &["missing.tally"][..]),
     ] {
         let o = stokes(&["merge", "s0.tally", input, "-o", "out.tally"], dir.path());
@@ -144,7 +204,10 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
             assert!(e.contains(n), "{input}: `{n}` not in: {e}");
         }
         assert!(!e.contains("panicked"), "{e}");
-        assert!(!dir.path().join("out.tally").exists(), "{input}: no output on error");
+        assert!(
+            !dir.path().join("out.tally").exists(),
+            "{input}: no output on error"
+        );
     }
 }
 
@@ -153,7 +216,11 @@ fn trace_is_byte_identical_across_threads_shards_and_growth() {
     let dir = scene_dir();
     let d = dir.path();
     let common = ["--photons", "4000", "--batch-photons", "200"];
-    ok(trace(d, "t1.tally", &[&common[..], &["--threads", "1"]].concat()));
+    ok(trace(
+        d,
+        "t1.tally",
+        &[&common[..], &["--threads", "1"]].concat(),
+    ));
     let one = std::fs::read(d.join("t1.tally")).unwrap();
     let t = read_tally_file(&d.join("t1.tally")).unwrap();
     assert_eq!(t.photons(), 4000);
@@ -161,26 +228,55 @@ fn trace_is_byte_identical_across_threads_shards_and_growth() {
     // Conservation survives the file: every photon in one bucket.
     assert_eq!(t.totals.buckets.iter().sum::<u64>(), 4000);
     // The sidecar, not the tally, holds time, threads and host.
-    let info = tally::read_run_sidecar(&d.join("t1.tally")).unwrap().expect("t1.tally.run.json");
-    assert_eq!((info.threads, info.photons_total, info.photons_last_run), (1, 4000, 4000));
+    let info = tally::read_run_sidecar(&d.join("t1.tally"))
+        .unwrap()
+        .expect("t1.tally.run.json");
+    assert_eq!(
+        (info.threads, info.photons_total, info.photons_last_run),
+        (1, 4000, 4000)
+    );
     assert!(info.elapsed_s > 0.0 && info.photons_per_s > 0.0);
 
-    ok(trace(d, "t2.tally", &[&common[..], &["--threads", "2"]].concat()));
-    assert!(std::fs::read(d.join("t2.tally")).unwrap() == one, "2 threads differ from 1");
+    ok(trace(
+        d,
+        "t2.tally",
+        &[&common[..], &["--threads", "2"]].concat(),
+    ));
+    assert!(
+        std::fs::read(d.join("t2.tally")).unwrap() == one,
+        "2 threads differ from 1"
+    );
 
     for i in 0..3 {
         let shard = format!("{i}/3");
-        ok(trace(d, &format!("s{i}.tally"), &[&common[..], &["--shard", &shard]].concat()));
+        ok(trace(
+            d,
+            &format!("s{i}.tally"),
+            &[&common[..], &["--shard", &shard]].concat(),
+        ));
     }
-    ok(stokes(&["merge", "s0.tally", "s1.tally", "s2.tally", "-o", "m.tally"], d));
-    assert!(std::fs::read(d.join("m.tally")).unwrap() == one, "3 merged shards differ from one run");
+    ok(stokes(
+        &["merge", "s0.tally", "s1.tally", "s2.tally", "-o", "m.tally"],
+        d,
+    ));
+    assert!(
+        std::fs::read(d.join("m.tally")).unwrap() == one,
+        "3 merged shards differ from one run"
+    );
 
     // A smaller run first, then continued to 4000 photons.
-    ok(trace(d, "g.tally", &["--photons", "1000", "--batch-photons", "200"]));
+    ok(trace(
+        d,
+        "g.tally",
+        &["--photons", "1000", "--batch-photons", "200"],
+    ));
     assert_eq!(read_tally_file(&d.join("g.tally")).unwrap().photons(), 1000);
     let o = ok(trace(d, "g.tally", &["--photons", "4000"])); // batch size from the tally
     assert!(stderr(&o).contains("(1000 before)"), "{}", stderr(&o));
-    assert!(std::fs::read(d.join("g.tally")).unwrap() == one, "grown run differs");
+    assert!(
+        std::fs::read(d.join("g.tally")).unwrap() == one,
+        "grown run differs"
+    );
     // Nothing left to do: said so, file unchanged.
     let o = ok(trace(d, "g.tally", &["--photons", "4000"]));
     assert!(stderr(&o).contains("nothing to trace"), "{}", stderr(&o));
@@ -195,34 +291,85 @@ fn trace_refuses_a_tally_of_another_run_by_name() {
     let before = std::fs::read(d.join("a.tally")).unwrap();
     for (extra, needle) in [
         (&["--photons", "800", "--seed", "2"][..], "seed (1 vs 2)"),
-        (&["--photons", "800", "--mode", "poly"][..], "mode (mono vs poly)"),
-        (&["--photons", "800", "--set", "cap.height_mm=0.3"][..], "scene hash"),
-        (&["--photons", "800", "--batch-photons", "50"][..], "photons per batch"),
+        (
+            &["--photons", "800", "--mode", "poly"][..],
+            "mode (mono vs poly)",
+        ),
+        (
+            &["--photons", "800", "--set", "cap.height_mm=0.3"][..],
+            "scene hash",
+        ),
+        (
+            &["--photons", "800", "--batch-photons", "50"][..],
+            "photons per batch",
+        ),
     ] {
         let o = trace(d, "a.tally", extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
         let e = stderr(&o);
-        assert!(e.contains("a.tally") && e.contains(needle) && e.contains("Delete it"), "{extra:?}: {e}");
-        assert!(std::fs::read(d.join("a.tally")).unwrap() == before, "a refused run leaves the tally alone");
+        assert!(
+            e.contains("a.tally") && e.contains(needle) && e.contains("Delete it"),
+            "{extra:?}: {e}"
+        );
+        assert!(
+            std::fs::read(d.join("a.tally")).unwrap() == before,
+            "a refused run leaves the tally alone"
+        );
     }
     // A foreign or damaged file at -o is not overwritten either.
     std::fs::write(d.join("x.tally"), b"not a tally").unwrap();
     let o = trace(d, "x.tally", &[]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("x.tally") && stderr(&o).contains("not a stokes tally"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("x.tally") && stderr(&o).contains("not a stokes tally"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(std::fs::read(d.join("x.tally")).unwrap(), b"not a tally");
     // Missing inputs name the file and the fix.
-    let o = stokes(&["trace", "scene.toml", "--geometry", "analytic", "-o", "y.tally"], d);
+    let o = stokes(
+        &[
+            "trace",
+            "scene.toml",
+            "--geometry",
+            "analytic",
+            "-o",
+            "y.tally",
+        ],
+        d,
+    );
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("y.spectra") && stderr(&o).contains("stokes spectra"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("y.spectra") && stderr(&o).contains("stokes spectra"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 /// Starts a long trace, waits until its first checkpoint is on disk, sends
 /// `signal`, and returns the exit status.
 fn interrupt_after_checkpoint(d: &Path, out: &str, signal: &str) -> std::process::ExitStatus {
     let mut child = Command::new(env!("CARGO_BIN_EXE_stokes"))
-        .args(["trace", "scene.toml", "--geometry", "analytic", "--spectra", "scene.spectra", "-o", out])
-        .args(["--photons", "400000000", "--batch-photons", "500", "--threads", "2", "--checkpoint-s", "0.2"])
+        .args([
+            "trace",
+            "scene.toml",
+            "--geometry",
+            "analytic",
+            "--spectra",
+            "scene.spectra",
+            "-o",
+            out,
+        ])
+        .args([
+            "--photons",
+            "400000000",
+            "--batch-photons",
+            "500",
+            "--threads",
+            "2",
+            "--checkpoint-s",
+            "0.2",
+        ])
         .current_dir(d)
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -234,7 +381,10 @@ fn interrupt_after_checkpoint(d: &Path, out: &str, signal: &str) -> std::process
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let k = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+    let k = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(k.success());
     child.wait().unwrap()
 }
@@ -247,7 +397,18 @@ fn resume_and_compare(d: &Path, out: &str) {
     let max = *t.batch_indices().last().unwrap();
     let photons = ((max + 1) * 500).to_string();
     ok(trace(d, out, &["--photons", &photons, "--threads", "1"]));
-    ok(trace(d, "direct.tally", &["--photons", &photons, "--batch-photons", "500", "--threads", "2"]));
+    ok(trace(
+        d,
+        "direct.tally",
+        &[
+            "--photons",
+            &photons,
+            "--batch-photons",
+            "500",
+            "--threads",
+            "2",
+        ],
+    ));
     assert!(
         std::fs::read(d.join(out)).unwrap() == std::fs::read(d.join("direct.tally")).unwrap(),
         "{out}: resumed tally differs from one run of {photons} photons"
@@ -279,7 +440,10 @@ fn trace_in_the_mesh_of_stokes_mesh_with_default_paths() {
     ok(stokes(&["mesh", "scene.toml", "-o", "scene.ply"], d));
     // -o defaults to scene.tally here; --spectra and --mesh to scene.spectra / scene.ply.
     // 3200 photons = 32 default batches of 100.
-    ok(stokes(&["trace", "scene.toml", "--photons", "3200", "--threads", "2"], d));
+    ok(stokes(
+        &["trace", "scene.toml", "--photons", "3200", "--threads", "2"],
+        d,
+    ));
     let t = read_tally_file(&d.join("scene.tally")).unwrap();
     assert_eq!(t.photons(), 3200);
     assert_eq!(t.totals.buckets.iter().sum::<u64>(), 3200);
@@ -293,14 +457,46 @@ fn trace_in_the_mesh_of_stokes_mesh_with_default_paths() {
     assert!(stderr(&o).contains("scene hash"), "{}", stderr(&o));
     // A changed mesh is another run too.
     let mut ply = std::fs::read(d.join("scene.ply")).unwrap();
-    ok(stokes(&["mesh", "scene.toml", "-o", "fine.ply", "--set", "cap.segments=96"], d));
-    let o = stokes(&["trace", "scene.toml", "--mesh", "fine.ply", "--photons", "4000"], d);
+    ok(stokes(
+        &[
+            "mesh",
+            "scene.toml",
+            "-o",
+            "fine.ply",
+            "--set",
+            "cap.segments=96",
+        ],
+        d,
+    ));
+    let o = stokes(
+        &[
+            "trace",
+            "scene.toml",
+            "--mesh",
+            "fine.ply",
+            "--photons",
+            "4000",
+        ],
+        d,
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("scene hash"), "{}", stderr(&o));
     // A damaged mesh is refused by name.
     ply.truncate(ply.len() / 2);
     std::fs::write(d.join("bad.ply"), &ply).unwrap();
-    let o = stokes(&["trace", "scene.toml", "--mesh", "bad.ply", "--spectra", "scene.spectra", "-o", "bad.tally"], d);
+    let o = stokes(
+        &[
+            "trace",
+            "scene.toml",
+            "--mesh",
+            "bad.ply",
+            "--spectra",
+            "scene.spectra",
+            "-o",
+            "bad.tally",
+        ],
+        d,
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("bad.ply"), "{}", stderr(&o));
 }
@@ -315,7 +511,10 @@ fn trace_in_the_mesh_of_stokes_mesh_with_default_paths() {
 fn thread_scaling() {
     let dir = scene_dir();
     let d = dir.path();
-    let (scene, spectra) = match (std::env::var("STOKES_BENCH_SCENE"), std::env::var("STOKES_BENCH_SPECTRA")) {
+    let (scene, spectra) = match (
+        std::env::var("STOKES_BENCH_SCENE"),
+        std::env::var("STOKES_BENCH_SPECTRA"),
+    ) {
         (Ok(s), Ok(p)) => (s, p),
         _ => {
             let s = SCENE
@@ -348,11 +547,19 @@ fn thread_scaling() {
             d,
         );
         assert!(o.status.success(), "{}", stderr(&o));
-        let info = tally::read_run_sidecar(&d.join(&out)).unwrap().expect("the sidecar");
+        let info = tally::read_run_sidecar(&d.join(&out))
+            .unwrap()
+            .expect("the sidecar");
         let r = info.photons_per_s;
-        println!("{threads} thread(s): {r:.0} photons/s ({} s)", info.elapsed_s);
+        println!(
+            "{threads} thread(s): {r:.0} photons/s ({} s)",
+            info.elapsed_s
+        );
         rate.push(r);
     }
     println!("speed-up 2 vs 1 thread: {:.2}x", rate[1] / rate[0]);
-    assert!(std::fs::read(d.join("bench1.tally")).unwrap() == std::fs::read(d.join("bench2.tally")).unwrap());
+    assert!(
+        std::fs::read(d.join("bench1.tally")).unwrap()
+            == std::fs::read(d.join("bench2.tally")).unwrap()
+    );
 }

@@ -95,18 +95,37 @@ pub fn build_optics(input: OpticsInput) -> Result<(OpticalData, Vec<String>), Me
     for (i, c) in input.components.into_iter().enumerate() {
         let key = format!("cap.components[{i}]");
         let comp: ComponentOptics = match c {
-            ComponentInput::Particles { model, index, k, fluorescence } => {
+            ComponentInput::Particles {
+                model,
+                index,
+                k,
+                fluorescence,
+            } => {
                 let bins = particle_bins(&grid, &model, &index, &k, &input.cap_index, &key)?;
                 let fl = fluorescence
-                    .map(|f| component_fluorescence(&grid, f, &bins.sigma_abs_mm2, &key, &mut notes))
+                    .map(|f| {
+                        component_fluorescence(&grid, f, &bins.sigma_abs_mm2, &key, &mut notes)
+                    })
                     .transpose()?;
                 particles(&format!("particles #{i}"), bins, &model, fl)
             }
-            ComponentInput::Bulk { scattering_per_mm, anisotropy, absorption_per_mm, fluorescence } => {
+            ComponentInput::Bulk {
+                scattering_per_mm,
+                anisotropy,
+                absorption_per_mm,
+                fluorescence,
+            } => {
                 let fl = fluorescence
                     .map(|f| component_fluorescence(&grid, f, &absorption_per_mm, &key, &mut notes))
                     .transpose()?;
-                bulk(&format!("bulk #{i}"), scattering_per_mm, anisotropy, absorption_per_mm, fl, &key)?
+                bulk(
+                    &format!("bulk #{i}"),
+                    scattering_per_mm,
+                    anisotropy,
+                    absorption_per_mm,
+                    fl,
+                    &key,
+                )?
             }
         };
         components.push(comp);
@@ -139,7 +158,11 @@ fn component_fluorescence(
             notes.extend(note);
             Ok(fl)
         }
-        FluorescenceInput::Kasha { emission, quantum_yield, anti_stokes } => kasha(
+        FluorescenceInput::Kasha {
+            emission,
+            quantum_yield,
+            anti_stokes,
+        } => kasha(
             grid,
             &emission,
             &quantum_yield,
@@ -199,7 +222,10 @@ mod tests {
     #[test]
     fn a_dark_source_and_a_bad_component_name_their_key() {
         let e = build_optics(input(vec![0.0; 4])).unwrap_err().to_string();
-        assert!(e.contains("source.spectrum") && e.contains("nothing to emit"), "{e}");
+        assert!(
+            e.contains("source.spectrum") && e.contains("nothing to emit"),
+            "{e}"
+        );
         let mut i = input(vec![1.0; 4]);
         i.components[0] = ComponentInput::Bulk {
             scattering_per_mm: vec![1.0; 4],

@@ -134,7 +134,10 @@ impl Ensemble {
     /// ∫ Σ w i(μ) dμ over [−1, 1] in closed form: Q_sca x²/2 per sphere,
     /// since σ_sca = (2π/k²) ∫ i dμ and σ_sca = Q_sca π (d/2)², k d/2 = x.
     fn integrated_intensity(&self) -> f64 {
-        self.nodes.iter().map(|(_, w, c)| w * c.efficiencies().qsca * c.x * c.x * 0.5).sum()
+        self.nodes
+            .iter()
+            .map(|(_, w, c)| w * c.efficiencies().qsca * c.x * c.x * 0.5)
+            .sum()
     }
 
     /// Number-weighted intensity Σ w_i d_i²-scaled i_i(μ): proportional to the

@@ -123,7 +123,10 @@ impl Eem {
             let v: f64 = c.parse().map_err(|_| {
                 err(
                     header_line,
-                    format!("emission wavelength `{}` in the header is not a number", spectra::io::excerpt(c)),
+                    format!(
+                        "emission wavelength `{}` in the header is not a number",
+                        spectra::io::excerpt(c)
+                    ),
                 )
             })?;
             if !(v.is_finite() && v > 0.0) {
@@ -159,7 +162,10 @@ impl Eem {
             let lx: f64 = f[0].parse().map_err(|_| {
                 err(
                     ln,
-                    format!("excitation wavelength `{}` is not a number", spectra::io::excerpt(f[0])),
+                    format!(
+                        "excitation wavelength `{}` is not a number",
+                        spectra::io::excerpt(f[0])
+                    ),
                 )
             })?;
             if !(lx.is_finite() && lx > 0.0) {

@@ -277,7 +277,9 @@ pub fn decode(bytes: &[u8]) -> Result<SpectraFile, FormatError> {
     }
     // The grid deserialises through its validating constructor.
     postcard::from_bytes(body).map_err(|e| match e {
-        postcard::Error::SerdeDeCustom => grid_problem(body).unwrap_or(FormatError::Body(e.to_string())),
+        postcard::Error::SerdeDeCustom => {
+            grid_problem(body).unwrap_or(FormatError::Body(e.to_string()))
+        }
         e => FormatError::Body(e.to_string()),
     })
 }

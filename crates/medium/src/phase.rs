@@ -80,7 +80,10 @@ impl TryFrom<TabulatedPhaseData> for TabulatedPhase {
             return Err("phase table probabilities must rise from 0 to 1".into());
         }
         if !(d.g.is_finite() && d.g.abs() <= 1.0) {
-            return Err(format!("phase table mean cosine g = {} must be in [−1, 1]", d.g));
+            return Err(format!(
+                "phase table mean cosine g = {} must be in [−1, 1]",
+                d.g
+            ));
         }
         Ok(Self {
             cos_theta: d.cos_theta,

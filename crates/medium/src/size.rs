@@ -187,11 +187,17 @@ impl SizeDistribution {
                 ));
             }
             let parse = |s: &str, what: &str| -> Result<f64, MediumError> {
-                let v: f64 = s
-                    .parse()
-                    .map_err(|_| err(ln + 1, format!("{what} `{}` is not a number", spectra::io::excerpt(s))))?;
+                let v: f64 = s.parse().map_err(|_| {
+                    err(
+                        ln + 1,
+                        format!("{what} `{}` is not a number", spectra::io::excerpt(s)),
+                    )
+                })?;
                 if !v.is_finite() {
-                    return Err(err(ln + 1, format!("{what} `{}` is not finite", spectra::io::excerpt(s))));
+                    return Err(err(
+                        ln + 1,
+                        format!("{what} `{}` is not finite", spectra::io::excerpt(s)),
+                    ));
                 }
                 Ok(v)
             };

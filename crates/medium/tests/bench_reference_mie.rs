@@ -60,12 +60,18 @@ fn bench_reference_study_mie() {
     // A lognormal (median 15 µm, σ = 0.35) on 9 bins (380–780 nm every 50 nm).
     let g9 = WavelengthGrid::uniform(380.0, 780.0, 50.0).unwrap();
     let model = ParticleModel {
-        size: SizeDistribution::Lognormal { median_um: 15.0, sigma: 0.35 },
+        size: SizeDistribution::Lognormal {
+            median_um: 15.0,
+            sigma: 0.35,
+        },
         volume_fraction: 0.12,
         dependent_scattering: DependentScattering::None,
         phase: PhaseModel::Mie,
     };
     let t = Instant::now();
     particle_bins(&g9, &model, &[2.0; 9], &[1e-4; 9], &[1.5; 9], "p").unwrap();
-    println!("lognormal σ = 0.35, Mie tables: {:.3} s per bin", t.elapsed().as_secs_f64() / 9.0);
+    println!(
+        "lognormal σ = 0.35, Mie tables: {:.3} s per bin",
+        t.elapsed().as_secs_f64() / 9.0
+    );
 }

@@ -33,7 +33,10 @@ use testkit::percus_yevick::{py_structure_factor, structure_factor};
 /// planted in its three terms (for the sensitivity check).
 fn s_numeric(q: f64, eta: f64, planted: [f64; 3]) -> f64 {
     let d = (1.0 - eta).powi(4);
-    let (l1, l2) = ((1.0 + 2.0 * eta).powi(2) / d, -(1.0 + 0.5 * eta).powi(2) / d);
+    let (l1, l2) = (
+        (1.0 + 2.0 * eta).powi(2) / d,
+        -(1.0 + 0.5 * eta).powi(2) / d,
+    );
     if planted == [0.0; 3] {
         return py_structure_factor(q, eta);
     }
@@ -55,9 +58,15 @@ fn closed_form_matches_the_direct_correlation_function() {
             let b = s_numeric(q, eta, [0.0; 3]);
             worst = worst.max((a - b).abs());
         }
-        assert!(worst < 1e-9, "η = {eta}: closed form and Simpson differ by up to {worst:e}");
+        assert!(
+            worst < 1e-9,
+            "η = {eta}: closed form and Simpson differ by up to {worst:e}"
+        );
         let s0 = (1.0 - eta).powi(4) / (1.0 + 2.0 * eta).powi(2);
-        assert!((s_numeric(0.0, eta, [0.0; 3]) - s0).abs() < 1e-10, "η = {eta}: numeric S(0)");
+        assert!(
+            (s_numeric(0.0, eta, [0.0; 3]) - s0).abs() < 1e-10,
+            "η = {eta}: numeric S(0)"
+        );
     }
 }
 
@@ -98,7 +107,10 @@ fn core_and_contact(s: &dyn Fn(f64) -> f64, eta: f64) -> (f64, f64) {
     let xs = [1.04, 1.06, 1.08];
     let g: Vec<f64> = xs.iter().map(|&x| pair_distribution(&s, eta, x)).collect();
     let l = |j: usize, x: f64| {
-        (0..3).filter(|&k| k != j).map(|k| (x - xs[k]) / (xs[j] - xs[k])).product::<f64>()
+        (0..3)
+            .filter(|&k| k != j)
+            .map(|k| (x - xs[k]) / (xs[j] - xs[k]))
+            .product::<f64>()
     };
     let contact = (0..3).map(|j| g[j] * l(j, 1.0)).sum();
     (core, contact)
@@ -110,7 +122,9 @@ fn pair_distribution_has_the_hard_core_and_the_published_contact_value() {
         let s = |q: f64| percus_yevick(q, eta);
         let (core, contact) = core_and_contact(&s, eta);
         let published = (1.0 + 0.5 * eta) / (1.0 - eta).powi(2);
-        eprintln!("η = {eta}: max |g| in the core {core:.2e}, g(d+) {contact:.4} vs {published:.4}");
+        eprintln!(
+            "η = {eta}: max |g| in the core {core:.2e}, g(d+) {contact:.4} vs {published:.4}"
+        );
         assert!(core < 1e-6, "η = {eta}: g(r < d) reaches {core}, want 0");
         assert!(
             (contact / published - 1.0).abs() < 0.002,
@@ -129,6 +143,9 @@ fn a_wrong_coefficient_breaks_the_core_or_the_contact_value() {
         let s = |q: f64| s_numeric(q, eta, planted);
         let (core, contact) = core_and_contact(&s, eta);
         let caught = core >= 1e-6 || (contact / published - 1.0).abs() >= 0.002;
-        assert!(caught, "planted {planted:?}: core {core:e}, contact {contact} — not caught");
+        assert!(
+            caught,
+            "planted {planted:?}: core {core:e}, contact {contact} — not caught"
+        );
     }
 }

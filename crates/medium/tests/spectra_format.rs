@@ -1,7 +1,9 @@
 //! The `.spectra` byte format: exact round trip and typed refusals of
 //! foreign, truncated, corrupt, future-version and padded files.
 
-use medium::component::{bulk, particle_bins, particles, DependentScattering, ParticleModel, PhaseModel};
+use medium::component::{
+    bulk, particle_bins, particles, DependentScattering, ParticleModel, PhaseModel,
+};
 use medium::fluorescence::kasha;
 use medium::optics::{decode, encode, FormatError, Provenance, SpectraFile};
 use medium::size::SizeDistribution;
@@ -17,8 +19,24 @@ fn sample() -> SpectraFile {
         dependent_scattering: DependentScattering::PercusYevick,
         phase: PhaseModel::Mie,
     };
-    let bins = particle_bins(&grid, &model, &[2.0; 5], &[1e-3, 1e-3, 0.0, 0.0, 0.0], &[1.5; 5], "p").unwrap();
-    let fl = kasha(&grid, &[0.0, 0.0, 1.0, 1.0, 0.5], &[0.9; 5], &bins.sigma_abs_mm2, false, "f").unwrap();
+    let bins = particle_bins(
+        &grid,
+        &model,
+        &[2.0; 5],
+        &[1e-3, 1e-3, 0.0, 0.0, 0.0],
+        &[1.5; 5],
+        "p",
+    )
+    .unwrap();
+    let fl = kasha(
+        &grid,
+        &[0.0, 0.0, 1.0, 1.0, 0.5],
+        &[0.9; 5],
+        &bins.sigma_abs_mm2,
+        false,
+        "f",
+    )
+    .unwrap();
     let p = particles("particles #0", bins, &model, Some(fl));
     let b = bulk("bulk #1", vec![2.0; n], 0.3, vec![0.01; n], None, "b").unwrap();
     SpectraFile {
@@ -54,11 +72,20 @@ fn round_trip_is_exact() {
 fn damaged_files_give_typed_errors() {
     let bytes = encode(&sample());
     assert!(matches!(decode(b"GIF89a...."), Err(FormatError::BadMagic)));
-    assert!(matches!(decode(&bytes[..30]), Err(FormatError::Truncated { .. })));
-    assert!(matches!(decode(&bytes[..bytes.len() - 1]), Err(FormatError::Truncated { .. })));
+    assert!(matches!(
+        decode(&bytes[..30]),
+        Err(FormatError::Truncated { .. })
+    ));
+    assert!(matches!(
+        decode(&bytes[..bytes.len() - 1]),
+        Err(FormatError::Truncated { .. })
+    ));
     let mut padded = bytes.clone();
     padded.push(0);
-    assert!(matches!(decode(&padded), Err(FormatError::TrailingBytes { extra: 1 })));
+    assert!(matches!(
+        decode(&padded),
+        Err(FormatError::TrailingBytes { extra: 1 })
+    ));
     let mut corrupt = bytes.clone();
     let i = bytes.len() / 2;
     corrupt[i] ^= 1;

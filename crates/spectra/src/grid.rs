@@ -235,7 +235,9 @@ mod tests {
             r#"{"centers_nm":[-1.0,400.0]}"#,
             r#"{"centers_nm":[400.0,1e9]}"#,
         ] {
-            let e = serde_json::from_str::<WavelengthGrid>(bad).unwrap_err().to_string();
+            let e = serde_json::from_str::<WavelengthGrid>(bad)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("invalid wavelength grid"), "{bad}: {e}");
         }
     }
@@ -251,9 +253,13 @@ mod tests {
         }
         // A grid of few bins over an absurd span is refused too (its
         // spectral integrals would take forever), in both constructors.
-        let e = WavelengthGrid::uniform(380.0, 200_380.0, 1000.0).unwrap_err().to_string();
+        let e = WavelengthGrid::uniform(380.0, 200_380.0, 1000.0)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("100 µm"), "{e}");
-        let e = WavelengthGrid::from_centers(vec![400.0, 1e9]).unwrap_err().to_string();
+        let e = WavelengthGrid::from_centers(vec![400.0, 1e9])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("100 µm"), "{e}");
         // The largest allowed grid still builds.
         let g = WavelengthGrid::uniform(1.0, MAX_BINS as f64, 1.0).unwrap();

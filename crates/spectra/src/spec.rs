@@ -328,7 +328,11 @@ impl SpectrumSpec {
                     .windows(2)
                     .map(|w| {
                         let (a, b) = (w[0].max(lo), w[1].min(hi));
-                        if b > a { line.integral(a, b) / (w[1] - w[0]) } else { 0.0 }
+                        if b > a {
+                            line.integral(a, b) / (w[1] - w[0])
+                        } else {
+                            0.0
+                        }
                     })
                     .collect()
             }
@@ -383,7 +387,11 @@ impl SpectrumSpec {
             }
         }
         if rules.at_most_one {
-            if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| **v > 1.0 + REFLECTANCE_ROUNDING) {
+            if let Some((i, v)) = values
+                .iter()
+                .enumerate()
+                .find(|(_, v)| **v > 1.0 + REFLECTANCE_ROUNDING)
+            {
                 return bad(format!(
                     "the value on bin {i} ({} nm) is {v}, which exceeds 1; give a value in [0, 1]",
                     grid.centers_nm()[i]
@@ -577,8 +585,14 @@ mod truncation_tests {
             "s = { gaussian = { peak_nm = 455, fwhm_nm = 60, peak = 2e-4, min_nm = 380, max_nm = 541 } }",
         )
         .unwrap();
-        let v = d.s.resolve(Path::new("."), &g, "k", ValueRules::non_negative()).unwrap();
-        let line = Gaussian { peak_nm: 455.0, fwhm_nm: 60.0, peak: 2e-4 };
+        let v =
+            d.s.resolve(Path::new("."), &g, "k", ValueRules::non_negative())
+                .unwrap();
+        let line = Gaussian {
+            peak_nm: 455.0,
+            fwhm_nm: 60.0,
+            peak: 2e-4,
+        };
         let edges = g.edges_nm();
         for (i, &x) in v.iter().enumerate() {
             let (a, b) = (edges[i], edges[i + 1]);
@@ -589,13 +603,21 @@ mod truncation_tests {
             } else {
                 0.0
             };
-            assert!((x - expect).abs() <= 1e-15 + 1e-12 * expect, "bin {i}: {x} vs {expect}");
+            assert!(
+                (x - expect).abs() <= 1e-15 + 1e-12 * expect,
+                "bin {i}: {x} vs {expect}"
+            );
         }
         assert!(v[g.bin_of(545.0).unwrap()] == 0.0);
         assert!(v[g.bin_of(540.0).unwrap()] > 0.0);
-        let bad: Doc =
-            toml::from_str("s = { gaussian = { peak_nm = 455, fwhm_nm = 60, min_nm = 540, max_nm = 380 } }").unwrap();
-        let e = bad.s.resolve(Path::new("."), &g, "k", ValueRules::non_negative()).unwrap_err();
+        let bad: Doc = toml::from_str(
+            "s = { gaussian = { peak_nm = 455, fwhm_nm = 60, min_nm = 540, max_nm = 380 } }",
+        )
+        .unwrap();
+        let e = bad
+            .s
+            .resolve(Path::new("."), &g, "k", ValueRules::non_negative())
+            .unwrap_err();
         assert!(e.to_string().contains("min_nm"), "{e}");
     }
 }

@@ -47,7 +47,10 @@ impl StagedFile {
     /// directory.
     pub fn commit(self) -> Result<(), TallyFileError> {
         let path = self.path;
-        let io = |error| TallyFileError::Io { path: path.clone(), error };
+        let io = |error| TallyFileError::Io {
+            path: path.clone(),
+            error,
+        };
         self.tmp.persist(&path).map_err(|e| io(e.error))?;
         if let Ok(d) = std::fs::File::open(dir_of(&path)) {
             let _ = d.sync_all();
@@ -62,9 +65,15 @@ impl StagedFile {
 /// with the permissions of a new file (0666 less the umask), fsynced.
 /// Stale temporary files of killed runs in that directory are removed.
 pub fn stage_file(path: &Path, bytes: &[u8]) -> Result<StagedFile, TallyFileError> {
-    let io = |error| TallyFileError::Io { path: path.to_path_buf(), error };
+    let io = |error| TallyFileError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
     if path.file_name().is_none() {
-        return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name")));
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a file name",
+        )));
     }
     let dir = dir_of(path);
     remove_stale_temps(&dir);
@@ -75,7 +84,10 @@ pub fn stage_file(path: &Path, bytes: &[u8]) -> Result<StagedFile, TallyFileErro
         tmp.as_file().sync_all()
     })();
     written.map_err(io)?;
-    Ok(StagedFile { tmp, path: path.to_path_buf() })
+    Ok(StagedFile {
+        tmp,
+        path: path.to_path_buf(),
+    })
 }
 
 fn new_temp_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
@@ -94,21 +106,34 @@ fn new_temp_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
 /// read-only or missing directory fails at once, not at the first save.
 pub fn check_writable(path: &Path) -> Result<(), TallyFileError> {
     let dir = dir_of(path);
-    new_temp_in(&dir).map(drop).map_err(|error| TallyFileError::Io { path: path.to_path_buf(), error })
+    new_temp_in(&dir)
+        .map(drop)
+        .map_err(|error| TallyFileError::Io {
+            path: path.to_path_buf(),
+            error,
+        })
 }
 
 /// Removes `TEMP_PREFIX…TEMP_SUFFIX` regular files in `dir` older than
 /// [`STALE_TEMP_AGE`] that no process holds locked. Best effort.
 fn remove_stale_temps(dir: &Path) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
     for e in entries.flatten() {
         let name = e.file_name();
         let name = name.to_string_lossy();
         if !(name.starts_with(TEMP_PREFIX) && name.ends_with(TEMP_SUFFIX)) {
             continue;
         }
-        let Ok(meta) = std::fs::symlink_metadata(e.path()) else { continue };
-        let old = meta.modified().ok().and_then(|m| m.elapsed().ok()).is_some_and(|age| age > STALE_TEMP_AGE);
+        let Ok(meta) = std::fs::symlink_metadata(e.path()) else {
+            continue;
+        };
+        let old = meta
+            .modified()
+            .ok()
+            .and_then(|m| m.elapsed().ok())
+            .is_some_and(|age| age > STALE_TEMP_AGE);
         if !meta.file_type().is_file() || !old {
             continue;
         }
@@ -133,7 +158,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TallyFileError> {
 /// order. An error while staging leaves every old file as it was and no
 /// new one.
 pub fn write_atomic_set(files: &[(PathBuf, Vec<u8>)]) -> Result<(), TallyFileError> {
-    let staged = files.iter().map(|(p, b)| stage_file(p, b)).collect::<Result<Vec<_>, _>>()?;
+    let staged = files
+        .iter()
+        .map(|(p, b)| stage_file(p, b))
+        .collect::<Result<Vec<_>, _>>()?;
     for s in staged {
         s.commit()?;
     }
@@ -145,18 +173,23 @@ pub fn write_atomic_set(files: &[(PathBuf, Vec<u8>)]) -> Result<(), TallyFileErr
 /// unique with a hash of the full name, so every name `path` can have
 /// has a companion.
 pub fn companion_path(path: &Path, suffix: &str) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let full = format!("{name}{suffix}");
     if full.len() <= NAME_MAX {
         let mut s = path.as_os_str().to_owned();
         s.push(suffix);
         return PathBuf::from(s);
     }
-    let hash: String = Sha256::digest(name.as_bytes())[..8].iter().map(|b| format!("{b:02x}")).collect();
+    let hash: String = Sha256::digest(name.as_bytes())[..8]
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
     let mut keep = NAME_MAX - suffix.len() - hash.len() - 1;
     while !name.is_char_boundary(keep) {
         keep -= 1;
     }
     dir_of(path).join(format!("{}~{hash}{suffix}", &name[..keep]))
 }
-

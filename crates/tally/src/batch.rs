@@ -221,7 +221,13 @@ impl BatchTally {
     /// A photon escaped for good. `face` is the cap face it last left,
     /// `top_exit_point` where it left the top face (only for `ExitFace::Top`),
     /// `direction` its final unit direction.
-    pub fn record_escape(&mut self, face: ExitFace, top_exit_point: DVec3, direction: DVec3, carried: Carried<'_>) {
+    pub fn record_escape(
+        &mut self,
+        face: ExitFace,
+        top_exit_point: DVec3,
+        direction: DVec3,
+        carried: Carried<'_>,
+    ) {
         self.buckets[face.bucket() as usize] += 1;
         let n = self.layout.n_bins;
         // θ = acos(z) in bin a = ⌊θ/π · A⌋: the number of bin edges
@@ -231,7 +237,11 @@ impl BatchTally {
             .iter()
             .filter(|&&c| direction.z < c)
             .count();
-        let pixel = if face == ExitFace::Top { self.pixel_of(top_exit_point) } else { None };
+        let pixel = if face == ExitFace::Top {
+            self.pixel_of(top_exit_point)
+        } else {
+            None
+        };
         let in_center = face == ExitFace::Top
             && top_exit_point.x.abs() <= 0.5 * self.layout.central_zone_mm[0]
             && top_exit_point.y.abs() <= 0.5 * self.layout.central_zone_mm[1];
@@ -250,7 +260,11 @@ impl BatchTally {
             Carried::Spectrum { spectrum, weight } => {
                 debug_assert_eq!(spectrum.len(), n);
                 add_scaled(&mut self.face_spectra[f], spectrum, weight);
-                add_scaled(&mut self.angular[angle_bin * n..(angle_bin + 1) * n], spectrum, weight);
+                add_scaled(
+                    &mut self.angular[angle_bin * n..(angle_bin + 1) * n],
+                    spectrum,
+                    weight,
+                );
                 if let Some(p) = pixel {
                     add_scaled(self.image_row_mut(p), spectrum, weight);
                 }
@@ -339,20 +353,52 @@ mod tests {
             let dir = DVec3::new(s, 0.0, z);
             let expect = ((z.acos() / std::f64::consts::PI * 18.0) as usize).min(17);
             t.clear();
-            t.record_escape(ExitFace::Side, DVec3::ZERO, dir, Carried::Bin { bin: 1, weight: 1.0 });
+            t.record_escape(
+                ExitFace::Side,
+                DVec3::ZERO,
+                dir,
+                Carried::Bin {
+                    bin: 1,
+                    weight: 1.0,
+                },
+            );
             let got = (0..18).find(|a| t.angular[a * 3 + 1] == 1.0).unwrap();
             assert_eq!(got, expect, "z = {z}");
         }
         for (z, a) in [(1.0, 0), (-1.0, 17), (0.0, 9)] {
             t.clear();
-            t.record_escape(ExitFace::Side, DVec3::ZERO, DVec3::new(0.0, 0.0, z), Carried::Bin { bin: 0, weight: 1.0 });
+            t.record_escape(
+                ExitFace::Side,
+                DVec3::ZERO,
+                DVec3::new(0.0, 0.0, z),
+                Carried::Bin {
+                    bin: 0,
+                    weight: 1.0,
+                },
+            );
             assert_eq!(t.angular[a * 3], 1.0, "z = {z}");
         }
         // A top escape at (0.3, −0.6) mm: pixel (5, 1) of 8 × 8 over ±1 mm.
         t.clear();
         let p = DVec3::new(0.3, -0.6, 0.25);
-        t.record_escape(ExitFace::Top, p, DVec3::Z, Carried::Bin { bin: 2, weight: 1.0 });
-        t.record_escape(ExitFace::Top, p, DVec3::Z, Carried::Bin { bin: 2, weight: 1.0 });
+        t.record_escape(
+            ExitFace::Top,
+            p,
+            DVec3::Z,
+            Carried::Bin {
+                bin: 2,
+                weight: 1.0,
+            },
+        );
+        t.record_escape(
+            ExitFace::Top,
+            p,
+            DVec3::Z,
+            Carried::Bin {
+                bin: 2,
+                weight: 1.0,
+            },
+        );
         let px = 8 + 5;
         assert_eq!(t.image()[px * 3 + 2], 2.0);
         assert_eq!(t.image().iter().sum::<f64>(), 2.0);

@@ -22,7 +22,10 @@ pub enum TallyFileError {
     Corrupt(String),
     /// An I/O error on `path` (the cause is in the message, not a `source`).
     #[error("{}: {error}", path.display())]
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
     /// Another process writes the tally.
     #[error(
         "{} is being written by {holder} (it holds the lock {}): two runs on one tally would lose one's photons; \
@@ -30,7 +33,11 @@ pub enum TallyFileError {
         tally.display(),
         lock.display()
     )]
-    Locked { tally: PathBuf, holder: String, lock: PathBuf },
+    Locked {
+        tally: PathBuf,
+        holder: String,
+        lock: PathBuf,
+    },
     /// A `<tally>.run.json` that is not a [`crate::RunInfo`].
     #[error(
         "{}: not the run record `stokes trace` writes ({message}); it only records wall time, threads and \
@@ -40,5 +47,8 @@ pub enum TallyFileError {
     Sidecar { path: PathBuf, message: String },
     /// A format error in the file at `path`.
     #[error("{}: {error}", path.display())]
-    File { path: PathBuf, error: Box<TallyFileError> },
+    File {
+        path: PathBuf,
+        error: Box<TallyFileError>,
+    },
 }

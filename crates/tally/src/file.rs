@@ -90,9 +90,9 @@ use std::path::Path;
 use sha2::{Digest, Sha256};
 
 use crate::atomic::write_atomic;
+use crate::batch::{N_BUCKETS, N_EVENTS};
 use crate::error::TallyFileError;
 use crate::total::{n_batches, BatchSummary, Tally, TallyHeader, TallyTotals, MAX_PHOTONS};
-use crate::batch::{N_BUCKETS, N_EVENTS};
 
 /// The 8 bytes every tally file starts with.
 pub const TALLY_MAGIC: &[u8; 8] = b"STOKESTL";
@@ -101,7 +101,6 @@ pub const TALLY_FORMAT_VERSION: u32 = 2;
 /// Bytes before the postcard header.
 pub const PREAMBLE_LEN: usize = 64;
 const CHECKSUM_LEN: usize = 32;
-
 
 fn put_u64(out: &mut Vec<u8>, v: u64) {
     out.extend_from_slice(&v.to_le_bytes());
@@ -114,7 +113,10 @@ fn put_f64(out: &mut Vec<u8>, v: f64) {
 /// Number of u64 words of the totals block, given the image block's.
 fn totals_words(n: u64, image_words: u64, a: u64) -> Option<u64> {
     let ang = a.checked_mul(n)?;
-    (1 + N_BUCKETS as u64 + N_EVENTS as u64).checked_add(n.checked_mul(4)?)?.checked_add(image_words)?.checked_add(ang)
+    (1 + N_BUCKETS as u64 + N_EVENTS as u64)
+        .checked_add(n.checked_mul(4)?)?
+        .checked_add(image_words)?
+        .checked_add(ang)
 }
 
 /// Image block encodings (see `# Format`).
@@ -126,9 +128,19 @@ const IMAGE_ENTRIES: u64 = 2;
 fn image_encoding(image: &[u64], n: usize) -> (u64, u64, u64) {
     let len = image.len() as u64;
     let entries = image.iter().filter(|&&v| v != 0).count() as u64;
-    let pixels = if n == 0 { 0 } else { image.chunks(n).filter(|px| px.iter().any(|&v| v != 0)).count() as u64 };
+    let pixels = if n == 0 {
+        0
+    } else {
+        image
+            .chunks(n)
+            .filter(|px| px.iter().any(|&v| v != 0))
+            .count() as u64
+    };
     let mut best = (IMAGE_DENSE, len, 2 + len);
-    for cand in [(IMAGE_PIXELS, pixels, 2 + pixels * (1 + n as u64)), (IMAGE_ENTRIES, entries, 2 + 2 * entries)] {
+    for cand in [
+        (IMAGE_PIXELS, pixels, 2 + pixels * (1 + n as u64)),
+        (IMAGE_ENTRIES, entries, 2 + 2 * entries),
+    ] {
         if cand.2 < best.2 {
             best = cand;
         }
@@ -157,7 +169,10 @@ fn put_image(out: &mut Vec<u8>, image: &[u64], n: usize) {
             for (i, _) in image.iter().enumerate().filter(|(_, &v)| v != 0) {
                 put_u64(out, i as u64);
             }
-            image.iter().filter(|&&v| v != 0).for_each(|&v| put_u64(out, v));
+            image
+                .iter()
+                .filter(|&&v| v != 0)
+                .for_each(|&v| put_u64(out, v));
         }
         _ => image.iter().for_each(|&v| put_u64(out, v)),
     }
@@ -178,25 +193,38 @@ fn image_block_words(enc: u64, m: u64, n: u64, p: u64) -> Option<u64> {
 
 /// Number of 8-byte words of one batch record.
 fn batch_words(n: u64) -> Option<u64> {
-    n.checked_mul(4)?.checked_add(2 + N_BUCKETS as u64 + N_EVENTS as u64)
+    n.checked_mul(4)?
+        .checked_add(2 + N_BUCKETS as u64 + N_EVENTS as u64)
 }
 
 /// Encodes a tally (see the module's `# Format`). Batches are written in
 /// increasing batch index whatever their order in `tally.batches`.
 pub fn write_tally_bytes(tally: &Tally) -> Vec<u8> {
     let layout = &tally.header.layout;
-    let (n, p, a) = (layout.n_bins as u64, layout.pixels as u64, layout.angle_bins as u64);
+    let (n, p, a) = (
+        layout.n_bins as u64,
+        layout.pixels as u64,
+        layout.angle_bins as u64,
+    );
     let header = postcard::to_allocvec(&tally.header).expect("postcard encodes a TallyHeader");
     let totals_offset = (PREAMBLE_LEN + header.len()).div_ceil(8) * 8;
     let t = &tally.totals;
     let image_words = image_encoding(&t.image, n as usize).2;
     let words = totals_words(n, image_words, a).expect("tally size fits u64") as usize;
     let bw = batch_words(n).expect("batch size fits u64") as usize;
-    let mut out = Vec::with_capacity(totals_offset + 8 * (words + bw * tally.batches.len()) + CHECKSUM_LEN);
+    let mut out =
+        Vec::with_capacity(totals_offset + 8 * (words + bw * tally.batches.len()) + CHECKSUM_LEN);
     out.extend_from_slice(TALLY_MAGIC);
     out.extend_from_slice(&TALLY_FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(&(header.len() as u32).to_le_bytes());
-    for v in [n, p, a, tally.batches.len() as u64, t.photons, totals_offset as u64] {
+    for v in [
+        n,
+        p,
+        a,
+        tally.batches.len() as u64,
+        t.photons,
+        totals_offset as u64,
+    ] {
         put_u64(&mut out, v);
     }
     out.extend_from_slice(&header);
@@ -274,7 +302,9 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
                 expected: (PREAMBLE_LEN + CHECKSUM_LEN) as u64,
             });
         }
-        return Err(TallyFileError::Foreign { found: String::from_utf8_lossy(head).into_owned() });
+        return Err(TallyFileError::Foreign {
+            found: String::from_utf8_lossy(head).into_owned(),
+        });
     }
     if bytes.len() < 12 {
         return Err(TallyFileError::Truncated {
@@ -284,7 +314,10 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
     if version == 0 || version > TALLY_FORMAT_VERSION {
-        return Err(TallyFileError::UnsupportedVersion { found: version, supported: TALLY_FORMAT_VERSION });
+        return Err(TallyFileError::UnsupportedVersion {
+            found: version,
+            supported: TALLY_FORMAT_VERSION,
+        });
     }
     if bytes.len() < PREAMBLE_LEN + CHECKSUM_LEN {
         return Err(TallyFileError::Truncated {
@@ -295,35 +328,58 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     let header_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as u64;
     let mut pre = Reader { bytes, pos: 16 };
     let [n, p, a, nb, photons, totals_offset] = pre.array::<6>();
-    let bad_size = || TallyFileError::Corrupt("the size fields of the preamble are inconsistent".into());
+    let bad_size =
+        || TallyFileError::Corrupt("the size fields of the preamble are inconsistent".into());
     if totals_offset % 8 != 0 || totals_offset < PREAMBLE_LEN as u64 + header_len {
         return Err(bad_size());
     }
     // The image block's size: dense in version 1; from its first two words
     // (encoding, m) in version 2.
-    let image_at = (|| totals_offset.checked_add(n.checked_mul(4)?.checked_add(11)?.checked_mul(8)?))().ok_or_else(bad_size)?;
+    let image_at =
+        (|| totals_offset.checked_add(n.checked_mul(4)?.checked_add(11)?.checked_mul(8)?))()
+            .ok_or_else(bad_size)?;
     let (image_enc, image_m, image_words) = if version == 1 {
-        let len = p.checked_mul(p).and_then(|v| v.checked_mul(n)).ok_or_else(bad_size)?;
+        let len = p
+            .checked_mul(p)
+            .and_then(|v| v.checked_mul(n))
+            .ok_or_else(bad_size)?;
         (IMAGE_DENSE, len, len)
     } else {
-        let need = image_at.checked_add(16 + CHECKSUM_LEN as u64).ok_or_else(bad_size)?;
+        let need = image_at
+            .checked_add(16 + CHECKSUM_LEN as u64)
+            .ok_or_else(bad_size)?;
         if (bytes.len() as u64) < need {
-            return Err(TallyFileError::Truncated { found: bytes.len() as u64, expected: need });
+            return Err(TallyFileError::Truncated {
+                found: bytes.len() as u64,
+                expected: need,
+            });
         }
-        let mut w = Reader { bytes, pos: image_at as usize };
+        let mut w = Reader {
+            bytes,
+            pos: image_at as usize,
+        };
         let (enc, m) = (w.u64(), w.u64());
         let words = image_block_words(enc, m, n, p).ok_or_else(|| {
-            TallyFileError::Corrupt(format!("image block: encoding {enc} with {m} entries does not fit the layout"))
+            TallyFileError::Corrupt(format!(
+                "image block: encoding {enc} with {m} entries does not fit the layout"
+            ))
         })?;
         (enc, m, words)
     };
     let expected = (|| {
-        let body = totals_words(n, image_words, a)?.checked_add(batch_words(n)?.checked_mul(nb)?)?.checked_mul(8)?;
-        totals_offset.checked_add(body)?.checked_add(CHECKSUM_LEN as u64)
+        let body = totals_words(n, image_words, a)?
+            .checked_add(batch_words(n)?.checked_mul(nb)?)?
+            .checked_mul(8)?;
+        totals_offset
+            .checked_add(body)?
+            .checked_add(CHECKSUM_LEN as u64)
     })()
     .ok_or_else(bad_size)?;
     if (bytes.len() as u64) < expected {
-        return Err(TallyFileError::Truncated { found: bytes.len() as u64, expected });
+        return Err(TallyFileError::Truncated {
+            found: bytes.len() as u64,
+            expected,
+        });
     }
     if bytes.len() as u64 > expected {
         return Err(TallyFileError::Corrupt(format!(
@@ -333,16 +389,26 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
     }
     let body_end = bytes.len() - CHECKSUM_LEN;
     if Sha256::digest(&bytes[..body_end]).as_slice() != &bytes[body_end..] {
-        return Err(TallyFileError::Corrupt("SHA-256 checksum mismatch (a byte changed since it was written)".into()));
+        return Err(TallyFileError::Corrupt(
+            "SHA-256 checksum mismatch (a byte changed since it was written)".into(),
+        ));
     }
-    let header: TallyHeader = postcard::from_bytes(&bytes[PREAMBLE_LEN..PREAMBLE_LEN + header_len as usize])
-        .map_err(|e| TallyFileError::Corrupt(format!("header does not decode ({e})")))?;
+    let header: TallyHeader =
+        postcard::from_bytes(&bytes[PREAMBLE_LEN..PREAMBLE_LEN + header_len as usize])
+            .map_err(|e| TallyFileError::Corrupt(format!("header does not decode ({e})")))?;
     let l = &header.layout;
-    if (l.n_bins as u64, l.pixels as u64, l.angle_bins as u64) != (n, p, a) || header.grid_nm.len() as u64 != n {
-        return Err(TallyFileError::Corrupt("the header's layout disagrees with the preamble".into()));
+    if (l.n_bins as u64, l.pixels as u64, l.angle_bins as u64) != (n, p, a)
+        || header.grid_nm.len() as u64 != n
+    {
+        return Err(TallyFileError::Corrupt(
+            "the header's layout disagrees with the preamble".into(),
+        ));
     }
     let (n, p, a) = (n as usize, p as usize, a as usize);
-    let mut r = Reader { bytes, pos: totals_offset as usize };
+    let mut r = Reader {
+        bytes,
+        pos: totals_offset as usize,
+    };
     let totals = TallyTotals {
         photons: r.u64(),
         buckets: r.array::<N_BUCKETS>(),
@@ -364,13 +430,24 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
         });
     }
     debug_assert_eq!(r.pos, body_end);
-    let tally = Tally { header, totals, batches };
+    let tally = Tally {
+        header,
+        totals,
+        batches,
+    };
     check_consistent(&tally, photons)?;
     Ok(tally)
 }
 
 /// Decodes the image block at the reader (its size was checked).
-fn read_image(r: &mut Reader, version: u32, enc: u64, m: usize, pixels: usize, n: usize) -> Result<Vec<u64>, TallyFileError> {
+fn read_image(
+    r: &mut Reader,
+    version: u32,
+    enc: u64,
+    m: usize,
+    pixels: usize,
+    n: usize,
+) -> Result<Vec<u64>, TallyFileError> {
     if version >= 2 {
         r.pos += 16;
     }
@@ -378,9 +455,15 @@ fn read_image(r: &mut Reader, version: u32, enc: u64, m: usize, pixels: usize, n
     match enc {
         IMAGE_DENSE => Ok(r.u64s(m)),
         IMAGE_PIXELS | IMAGE_ENTRIES => {
-            let (limit, width) = if enc == IMAGE_PIXELS { (pixels, n) } else { (pixels * n, 1) };
+            let (limit, width) = if enc == IMAGE_PIXELS {
+                (pixels, n)
+            } else {
+                (pixels * n, 1)
+            };
             let idx = r.u64s(m);
-            if idx.windows(2).any(|w| w[0] >= w[1]) || idx.last().is_some_and(|&i| i as usize >= limit) {
+            if idx.windows(2).any(|w| w[0] >= w[1])
+                || idx.last().is_some_and(|&i| i as usize >= limit)
+            {
                 return Err(bad("indices are not strictly increasing inside the image"));
             }
             let mut image = vec![0u64; pixels * n];
@@ -429,12 +512,23 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
         return bad("photons in the preamble and the totals differ".into());
     }
     if t.totals.photons > MAX_PHOTONS {
-        return bad(format!("{} photons, more than a tally can hold ({})", t.totals.photons, MAX_PHOTONS));
+        return bad(format!(
+            "{} photons, more than a tally can hold ({})",
+            t.totals.photons, MAX_PHOTONS
+        ));
     }
-    if t.totals.buckets.iter().fold(0u64, |s, &v| s.saturating_add(v)) != t.totals.photons {
+    if t.totals
+        .buckets
+        .iter()
+        .fold(0u64, |s, &v| s.saturating_add(v))
+        != t.totals.photons
+    {
         return bad("its buckets do not add up to its photon count".into());
     }
-    if t.batches.windows(2).any(|w| w[0].batch_index >= w[1].batch_index) {
+    if t.batches
+        .windows(2)
+        .any(|w| w[0].batch_index >= w[1].batch_index)
+    {
         return bad("batch records are not in strictly increasing batch order".into());
     }
     let max_batches = n_batches(MAX_PHOTONS, h.batch_photons);
@@ -449,14 +543,28 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
             ));
         }
         if b.photons == 0 || b.photons > h.batch_photons {
-            return bad(format!("batch {} holds {} photons (batches hold 1 … {})", b.batch_index, b.photons, h.batch_photons));
+            return bad(format!(
+                "batch {} holds {} photons (batches hold 1 … {})",
+                b.batch_index, b.photons, h.batch_photons
+            ));
         }
         if b.buckets.iter().fold(0u64, |s, &v| s.saturating_add(v)) != b.photons {
-            return bad(format!("the buckets of batch {} do not add up to its photons", b.batch_index));
+            return bad(format!(
+                "the buckets of batch {} do not add up to its photons",
+                b.batch_index
+            ));
         }
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        if b.face_spectra.iter().chain([&b.center_spectrum]).flatten().any(|x| !(x.is_finite() && *x >= 0.0)) {
-            return bad(format!("batch {} holds a value that is negative or not a finite number", b.batch_index));
+        if b.face_spectra
+            .iter()
+            .chain([&b.center_spectrum])
+            .flatten()
+            .any(|x| !(x.is_finite() && *x >= 0.0))
+        {
+            return bad(format!(
+                "batch {} holds a value that is negative or not a finite number",
+                b.batch_index
+            ));
         }
         photons = photons.wrapping_add(b.photons);
         for (sum, v) in buckets.iter_mut().zip(b.buckets) {
@@ -475,13 +583,19 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
 fn in_file(path: &Path, e: TallyFileError) -> TallyFileError {
     match e {
         e @ (TallyFileError::Io { .. } | TallyFileError::File { .. }) => e,
-        e => TallyFileError::File { path: path.to_path_buf(), error: Box::new(e) },
+        e => TallyFileError::File {
+            path: path.to_path_buf(),
+            error: Box::new(e),
+        },
     }
 }
 
 /// Reads and checks a tally file; errors name the file.
 pub fn read_tally_file(path: &Path) -> Result<Tally, TallyFileError> {
-    let bytes = std::fs::read(path).map_err(|error| TallyFileError::Io { path: path.to_path_buf(), error })?;
+    let bytes = std::fs::read(path).map_err(|error| TallyFileError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
     read_tally(&bytes).map_err(|e| in_file(path, e))
 }
 

@@ -35,18 +35,24 @@ pub mod mode;
 pub mod sidecar;
 pub mod total;
 
-/// The vector type of exit points and directions ([`BatchTally::record_escape`]).
-pub use glam::DVec3;
-pub use atomic::{check_writable, companion_path, stage_file, write_atomic, write_atomic_set, StagedFile, TEMP_PREFIX};
-pub use batch::{BatchTally, Bucket, Carried, EventKind, ExitFace, TallyLayout, N_BUCKETS, N_EVENTS};
+pub use atomic::{
+    check_writable, companion_path, stage_file, write_atomic, write_atomic_set, StagedFile,
+    TEMP_PREFIX,
+};
+pub use batch::{
+    BatchTally, Bucket, Carried, EventKind, ExitFace, TallyLayout, N_BUCKETS, N_EVENTS,
+};
 pub use error::TallyFileError;
 pub use file::{
-    read_tally, read_tally_file, write_tally_bytes, write_tally_file, PREAMBLE_LEN, TALLY_FORMAT_VERSION, TALLY_MAGIC,
+    read_tally, read_tally_file, write_tally_bytes, write_tally_file, PREAMBLE_LEN,
+    TALLY_FORMAT_VERSION, TALLY_MAGIC,
 };
+/// The vector type of exit points and directions ([`BatchTally::record_escape`]).
+pub use glam::DVec3;
 pub use lock::{lock_path, TallyLock};
 pub use mode::Mode;
 pub use sidecar::{read_run_sidecar, sidecar_path, write_run_sidecar, RunInfo};
 pub use total::{
-    from_fixed, n_batches, to_fixed, BatchSummary, Tally, TallyError, TallyHeader, TallyTotals, FIXED_SCALE,
-    MAX_BATCHES, MAX_PHOTONS,
+    from_fixed, n_batches, to_fixed, BatchSummary, Tally, TallyError, TallyHeader, TallyTotals,
+    FIXED_SCALE, MAX_BATCHES, MAX_PHOTONS,
 };

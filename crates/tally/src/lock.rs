@@ -27,9 +27,18 @@ impl TallyLock {
     /// [`TallyFileError::Locked`] naming the current holder.
     pub fn acquire(tally_path: &Path, holder: &str) -> Result<TallyLock, TallyFileError> {
         let path = lock_path(tally_path);
-        let io = |error| TallyFileError::Io { path: path.clone(), error };
+        let io = |error| TallyFileError::Io {
+            path: path.clone(),
+            error,
+        };
         loop {
-            let mut file = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(io)?;
             match file.try_lock() {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => {
@@ -38,7 +47,11 @@ impl TallyLock {
                     let held = held.trim();
                     return Err(TallyFileError::Locked {
                         tally: tally_path.to_path_buf(),
-                        holder: if held.is_empty() { "another stokes process".into() } else { held.to_string() },
+                        holder: if held.is_empty() {
+                            "another stokes process".into()
+                        } else {
+                            held.to_string()
+                        },
                         lock: path,
                     });
                 }
@@ -56,7 +69,8 @@ impl TallyLock {
                 }
             }
             file.set_len(0).map_err(io)?;
-            file.write_all(format!("{holder}\n").as_bytes()).map_err(io)?;
+            file.write_all(format!("{holder}\n").as_bytes())
+                .map_err(io)?;
             return Ok(TallyLock { file, path });
         }
     }
@@ -68,4 +82,3 @@ impl Drop for TallyLock {
         let _ = self.file.unlock();
     }
 }
-

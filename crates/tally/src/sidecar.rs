@@ -62,6 +62,8 @@ pub fn read_run_sidecar(tally_path: &Path) -> Result<Option<RunInfo>, TallyFileE
     };
     serde_json::from_str(&text)
         .map(Some)
-        .map_err(|e| TallyFileError::Sidecar { path, message: e.to_string() })
+        .map_err(|e| TallyFileError::Sidecar {
+            path,
+            message: e.to_string(),
+        })
 }
-

@@ -210,13 +210,23 @@ impl TallyHeader {
             return Some(format!("seed ({} vs {})", self.seed, other.seed));
         }
         if self.mode != other.mode {
-            return Some(format!("mode ({} vs {})", self.mode.as_str(), other.mode.as_str()));
+            return Some(format!(
+                "mode ({} vs {})",
+                self.mode.as_str(),
+                other.mode.as_str()
+            ));
         }
         if self.batch_photons != other.batch_photons {
-            return Some(format!("photons per batch ({} vs {})", self.batch_photons, other.batch_photons));
+            return Some(format!(
+                "photons per batch ({} vs {})",
+                self.batch_photons, other.batch_photons
+            ));
         }
         if self.producer != other.producer {
-            return Some(format!("producer ({} vs {})", self.producer, other.producer));
+            return Some(format!(
+                "producer ({} vs {})",
+                self.producer, other.producer
+            ));
         }
         if self.layout != other.layout || self.grid_nm != other.grid_nm {
             return Some("grid or tally layout".into());
@@ -241,9 +251,16 @@ fn check_values_at(batch: u64, name: &str, offset: usize, v: &[f64]) -> Result<(
     // Fixed point holds values up to 2^32 per entry and batch.
     // Written so that NaN fails the test.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(**x >= 0.0 && **x < 4.0e9)) {
+    if let Some((i, x)) = v
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !(**x >= 0.0 && **x < 4.0e9))
+    {
         let i = offset + i;
-        return Err(TallyError::BadBatch { batch, what: format!("{name}[{i}] = {x} (must be finite, ≥ 0)") });
+        return Err(TallyError::BadBatch {
+            batch,
+            what: format!("{name}[{i}] = {x} (must be finite, ≥ 0)"),
+        });
     }
     Ok(())
 }
@@ -252,7 +269,11 @@ impl Tally {
     /// An empty tally (no batches yet).
     pub fn new(header: TallyHeader) -> Self {
         let totals = TallyTotals::new(&header.layout);
-        Self { header, totals, batches: Vec::new() }
+        Self {
+            header,
+            totals,
+            batches: Vec::new(),
+        }
     }
 
     /// Photons in the tally.
@@ -262,7 +283,9 @@ impl Tally {
 
     /// Whether batch `b` is in the tally.
     pub fn has_batch(&self, b: u64) -> bool {
-        self.batches.binary_search_by_key(&b, |s| s.batch_index).is_ok()
+        self.batches
+            .binary_search_by_key(&b, |s| s.batch_index)
+            .is_ok()
     }
 
     /// Batch indices held, increasing.
@@ -280,17 +303,31 @@ impl Tally {
             Err(pos) => pos,
         };
         if b.layout != self.header.layout {
-            return Err(TallyError::BadBatch { batch: index, what: "its layout is not the tally's".into() });
+            return Err(TallyError::BadBatch {
+                batch: index,
+                what: "its layout is not the tally's".into(),
+            });
         }
         let ended: u64 = b.buckets.iter().sum();
         if ended != b.photons {
             return Err(TallyError::BadBatch {
                 batch: index,
-                what: format!("{} photons launched but {ended} counted in the buckets", b.photons),
+                what: format!(
+                    "{} photons launched but {ended} counted in the buckets",
+                    b.photons
+                ),
             });
         }
         for (f, s) in b.face_spectra.iter().enumerate() {
-            check_values(index, ["face_spectra.top", "face_spectra.side", "face_spectra.bottom"][f], s)?;
+            check_values(
+                index,
+                [
+                    "face_spectra.top",
+                    "face_spectra.side",
+                    "face_spectra.bottom",
+                ][f],
+                s,
+            )?;
         }
         check_values(index, "center_spectrum", &b.center_spectrum)?;
         let n = b.layout.n_bins;
@@ -319,4 +356,3 @@ impl Tally {
         Ok(())
     }
 }
-

@@ -9,8 +9,8 @@ use std::path::Path;
 
 use support::*;
 use tally::{
-    companion_path, read_tally, sidecar_path, write_atomic, write_atomic_set,
-    write_tally_bytes, TallyFileError, Tally, TallyLock, TEMP_PREFIX,
+    companion_path, read_tally, sidecar_path, write_atomic, write_atomic_set, write_tally_bytes,
+    Tally, TallyFileError, TallyLock, TEMP_PREFIX,
 };
 
 fn small_tally() -> Tally {

@@ -5,8 +5,8 @@
 
 mod support;
 
-use support::*;
 use sha2::{Digest, Sha256};
+use support::*;
 use tally::Tally;
 use tally::{read_tally, write_tally_bytes, TallyFileError};
 

@@ -22,7 +22,13 @@ pub fn direct_correlation(x: f64, eta: f64) -> f64 {
 pub fn structure_factor(q: f64, eta: f64, c: &dyn Fn(f64) -> f64) -> f64 {
     let n = 4000;
     let h = 1.0 / n as f64;
-    let j0 = |z: f64| if z.abs() < 1e-8 { 1.0 - z * z / 6.0 } else { z.sin() / z };
+    let j0 = |z: f64| {
+        if z.abs() < 1e-8 {
+            1.0 - z * z / 6.0
+        } else {
+            z.sin() / z
+        }
+    };
     let f = |x: f64| c(x) * x * x * j0(q * x);
     let mut sum = f(0.0) + f(1.0);
     for i in 1..n {

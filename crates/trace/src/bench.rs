@@ -218,7 +218,11 @@ pub fn bench_header(t: &Transport, mode: Mode, seed: u64, per_batch: u64) -> Tal
 /// size) on one thread into one reused batch tally, cleared per batch as
 /// the runner does. Only the tracing is timed; each batch is then added to
 /// the returned tally (outside the clock).
-pub fn timed_batches(t: &Transport, header: TallyHeader, batches: u64) -> Result<(Throughput, Tally), TallyError> {
+pub fn timed_batches(
+    t: &Transport,
+    header: TallyHeader,
+    batches: u64,
+) -> Result<(Throughput, Tally), TallyError> {
     let (mode, seed, per_batch) = (header.mode, header.seed, header.batch_photons);
     let mut out = BatchTally::new(t.tally_layout().clone());
     let mut tally = Tally::new(header);
@@ -229,8 +233,16 @@ pub fn timed_batches(t: &Transport, header: TallyHeader, batches: u64) -> Result
         out.clear();
         t.trace_batch(mode, &mut Rng::for_batch(seed, b), per_batch, &mut out);
         seconds += start.elapsed().as_secs_f64();
-        events += out.events[EventKind::Scatter as usize] + out.events[EventKind::Fluoresce as usize];
+        events +=
+            out.events[EventKind::Scatter as usize] + out.events[EventKind::Fluoresce as usize];
         tally.add_batch(b, &out)?;
     }
-    Ok((Throughput { photons: batches * per_batch, events, seconds }, tally))
+    Ok((
+        Throughput {
+            photons: batches * per_batch,
+            events,
+            seconds,
+        },
+        tally,
+    ))
 }

@@ -213,7 +213,8 @@ impl CapGeometry {
                 z_bottom_mm,
                 z_top_mm,
             } => {
-                if radius_mm.is_finite() && *radius_mm > 0.0 && z_range_ok(*z_bottom_mm, *z_top_mm) {
+                if radius_mm.is_finite() && *radius_mm > 0.0 && z_range_ok(*z_bottom_mm, *z_top_mm)
+                {
                     Ok(())
                 } else {
                     Err(format!(

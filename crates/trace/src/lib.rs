@@ -27,16 +27,16 @@
 //! - [`scene_hash`], [`bench`]: the resolved-input hash; `stokes bench`'s
 //!   timed batches.
 
-pub mod rng;
-pub mod setup;
-pub mod transport;
-pub mod runner;
-pub mod scene_hash;
+pub mod bench;
 pub mod cap;
 pub mod fresnel;
 pub mod kernels;
+pub mod rng;
+pub mod runner;
+pub mod scene_hash;
+pub mod setup;
 pub mod source;
-pub mod bench;
+pub mod transport;
 
 pub use ::tally;
 pub use ::tally::Mode;
@@ -47,4 +47,3 @@ pub enum TraceError {
     #[error("invalid trace setup: {0}")]
     InvalidSetup(String),
 }
-

@@ -77,9 +77,17 @@ mod tests {
         let mut again = Rng::for_batch(1, 0);
         assert_eq!(v, (0..3).map(|_| again.next_u64()).collect::<Vec<_>>());
         // Recorded from this implementation at its creation.
-        assert_eq!(v, GOLDEN.to_vec(), "the RNG stream changed: stored tallies would not replay");
+        assert_eq!(
+            v,
+            GOLDEN.to_vec(),
+            "the RNG stream changed: stored tallies would not replay"
+        );
     }
-    const GOLDEN: [u64; 3] = [15958931122666888161, 16877557996692476247, 5906174308428342342];
+    const GOLDEN: [u64; 3] = [
+        15958931122666888161,
+        16877557996692476247,
+        5906174308428342342,
+    ];
 
     /// The mixer is SplitMix64 (Steele, Lea & Flood 2014): its published
     /// first output from state 0, and the same stream as the test kit's
@@ -103,6 +111,9 @@ mod tests {
         let mut r = Rng::for_batch(3, 5);
         let mean: f64 = (0..n).map(|_| r.uniform()).sum::<f64>() / n as f64;
         // σ of the mean of U(0,1) is 1/sqrt(12 n); allow 5σ.
-        assert!((mean - 0.5).abs() < 5.0 / (12.0 * n as f64).sqrt(), "mean {mean}");
+        assert!(
+            (mean - 0.5).abs() < 5.0 / (12.0 * n as f64).sqrt(),
+            "mean {mean}"
+        );
     }
 }

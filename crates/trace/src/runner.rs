@@ -79,8 +79,14 @@ pub fn check_run_size(photons: u64, batch_photons: u64) -> Result<(), String> {
 /// are asked for (0 = all cores): never more than the cores, nor than the
 /// batches — more threads only cost memory (an image per thread).
 pub fn useful_threads(requested: usize, batches: usize) -> usize {
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    let t = if requested == 0 { cores } else { requested.min(cores) };
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let t = if requested == 0 {
+        cores
+    } else {
+        requested.min(cores)
+    };
     t.min(batches).max(1)
 }
 
@@ -124,7 +130,9 @@ impl std::fmt::Display for Shard {
 /// The batches among 0..n_batches of `shard` that `tally` does not hold yet,
 /// increasing.
 pub fn missing_batches(tally: &Tally, n_batches: u64, shard: Shard) -> Vec<u64> {
-    (0..n_batches).filter(|&b| shard.holds(b) && !tally.has_batch(b)).collect()
+    (0..n_batches)
+        .filter(|&b| shard.holds(b) && !tally.has_batch(b))
+        .collect()
 }
 
 /// How to run.
@@ -179,8 +187,14 @@ pub enum RunError {
     Batch(#[from] TallyError),
     #[error("batch {batch} failed: {message}")]
     Panicked { batch: u64, message: String },
-    #[error("batch {batch}: the batch function recorded {recorded} photons for a batch of {expected}")]
-    PhotonCount { batch: u64, recorded: u64, expected: u64 },
+    #[error(
+        "batch {batch}: the batch function recorded {recorded} photons for a batch of {expected}"
+    )]
+    PhotonCount {
+        batch: u64,
+        recorded: u64,
+        expected: u64,
+    },
     #[error("checkpoint failed: {0}")]
     Checkpoint(String),
     #[error("cannot start {threads} worker threads: {message}")]
@@ -231,14 +245,18 @@ where
         .num_threads(threads)
         .thread_name(|i| format!("stokes-trace-{i}"))
         .build()
-        .map_err(|e| RunError::ThreadPool { threads, message: e.to_string() })?;
+        .map_err(|e| RunError::ThreadPool {
+            threads,
+            message: e.to_string(),
+        })?;
 
     let (tx, rx) = mpsc::channel::<u64>();
     let mut batches_done = 0u64;
     pool.in_place_scope(|scope| {
         for _ in 0..threads.min(todo.len()) {
             let tx = tx.clone();
-            let (state, next, abort, fail, batch_fn, layout) = (&state, &next, &abort, &fail, &batch_fn, &layout);
+            let (state, next, abort, fail, batch_fn, layout) =
+                (&state, &next, &abort, &fail, &batch_fn, &layout);
             scope.spawn(move |_| {
                 let mut out = BatchTally::new(layout.clone());
                 loop {
@@ -249,12 +267,21 @@ where
                     let Some(&b) = todo.get(i) else { break };
                     out.clear();
                     let mut rng = Rng::for_batch(seed, b);
-                    if let Err(p) = catch_unwind(AssertUnwindSafe(|| batch_fn(&mut rng, batch_photons, &mut out))) {
-                        fail(RunError::Panicked { batch: b, message: panic_message(p) });
+                    if let Err(p) = catch_unwind(AssertUnwindSafe(|| {
+                        batch_fn(&mut rng, batch_photons, &mut out)
+                    })) {
+                        fail(RunError::Panicked {
+                            batch: b,
+                            message: panic_message(p),
+                        });
                         break;
                     }
                     if out.photons != batch_photons {
-                        fail(RunError::PhotonCount { batch: b, recorded: out.photons, expected: batch_photons });
+                        fail(RunError::PhotonCount {
+                            batch: b,
+                            recorded: out.photons,
+                            expected: batch_photons,
+                        });
                         break;
                     }
                     let added = state.lock().unwrap().add_batch(b, &out);
@@ -293,7 +320,10 @@ where
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
-            if dirty && last_checkpoint.elapsed() >= opts.checkpoint_interval && !abort.load(Ordering::SeqCst) {
+            if dirty
+                && last_checkpoint.elapsed() >= opts.checkpoint_interval
+                && !abort.load(Ordering::SeqCst)
+            {
                 let snapshot = state.lock().unwrap().clone();
                 if let Err(e) = observer.checkpoint(&snapshot) {
                     fail(RunError::Checkpoint(e));

@@ -33,7 +33,11 @@ fn feed(h: &mut Sha256, part: &[u8]) {
 }
 
 /// See the module's `# Format`.
-pub fn scene_hash(canonical_scene_json: &[u8], spectra_bytes: &[u8], geometry: GeometrySource<'_>) -> [u8; 32] {
+pub fn scene_hash(
+    canonical_scene_json: &[u8],
+    spectra_bytes: &[u8],
+    geometry: GeometrySource<'_>,
+) -> [u8; 32] {
     let mut h = Sha256::new();
     feed(&mut h, b"stokes-scene-hash-v1");
     feed(&mut h, canonical_scene_json);
@@ -55,7 +59,10 @@ pub fn scene_hash(canonical_scene_json: &[u8], spectra_bytes: &[u8], geometry: G
 /// SHA-256 of `bytes` as 64 lowercase hex digits (the digest the `.ply`
 /// records of a user's cap file).
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 #[cfg(test)]

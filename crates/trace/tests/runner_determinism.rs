@@ -23,7 +23,12 @@ fn single_run_bytes() -> Vec<u8> {
 fn one_and_two_and_three_threads_give_identical_bytes() {
     let one = single_run_bytes();
     for threads in [2, 3] {
-        let t = write_tally_bytes(&run(Tally::new(header(42, BATCH)), PHOTONS, Shard::ALL, threads));
+        let t = write_tally_bytes(&run(
+            Tally::new(header(42, BATCH)),
+            PHOTONS,
+            Shard::ALL,
+            threads,
+        ));
         assert!(t == one, "{threads} threads differ from 1 thread");
     }
     // And a different seed gives a different tally (the test can fail).
@@ -39,7 +44,12 @@ fn three_shards_merged_in_any_order_equal_one_run() {
     let one = single_run_bytes();
     let shards: Vec<Tally> = (0..3)
         .map(|i| {
-            let t = run(Tally::new(header(42, BATCH)), PHOTONS, Shard { index: i, count: 3 }, 2);
+            let t = run(
+                Tally::new(header(42, BATCH)),
+                PHOTONS,
+                Shard { index: i, count: 3 },
+                2,
+            );
             assert!(t.batch_indices().iter().all(|b| b % 3 == i));
             // Through the file, as `stokes merge` does.
             read_tally(&write_tally_bytes(&t)).unwrap()
@@ -49,7 +59,10 @@ fn three_shards_merged_in_any_order_equal_one_run() {
         let mut m = shards[order[0]].clone();
         m.merge(&shards[order[1]]).unwrap();
         m.merge(&shards[order[2]]).unwrap();
-        assert!(write_tally_bytes(&m) == one, "merge order {order:?} differs from one run");
+        assert!(
+            write_tally_bytes(&m) == one,
+            "merge order {order:?} differs from one run"
+        );
     }
     // Two shards only: not the whole run.
     let mut m = shards[0].clone();
@@ -73,15 +86,30 @@ fn interrupted_and_resumed_equals_uninterrupted() {
             }
             fake_batch(rng, n, out);
         };
-        let out = runner::run_batches(tally, &todo, interrupting, &opts(threads), &stop, &mut runner::Silent).unwrap();
+        let out = runner::run_batches(
+            tally,
+            &todo,
+            interrupting,
+            &opts(threads),
+            &stop,
+            &mut runner::Silent,
+        )
+        .unwrap();
         assert!(out.interrupted);
-        assert!(out.batches_traced >= stop_after && out.batches_traced < nb, "{}", out.batches_traced);
+        assert!(
+            out.batches_traced >= stop_after && out.batches_traced < nb,
+            "{}",
+            out.batches_traced
+        );
         // Batches in flight were kept: the tally holds exactly what was traced.
         assert_eq!(out.tally.batches.len() as u64, out.batches_traced);
         // The interrupted tally goes through the file and is continued.
         let saved = read_tally(&write_tally_bytes(&out.tally)).unwrap();
         let resumed = run(saved, PHOTONS, Shard::ALL, threads);
-        assert!(write_tally_bytes(&resumed) == one, "threads {threads}, stop after {stop_after}");
+        assert!(
+            write_tally_bytes(&resumed) == one,
+            "threads {threads}, stop after {stop_after}"
+        );
     }
 }
 
@@ -91,7 +119,12 @@ fn growing_a_run_equals_starting_with_more_photons() {
     // 4 000 photons first (rounded to whole batches: 4 200), then 12 000.
     let small = run(Tally::new(header(42, BATCH)), 4_000, Shard::ALL, 2);
     assert_eq!(small.photons(), 4_200);
-    let grown = run(read_tally(&write_tally_bytes(&small)).unwrap(), PHOTONS, Shard::ALL, 1);
+    let grown = run(
+        read_tally(&write_tally_bytes(&small)).unwrap(),
+        PHOTONS,
+        Shard::ALL,
+        1,
+    );
     assert!(write_tally_bytes(&grown) == one);
     // Asking for fewer photons than the tally has traces nothing.
     let nb = runner::n_batches(1_000, BATCH);
@@ -112,8 +145,13 @@ impl RunObserver for Recorder {
 fn checkpoints_are_valid_tallies_that_resume_to_the_same_bytes() {
     let one = single_run_bytes();
     let stop = AtomicBool::new(false);
-    let mut rec = Recorder { snapshots: Vec::new() };
-    let o = RunOptions { threads: 2, checkpoint_interval: Duration::ZERO };
+    let mut rec = Recorder {
+        snapshots: Vec::new(),
+    };
+    let o = RunOptions {
+        threads: 2,
+        checkpoint_interval: Duration::ZERO,
+    };
     let nb = runner::n_batches(PHOTONS, BATCH);
     let todo: Vec<u64> = (0..nb).collect();
     // Slow batches, so checkpoints fall in the middle of the run.
@@ -121,9 +159,21 @@ fn checkpoints_are_valid_tallies_that_resume_to_the_same_bytes() {
         std::thread::sleep(Duration::from_millis(3));
         fake_batch(rng, n, out);
     };
-    let out = runner::run_batches(Tally::new(header(42, BATCH)), &todo, slow, &o, &stop, &mut rec).unwrap();
+    let out = runner::run_batches(
+        Tally::new(header(42, BATCH)),
+        &todo,
+        slow,
+        &o,
+        &stop,
+        &mut rec,
+    )
+    .unwrap();
     assert!(!out.interrupted);
-    assert!(rec.snapshots.len() >= 2, "{} checkpoints", rec.snapshots.len());
+    assert!(
+        rec.snapshots.len() >= 2,
+        "{} checkpoints",
+        rec.snapshots.len()
+    );
     // A kill -9 after any checkpoint leaves that file; resuming it gives the same bytes.
     for snap in [&rec.snapshots[0], &rec.snapshots[rec.snapshots.len() / 2]] {
         let t = read_tally(snap).unwrap();
@@ -143,17 +193,34 @@ fn a_failing_batch_is_an_error_not_a_panic() {
             panic!("planted failure");
         }
     };
-    let e = runner::run_batches(Tally::new(header(1, 100)), &todo, panicky, &opts(2), &stop, &mut runner::Silent)
-        .unwrap_err();
-    assert!(matches!(&e, RunError::Panicked { message, .. } if message.contains("planted")), "{e}");
+    let e = runner::run_batches(
+        Tally::new(header(1, 100)),
+        &todo,
+        panicky,
+        &opts(2),
+        &stop,
+        &mut runner::Silent,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&e, RunError::Panicked { message, .. } if message.contains("planted")),
+        "{e}"
+    );
 
     // A photon that ends in no bucket breaks conservation: refused.
     let leaky = |rng: &mut Rng, n: u64, out: &mut BatchTally| {
         fake_batch(rng, n, out);
         out.buckets[0] -= 1;
     };
-    let e = runner::run_batches(Tally::new(header(1, 100)), &todo, leaky, &opts(1), &stop, &mut runner::Silent)
-        .unwrap_err();
+    let e = runner::run_batches(
+        Tally::new(header(1, 100)),
+        &todo,
+        leaky,
+        &opts(1),
+        &stop,
+        &mut runner::Silent,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("counted in the buckets"), "{e}");
 
     // A NaN in a spectrum is refused with its array and index.
@@ -161,15 +228,25 @@ fn a_failing_batch_is_an_error_not_a_panic() {
         fake_batch(rng, n, out);
         out.image_row_mut(0)[5] = f64::NAN;
     };
-    let e =
-        runner::run_batches(Tally::new(header(1, 100)), &todo, nan, &opts(1), &stop, &mut runner::Silent).unwrap_err();
+    let e = runner::run_batches(
+        Tally::new(header(1, 100)),
+        &todo,
+        nan,
+        &opts(1),
+        &stop,
+        &mut runner::Silent,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("image[5]"), "{e}");
     assert!(!stop.load(Ordering::SeqCst));
 }
 
 #[test]
 fn shard_syntax() {
-    assert_eq!("1/3".parse::<Shard>().unwrap(), Shard { index: 1, count: 3 });
+    assert_eq!(
+        "1/3".parse::<Shard>().unwrap(),
+        Shard { index: 1, count: 3 }
+    );
     for bad in ["3/3", "1", "a/b", "0/0", "-1/2"] {
         let e = bad.parse::<Shard>().unwrap_err();
         assert!(e.contains("I/N"), "{e}");
@@ -199,8 +276,15 @@ fn overhead_per_batch_reference_layout() {
     for threads in [1, 2] {
         let todo: Vec<u64> = (0..200).collect();
         let stop = AtomicBool::new(false);
-        let out = runner::run_batches(Tally::new(h.clone()), &todo, empty, &opts(threads), &stop, &mut runner::Silent)
-            .unwrap();
+        let out = runner::run_batches(
+            Tally::new(h.clone()),
+            &todo,
+            empty,
+            &opts(threads),
+            &stop,
+            &mut runner::Silent,
+        )
+        .unwrap();
         let per = out.elapsed.as_secs_f64() / 200.0 * 1e3;
         println!("{threads} thread(s): {per:.2} ms per batch (wall) of runner overhead");
     }
@@ -236,7 +320,9 @@ fn two_threads_trace_two_batches_at_once() {
         g.0 += 1;
         g.1 = g.1.max(g.0);
         cv.notify_all();
-        let (mut g, timeout) = cv.wait_timeout_while(g, Duration::from_secs(20), |g| g.1 < 2).unwrap();
+        let (mut g, timeout) = cv
+            .wait_timeout_while(g, Duration::from_secs(20), |g| g.1 < 2)
+            .unwrap();
         if timeout.timed_out() {
             alone.fetch_add(1, Ordering::SeqCst);
         }
@@ -246,9 +332,20 @@ fn two_threads_trace_two_batches_at_once() {
     };
     let todo: Vec<u64> = (0..16).collect();
     let stop = AtomicBool::new(false);
-    let out = runner::run_batches(Tally::new(header(3, 10)), &todo, waiting, &opts(2), &stop, &mut runner::Silent)
-        .unwrap();
+    let out = runner::run_batches(
+        Tally::new(header(3, 10)),
+        &todo,
+        waiting,
+        &opts(2),
+        &stop,
+        &mut runner::Silent,
+    )
+    .unwrap();
     assert_eq!(out.threads, 2);
-    assert_eq!(alone.load(Ordering::SeqCst), 0, "a batch never saw another one running beside it");
+    assert_eq!(
+        alone.load(Ordering::SeqCst),
+        0,
+        "a batch never saw another one running beside it"
+    );
     assert_eq!(state.0.lock().unwrap().1, 2, "two batches ran at once");
 }

@@ -28,6 +28,7 @@ use geometry::DVec3;
 use medium::complex::C64;
 use medium::mie::mie;
 use medium::phase::{PhaseFunction, TabulatedPhase};
+use medium::table::resample_to_common_nodes;
 use medium::{Fluorescence, OpticalData};
 use testkit::{
     chi2_counts, chi2_direction_test, chi2_discrete, chi2_sf, equal_solid_angle_edges,
@@ -35,7 +36,6 @@ use testkit::{
 };
 use trace::cap::CapGeometry;
 use trace::fresnel::{self, Interaction};
-use medium::table::resample_to_common_nodes;
 use trace::kernels::{
     cosine_hemisphere_up, deflect, isotropic_direction, DiscreteAlias, PhaseBank, PhaseSamplers,
 };

@@ -253,7 +253,12 @@ fn truncation_is_counted_and_batches_replay() {
             "a thick white cap with 20 events must truncate"
         );
         let mut again = BatchTally::new(t.tally_layout().clone());
-        t.trace_batch(mode, &mut Rng::for_batch(testkit::seed(5), 1), 20_000, &mut again);
+        t.trace_batch(
+            mode,
+            &mut Rng::for_batch(testkit::seed(5), 1),
+            20_000,
+            &mut again,
+        );
         assert_eq!(again, ts[1], "the same stream must give the same tally");
     }
 }

@@ -26,7 +26,10 @@ impl Metrics {
     pub fn from_json(text: &str) -> Result<Metrics, String> {
         let m: Metrics = serde_json::from_str(text).map_err(|e| e.to_string())?;
         if m.format != METRICS_FORMAT {
-            return Err(format!("format `{}`, this stokes reads `{METRICS_FORMAT}`", m.format));
+            return Err(format!(
+                "format `{}`, this stokes reads `{METRICS_FORMAT}`",
+                m.format
+            ));
         }
         Ok(m)
     }
@@ -281,7 +284,6 @@ pub struct AngularRow {
     pub delta_uv_prime: f64,
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -296,8 +298,13 @@ mod tests {
         fn same(a: &serde_json::Value, b: &serde_json::Value) -> bool {
             use serde_json::Value::*;
             match (a, b) {
-                (Object(x), Object(y)) => x.len() == y.len() && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| same(v, w))),
-                (Array(x), Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(v, w)| same(v, w)),
+                (Object(x), Object(y)) => {
+                    x.len() == y.len()
+                        && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| same(v, w)))
+                }
+                (Array(x), Array(y)) => {
+                    x.len() == y.len() && x.iter().zip(y).all(|(v, w)| same(v, w))
+                }
                 (Number(x), Number(y)) => {
                     let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
                     (x - y).abs() <= 1e-15 * x.abs().max(y.abs())
@@ -312,10 +319,16 @@ mod tests {
         // document is refused by what it lacks.
         let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
         old["top"].as_object_mut().unwrap().remove("ra");
-        assert!(Metrics::from_json(&old.to_string()).unwrap().top.ra.is_nan());
+        assert!(Metrics::from_json(&old.to_string())
+            .unwrap()
+            .top
+            .ra
+            .is_nan());
         let e = Metrics::from_json("{\"hello\": 1}").unwrap_err();
         assert!(e.contains("missing field"), "{e}");
         old["format"] = "stokes-metrics/9".into();
-        assert!(Metrics::from_json(&old.to_string()).unwrap_err().contains("stokes-metrics/1"));
+        assert!(Metrics::from_json(&old.to_string())
+            .unwrap_err()
+            .contains("stokes-metrics/1"));
     }
 }

@@ -30,8 +30,8 @@
 
 mod document;
 
-pub use document::{AngularRow, Buckets, Center, Events, Metrics, Power, Top, METRICS_FORMAT};
 pub(crate) use document::{nan, nullable_f64};
+pub use document::{AngularRow, Buckets, Center, Events, Metrics, Power, Top, METRICS_FORMAT};
 
 use spectra::WavelengthGrid;
 use tally::{from_fixed, Bucket, Tally, N_BUCKETS};

@@ -158,7 +158,9 @@ pub fn read_rgb(path: &std::path::Path) -> std::result::Result<(usize, Vec<[f64;
     };
     let (r, g, b) = (get("R")?, get("G")?, get("B")?);
     if [&r, &g, &b].iter().any(|c| c.len() != p * p) {
-        return Err(format!("R, G, B do not hold {p}x{p} samples each (subsampled channels?)"));
+        return Err(format!(
+            "R, G, B do not hold {p}x{p} samples each (subsampled channels?)"
+        ));
     }
     let mut rgb = vec![[0.0; 3]; p * p];
     for row in 0..p {

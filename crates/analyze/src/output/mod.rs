@@ -111,7 +111,13 @@ pub fn metrics_json(a: &Analysis) -> String {
 
 /// The file names of [`write_analysis`], in the order they are renamed into
 /// place (metrics.json last: its presence means the directory is complete).
-pub const ANALYSIS_FILES: [&str; 5] = ["spectra.csv", "angular.csv", "image.exr", "image.png", "metrics.json"];
+pub const ANALYSIS_FILES: [&str; 5] = [
+    "spectra.csv",
+    "angular.csv",
+    "image.exr",
+    "image.png",
+    "metrics.json",
+];
 
 /// Writes every `stokes analyze` output ([`ANALYSIS_FILES`]) into `dir`,
 /// which must exist, all or nothing: every file is encoded and written to a
@@ -120,10 +126,14 @@ pub const ANALYSIS_FILES: [&str; 5] = ["spectra.csv", "angular.csv", "image.exr"
 /// written.
 pub fn write_analysis(a: &Analysis, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
     if !dir.is_dir() {
-        return Err(io_err(dir, "the output directory does not exist (create it first)"));
+        return Err(io_err(
+            dir,
+            "the output directory does not exist (create it first)",
+        ));
     }
     let [spectra, angular, exr_name, png_name, metrics] = ANALYSIS_FILES;
-    let exr_bytes = exr::spectral_exr_bytes(&a.image).map_err(|e| io_err(&dir.join(exr_name), e))?;
+    let exr_bytes =
+        exr::spectral_exr_bytes(&a.image).map_err(|e| io_err(&dir.join(exr_name), e))?;
     let png_bytes = png::png_bytes(
         &png::srgb8_normalised(&a.image.rgb, a.image.pixels, None),
         a.image.pixels,

@@ -79,10 +79,7 @@ pub fn run(args: Args) -> Result<()> {
         });
     let analysis = analyze_file(&args.tally)?;
     crate::files::output_dir(&out)?;
-    let inputs = [
-        args.tally.clone(),
-        tally::sidecar_path(&args.tally),
-    ];
+    let inputs = [args.tally.clone(), tally::sidecar_path(&args.tally)];
     for (p, kind) in crate::files::analysis_outputs(&out) {
         crate::files::guard_output(&p, kind, &inputs)?;
     }
@@ -108,7 +105,8 @@ pub fn analyze_file(tally: &Path) -> Result<analyze::Analysis> {
     let t = tally::read_tally_file(tally)
         .with_context(|| format!("cannot analyze {}", tally.display()))?;
     let elapsed = crate::cmd::trace::run_record(tally).map(|i| i.elapsed_s);
-    let mut a = analyze::analyze(&t, elapsed).with_context(|| format!("cannot analyze {}", tally.display()))?;
+    let mut a = analyze::analyze(&t, elapsed)
+        .with_context(|| format!("cannot analyze {}", tally.display()))?;
     a.metrics.scene_params = crate::scene_params::read_for(tally, &t.header.scene_hash);
     Ok(a)
 }

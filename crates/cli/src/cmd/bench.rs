@@ -220,8 +220,10 @@ pub fn run(args: Args) -> Result<()> {
     let (inf_mono, _) = best(&|| timed(&infinite, Mode::Mono, 2, ib, ip))?;
     let (inf_poly, _) = best(&|| timed(&infinite, Mode::Poly, 3, ib, ip))?;
     // (c) the reference scene, both modes, same photons.
-    let (ref_mono, tally_mono) = best(&|| timed(&reference, Mode::Mono, 4, args.batches, per_batch))?;
-    let (ref_poly, tally_poly) = best(&|| timed(&reference, Mode::Poly, 5, args.batches, per_batch))?;
+    let (ref_mono, tally_mono) =
+        best(&|| timed(&reference, Mode::Mono, 4, args.batches, per_batch))?;
+    let (ref_poly, tally_poly) =
+        best(&|| timed(&reference, Mode::Poly, 5, args.batches, per_batch))?;
     let (d_mono, var_mono) = center_d_with_variance(&tally_mono)?;
     let (d_poly, var_poly) = center_d_with_variance(&tally_poly)?;
     let eff_mono = 1.0 / (var_mono * ref_mono.seconds);

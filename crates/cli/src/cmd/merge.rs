@@ -33,7 +33,11 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = args.inputs.clone();
     inputs.extend(args.inputs.iter().map(|p| tally::sidecar_path(p)));
     crate::files::guard_output(&args.output, crate::files::Kind::Tally, &inputs)?;
-    crate::files::guard_output(&tally::sidecar_path(&args.output), crate::files::Kind::Json, &inputs)?;
+    crate::files::guard_output(
+        &tally::sidecar_path(&args.output),
+        crate::files::Kind::Json,
+        &inputs,
+    )?;
     let _lock = tally::TallyLock::acquire(&args.output, &crate::cmd::trace::lock_holder("merge"))?;
     let first_path = &args.inputs[0];
     let mut merged = tally::read_tally_file(first_path)?;
@@ -55,11 +59,16 @@ pub fn run(args: Args) -> Result<()> {
     // pieces are of one scene, so the first piece's file is every piece's.
     if let Ok(params) = std::fs::read(crate::scene_params::path_for(first_path)) {
         let p = crate::scene_params::path_for(&args.output);
-        tally::write_atomic(&p, &params).with_context(|| format!("cannot write {}", p.display()))?;
+        tally::write_atomic(&p, &params)
+            .with_context(|| format!("cannot write {}", p.display()))?;
     }
 
     // The sidecar: total cost of the pieces, when every piece has one.
-    let infos: Option<Vec<RunInfo>> = args.inputs.iter().map(|p| crate::cmd::trace::run_record(p)).collect();
+    let infos: Option<Vec<RunInfo>> = args
+        .inputs
+        .iter()
+        .map(|p| crate::cmd::trace::run_record(p))
+        .collect();
     if let Some(infos) = infos {
         let elapsed_s: f64 = infos.iter().map(|i| i.elapsed_s).sum();
         let last = infos.last().expect("at least one input");
@@ -67,7 +76,8 @@ pub fn run(args: Args) -> Result<()> {
             elapsed_s,
             elapsed_s_last_run: infos.iter().map(|i| i.elapsed_s_last_run).sum(),
             photons_last_run: infos.iter().map(|i| i.photons_last_run).sum(),
-            photons_per_s: infos.iter().map(|i| i.photons_last_run).sum::<u64>() as f64 / elapsed_s.max(1e-9),
+            photons_per_s: infos.iter().map(|i| i.photons_last_run).sum::<u64>() as f64
+                / elapsed_s.max(1e-9),
             photons_total: merged.photons(),
             threads: last.threads,
             host: last.host.clone(),
@@ -83,9 +93,16 @@ pub fn run(args: Args) -> Result<()> {
             format!("batches 0..{}, as one run would", idx.len())
         } else {
             let max = idx.last().copied().unwrap_or(0);
-            let missing: Vec<String> =
-                (0..max).filter(|b| !merged.has_batch(*b)).take(8).map(|b| b.to_string()).collect();
-            format!("{} batches, with gaps (missing {}…)", idx.len(), missing.join(", "))
+            let missing: Vec<String> = (0..max)
+                .filter(|b| !merged.has_batch(*b))
+                .take(8)
+                .map(|b| b.to_string())
+                .collect();
+            format!(
+                "{} batches, with gaps (missing {}…)",
+                idx.len(),
+                missing.join(", ")
+            )
         };
         eprintln!(
             "{}: {} tallies merged, {} photons in {coverage}",

@@ -45,7 +45,11 @@ pub fn load_scene_ply(path: &Path) -> Result<SceneMeshes> {
     let m = geometry::read_scene_meshes(&bytes, &path.display().to_string())
         .map_err(|e| anyhow::anyhow!("{}", spectra::io::excerpt_lines(&e.to_string())))?;
     for w in &m.warnings {
-        eprintln!("warning: {}: {}", path.display(), spectra::io::excerpt_lines(w));
+        eprintln!(
+            "warning: {}: {}",
+            path.display(),
+            spectra::io::excerpt_lines(w)
+        );
     }
     Ok(m)
 }
@@ -74,7 +78,10 @@ pub fn build_meshes(
         Some(cap) => mesh_cap(cap, res).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
         None => {
             let CapShapeSpec::Mesh { file } = &spec.cap.shape else {
-                bail!("internal error: {}: a cap without an exact shape is not a mesh", path.display())
+                bail!(
+                    "internal error: {}: a cap without an exact shape is not a mesh",
+                    path.display()
+                )
             };
             let file_path = scene.resolve_path(file);
             let user = load_scene_ply(&file_path)

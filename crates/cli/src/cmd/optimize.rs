@@ -205,9 +205,8 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             scene.set.push(format!("{}={x}", args.param));
         }
-        let loaded = crate::scene::load_scene(&scene).with_context(|| {
-            format!("--param {} = {x} in --range {}", args.param, args.range)
-        })?;
+        let loaded = crate::scene::load_scene(&scene)
+            .with_context(|| format!("--param {} = {x} in --range {}", args.param, args.range))?;
         seed = args.trace.seed.unwrap_or(loaded.spec.run.seed);
     }
     let mut trace = args.trace.clone();

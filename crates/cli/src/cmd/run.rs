@@ -199,10 +199,7 @@ pub fn run_pipeline(
     let mesh_path = mesh.map_or_else(|| dir.join("scene.ply"), Path::to_path_buf);
     let mut outputs = crate::files::analysis_outputs(dir);
     outputs.push((tally.clone(), crate::files::Kind::Tally));
-    outputs.push((
-        tally::sidecar_path(&tally),
-        crate::files::Kind::Json,
-    ));
+    outputs.push((tally::sidecar_path(&tally), crate::files::Kind::Json));
     if spectra.is_none() {
         outputs.push((spectra_path.clone(), crate::files::Kind::Spectra));
     }

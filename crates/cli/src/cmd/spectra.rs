@@ -18,8 +18,8 @@ use medium::{Extinction, OpticalData, PhaseFunction};
 use spectra::{photon_energy_j, WavelengthGrid};
 
 use crate::scene::{
-    load_scene, ComponentSpec, ComponentSpectra, FluorescenceSpec, KashaSpectra, LoadedScene, ParticleSizeSpec,
-    SceneArgs,
+    load_scene, ComponentSpec, ComponentSpectra, FluorescenceSpec, KashaSpectra, LoadedScene,
+    ParticleSizeSpec, SceneArgs,
 };
 
 #[derive(Debug, clap::Args)]
@@ -90,7 +90,8 @@ pub fn run(args: Args) -> Result<()> {
 /// of the project, `tally::write_atomic`, with the directory created.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create directory {}", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create directory {}", dir.display()))?;
     }
     tally::write_atomic(path, bytes).map_err(|e| anyhow::anyhow!("{e}"))
 }
@@ -109,25 +110,32 @@ pub fn build_optics(loaded: &LoadedScene) -> Result<(OpticalData, Vec<String>)> 
         let key = format!("cap.components[{i}]");
         let fluorescence_of = |f| fluorescence(loaded, f, cs, &key);
         components.push(match (c, cs) {
-            (ComponentSpec::Particles(p), ComponentSpectra::Particles { index, k, .. }) => ComponentInput::Particles {
-                model: ParticleModel {
-                    size: size_distribution(loaded, &p.size, &key)?,
-                    volume_fraction: p.volume_fraction,
-                    dependent_scattering: p.dependent_scattering.unwrap_or_default(),
-                    phase: p.phase.unwrap_or_default(),
-                },
-                index: index.clone(),
-                k: k.clone(),
-                fluorescence: fluorescence_of(p.fluorescence.as_ref())?,
-            },
-            (ComponentSpec::Bulk(b), ComponentSpectra::Bulk { scattering_per_mm, absorption_per_mm, .. }) => {
-                ComponentInput::Bulk {
-                    scattering_per_mm: scattering_per_mm.clone(),
-                    anisotropy: b.anisotropy,
-                    absorption_per_mm: absorption_per_mm.clone(),
-                    fluorescence: fluorescence_of(b.fluorescence.as_ref())?,
+            (ComponentSpec::Particles(p), ComponentSpectra::Particles { index, k, .. }) => {
+                ComponentInput::Particles {
+                    model: ParticleModel {
+                        size: size_distribution(loaded, &p.size, &key)?,
+                        volume_fraction: p.volume_fraction,
+                        dependent_scattering: p.dependent_scattering.unwrap_or_default(),
+                        phase: p.phase.unwrap_or_default(),
+                    },
+                    index: index.clone(),
+                    k: k.clone(),
+                    fluorescence: fluorescence_of(p.fluorescence.as_ref())?,
                 }
             }
+            (
+                ComponentSpec::Bulk(b),
+                ComponentSpectra::Bulk {
+                    scattering_per_mm,
+                    absorption_per_mm,
+                    ..
+                },
+            ) => ComponentInput::Bulk {
+                scattering_per_mm: scattering_per_mm.clone(),
+                anisotropy: b.anisotropy,
+                absorption_per_mm: absorption_per_mm.clone(),
+                fluorescence: fluorescence_of(b.fluorescence.as_ref())?,
+            },
             _ => bail!("internal error: {scene}: {key}: its resolved spectra are of another kind"),
         });
     }
@@ -140,24 +148,33 @@ pub fn build_optics(loaded: &LoadedScene) -> Result<(OpticalData, Vec<String>)> 
         cap_absorption_per_mm: s.cap_absorption_per_mm.clone(),
         components,
     };
-    let (optics, eem_notes) = medium::build::build_optics(input).map_err(|e| anyhow::anyhow!("{scene}: {e}"))?;
+    let (optics, eem_notes) =
+        medium::build::build_optics(input).map_err(|e| anyhow::anyhow!("{scene}: {e}"))?;
     let notes = s.notes.iter().cloned().chain(eem_notes).collect();
     Ok((optics, notes))
 }
 
 /// The size distribution of a `particles` component (a histogram is read
 /// from its file).
-fn size_distribution(loaded: &LoadedScene, size: &ParticleSizeSpec, key: &str) -> Result<SizeDistribution> {
+fn size_distribution(
+    loaded: &LoadedScene,
+    size: &ParticleSizeSpec,
+    key: &str,
+) -> Result<SizeDistribution> {
     Ok(match size {
-        ParticleSizeSpec::Diameter { diameter_um } => SizeDistribution::Monodisperse { diameter_um: *diameter_um },
-        ParticleSizeSpec::Lognormal { median_um, sigma } => {
-            SizeDistribution::Lognormal { median_um: *median_um, sigma: *sigma }
-        }
+        ParticleSizeSpec::Diameter { diameter_um } => SizeDistribution::Monodisperse {
+            diameter_um: *diameter_um,
+        },
+        ParticleSizeSpec::Lognormal { median_um, sigma } => SizeDistribution::Lognormal {
+            median_um: *median_um,
+            sigma: *sigma,
+        },
         ParticleSizeSpec::Histogram { file } => {
             let scene = loaded.path.display();
             let path = loaded.resolve_path(file);
-            let text = crate::scene::read_text_input(&path)
-                .with_context(|| format!("{scene}: {key}.size.histogram: cannot read the histogram"))?;
+            let text = crate::scene::read_text_input(&path).with_context(|| {
+                format!("{scene}: {key}.size.histogram: cannot read the histogram")
+            })?;
             SizeDistribution::parse_histogram(&text, &path.display().to_string())
                 .map_err(|e| anyhow::anyhow!("{scene}: {key}.size.histogram: {e}"))?
         }
@@ -182,14 +199,23 @@ fn fluorescence(
                 .with_context(|| format!("{scene}: {fkey}.eem: cannot read the EEM file"))?;
             let eem = Eem::parse_csv(&text, &path.display().to_string(), e.anti_stokes)
                 .map_err(|err| anyhow::anyhow!("{err}\n(in {fkey}.eem of {scene})"))?;
-            Some(FluorescenceInput::Eem { eem, anti_stokes: e.anti_stokes })
+            Some(FluorescenceInput::Eem {
+                eem,
+                anti_stokes: e.anti_stokes,
+            })
         }
         Some(FluorescenceSpec::Kasha(k)) => {
-            let KashaSpectra { emission, quantum_yield } = spectra
-                .kasha()
-                .cloned()
-                .with_context(|| format!("internal error: {scene}: {fkey}: the Kasha spectra were not resolved"))?;
-            Some(FluorescenceInput::Kasha { emission, quantum_yield, anti_stokes: k.anti_stokes })
+            let KashaSpectra {
+                emission,
+                quantum_yield,
+            } = spectra.kasha().cloned().with_context(|| {
+                format!("internal error: {scene}: {fkey}: the Kasha spectra were not resolved")
+            })?;
+            Some(FluorescenceInput::Kasha {
+                emission,
+                quantum_yield,
+                anti_stokes: k.anti_stokes,
+            })
         }
     })
 }
@@ -335,7 +361,11 @@ pub fn summary(path: &Path, bytes: usize, f: &SpectraFile) -> String {
                 mu_s[b],
                 // A Mie absorption that is rounding of σ_ext − σ_sca (below
                 // 1e-12 of the extinction) is shown as the zero it is.
-                if mu_a[b].abs() <= 1e-12 * (mu_s[b] + mu_a[b]).abs() { 0.0 } else { mu_a[b] },
+                if mu_a[b].abs() <= 1e-12 * (mu_s[b] + mu_a[b]).abs() {
+                    0.0
+                } else {
+                    mu_a[b]
+                },
                 c.phase[b].mean_cosine(),
                 qy
             );

@@ -7,10 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
-use trace::runner::{self, Progress, RunObserver, RunOptions, Shard};
-use tally::{RunInfo, Tally, TallyHeader};
-use trace::transport::Transport;
 use tally::Mode;
+use tally::{RunInfo, Tally, TallyHeader};
+use trace::runner::{self, Progress, RunObserver, RunOptions, Shard};
+use trace::transport::Transport;
 
 use crate::files;
 use crate::scene::{self, SceneArgs};
@@ -70,8 +70,12 @@ fn parse_count(s: &str) -> Result<u64, String> {
         return Ok(n);
     }
     match s.parse::<f64>() {
-        Ok(x) if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x < u64::MAX as f64 => Ok(x as u64),
-        _ => Err(format!("`{s}` is not a whole number ≥ 0 (write e.g. 2000000 or 2e6)")),
+        Ok(x) if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x < u64::MAX as f64 => {
+            Ok(x as u64)
+        }
+        _ => Err(format!(
+            "`{s}` is not a whole number ≥ 0 (write e.g. 2000000 or 2e6)"
+        )),
     }
 }
 
@@ -120,18 +124,28 @@ impl TraceFlags {
         let seed = self.seed.unwrap_or(spec.run.seed);
         let mode = match (self.mode, spec.run.mode.as_deref()) {
             (Some(m), _) => m,
-            (None, Some(s)) => {
-                s.parse::<Mode>().map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?
-            }
+            (None, Some(s)) => s
+                .parse::<Mode>()
+                .map_err(|e| anyhow::anyhow!("{}: run.mode: {e}", loaded.path.display()))?,
             // The mode the efficiency benchmark favours (see Mode::DEFAULT).
             (None, None) => Mode::DEFAULT,
         };
-        let batch = self.batch_photons.unwrap_or_else(|| runner::default_batch_photons(photons));
+        let batch = self
+            .batch_photons
+            .unwrap_or_else(|| runner::default_batch_photons(photons));
         runner::check_run_size(photons, batch).map_err(|e| {
-            let from_scene = if self.photons.is_none() { format!(" (run.photons of {})", loaded.path.display()) } else { String::new() };
+            let from_scene = if self.photons.is_none() {
+                format!(" (run.photons of {})", loaded.path.display())
+            } else {
+                String::new()
+            };
             anyhow::anyhow!("{e}{from_scene}")
         })?;
-        Ok(Resolved { photons, seed, mode })
+        Ok(Resolved {
+            photons,
+            seed,
+            mode,
+        })
     }
 }
 
@@ -200,7 +214,10 @@ pub(crate) fn host_name() -> String {
 }
 
 fn default_output(scene: &Path) -> PathBuf {
-    let stem = scene.file_stem().map(|s| s.to_os_string()).unwrap_or_else(|| "scene".into());
+    let stem = scene
+        .file_stem()
+        .map(|s| s.to_os_string())
+        .unwrap_or_else(|| "scene".into());
     PathBuf::from(stem).with_extension("tally")
 }
 
@@ -241,19 +258,39 @@ impl RunObserver for CliObserver<'_> {
 
 /// Who holds a tally's lock: written into `<tally>.lock`.
 pub(crate) fn lock_holder(command: &str) -> String {
-    format!("`stokes {command}` (pid {} on {})", std::process::id(), host_name())
+    format!(
+        "`stokes {command}` (pid {} on {})",
+        std::process::id(),
+        host_name()
+    )
 }
 
 pub fn run(args: Args) -> Result<()> {
     let loaded = scene::load_scene(&args.scene)?;
     let spec = &loaded.spec;
-    let out_path = args.output.clone().unwrap_or_else(|| default_output(&args.scene.scene));
-    let spectra_path = args.spectra.clone().unwrap_or_else(|| trace_setup::with_extension(&out_path, "spectra"));
-    let mesh_path = args.mesh.clone().unwrap_or_else(|| trace_setup::with_extension(&out_path, "ply"));
-    let Resolved { photons, seed, mode } = args.flags.resolve(&loaded)?;
+    let out_path = args
+        .output
+        .clone()
+        .unwrap_or_else(|| default_output(&args.scene.scene));
+    let spectra_path = args
+        .spectra
+        .clone()
+        .unwrap_or_else(|| trace_setup::with_extension(&out_path, "spectra"));
+    let mesh_path = args
+        .mesh
+        .clone()
+        .unwrap_or_else(|| trace_setup::with_extension(&out_path, "ply"));
+    let Resolved {
+        photons,
+        seed,
+        mode,
+    } = args.flags.resolve(&loaded)?;
     let shard = args.shard.unwrap_or(Shard::ALL);
     if !(args.checkpoint_s.is_finite() && args.checkpoint_s >= 0.0) {
-        bail!("--checkpoint-s must be a non-negative number of seconds, got {}", args.checkpoint_s);
+        bail!(
+            "--checkpoint-s must be a non-negative number of seconds, got {}",
+            args.checkpoint_s
+        );
     }
     let sidecar = tally::sidecar_path(&out_path);
     let inputs = [spectra_path.as_path(), mesh_path.as_path()];
@@ -273,7 +310,9 @@ pub fn run(args: Args) -> Result<()> {
 
     let existing = if out_path.exists() {
         let t = tally::read_tally_file(&out_path).map_err(|e| {
-            anyhow::anyhow!("{e}\n(the output exists but cannot be continued: delete it or choose another -o)")
+            anyhow::anyhow!(
+                "{e}\n(the output exists but cannot be continued: delete it or choose another -o)"
+            )
         })?;
         Some(t)
     } else {
@@ -284,8 +323,12 @@ pub fn run(args: Args) -> Result<()> {
         (None, Some(t)) => t.header.batch_photons,
         (None, None) => runner::default_batch_photons(photons),
     };
-    runner::check_run_size(photons, batch_photons)
-        .map_err(|e| anyhow::anyhow!("{e} ({} was traced with {batch_photons} photons per batch)", out_path.display()))?;
+    runner::check_run_size(photons, batch_photons).map_err(|e| {
+        anyhow::anyhow!(
+            "{e} ({} was traced with {batch_photons} photons per batch)",
+            out_path.display()
+        )
+    })?;
     let optics = &prepared.scene.optics;
     let header = TallyHeader {
         scene_hash: prepared.scene_hash,
@@ -317,7 +360,11 @@ pub fn run(args: Args) -> Result<()> {
 
     let nb = runner::n_batches(photons, batch_photons);
     let todo = runner::missing_batches(&tally, nb, shard);
-    let shard_note = if shard == Shard::ALL { String::new() } else { format!(" (shard {shard})") };
+    let shard_note = if shard == Shard::ALL {
+        String::new()
+    } else {
+        format!(" (shard {shard})")
+    };
     if nb * batch_photons != photons && !args.quiet {
         eprintln!(
             "note: --photons {photons} rounded up to {} batches of {batch_photons} = {} photons",
@@ -355,7 +402,11 @@ pub fn run(args: Args) -> Result<()> {
             "cannot trace {} with {}{}",
             loaded.path.display(),
             spectra_path.display(),
-            if args.flags.geometry != GeometryChoice::Analytic { format!(" and {}", mesh_path.display()) } else { String::new() }
+            if args.flags.geometry != GeometryChoice::Analytic {
+                format!(" and {}", mesh_path.display())
+            } else {
+                String::new()
+            }
         )
     })?;
     install_ctrlc();
@@ -376,8 +427,16 @@ pub fn run(args: Args) -> Result<()> {
         bar
     });
     let log_lines = !args.quiet && bar.is_none();
-    let mut observer = CliObserver { path: &out_path, bar, log_lines, last: None };
-    let opts = RunOptions { threads, checkpoint_interval: Duration::from_secs_f64(args.checkpoint_s) };
+    let mut observer = CliObserver {
+        path: &out_path,
+        bar,
+        log_lines,
+        last: None,
+    };
+    let opts = RunOptions {
+        threads,
+        checkpoint_interval: Duration::from_secs_f64(args.checkpoint_s),
+    };
     let before = tally.photons();
     let outcome = runner::run_batches(
         tally,
@@ -394,7 +453,11 @@ pub fn run(args: Args) -> Result<()> {
     tally::write_tally_file(&out_path, &outcome.tally)?;
 
     let elapsed = outcome.elapsed.as_secs_f64();
-    let previous_s = if resumed { run_record(&out_path).map_or(0.0, |i| i.elapsed_s) } else { 0.0 };
+    let previous_s = if resumed {
+        run_record(&out_path).map_or(0.0, |i| i.elapsed_s)
+    } else {
+        0.0
+    };
     let rate = outcome.photons_traced as f64 / elapsed.max(1e-9);
     let info = RunInfo {
         elapsed_s: previous_s + elapsed,

@@ -152,11 +152,16 @@ pub fn load_scene(args: &SceneArgs) -> Result<LoadedScene> {
 /// The first `--set` after which the scene fails to read with `message`
 /// (the overrides applied one by one to the table as written): an error of
 /// an override has no line in the file, so it is named by its `--set`.
-fn responsible_set<'a>(as_written: &toml::Table, sets: &'a [String], message: &str) -> Option<&'a String> {
+fn responsible_set<'a>(
+    as_written: &toml::Table,
+    sets: &'a [String],
+    message: &str,
+) -> Option<&'a String> {
     let mut table = as_written.clone();
     sets.iter().find(|s| {
         apply_set(&mut table, s).is_ok()
-            && SceneSpec::deserialize(toml::Value::Table(table.clone())).is_err_and(|e| e.message() == message)
+            && SceneSpec::deserialize(toml::Value::Table(table.clone()))
+                .is_err_and(|e| e.message() == message)
     })
 }
 
@@ -197,7 +202,9 @@ mod tests {
             Some(0.04),
         )
         .unwrap();
-        assert!(matches!(s.spec.cap.shape, CapShapeSpec::Cylinder { height_mm, .. } if height_mm == 0.3));
+        assert!(
+            matches!(s.spec.cap.shape, CapShapeSpec::Cylinder { height_mm, .. } if height_mm == 0.3)
+        );
         assert_eq!(s.model.cap.unwrap().top_half_extent_mm(), [1.25, 1.25]);
         assert_eq!(s.spec.run.mode.as_deref(), Some("mono"));
         match &s.spec.cap.components[0] {

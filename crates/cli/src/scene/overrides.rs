@@ -69,7 +69,8 @@ fn parse_toml_value(raw: &str) -> toml::Value {
 
 /// Sets `volume_fraction` of the first `kind = "particles"` component.
 pub fn set_concentration(root: &mut toml::Table, f: f64) -> Result<()> {
-    medium::component::check_volume_fraction(f).map_err(|e| anyhow::anyhow!("a volume fraction {e}"))?;
+    medium::component::check_volume_fraction(f)
+        .map_err(|e| anyhow::anyhow!("a volume fraction {e}"))?;
     let comps = root
         .get_mut("cap")
         .and_then(|c| c.as_table_mut())
@@ -86,4 +87,3 @@ pub fn set_concentration(root: &mut toml::Table, f: f64) -> Result<()> {
     }
     bail!("the scene has no component with kind = \"particles\" for --concentration")
 }
-

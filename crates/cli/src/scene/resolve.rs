@@ -26,8 +26,8 @@ use spectra::{SpectrumSpec, ValueRules, WavelengthGrid};
 use trace::setup::{Emission, SourceModel, SourceShape};
 
 use super::spec::{
-    CapShapeSpec, ComponentSpec, EmissionSpec, FluorescenceSpec, ParticleSizeSpec, ParticlesSpec, SceneSpec,
-    SourceShapeSpec,
+    CapShapeSpec, ComponentSpec, EmissionSpec, FluorescenceSpec, ParticleSizeSpec, ParticlesSpec,
+    SceneSpec, SourceShapeSpec,
 };
 
 /// Most image cells (`tally.pixels`² × grid bins) a tally may hold: 2²⁷
@@ -96,7 +96,9 @@ impl ComponentSpectra {
     /// The Kasha spectra, when the component has a Kasha fluorescence.
     pub fn kasha(&self) -> Option<&KashaSpectra> {
         match self {
-            ComponentSpectra::Particles { kasha, .. } | ComponentSpectra::Bulk { kasha, .. } => kasha.as_ref(),
+            ComponentSpectra::Particles { kasha, .. } | ComponentSpectra::Bulk { kasha, .. } => {
+                kasha.as_ref()
+            }
         }
     }
 }
@@ -106,7 +108,10 @@ fn source_model(spec: &SceneSpec) -> SourceModel {
     let s = &spec.source;
     SourceModel {
         shape: match s.shape {
-            SourceShapeSpec::Square { size_mm: [w, d] } => SourceShape::Square { width_mm: w, depth_mm: d },
+            SourceShapeSpec::Square { size_mm: [w, d] } => SourceShape::Square {
+                width_mm: w,
+                depth_mm: d,
+            },
             SourceShapeSpec::Disk { radius_mm } => SourceShape::Disk { radius_mm },
             SourceShapeSpec::Point => SourceShape::Point,
         },
@@ -121,8 +126,20 @@ fn source_model(spec: &SceneSpec) -> SourceModel {
 /// The exact cap shape of the scene; None for a mesh.
 fn cap_shape(spec: &SceneSpec) -> Option<CapShape> {
     match spec.cap.shape {
-        CapShapeSpec::Cylinder { radius_mm, height_mm } => Some(CapShape::Cylinder { radius_mm, height_mm }),
-        CapShapeSpec::Dome { radius_mm, height_mm } => Some(CapShape::Dome { radius_mm, height_mm }),
+        CapShapeSpec::Cylinder {
+            radius_mm,
+            height_mm,
+        } => Some(CapShape::Cylinder {
+            radius_mm,
+            height_mm,
+        }),
+        CapShapeSpec::Dome {
+            radius_mm,
+            height_mm,
+        } => Some(CapShape::Dome {
+            radius_mm,
+            height_mm,
+        }),
         CapShapeSpec::Box { size_mm } => Some(CapShape::Box { size_mm }),
         CapShapeSpec::Mesh { .. } => None,
     }
@@ -153,12 +170,20 @@ pub fn resolve(spec: &SceneSpec, path: &Path, base_dir: &Path) -> Result<SceneMo
     };
     let model = r.scene(spec);
     // Values quoted in the problems are the user's: no raw control characters.
-    let problems: Vec<String> = r.problems.iter().map(|p| spectra::io::excerpt_lines(p)).collect();
+    let problems: Vec<String> = r
+        .problems
+        .iter()
+        .map(|p| spectra::io::excerpt_lines(p))
+        .collect();
     match (problems.len(), model) {
         (0, Some(model)) => Ok(model),
         (0, None) => bail!("{}: the scene could not be resolved", path.display()),
         (1, _) => bail!("{}: {}", path.display(), problems[0]),
-        (n, _) => bail!("{}: {n} problems:\n  {}", path.display(), problems.join("\n  ")),
+        (n, _) => bail!(
+            "{}: {n} problems:\n  {}",
+            path.display(),
+            problems.join("\n  ")
+        ),
     }
 }
 
@@ -175,7 +200,11 @@ impl Resolver {
     }
 
     /// `result`'s value, or its error recorded as a problem.
-    fn ok<T, E: std::fmt::Display>(&mut self, result: Result<T, E>, context: impl FnOnce(E) -> String) -> Option<T> {
+    fn ok<T, E: std::fmt::Display>(
+        &mut self,
+        result: Result<T, E>,
+        context: impl FnOnce(E) -> String,
+    ) -> Option<T> {
         result.map_err(|e| self.problem(context(e))).ok()
     }
 
@@ -215,7 +244,9 @@ impl Resolver {
                 Vec::new()
             }
             Ok(r) => {
-                self.spectra.notes.extend(r.note.map(|n| format!("{key}: {n}")));
+                self.spectra
+                    .notes
+                    .extend(r.note.map(|n| format!("{key}: {n}")));
                 r.values
             }
         }
@@ -229,19 +260,29 @@ impl Resolver {
             ));
         }
         let g = &spec.grid;
-        self.grid = self.ok(WavelengthGrid::uniform(g.min_nm, g.max_nm, g.step_nm), |e| {
-            format!("[grid] min_nm = {}, max_nm = {}, step_nm = {}: {e}", g.min_nm, g.max_nm, g.step_nm)
-        });
+        self.grid = self.ok(
+            WavelengthGrid::uniform(g.min_nm, g.max_nm, g.step_nm),
+            |e| {
+                format!(
+                    "[grid] min_nm = {}, max_nm = {}, step_nm = {}: {e}",
+                    g.min_nm, g.max_nm, g.step_nm
+                )
+            },
+        );
 
         let source = self.source(spec);
         let die = spec.die.as_ref().and_then(|d| {
             let die = self.ok(Die::new(d.size_mm, d.thickness_mm), |e| e.to_string());
-            self.spectra.die_reflectance = Some(self.spectrum("die.reflectance", &d.reflectance, ValueRules::reflectance()));
+            self.spectra.die_reflectance =
+                Some(self.spectrum("die.reflectance", &d.reflectance, ValueRules::reflectance()));
             die
         });
         if let Some(sub) = &spec.substrate {
-            self.spectra.substrate_reflectance =
-                Some(self.spectrum("substrate.reflectance", &sub.reflectance, ValueRules::reflectance()));
+            self.spectra.substrate_reflectance = Some(self.spectrum(
+                "substrate.reflectance",
+                &sub.reflectance,
+                ValueRules::reflectance(),
+            ));
         }
         let cap = self.cap(spec);
         self.components(spec);
@@ -255,7 +296,13 @@ impl Resolver {
         if die_ok.is_none() && spec.die.is_some() {
             return None;
         }
-        Some(SceneModel { grid, source, cap: cap_ok, die: die_ok, spectra: std::mem::take(&mut self.spectra) })
+        Some(SceneModel {
+            grid,
+            source,
+            cap: cap_ok,
+            die: die_ok,
+            spectra: std::mem::take(&mut self.spectra),
+        })
     }
 
     fn source(&mut self, spec: &SceneSpec) -> Option<SourceModel> {
@@ -265,7 +312,10 @@ impl Resolver {
         // The scene's source emits: a power of 0 W is refused here (the
         // transport accepts ≥ 0).
         if !(s.power_w.is_finite() && s.power_w > 0.0) {
-            self.problem(format!("source.power_w = {} must be a positive power in W", s.power_w));
+            self.problem(format!(
+                "source.power_w = {} must be a positive power in W",
+                s.power_w
+            ));
             return None;
         }
         let key = match s.shape {
@@ -273,7 +323,9 @@ impl Resolver {
             SourceShapeSpec::Disk { .. } => "source.radius_mm",
             SourceShapeSpec::Point => "source",
         };
-        self.ok(trace::source::validate_model(&model), |e| format!("{key}: {e}"))?;
+        self.ok(trace::source::validate_model(&model), |e| {
+            format!("{key}: {e}")
+        })?;
         Some(model)
     }
 
@@ -288,19 +340,30 @@ impl Resolver {
                 }
                 // A mesh cap has no exact shape for `Cap::new` to check its gap with.
                 if !(c.gap_mm.is_finite() && c.gap_mm >= 0.0) {
-                    self.problem(format!("cap.gap_mm = {} must be a length ≥ 0 in mm", c.gap_mm));
+                    self.problem(format!(
+                        "cap.gap_mm = {} must be a length ≥ 0 in mm",
+                        c.gap_mm
+                    ));
                 }
                 None
             }
         };
         if c.segments.is_some() || c.rings.is_some() {
-            let def = shape.map(|s| MeshResolution::default_for(&s)).unwrap_or_default();
-            let res = MeshResolution::new(c.segments.unwrap_or(def.segments), c.rings.unwrap_or(def.rings));
+            let def = shape
+                .map(|s| MeshResolution::default_for(&s))
+                .unwrap_or_default();
+            let res = MeshResolution::new(
+                c.segments.unwrap_or(def.segments),
+                c.rings.unwrap_or(def.rings),
+            );
             self.ok(res, |e| e.to_string());
         }
         self.spectra.cap_index = self.spectrum("cap.index", &c.index, ValueRules::positive());
-        self.spectra.cap_absorption_per_mm =
-            self.spectrum("cap.absorption_per_mm", &c.absorption_per_mm, ValueRules::non_negative());
+        self.spectra.cap_absorption_per_mm = self.spectrum(
+            "cap.absorption_per_mm",
+            &c.absorption_per_mm,
+            ValueRules::non_negative(),
+        );
         cap
     }
 
@@ -315,14 +378,23 @@ impl Resolver {
                         &b.scattering_per_mm,
                         ValueRules::non_negative(),
                     );
-                    self.ok(check_anisotropy(b.anisotropy), |e| format!("{key}.anisotropy = {e}"));
+                    self.ok(check_anisotropy(b.anisotropy), |e| {
+                        format!("{key}.anisotropy = {e}")
+                    });
                     let absorption_per_mm = self.spectrum(
                         &format!("{key}.absorption_per_mm"),
                         &b.absorption_per_mm,
                         ValueRules::non_negative(),
                     );
-                    let kasha = b.fluorescence.as_ref().and_then(|f| self.fluorescence(&key, f));
-                    ComponentSpectra::Bulk { scattering_per_mm, absorption_per_mm, kasha }
+                    let kasha = b
+                        .fluorescence
+                        .as_ref()
+                        .and_then(|f| self.fluorescence(&key, f));
+                    ComponentSpectra::Bulk {
+                        scattering_per_mm,
+                        absorption_per_mm,
+                        kasha,
+                    }
                 }
             };
             self.spectra.components.push(spectra);
@@ -332,19 +404,39 @@ impl Resolver {
     fn particles(&mut self, key: &str, p: &ParticlesSpec) -> ComponentSpectra {
         match &p.size {
             ParticleSizeSpec::Diameter { diameter_um } => {
-                let size = SizeDistribution::Monodisperse { diameter_um: *diameter_um };
-                self.ok(size.validate(&format!("{key}.diameter_um")), |e| e.to_string());
+                let size = SizeDistribution::Monodisperse {
+                    diameter_um: *diameter_um,
+                };
+                self.ok(size.validate(&format!("{key}.diameter_um")), |e| {
+                    e.to_string()
+                });
             }
             ParticleSizeSpec::Lognormal { median_um, sigma } => {
-                let size = SizeDistribution::Lognormal { median_um: *median_um, sigma: *sigma };
-                self.ok(size.validate(&format!("{key}.size.lognormal")), |e| e.to_string());
+                let size = SizeDistribution::Lognormal {
+                    median_um: *median_um,
+                    sigma: *sigma,
+                };
+                self.ok(size.validate(&format!("{key}.size.lognormal")), |e| {
+                    e.to_string()
+                });
             }
-            ParticleSizeSpec::Histogram { file } => self.file(&format!("{key}.size.histogram"), file),
+            ParticleSizeSpec::Histogram { file } => {
+                self.file(&format!("{key}.size.histogram"), file)
+            }
         }
         let index = self.spectrum(&format!("{key}.index"), &p.index, ValueRules::positive());
-        let k = self.spectrum(&format!("{key}.k"), &p.k, ValueRules::non_negative().zero_extend());
-        self.ok(check_volume_fraction(p.volume_fraction), |e| format!("{key}.volume_fraction = {e}"));
-        let kasha = p.fluorescence.as_ref().and_then(|f| self.fluorescence(key, f));
+        let k = self.spectrum(
+            &format!("{key}.k"),
+            &p.k,
+            ValueRules::non_negative().zero_extend(),
+        );
+        self.ok(check_volume_fraction(p.volume_fraction), |e| {
+            format!("{key}.volume_fraction = {e}")
+        });
+        let kasha = p
+            .fluorescence
+            .as_ref()
+            .and_then(|f| self.fluorescence(key, f));
         ComponentSpectra::Particles { index, k, kasha }
     }
 
@@ -356,13 +448,20 @@ impl Resolver {
                 None
             }
             FluorescenceSpec::Kasha(k) => {
-                let emission = self.spectrum(&format!("{fkey}.emission"), &k.emission, ValueRules::emission());
+                let emission = self.spectrum(
+                    &format!("{fkey}.emission"),
+                    &k.emission,
+                    ValueRules::emission(),
+                );
                 let quantum_yield = self.spectrum(
                     &format!("{fkey}.quantum_yield"),
                     &k.quantum_yield,
                     ValueRules::non_negative().zero_extend(),
                 );
-                Some(KashaSpectra { emission, quantum_yield })
+                Some(KashaSpectra {
+                    emission,
+                    quantum_yield,
+                })
             }
         }
     }
@@ -382,11 +481,16 @@ impl Resolver {
         }
         for (i, x) in t.central_zone_mm.iter().enumerate() {
             if !(x.is_finite() && *x > 0.0) {
-                self.problem(format!("tally.central_zone_mm[{i}] = {x} must be a positive length in mm"));
+                self.problem(format!(
+                    "tally.central_zone_mm[{i}] = {x} must be a positive length in mm"
+                ));
             }
         }
         if !(1..=MAX_ANGLE_BINS).contains(&t.angle_bins) {
-            self.problem(format!("tally.angle_bins = {} must be between 1 and {MAX_ANGLE_BINS}", t.angle_bins));
+            self.problem(format!(
+                "tally.angle_bins = {} must be between 1 and {MAX_ANGLE_BINS}",
+                t.angle_bins
+            ));
         }
 
         let r = &spec.run;
@@ -397,7 +501,8 @@ impl Resolver {
             // Mode's own names (its serde form, as `--mode` and the tally use them).
             use serde::de::{value::Error, IntoDeserializer};
             use serde::Deserialize;
-            let mode = tally::Mode::deserialize(IntoDeserializer::<Error>::into_deserializer(m.as_str()));
+            let mode =
+                tally::Mode::deserialize(IntoDeserializer::<Error>::into_deserializer(m.as_str()));
             self.ok(mode, |e| format!("run.mode = \"{m}\": {e}"));
         }
     }
@@ -405,7 +510,13 @@ impl Resolver {
     /// Scenes that cannot exist: particles packed beyond random close
     /// packing, a central zone larger than the cap's top, a source larger
     /// than its die.
-    fn physical_limits(&mut self, spec: &SceneSpec, source: Option<&SourceModel>, cap: Option<&Cap>, die: Option<&Die>) {
+    fn physical_limits(
+        &mut self,
+        spec: &SceneSpec,
+        source: Option<&SourceModel>,
+        cap: Option<&Cap>,
+        die: Option<&Die>,
+    ) {
         let fractions: Vec<(usize, f64)> = spec
             .cap
             .components
@@ -445,11 +556,16 @@ impl Resolver {
             }
         }
 
-        let (Some(d), Some(source)) = (die, source) else { return };
+        let (Some(d), Some(source)) = (die, source) else {
+            return;
+        };
         let [dw, dd] = d.size_mm;
         let fits = |x: f64, lim: f64| x <= lim * (1.0 + FIT_TOLERANCE);
         match source.shape {
-            SourceShape::Square { width_mm: w, depth_mm: h } => {
+            SourceShape::Square {
+                width_mm: w,
+                depth_mm: h,
+            } => {
                 if !(fits(w, dw) && fits(h, dd)) {
                     self.problem(format!(
                         "source.size_mm = [{w}, {h}] is larger than die.size_mm = [{dw}, {dd}]: \

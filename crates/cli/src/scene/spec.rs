@@ -154,11 +154,21 @@ pub struct SubstrateSpec {
 /// The cap's shape and its own keys.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CapShapeSpec {
-    Cylinder { radius_mm: f64, height_mm: f64 },
-    Dome { radius_mm: f64, height_mm: f64 },
-    Box { size_mm: [f64; 3] },
+    Cylinder {
+        radius_mm: f64,
+        height_mm: f64,
+    },
+    Dome {
+        radius_mm: f64,
+        height_mm: f64,
+    },
+    Box {
+        size_mm: [f64; 3],
+    },
     /// A PLY file, relative to the scene.
-    Mesh { file: String },
+    Mesh {
+        file: String,
+    },
 }
 
 impl CapShapeSpec {
@@ -238,11 +248,17 @@ impl TryFrom<CapKeys> for CapSpec {
         let shape = match k.shape {
             CapShapeName::Cylinder => {
                 let (radius_mm, height_mm) = round("cylinder")?;
-                CapShapeSpec::Cylinder { radius_mm, height_mm }
+                CapShapeSpec::Cylinder {
+                    radius_mm,
+                    height_mm,
+                }
             }
             CapShapeName::Dome => {
                 let (radius_mm, height_mm) = round("dome")?;
-                CapShapeSpec::Dome { radius_mm, height_mm }
+                CapShapeSpec::Dome {
+                    radius_mm,
+                    height_mm,
+                }
             }
             CapShapeName::Box => CapShapeSpec::Box {
                 size_mm: k
@@ -283,13 +299,23 @@ impl From<CapSpec> for CapKeys {
             components: c.components,
         };
         match c.shape {
-            CapShapeSpec::Cylinder { radius_mm, height_mm } => {
-                (k.shape, k.radius_mm, k.height_mm) = (CapShapeName::Cylinder, Some(radius_mm), Some(height_mm))
+            CapShapeSpec::Cylinder {
+                radius_mm,
+                height_mm,
+            } => {
+                (k.shape, k.radius_mm, k.height_mm) =
+                    (CapShapeName::Cylinder, Some(radius_mm), Some(height_mm))
             }
-            CapShapeSpec::Dome { radius_mm, height_mm } => {
-                (k.shape, k.radius_mm, k.height_mm) = (CapShapeName::Dome, Some(radius_mm), Some(height_mm))
+            CapShapeSpec::Dome {
+                radius_mm,
+                height_mm,
+            } => {
+                (k.shape, k.radius_mm, k.height_mm) =
+                    (CapShapeName::Dome, Some(radius_mm), Some(height_mm))
             }
-            CapShapeSpec::Box { size_mm } => (k.shape, k.size_mm) = (CapShapeName::Box, Some(size_mm)),
+            CapShapeSpec::Box { size_mm } => {
+                (k.shape, k.size_mm) = (CapShapeName::Box, Some(size_mm))
+            }
             CapShapeSpec::Mesh { file } => (k.shape, k.file) = (CapShapeName::Mesh, Some(file)),
         }
         k

@@ -66,7 +66,12 @@ pub fn stderr(o: &Output) -> String {
 
 /// The run, after asserting it succeeded (its stderr in the message if not).
 pub fn ok(o: Output) -> Output {
-    assert!(o.status.success(), "exit {:?}: {}", o.status.code(), stderr(&o));
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        stderr(&o)
+    );
     o
 }
 
@@ -85,6 +90,9 @@ pub fn refused(o: &Output, needles: &[&str]) {
 pub fn tiny_dir_with_spectra() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
-    ok(stokes_in(&["spectra", "tiny.toml", "-o", "tiny.spectra"], dir.path()));
+    ok(stokes_in(
+        &["spectra", "tiny.toml", "-o", "tiny.spectra"],
+        dir.path(),
+    ));
     dir
 }

@@ -5,9 +5,9 @@
 use std::path::Path;
 
 use spectra::color::Colorimetry;
-use testkit::Comparison;
-use tally::BatchSummary;
 use tally::read_tally_file;
+use tally::BatchSummary;
+use testkit::Comparison;
 
 use super::PlainBatch;
 use crate::common::stokes;
@@ -117,7 +117,12 @@ pub fn observables(
 
 /// The engine's and the plain transport's batches compared observable by
 /// observable (one family; the caller asserts or inspects it).
-pub fn compare(what: &str, engine: &[BatchSummary], plain: &[PlainBatch], cmf: &Colorimetry) -> Comparison {
+pub fn compare(
+    what: &str,
+    engine: &[BatchSummary],
+    plain: &[PlainBatch],
+    cmf: &Colorimetry,
+) -> Comparison {
     let oe: Vec<_> = engine
         .iter()
         .map(|b| {
@@ -161,4 +166,3 @@ pub fn compare(what: &str, engine: &[BatchSummary], plain: &[PlainBatch], cmf: &
     }
     cmp
 }
-

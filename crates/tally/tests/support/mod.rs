@@ -4,11 +4,19 @@
 
 #![allow(dead_code)]
 
-use tally::{DVec3, BatchTally, Bucket, Carried, EventKind, ExitFace, Mode, Tally, TallyHeader, TallyLayout};
+use tally::{
+    BatchTally, Bucket, Carried, DVec3, EventKind, ExitFace, Mode, Tally, TallyHeader, TallyLayout,
+};
 use testkit::SplitMix64;
 
 pub fn layout() -> TallyLayout {
-    TallyLayout { n_bins: 8, pixels: 4, angle_bins: 3, central_zone_mm: [1.0, 1.0], image_half_extent_mm: [1.25, 1.25] }
+    TallyLayout {
+        n_bins: 8,
+        pixels: 4,
+        angle_bins: 3,
+        central_zone_mm: [1.0, 1.0],
+        image_half_extent_mm: [1.25, 1.25],
+    }
 }
 
 pub fn header(seed: u64, batch_photons: u64) -> TallyHeader {
@@ -52,7 +60,11 @@ pub fn fake_batch(rng: &mut SplitMix64, photons: u64, out: &mut BatchTally) {
         } else {
             ExitFace::Bottom
         };
-        let p = DVec3::new(2.5 * rng.next_f64() - 1.25, 2.5 * rng.next_f64() - 1.25, 0.255);
+        let p = DVec3::new(
+            2.5 * rng.next_f64() - 1.25,
+            2.5 * rng.next_f64() - 1.25,
+            0.255,
+        );
         let cz = 2.0 * rng.next_f64() - 1.0;
         let dir = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
         let weight = 0.5 + rng.next_f64();
@@ -63,7 +75,15 @@ pub fn fake_batch(rng: &mut SplitMix64, photons: u64, out: &mut BatchTally) {
                 s += *x;
             }
             spectrum.iter_mut().for_each(|x| *x /= s);
-            out.record_escape(face, p, dir, Carried::Spectrum { spectrum: &spectrum, weight });
+            out.record_escape(
+                face,
+                p,
+                dir,
+                Carried::Spectrum {
+                    spectrum: &spectrum,
+                    weight,
+                },
+            );
         } else {
             let bin = (rng.next_f64() * n as f64) as usize;
             out.record_escape(face, p, dir, Carried::Bin { bin, weight });
@@ -88,7 +108,9 @@ impl Shard {
 pub fn filled(mut tally: Tally, photons: u64, shard: Shard) -> Tally {
     let batch_photons = tally.header.batch_photons;
     let mut out = BatchTally::new(tally.header.layout.clone());
-    for b in (0..tally::n_batches(photons, batch_photons)).filter(|b| b % shard.count == shard.index) {
+    for b in
+        (0..tally::n_batches(photons, batch_photons)).filter(|b| b % shard.count == shard.index)
+    {
         out.clear();
         let mut rng = SplitMix64(tally.header.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b);
         fake_batch(&mut rng, batch_photons, &mut out);

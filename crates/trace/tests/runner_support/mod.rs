@@ -43,7 +43,11 @@ pub fn fake_batch(rng: &mut Rng, photons: u64, out: &mut BatchTally) {
         } else {
             ExitFace::Bottom
         };
-        let p = DVec3::new(2.5 * rng.uniform() - 1.25, 2.5 * rng.uniform() - 1.25, 0.255);
+        let p = DVec3::new(
+            2.5 * rng.uniform() - 1.25,
+            2.5 * rng.uniform() - 1.25,
+            0.255,
+        );
         let cz = 2.0 * rng.uniform() - 1.0;
         let dir = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
         let weight = 0.5 + rng.uniform();
@@ -54,7 +58,15 @@ pub fn fake_batch(rng: &mut Rng, photons: u64, out: &mut BatchTally) {
                 s += *x;
             }
             spectrum.iter_mut().for_each(|x| *x /= s);
-            out.record_escape(face, p, dir, Carried::Spectrum { spectrum: &spectrum, weight });
+            out.record_escape(
+                face,
+                p,
+                dir,
+                Carried::Spectrum {
+                    spectrum: &spectrum,
+                    weight,
+                },
+            );
         } else {
             let bin = (rng.uniform() * n as f64) as usize;
             out.record_escape(face, p, dir, Carried::Bin { bin, weight });
@@ -64,7 +76,10 @@ pub fn fake_batch(rng: &mut Rng, photons: u64, out: &mut BatchTally) {
 }
 
 pub fn opts(threads: usize) -> RunOptions {
-    RunOptions { threads, checkpoint_interval: Duration::from_secs(3600) }
+    RunOptions {
+        threads,
+        checkpoint_interval: Duration::from_secs(3600),
+    }
 }
 
 /// Traces the batches of `photons` photons of `shard` into `tally`
@@ -73,7 +88,15 @@ pub fn run(tally: Tally, photons: u64, shard: Shard, threads: usize) -> Tally {
     let nb = runner::n_batches(photons, tally.header.batch_photons);
     let todo = runner::missing_batches(&tally, nb, shard);
     let stop = AtomicBool::new(false);
-    let out = runner::run_batches(tally, &todo, fake_batch, &opts(threads), &stop, &mut runner::Silent).unwrap();
+    let out = runner::run_batches(
+        tally,
+        &todo,
+        fake_batch,
+        &opts(threads),
+        &stop,
+        &mut runner::Silent,
+    )
+    .unwrap();
     assert!(!out.interrupted);
     assert_eq!(out.batches_traced as usize, todo.len());
     out.tally
