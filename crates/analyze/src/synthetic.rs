@@ -229,6 +229,7 @@ impl SyntheticLed {
             },
             totals,
             batches,
+            sections: Default::default(),
         }
     }
 }

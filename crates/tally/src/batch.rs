@@ -26,6 +26,8 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::section::BatchSections;
+
 /// Where a photon's story ends (physics §2.6). The order is the file order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[repr(u8)]
@@ -118,7 +120,7 @@ pub enum Carried<'a> {
 }
 
 /// What one batch accumulated (one thread, sequential, f64).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BatchTally {
     pub layout: TallyLayout,
     pub photons: u64,
@@ -130,6 +132,8 @@ pub struct BatchTally {
     /// [`Self::image_row_mut`], which keeps the list of touched pixels.
     image: Vec<f64>,
     pub angular: Vec<f64>,
+    /// The batch's part of the tally's optional sections.
+    pub sections: BatchSections,
     /// Pixels with a nonzero row this batch, in first-touch order.
     touched_pixels: Vec<u32>,
     /// `pixel_touched[p]`: p is in `touched_pixels`.
@@ -149,6 +153,7 @@ impl BatchTally {
             center_spectrum: vec![0.0; n],
             image: vec![0.0; layout.pixels * layout.pixels * n],
             angular: vec![0.0; layout.angle_bins * n],
+            sections: BatchSections::default(),
             touched_pixels: Vec::new(),
             pixel_touched: vec![false; layout.pixels * layout.pixels],
             angle_edges_cos: (1..layout.angle_bins)
@@ -205,6 +210,7 @@ impl BatchTally {
         }
         self.touched_pixels.clear();
         self.angular.fill(0.0);
+        self.sections.clear();
     }
 
     #[inline]

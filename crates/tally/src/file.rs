@@ -5,8 +5,12 @@
 //!
 //! # Format
 //!
-//! Version 2 (version 1 files are still read: their image block is the
-//! dense `p·p·n` values, without the two words of the encoding). All
+//! Version 2, or version 3 when the tally has optional sections (a
+//! far-field, reweighted tallies: [`crate::section`]), which are then
+//! written after the batch records; a tally without any is written as
+//! version 2, byte for byte. Version 1 files are still read: their image
+//! block is the dense `p·p·n` values, without the two words of the
+//! encoding. All
 //! integers are little-endian; "u64 block" means consecutive
 //! little-endian `u64` values, "f64 block" consecutive little-endian IEEE-754
 //! `f64` values. Let `n` = bins, `p` = pixels, `a` = angle bins, `B` = batch
@@ -27,6 +31,7 @@
 //! | 64 + `H` | … | zero padding up to `T` |
 //! | `T` | 8 · (11 + 3n + n + I + an) | totals, u64 block (below); `I` = words of the image block |
 //! | then | B · 8 · (12 + 4n) | batch records (below), in increasing batch index |
+//! | then | … | version 3 only: the sections ([`crate::section`]'s `# Format`) |
 //! | end − 32 | 32 | SHA-256 of every byte before it |
 //!
 //! Totals block (u64, spectral arrays in fixed point: value = stored / 2^32,
@@ -92,12 +97,15 @@ use sha2::{Digest, Sha256};
 use crate::atomic::write_atomic;
 use crate::batch::{N_BUCKETS, N_EVENTS};
 use crate::error::TallyFileError;
+use crate::section::{tag_text, Sections};
 use crate::total::{n_batches, BatchSummary, Tally, TallyHeader, TallyTotals, MAX_PHOTONS};
 
 /// The 8 bytes every tally file starts with.
 pub const TALLY_MAGIC: &[u8; 8] = b"STOKESTL";
-/// The format version this build writes and reads.
-pub const TALLY_FORMAT_VERSION: u32 = 2;
+/// The newest format version this build writes and reads.
+pub const TALLY_FORMAT_VERSION: u32 = 3;
+/// The version written when a tally has no optional section.
+const VERSION_WITHOUT_SECTIONS: u32 = 2;
 /// Bytes before the postcard header.
 pub const PREAMBLE_LEN: usize = 64;
 const CHECKSUM_LEN: usize = 32;
@@ -214,8 +222,13 @@ pub fn write_tally_bytes(tally: &Tally) -> Vec<u8> {
     let bw = batch_words(n).expect("batch size fits u64") as usize;
     let mut out =
         Vec::with_capacity(totals_offset + 8 * (words + bw * tally.batches.len()) + CHECKSUM_LEN);
+    let version = if tally.sections.is_empty() {
+        VERSION_WITHOUT_SECTIONS
+    } else {
+        TALLY_FORMAT_VERSION
+    };
     out.extend_from_slice(TALLY_MAGIC);
-    out.extend_from_slice(&TALLY_FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&(header.len() as u32).to_le_bytes());
     for v in [
         n,
@@ -257,6 +270,12 @@ pub fn write_tally_bytes(tally: &Tally) -> Vec<u8> {
                 put_f64(&mut out, v);
             }
         }
+    }
+    if version >= 3 {
+        let count_at = out.len();
+        put_u64(&mut out, 0);
+        let count = tally.sections.encode(&mut out);
+        out[count_at..count_at + 8].copy_from_slice(&count.to_le_bytes());
     }
     let digest = Sha256::digest(&out);
     out.extend_from_slice(&digest);
@@ -375,13 +394,19 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
             .checked_add(CHECKSUM_LEN as u64)
     })()
     .ok_or_else(bad_size)?;
+    // Version 3: the sections' count word at least.
+    let expected = if version >= 3 {
+        expected.checked_add(8).ok_or_else(bad_size)?
+    } else {
+        expected
+    };
     if (bytes.len() as u64) < expected {
         return Err(TallyFileError::Truncated {
             found: bytes.len() as u64,
             expected,
         });
     }
-    if bytes.len() as u64 > expected {
+    if version < 3 && bytes.len() as u64 > expected {
         return Err(TallyFileError::Corrupt(format!(
             "{} bytes where its header promises {expected} (trailing data)",
             bytes.len()
@@ -429,14 +454,65 @@ pub fn read_tally(bytes: &[u8]) -> Result<Tally, TallyFileError> {
             center_spectrum: r.f64s(n),
         });
     }
+    let mut sections = Sections::default();
+    if version >= 3 {
+        read_sections(&mut r, body_end, &header, &mut sections)?;
+    }
     debug_assert_eq!(r.pos, body_end);
     let tally = Tally {
         header,
         totals,
         batches,
+        sections,
     };
     check_consistent(&tally, photons)?;
     Ok(tally)
+}
+
+/// Decodes the sections between the reader and `end` (version 3): their
+/// count, then each tag, length and payload, in strictly increasing tag
+/// order, filling the last byte exactly.
+fn read_sections(
+    r: &mut Reader,
+    end: usize,
+    header: &TallyHeader,
+    sections: &mut Sections,
+) -> Result<(), TallyFileError> {
+    let bad = |what: String| TallyFileError::Corrupt(format!("sections: {what}"));
+    let count = r.u64();
+    let mut last: Option<[u8; 8]> = None;
+    for _ in 0..count {
+        if end - r.pos < 16 {
+            return Err(bad(format!(
+                "{count} sections promised, the file ends first"
+            )));
+        }
+        let tag: [u8; 8] = r.bytes[r.pos..r.pos + 8].try_into().unwrap();
+        r.pos += 8;
+        let words = r.u64();
+        if last.is_some_and(|l| l >= tag) {
+            return Err(bad("not in strictly increasing tag order".into()));
+        }
+        last = Some(tag);
+        let len = words
+            .checked_mul(8)
+            .filter(|&l| l <= (end - r.pos) as u64)
+            .ok_or_else(|| {
+                bad(format!(
+                    "section `{}` is longer than the file",
+                    tag_text(&tag)
+                ))
+            })? as usize;
+        let payload = r.u64s(len / 8);
+        sections.decode(tag, &payload, header)?;
+    }
+    if r.pos != end {
+        return Err(TallyFileError::Corrupt(format!(
+            "{} bytes of trailing data after its sections",
+            end - r.pos
+        )));
+    }
+    Ok(())
 }
 
 /// Decodes the image block at the reader (its size was checked).

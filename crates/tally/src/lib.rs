@@ -20,6 +20,9 @@
 //!   [`RunInfo`];
 //! - [`atomic`]: the one atomic writer of every stokes output
 //!   ([`write_atomic`], [`write_atomic_set`]) and companion file names;
+//! - [`section`]: the optional parts of a tally ([`Sections`], stored as
+//!   tagged sections of a version-3 file) and how a new one is added
+//!   ([`TallySection`]);
 //! - [`lock`]: one writer per tally ([`TallyLock`]);
 //! - [`error`]: [`TallyFileError`], the error of every file operation here.
 //!
@@ -32,6 +35,7 @@ pub mod error;
 pub mod file;
 pub mod lock;
 pub mod mode;
+pub mod section;
 pub mod sidecar;
 pub mod total;
 
@@ -51,6 +55,7 @@ pub use file::{
 pub use glam::DVec3;
 pub use lock::{lock_path, TallyLock};
 pub use mode::Mode;
+pub use section::{BatchSections, Sections, TallySection, Words};
 pub use sidecar::{read_run_sidecar, sidecar_path, write_run_sidecar, RunInfo};
 pub use total::{
     from_fixed, n_batches, to_fixed, BatchSummary, Tally, TallyError, TallyHeader, TallyTotals,

@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::batch::{BatchTally, TallyLayout, N_BUCKETS, N_EVENTS};
+use crate::section::Sections;
 use crate::Mode;
 
 /// The most photons a tally can hold: its totals are u64 fixed point with
@@ -166,11 +167,13 @@ pub struct TallyHeader {
 }
 
 /// A whole tally: header, fixed-point totals and per-batch summaries in batch order.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Tally {
     pub header: TallyHeader,
     pub totals: TallyTotals,
     pub batches: Vec<BatchSummary>,
+    /// The optional parts (none unless the run asked for them).
+    pub sections: Sections,
 }
 
 /// Why a batch or a tally cannot be added to a [`Tally`].
@@ -273,6 +276,7 @@ impl Tally {
             header,
             totals,
             batches: Vec::new(),
+            sections: Sections::default(),
         }
     }
 
@@ -335,6 +339,7 @@ impl Tally {
             check_values_at(index, "image", p * n, row)?;
         }
         check_values(index, "angular", &b.angular)?;
+        self.sections.add_batch(index, &b.sections)?;
         self.totals.add_batch(b);
         self.batches.insert(pos, BatchSummary::of(index, b));
         Ok(())
@@ -350,6 +355,7 @@ impl Tally {
         if let Some(b) = other.batches.iter().find(|b| self.has_batch(b.batch_index)) {
             return Err(TallyError::DuplicateBatch(b.batch_index));
         }
+        self.sections.merge(&other.sections)?;
         self.totals.add_totals(&other.totals);
         self.batches.extend(other.batches.iter().cloned());
         self.batches.sort_by_key(|b| b.batch_index);

@@ -1,0 +1,183 @@
+//! Optional parts of a tally that only some runs have (a far-field, the
+//! reweighted tallies of a curve, …), stored as tagged sections after the
+//! batch records of a version-3 file, so a run that has none of them writes
+//! exactly the version-2 bytes of before.
+//!
+//! # Format
+//!
+//! After the last batch record and before the checksum, a version-3 file
+//! has `u64 S` (the number of sections), then S sections in increasing tag
+//! order (bytes compared), each:
+//!
+//! | size | content |
+//! |---|---|
+//! | 8 | tag, ASCII, right-padded with spaces (e.g. `FARFIELD`) |
+//! | 8 | `W`, u64: words of the payload |
+//! | 8 · W | payload, u64 words (an f64 is its IEEE-754 bits) |
+//!
+//! Each section's payload is described in the module of its type. A reader
+//! refuses a tag it does not know (a newer stokes wrote the file) rather than
+//! drop what it holds.
+//!
+//! # Adding a section
+//!
+//! A type implementing [`TallySection`] (its tag, its payload, how two
+//! shards of one run merge) becomes a field of [`Sections`]; its per-batch
+//! part (what a batch accumulates, if anything) a field of
+//! [`BatchSections`]. Each field adds one line to the four functions below.
+
+use std::fmt::Debug;
+
+use crate::error::TallyFileError;
+use crate::total::{TallyError, TallyHeader};
+
+/// One optional part of a tally, stored as a tagged section (see `# Format`).
+pub trait TallySection: Clone + Debug + PartialEq + Sized {
+    /// The section's tag in the file: 8 ASCII bytes.
+    const TAG: [u8; 8];
+    /// Appends the payload words.
+    fn encode(&self, out: &mut Vec<u64>);
+    /// Decodes the payload (all of `words` must be used), checking it
+    /// against the tally's header.
+    fn decode(words: &mut Words<'_>, header: &TallyHeader) -> Result<Self, TallyFileError>;
+    /// Adds the section of another shard of the same run (disjoint batches),
+    /// exactly: the result is what one run over both would have written.
+    fn merge(&mut self, other: &Self) -> Result<(), TallyError>;
+}
+
+/// A checked cursor over a section's payload words.
+#[derive(Debug)]
+pub struct Words<'a> {
+    tag: [u8; 8],
+    words: &'a [u64],
+    pos: usize,
+}
+
+impl<'a> Words<'a> {
+    /// A cursor over the payload of section `tag`.
+    pub fn new(tag: [u8; 8], words: &'a [u64]) -> Self {
+        Self { tag, words, pos: 0 }
+    }
+
+    /// The error of a payload that does not fit its section.
+    pub fn corrupt(&self, what: impl std::fmt::Display) -> TallyFileError {
+        TallyFileError::Corrupt(format!("section {}: {what}", tag_text(&self.tag)))
+    }
+
+    /// The next `n` words, or an error naming the section when fewer are left.
+    pub fn take(&mut self, n: usize) -> Result<&'a [u64], TallyFileError> {
+        let end = self
+            .pos
+            .checked_add(n)
+            .filter(|&e| e <= self.words.len())
+            .ok_or_else(|| self.corrupt("its payload is shorter than its content"))?;
+        let s = &self.words[self.pos..end];
+        self.pos = end;
+        Ok(s)
+    }
+
+    /// The next word.
+    pub fn u64(&mut self) -> Result<u64, TallyFileError> {
+        Ok(self.take(1)?[0])
+    }
+
+    /// The next `n` words as f64 (their IEEE-754 bits), each finite.
+    pub fn f64s(&mut self, n: usize) -> Result<Vec<f64>, TallyFileError> {
+        let v: Vec<f64> = self.take(n)?.iter().map(|&w| f64::from_bits(w)).collect();
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(self.corrupt("it holds a value that is not a finite number"));
+        }
+        Ok(v)
+    }
+
+    /// Words not yet read.
+    pub fn remaining(&self) -> usize {
+        self.words.len() - self.pos
+    }
+}
+
+/// A tag as text for messages (non-ASCII bytes escaped).
+pub fn tag_text(tag: &[u8; 8]) -> String {
+    tag.escape_ascii().to_string().trim_end().to_string()
+}
+
+/// Appends one section (tag, length, payload) to `out` as bytes.
+pub fn put_section<T: TallySection>(section: &T, out: &mut Vec<u8>) {
+    let mut words = Vec::new();
+    section.encode(&mut words);
+    out.extend_from_slice(&T::TAG);
+    out.extend_from_slice(&(words.len() as u64).to_le_bytes());
+    for w in words {
+        out.extend_from_slice(&w.to_le_bytes());
+    }
+}
+
+/// Decodes the payload of a section of type `T`, requiring that it uses
+/// every word.
+pub fn decode_section<T: TallySection>(
+    words: &[u64],
+    header: &TallyHeader,
+) -> Result<T, TallyFileError> {
+    let mut w = Words::new(T::TAG, words);
+    let s = T::decode(&mut w, header)?;
+    if w.remaining() != 0 {
+        return Err(w.corrupt(format!("{} words left after its content", w.remaining())));
+    }
+    Ok(s)
+}
+
+/// The optional parts of a [`crate::Tally`]; none by default. Each is a
+/// [`TallySection`] of the file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Sections {}
+
+/// What one batch accumulates for the optional parts of its tally.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BatchSections {}
+
+impl Sections {
+    /// Whether the tally has no optional part (it is then written as
+    /// version 2, byte for byte as before sections existed).
+    pub fn is_empty(&self) -> bool {
+        true
+    }
+
+    /// Appends the sections in increasing tag order, without their count.
+    pub(crate) fn encode(&self, out: &mut Vec<u8>) -> u64 {
+        let _ = out;
+        0
+    }
+
+    /// Decodes one section of the file into its field.
+    pub(crate) fn decode(
+        &mut self,
+        tag: [u8; 8],
+        words: &[u64],
+        header: &TallyHeader,
+    ) -> Result<(), TallyFileError> {
+        let _ = (words, header);
+        Err(TallyFileError::Corrupt(format!(
+            "it holds a section `{}` this stokes does not know (a newer stokes wrote it?): \
+             read it with the stokes that wrote it",
+            tag_text(&tag)
+        )))
+    }
+
+    /// Adds another shard's sections (see [`TallySection::merge`]); both
+    /// tallies must have the same parts.
+    pub(crate) fn merge(&mut self, other: &Sections) -> Result<(), TallyError> {
+        let _ = other;
+        Ok(())
+    }
+
+    /// Adds a batch's part (checked like the rest of the batch).
+    pub(crate) fn add_batch(&mut self, index: u64, b: &BatchSections) -> Result<(), TallyError> {
+        let _ = (index, b);
+        Ok(())
+    }
+}
+
+impl BatchSections {
+    /// Zero everything, keeping allocations.
+    pub fn clear(&mut self) {}
+}
