@@ -146,39 +146,26 @@ impl Tabulated {
 mod tests {
     use super::*;
 
-    /// Small deterministic generator for the randomised tests (SplitMix64).
-    struct Mix(u64);
-    impl Mix {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
-
     #[test]
     fn resampling_preserves_the_integral_on_random_grids() {
-        let mut r = Mix(7);
+        let mut r = testkit::SplitMix64(7);
         for _case in 0..200 {
             // random piecewise-linear spectrum over [300, 900]
-            let m = 2 + (r.next() * 300.0) as usize;
+            let m = 2 + (r.next_f64() * 300.0) as usize;
             let mut l = vec![300.0];
             for _ in 1..m {
                 let last = *l.last().unwrap();
-                l.push(last + 0.01 + r.next() * 600.0 / m as f64 * 2.0);
+                l.push(last + 0.01 + r.next_f64() * 600.0 / m as f64 * 2.0);
             }
-            let v: Vec<f64> = (0..m).map(|_| r.next() * 10.0).collect();
+            let v: Vec<f64> = (0..m).map(|_| r.next_f64() * 10.0).collect();
             let t = Tabulated::new(l.clone(), v).unwrap();
             // random grid strictly inside or overlapping the data
-            let n = 2 + (r.next() * 200.0) as usize;
-            let lo = 250.0 + r.next() * 200.0;
+            let n = 2 + (r.next_f64() * 200.0) as usize;
+            let lo = 250.0 + r.next_f64() * 200.0;
             let mut c = vec![lo];
             for _ in 1..n {
                 let last = *c.last().unwrap();
-                c.push(last + 0.05 + r.next() * 10.0);
+                c.push(last + 0.05 + r.next_f64() * 10.0);
             }
             let g = WavelengthGrid::from_centers(c).unwrap();
             let avg = t.bin_averages(&g);

@@ -38,12 +38,14 @@ pub fn header(seed: u64, batch_photons: u64) -> TallyHeader {
 /// A deterministic stand-in for the transport: every photon ends in one
 /// bucket; escapes carry a random poly spectrum or a mono bin with
 /// fractional weight in [0.5, 1.5), from a random exit point and direction.
-pub fn fake_batch(rng: &mut SplitMix64, photons: u64, out: &mut BatchTally) {
+/// `uniform` draws the uniform numbers in [0, 1) (the tally tests use
+/// SplitMix64, the runner tests the run's own stream).
+pub fn fake_batch(uniform: &mut dyn FnMut() -> f64, photons: u64, out: &mut BatchTally) {
     let n = out.layout.n_bins;
     let mut spectrum = vec![0.0; n];
     for _ in 0..photons {
         out.count_event(EventKind::Scatter);
-        let u = rng.next_f64();
+        let u = uniform();
         if u < 0.15 {
             out.record_end(Bucket::AbsorbedDie);
             continue;
@@ -60,18 +62,14 @@ pub fn fake_batch(rng: &mut SplitMix64, photons: u64, out: &mut BatchTally) {
         } else {
             ExitFace::Bottom
         };
-        let p = DVec3::new(
-            2.5 * rng.next_f64() - 1.25,
-            2.5 * rng.next_f64() - 1.25,
-            0.255,
-        );
-        let cz = 2.0 * rng.next_f64() - 1.0;
+        let p = DVec3::new(2.5 * uniform() - 1.25, 2.5 * uniform() - 1.25, 0.255);
+        let cz = 2.0 * uniform() - 1.0;
         let dir = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
-        let weight = 0.5 + rng.next_f64();
-        if rng.next_f64() < 0.5 {
+        let weight = 0.5 + uniform();
+        if uniform() < 0.5 {
             let mut s = 0.0;
             for x in spectrum.iter_mut() {
-                *x = rng.next_f64();
+                *x = uniform();
                 s += *x;
             }
             spectrum.iter_mut().for_each(|x| *x /= s);
@@ -85,7 +83,7 @@ pub fn fake_batch(rng: &mut SplitMix64, photons: u64, out: &mut BatchTally) {
                 },
             );
         } else {
-            let bin = (rng.next_f64() * n as f64) as usize;
+            let bin = (uniform() * n as f64) as usize;
             out.record_escape(face, p, dir, Carried::Bin { bin, weight });
         }
     }
@@ -113,7 +111,7 @@ pub fn filled(mut tally: Tally, photons: u64, shard: Shard) -> Tally {
     {
         out.clear();
         let mut rng = SplitMix64(tally.header.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b);
-        fake_batch(&mut rng, batch_photons, &mut out);
+        fake_batch(&mut || rng.next_f64(), batch_photons, &mut out);
         tally.add_batch(b, &out).unwrap();
     }
     tally

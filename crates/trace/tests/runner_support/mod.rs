@@ -7,10 +7,9 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use geometry::DVec3;
 use trace::rng::Rng;
 use trace::runner::{self, RunObserver, RunOptions, Shard};
-use trace::tally::{BatchTally, Bucket, Carried, ExitFace, Tally};
+use trace::tally::{BatchTally, Tally};
 
 // The fake layout and header are the tally tests' own.
 #[path = "../../../tally/tests/support/mod.rs"]
@@ -18,61 +17,10 @@ mod tally_support;
 #[allow(unused_imports)]
 pub use tally_support::{header, layout};
 
-/// A deterministic stand-in for `Transport::trace_batch`: every photon ends in
-/// one bucket; escapes carry a random poly spectrum or a mono bin with
-/// fractional weight, from a random exit point and direction.
+/// A deterministic stand-in for `Transport::trace_batch`: the tally tests'
+/// fake photons, drawn from the run's own random stream.
 pub fn fake_batch(rng: &mut Rng, photons: u64, out: &mut BatchTally) {
-    let n = out.layout.n_bins;
-    let mut spectrum = vec![0.0; n];
-    for _ in 0..photons {
-        out.count_event(trace::tally::EventKind::Scatter);
-        let u = rng.uniform();
-        if u < 0.15 {
-            out.record_end(Bucket::AbsorbedDie);
-            continue;
-        }
-        if u < 0.2 {
-            out.record_end(Bucket::AbsorbedMedium);
-            out.count_event(trace::tally::EventKind::Fluoresce);
-            continue;
-        }
-        let face = if u < 0.75 {
-            ExitFace::Top
-        } else if u < 0.95 {
-            ExitFace::Side
-        } else {
-            ExitFace::Bottom
-        };
-        let p = DVec3::new(
-            2.5 * rng.uniform() - 1.25,
-            2.5 * rng.uniform() - 1.25,
-            0.255,
-        );
-        let cz = 2.0 * rng.uniform() - 1.0;
-        let dir = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
-        let weight = 0.5 + rng.uniform();
-        if rng.uniform() < 0.5 {
-            let mut s = 0.0;
-            for x in spectrum.iter_mut() {
-                *x = rng.uniform();
-                s += *x;
-            }
-            spectrum.iter_mut().for_each(|x| *x /= s);
-            out.record_escape(
-                face,
-                p,
-                dir,
-                Carried::Spectrum {
-                    spectrum: &spectrum,
-                    weight,
-                },
-            );
-        } else {
-            let bin = (rng.uniform() * n as f64) as usize;
-            out.record_escape(face, p, dir, Carried::Bin { bin, weight });
-        }
-    }
-    out.photons += photons;
+    tally_support::fake_batch(&mut || rng.uniform(), photons, out);
 }
 
 pub fn opts(threads: usize) -> RunOptions {
