@@ -13,16 +13,21 @@ pub const FWHM_PER_SIGMA: f64 = 2.354_820_045_030_949_3;
 /// ∫_a^b f dλ = peak · σ √(π/2) · [erf((b − λ₀)/(√2 σ)) − erf((a − λ₀)/(√2 σ))].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gaussian {
+    /// Centre wavelength λ₀ (nm).
     pub peak_nm: f64,
+    /// Full width at half maximum (nm); > 0.
     pub fwhm_nm: f64,
+    /// Value at λ₀, in the unit of the spectrum it describes.
     pub peak: f64,
 }
 
 impl Gaussian {
+    /// Standard deviation σ = FWHM / (2√(2 ln 2)) (nm).
     pub fn sigma_nm(&self) -> f64 {
         self.fwhm_nm / FWHM_PER_SIGMA
     }
 
+    /// f(λ) at `lambda_nm` (nm).
     pub fn value_at(&self, lambda_nm: f64) -> f64 {
         let z = (lambda_nm - self.peak_nm) / self.sigma_nm();
         self.peak * (-0.5 * z * z).exp()
@@ -73,6 +78,7 @@ pub const BLACKBODY_NORM_NM: f64 = 560.0;
 /// convention of CIE illuminant A, which is 100 at 560 nm).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Blackbody {
+    /// Temperature T (K); > 0.
     pub temperature_k: f64,
 }
 
@@ -104,6 +110,7 @@ pub(crate) fn integrate_smooth(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
 }
 
 impl Blackbody {
+    /// B_λ(λ, T) / B_λ(560 nm, T) at `lambda_nm` (nm): dimensionless, 1 at 560 nm.
     pub fn value_at(&self, lambda_nm: f64) -> f64 {
         planck_radiance_w_per_sr_m2_nm(lambda_nm, self.temperature_k)
             / planck_radiance_w_per_sr_m2_nm(BLACKBODY_NORM_NM, self.temperature_k)

@@ -157,10 +157,12 @@ impl WavelengthGrid {
         &self.centers_nm
     }
 
+    /// First bin centre λ_0 (nm), also the grid's lower edge.
     pub fn min_nm(&self) -> f64 {
         self.centers_nm[0]
     }
 
+    /// Last bin centre λ_{n−1} (nm), also the grid's upper edge.
     pub fn max_nm(&self) -> f64 {
         *self.centers_nm.last().unwrap()
     }

@@ -32,6 +32,8 @@
 //! Architecture invariant: this crate does no I/O except in [`io`], which
 //! reads spectrum CSV files and names the file and line in every error.
 
+#![warn(missing_docs)]
+
 use std::path::PathBuf;
 
 pub mod analytic;
@@ -54,25 +56,39 @@ pub use units::{
 /// there is one, the file and line.
 #[derive(Debug, thiserror::Error)]
 pub enum SpectraError {
+    /// A wavelength grid that cannot be built (too few, unordered, non-finite or
+    /// too many wavelengths).
     #[error("invalid wavelength grid: {0}")]
     InvalidGrid(String),
+    /// Spectrum data or a scene spectrum that breaks its rules (lengths, ordering,
+    /// sign, range).
     #[error("invalid spectrum: {0}")]
     InvalidSpectrum(String),
     /// A spectrum CSV could not be read.
     #[error("cannot read {}: {error}", file.display())]
     Io {
+        /// The file that could not be read.
         file: PathBuf,
+        /// The underlying I/O error.
         error: std::io::Error,
     },
     /// An input file that is not a readable regular file of a sane size
     /// (see `io::read_input_file`).
     #[error("{}: {message}", file.display())]
-    Input { file: PathBuf, message: String },
+    Input {
+        /// The file that was refused.
+        file: PathBuf,
+        /// Why it was refused (not a regular file, too large, unreadable).
+        message: String,
+    },
     /// A spectrum CSV is malformed at a line (1-based).
     #[error("{}:{line}: {message}", file.display())]
     Csv {
+        /// The CSV file.
         file: PathBuf,
+        /// The offending line, 1-based.
         line: usize,
+        /// What is wrong on that line.
         message: String,
     },
     /// A tabulated spectrum does not span the grid.
@@ -83,17 +99,25 @@ pub enum SpectraError {
         file.display()
     )]
     Coverage {
+        /// The CSV file whose data fall short.
         file: PathBuf,
+        /// Shortest wavelength in the file (nm).
         data_min_nm: f64,
+        /// Longest wavelength in the file (nm).
         data_max_nm: f64,
+        /// First bin centre of the grid (nm).
         grid_min_nm: f64,
+        /// Last bin centre of the grid (nm).
         grid_max_nm: f64,
+        /// The uncovered ranges, e.g. `380–400 nm and 760–780 nm`.
         missing: String,
     },
     /// An error in the spectrum of one scene key (e.g. `cap.components[0].k`).
     #[error("{key}: {inner}")]
     Key {
+        /// The scene key, e.g. `cap.components[0].k`.
         key: String,
+        /// The error in that key's spectrum.
         inner: Box<SpectraError>,
     },
     /// A colorimetric computation is outside its domain.

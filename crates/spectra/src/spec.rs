@@ -25,15 +25,21 @@ use crate::{SpectraError, WavelengthGrid};
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum SpectrumSpec {
+    /// A value that is the same at every wavelength.
     Constant(f64),
+    /// A spectrum CSV, its path relative to the scene file.
     File(String),
+    /// An inline Gaussian line, `{ gaussian = { … } }`.
     Gaussian(GaussianWrapper),
+    /// An inline blackbody, `{ blackbody_k = T }`.
     Blackbody(BlackbodyWrapper),
 }
 
+/// The table `{ gaussian = { … } }` around a [`GaussianSpec`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GaussianWrapper {
+    /// The line's parameters.
     pub gaussian: GaussianSpec,
 }
 
@@ -42,7 +48,9 @@ pub struct GaussianWrapper {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GaussianSpec {
+    /// Centre wavelength λ₀ (nm).
     pub peak_nm: f64,
+    /// Full width at half maximum (nm); must be > 0.
     pub fwhm_nm: f64,
     /// Peak value; absent = 1.
     #[serde(default)]
@@ -60,6 +68,7 @@ pub struct GaussianSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BlackbodyWrapper {
+    /// Temperature T (K); must be > 0.
     pub blackbody_k: f64,
 }
 
@@ -151,6 +160,7 @@ pub struct ValueRules {
     pub positive: bool,
     /// Values must be ≤ 1 (diffuse reflectances).
     pub at_most_one: bool,
+    /// What to do where a CSV does not cover the grid.
     pub coverage: Coverage,
 }
 
@@ -233,7 +243,9 @@ const REFLECTANCE_ROUNDING: f64 = 1e-12;
 /// when something was done to the data (zero-extension).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Resolved {
+    /// One bin average per grid bin.
     pub values: Vec<f64>,
+    /// What was done to the data (zero-extension), for the user; `None` if nothing.
     pub note: Option<String>,
 }
 

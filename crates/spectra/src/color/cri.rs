@@ -23,7 +23,9 @@ use crate::{SpectraError, WavelengthGrid};
 /// CIE 13.3 colour rendering: general index Ra and special indices R1..R14 (`r[0]` = R1, `r[8]` = R9).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cri {
+    /// General colour rendering index Ra: the mean of R1..R8.
     pub ra: f64,
+    /// Special indices R1..R14: `r[i]` is R(i+1).
     pub r: [f64; 14],
     /// The Robertson CCT that chose the reference illuminant (K).
     pub reference_cct_k: f64,

@@ -52,12 +52,17 @@ fn tabulated(cols: &[Vec<f64>], k: usize, name: &str) -> Tabulated {
 
 /// The CIE 1931 2° observer x̄, ȳ, z̄ (360–830 nm, 1 nm). ȳ is also V(λ).
 pub struct Cmf1931 {
+    /// Tabulated wavelengths, 360 to 830 nm in 1 nm steps (471 values).
     pub lambda_nm: Vec<f64>,
+    /// x̄(λ), piecewise linear between the tabulated wavelengths.
     pub x_bar: Tabulated,
+    /// ȳ(λ) = V(λ), the photopic luminous efficiency (1 at 555 nm).
     pub y_bar: Tabulated,
+    /// z̄(λ), piecewise linear between the tabulated wavelengths.
     pub z_bar: Tabulated,
 }
 
+/// The embedded CIE 1931 2° table, parsed once on first use.
 pub fn cmf_1931() -> &'static Cmf1931 {
     static T: OnceLock<Cmf1931> = OnceLock::new();
     T.get_or_init(|| {

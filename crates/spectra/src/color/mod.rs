@@ -48,6 +48,7 @@ impl Colorimetry {
         }
     }
 
+    /// The grid the CMFs were averaged on.
     pub fn grid(&self) -> &WavelengthGrid {
         &self.grid
     }
@@ -97,8 +98,11 @@ impl Colorimetry {
 /// CIE 1931 tristimulus values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Xyz {
+    /// X = Σ_i P_i x̄_i, in the unit of the power per bin (unnormalised).
     pub x: f64,
+    /// Y = Σ_i P_i ȳ_i, the luminance-like component: Y·683.002 = lm if P is in W.
     pub y: f64,
+    /// Z = Σ_i P_i z̄_i, same unit as X.
     pub z: f64,
 }
 
