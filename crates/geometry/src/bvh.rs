@@ -51,11 +51,15 @@ pub struct Bvh {
 /// What [`Bvh::intersect`] finds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TriHit {
+    /// Distance along the ray, mm; 0 for a triangle left just behind the origin.
     pub t: f64,
     /// The barycentric point on the triangle.
     pub point: DVec3,
+    /// Outward unit normal of the triangle.
     pub normal: DVec3,
+    /// The triangle's surface.
     pub tag: SurfaceTag,
+    /// Index of the triangle in the BVH's own (reordered) triangle list, not in the mesh's.
     pub triangle: u32,
 }
 
@@ -136,10 +140,12 @@ impl Bvh {
         Bvh { tris, nodes }
     }
 
+    /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.tris.len()
     }
 
+    /// Number of nodes (inner and leaf).
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }

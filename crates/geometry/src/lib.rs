@@ -46,6 +46,8 @@
 //! The geometry helper owns this crate; the types in this file are the
 //! contract with `trace` and may grow, but their meaning must not change.
 
+#![warn(missing_docs)]
+
 pub use glam::DVec3;
 
 pub mod bvh;
@@ -67,12 +69,19 @@ pub use shape::{floor_hit, Cap, CapShape, Cylinder, Die};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[repr(u8)]
 pub enum SurfaceTag {
+    /// The cap's top: the flat top of a cylinder or box, the curved surface of a dome.
     CapTop = 0,
+    /// The cap's side: the curved side of a cylinder, the four side faces of a box.
     CapSide = 1,
+    /// The cap's flat base, at z = gap.
     CapBottom = 2,
+    /// The die's top face, z = 0: where the source photons start.
     DieTop = 3,
+    /// The die's four side faces.
     DieSide = 4,
+    /// The die's bottom face, z = −thickness.
     DieBottom = 5,
+    /// The substrate plane z = 0 around the die (see [`floor_hit`]).
     Substrate = 6,
     /// A user mesh without tags: one surface.
     Surface = 7,
@@ -96,6 +105,7 @@ impl SurfaceTag {
         self as u8
     }
 
+    /// The tag of a numeric value (the PLY `tag` property); `None` if no tag has it.
     pub fn from_value(v: u8) -> Option<SurfaceTag> {
         Self::ALL.get(v as usize).copied()
     }
@@ -114,6 +124,7 @@ impl SurfaceTag {
         }
     }
 
+    /// The tag of a snake_case name (see [`SurfaceTag::name`]); `None` if unknown.
     pub fn from_name(s: &str) -> Option<SurfaceTag> {
         Self::ALL.into_iter().find(|t| t.name() == s)
     }
@@ -139,7 +150,9 @@ impl SurfaceTag {
 /// A ray `origin + t · dir`, `dir` of unit length.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ray {
+    /// Start point, mm.
     pub origin: DVec3,
+    /// Direction, unit length.
     pub dir: DVec3,
 }
 
@@ -148,23 +161,29 @@ pub struct Ray {
 pub struct Hit {
     /// Distance along the ray, mm.
     pub t: f64,
+    /// The hit point on the surface, mm.
     pub point: DVec3,
     /// Unit geometric normal pointing out of the body.
     pub normal: DVec3,
+    /// The surface hit.
     pub tag: SurfaceTag,
 }
 
 /// Errors of the geometry crate.
 #[derive(Debug, thiserror::Error)]
 pub enum GeometryError {
+    /// A shape, die or mesh resolution with a bad dimension (the message names the key).
     #[error("invalid shape: {0}")]
     InvalidShape(String),
+    /// A mesh that is not a closed, outward-oriented body (the message names the first defect).
     #[error("invalid mesh: {0}")]
     InvalidMesh(String),
     /// A PLY file that cannot be read: `source` names the file.
     #[error("{source_name}: {message}")]
     Ply {
+        /// The name of the PLY file (or other source) for the message.
         source_name: String,
+        /// What is wrong in it.
         message: String,
     },
 }

@@ -63,6 +63,7 @@ impl MeshResolution {
         }
     }
 
+    /// A resolution from scene keys: `segments` in 3..=65536, `rings` in 1..=16384.
     pub fn new(segments: u32, rings: u32) -> Result<Self, GeometryError> {
         if !(3..=1 << 16).contains(&segments) {
             return Err(GeometryError::InvalidShape(format!(
@@ -82,8 +83,11 @@ impl MeshResolution {
 /// counter-clockwise seen from outside (outward normals).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TaggedMesh {
+    /// Vertex positions, mm.
     pub vertices: Vec<DVec3>,
+    /// Vertex indices of each triangle, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
+    /// The surface of each triangle (one per triangle).
     pub tags: Vec<SurfaceTag>,
 }
 

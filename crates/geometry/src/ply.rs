@@ -69,6 +69,8 @@
 //! faces with die tags are the die and all others the cap. Without a `tag`
 //! property every face is `surface` and a warning is returned. Each body must
 //! then pass [`TaggedMesh::check_closed_oriented`].
+//!
+//! [`SurfaceTag`]: crate::SurfaceTag
 
 mod analytic;
 mod read;
@@ -95,15 +97,20 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Encoding of a written PLY file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PlyEncoding {
+    /// `format binary_little_endian 1.0` (the default).
     #[default]
     BinaryLittleEndian,
+    /// `format ascii 1.0`.
     Ascii,
 }
 
 /// The meshes of one scene, read from a PLY file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneMeshes {
+    /// The cap mesh: faces of body [`BODY_CAP`] (without a `body` property, every face not tagged
+    /// as die).
     pub cap: TaggedMesh,
+    /// The die mesh, if the file has one: faces of body [`BODY_DIE`] (or die-tagged faces).
     pub die: Option<TaggedMesh>,
     /// The exact cap shape the mesh renders (`comment analytic_cap`), if
     /// the file declares one.

@@ -28,17 +28,32 @@ use crate::{GeometryError, SurfaceTag};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CapShape {
     /// Circular cylinder of radius r and height h.
-    Cylinder { radius_mm: f64, height_mm: f64 },
+    Cylinder {
+        /// Radius r, mm.
+        radius_mm: f64,
+        /// Height h, mm.
+        height_mm: f64,
+    },
     /// Spherical cap of base radius a and apex height h (see the module doc).
-    Dome { radius_mm: f64, height_mm: f64 },
+    Dome {
+        /// Base radius a, mm.
+        radius_mm: f64,
+        /// Apex height h above the base, mm.
+        height_mm: f64,
+    },
     /// Rectangular box of size [x, y, z].
-    Box { size_mm: [f64; 3] },
+    Box {
+        /// Edge lengths [x, y, z], mm.
+        size_mm: [f64; 3],
+    },
 }
 
 /// A placed cap: `shape` with its base at z = `gap_mm`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cap {
+    /// The cap's shape, centred on the z axis.
     pub shape: CapShape,
+    /// Height of the cap's base above the die top, mm; ≥ 0.
     pub gap_mm: f64,
 }
 
@@ -352,8 +367,11 @@ impl Cap {
 /// segment whose two ends are inside stays inside.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cylinder {
+    /// Radius about the z axis, mm.
     pub radius_mm: f64,
+    /// Bottom plane (the cap's base, z = gap), mm.
     pub z_bottom_mm: f64,
+    /// Top plane, mm; > `z_bottom_mm`.
     pub z_top_mm: f64,
 }
 
@@ -482,11 +500,17 @@ impl Cylinder {
 /// Which analytic surface bounds an interval end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Face {
+    /// The plane x = x_min of a box.
     XLo,
+    /// The plane x = x_max of a box.
     XHi,
+    /// The plane y = y_min of a box.
     YLo,
+    /// The plane y = y_max of a box.
     YHi,
+    /// The bottom plane z = z_min (a box or the base of any cap).
     ZLo,
+    /// The top plane z = z_max (of a box or cylinder).
     ZHi,
     /// The curved side of a cylinder.
     Radial,
@@ -498,11 +522,17 @@ pub enum Face {
 /// (tag, face) at each end; ±∞ where no surface bounds it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interval {
+    /// Parameter where the line enters, mm along the ray; −∞ if unbounded.
     pub t_in: f64,
+    /// Surface at the entry.
     pub tag_in: SurfaceTag,
+    /// Analytic face at the entry.
     pub face_in: Face,
+    /// Parameter where the line leaves, mm along the ray; +∞ if unbounded.
     pub t_out: f64,
+    /// Surface at the exit.
     pub tag_out: SurfaceTag,
+    /// Analytic face at the exit.
     pub face_out: Face,
 }
 
@@ -643,7 +673,9 @@ fn sphere_roots(f: DVec3, d: DVec3, r: f64) -> Option<(f64, f64)> {
 /// The die: a box |x| ≤ w/2, |y| ≤ d/2, −thickness ≤ z ≤ 0 (top face z = 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Die {
+    /// Footprint [w, d] in x and y, mm; both > 0.
     pub size_mm: [f64; 2],
+    /// Thickness, mm; > 0.
     pub thickness_mm: f64,
 }
 
@@ -651,6 +683,7 @@ impl Die {
     /// Die thickness when the scene does not give one, mm.
     pub const DEFAULT_THICKNESS_MM: f64 = 0.1;
 
+    /// A validated die; `thickness_mm` absent = [`Die::DEFAULT_THICKNESS_MM`].
     pub fn new(size_mm: [f64; 2], thickness_mm: Option<f64>) -> Result<Die, GeometryError> {
         check_len("die.size_mm[0]", size_mm[0])?;
         check_len("die.size_mm[1]", size_mm[1])?;
