@@ -30,18 +30,27 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[repr(u8)]
 pub enum Bucket {
+    /// Escaped through the cap's top face.
     ExitTop = 0,
+    /// Escaped through the cap's side.
     ExitSide = 1,
+    /// Escaped through the cap's bottom (or lost downward, or never entered the cap).
     ExitBottom = 2,
+    /// Absorbed by the die top (1 − R_die).
     AbsorbedDie = 3,
+    /// Absorbed by the substrate plane around the die.
     AbsorbedSubstrate = 4,
+    /// Absorbed in the cap: binder absorption, non-fluorescent absorption, 1 − QY.
     AbsorbedMedium = 5,
+    /// Ended by the event limit (a counted last resort; normally none).
     Truncated = 6,
 }
 
+/// Number of [`Bucket`]s: the length of every `buckets` array.
 pub const N_BUCKETS: usize = 7;
 
 impl Bucket {
+    /// Every bucket, in file order (= numeric value).
     pub const ALL: [Bucket; N_BUCKETS] = [
         Bucket::ExitTop,
         Bucket::ExitSide,
@@ -70,12 +79,16 @@ impl Bucket {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[repr(u8)]
 pub enum ExitFace {
+    /// The cap's top face (f = 0).
     Top = 0,
+    /// The cap's side (f = 1).
     Side = 1,
+    /// The cap's bottom face (f = 2).
     Bottom = 2,
 }
 
 impl ExitFace {
+    /// The escape bucket of this face.
     pub fn bucket(self) -> Bucket {
         match self {
             ExitFace::Top => Bucket::ExitTop,
@@ -89,18 +102,25 @@ impl ExitFace {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[repr(u8)]
 pub enum EventKind {
+    /// An elastic scattering.
     Scatter = 0,
+    /// An absorption re-emitted by fluorescence.
     Fluoresce = 1,
+    /// A Fresnel interface met, or a bounce off the die or the substrate.
     Interface = 2,
 }
 
+/// Number of [`EventKind`]s: the length of every `events` array.
 pub const N_EVENTS: usize = 3;
 
 /// Shape of a tally (fixed for a scene).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TallyLayout {
+    /// Wavelength bins of the grid (the length of every spectrum row).
     pub n_bins: usize,
+    /// Pixels along each side of the square top-face image.
     pub pixels: usize,
+    /// Polar-angle bins, uniform over [0°, 180°] against +z.
     pub angle_bins: usize,
     /// Full widths of the central zone on the top face, mm.
     pub central_zone_mm: [f64; 2],
@@ -112,23 +132,41 @@ pub struct TallyLayout {
 #[derive(Debug, Clone, Copy)]
 pub enum Carried<'a> {
     /// A mono photon: `weight` photons in bin `bin`.
-    Bin { bin: usize, weight: f64 },
+    Bin {
+        /// Grid bin of the photon's wavelength.
+        bin: usize,
+        /// Photon weight (photons).
+        weight: f64,
+    },
     /// A poly packet: `weight` × `spectrum[k]` photons in bin k.
-    Spectrum { spectrum: &'a [f64], weight: f64 },
+    Spectrum {
+        /// The packet's spectrum w_k over the grid bins (any scale, one value per bin).
+        spectrum: &'a [f64],
+        /// Factor on every `spectrum[k]`: the poly transport passes 1/Σ_k w_k, so
+        /// a packet is one photon.
+        weight: f64,
+    },
 }
 
 /// What one batch accumulated (one thread, sequential, f64).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BatchTally {
+    /// The shape of every array below.
     pub layout: TallyLayout,
+    /// Photons launched in this batch.
     pub photons: u64,
+    /// Photons ended in each [`Bucket`]; sums to `photons` when the batch is done.
     pub buckets: [u64; N_BUCKETS],
+    /// Count of each [`EventKind`].
     pub events: [u64; N_EVENTS],
+    /// Escaped photons per bin by the cap face last left: f = 0 top, 1 side, 2 bottom.
     pub face_spectra: [Vec<f64>; 3],
+    /// Photons per bin leaving the top face inside the central zone.
     pub center_spectrum: Vec<f64>,
     /// `pixels² × n_bins`, pixel-major; written only through
     /// [`Self::image_row_mut`], which keeps the list of touched pixels.
     image: Vec<f64>,
+    /// Escaped photons by polar angle, `angle_bins × n_bins` (angle-major).
     pub angular: Vec<f64>,
     /// Pixels with a nonzero row this batch, in first-touch order.
     touched_pixels: Vec<u32>,
@@ -139,6 +177,7 @@ pub struct BatchTally {
 }
 
 impl BatchTally {
+    /// An empty batch of this layout.
     pub fn new(layout: TallyLayout) -> Self {
         let n = layout.n_bins;
         Self {
@@ -207,6 +246,7 @@ impl BatchTally {
         self.angular.fill(0.0);
     }
 
+    /// Counts one transport event.
     #[inline]
     pub fn count_event(&mut self, kind: EventKind) {
         self.events[kind as usize] += 1;

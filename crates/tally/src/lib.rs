@@ -25,6 +25,10 @@
 //!
 //! Architecture invariant: this crate is a leaf (no workspace crate below
 //! it) and holds the only file I/O of the tally, its sidecar and lock.
+//!
+//! [`file`]: mod@file
+
+#![warn(missing_docs)]
 
 pub mod atomic;
 pub mod batch;

@@ -33,6 +33,7 @@ pub struct RunInfo {
     pub photons_total: u64,
     /// Worker threads of the last invocation.
     pub threads: usize,
+    /// Host name of the machine of the last invocation.
     pub host: String,
     /// `stokes` version of the last invocation.
     pub producer: String,

@@ -26,12 +26,14 @@ pub fn n_batches(photons: u64, batch_photons: u64) -> u64 {
 /// Fixed-point scale of [`Tally`] totals: stored = round(value × 2^32).
 pub const FIXED_SCALE: f64 = 4_294_967_296.0;
 
+/// Fixed point of a non-negative finite value: round(x × 2^32).
 #[inline]
 pub fn to_fixed(x: f64) -> u64 {
     debug_assert!(x >= 0.0 && x.is_finite());
     (x * FIXED_SCALE).round() as u64
 }
 
+/// The value of a fixed-point entry: v / 2^32.
 #[inline]
 pub fn from_fixed(v: u64) -> f64 {
     v as f64 / FIXED_SCALE
@@ -40,28 +42,41 @@ pub fn from_fixed(v: u64) -> f64 {
 /// The per-batch record kept in a tally for standard errors by batch means.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BatchSummary {
+    /// The batch's index in the run (it names the batch's random stream).
     pub batch_index: u64,
+    /// Photons launched in the batch.
     pub photons: u64,
+    /// Photons ended in each [`crate::Bucket`].
     pub buckets: [u64; N_BUCKETS],
+    /// Count of each [`crate::EventKind`].
     pub events: [u64; N_EVENTS],
     /// f = 0 top, 1 side, 2 bottom; photon numbers per bin.
     pub face_spectra: [Vec<f64>; 3],
+    /// Photons per bin leaving the top face inside the central zone.
     pub center_spectrum: Vec<f64>,
 }
 
 /// Totals of all batches added so far, in fixed point (see module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TallyTotals {
+    /// Photons launched in all batches.
     pub photons: u64,
+    /// Photons ended in each [`crate::Bucket`].
     pub buckets: [u64; N_BUCKETS],
+    /// Count of each [`crate::EventKind`].
     pub events: [u64; N_EVENTS],
+    /// Escaped photons per bin by cap face (f = 0 top, 1 side, 2 bottom), fixed point value/2³².
     pub face_spectra: [Vec<u64>; 3],
+    /// Central-zone top-face photons per bin, fixed point value/2³².
     pub center_spectrum: Vec<u64>,
+    /// Top-face image, `pixels² × n_bins` pixel-major, fixed point value/2³².
     pub image: Vec<u64>,
+    /// Escaped photons by polar angle, `angle_bins × n_bins`, fixed point value/2³².
     pub angular: Vec<u64>,
 }
 
 impl TallyTotals {
+    /// Zero totals of this layout.
     pub fn new(layout: &TallyLayout) -> Self {
         let n = layout.n_bins;
         Self {
@@ -129,6 +144,7 @@ fn add_u64(dst: &mut [u64], src: &[u64]) {
 }
 
 impl BatchSummary {
+    /// The record of batch `batch_index`.
     pub fn of(batch_index: u64, b: &BatchTally) -> Self {
         Self {
             batch_index,
@@ -147,13 +163,17 @@ impl BatchSummary {
 pub struct TallyHeader {
     /// Hash of the resolved scene and optical data (SHA-256).
     pub scene_hash: [u8; 32],
+    /// The scene's `name`.
     pub scene_name: String,
+    /// The run's seed: with a batch index it decides the batch's random stream.
     pub seed: u64,
+    /// The transport mode the photons were traced in.
     pub mode: Mode,
     /// Photons per batch (the last batch of a run may hold fewer).
     pub batch_photons: u64,
     /// Grid bin centres, nm.
     pub grid_nm: Vec<f64>,
+    /// The shape of the arrays.
     pub layout: TallyLayout,
     /// Optical power of the source, W.
     pub power_in_w: f64,
@@ -168,18 +188,29 @@ pub struct TallyHeader {
 /// A whole tally: header, fixed-point totals and per-batch summaries in batch order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tally {
+    /// What was traced and how.
     pub header: TallyHeader,
+    /// Sums over all batches.
     pub totals: TallyTotals,
+    /// One record per batch, by increasing batch index.
     pub batches: Vec<BatchSummary>,
 }
 
 /// Why a batch or a tally cannot be added to a [`Tally`].
 #[derive(Debug, thiserror::Error)]
 pub enum TallyError {
+    /// A batch with this index was added before.
     #[error("batch {0} is already in the tally")]
     DuplicateBatch(u64),
     #[error("batch {batch}: {what}")]
-    BadBatch { batch: u64, what: String },
+    /// A batch that fails the checks of [`Tally::add_batch`].
+    BadBatch {
+        /// The batch index.
+        batch: u64,
+        /// What is wrong with it.
+        what: String,
+    },
+    /// The headers of two tallies to merge differ; the message names the field and both values.
     #[error("the tallies differ in {0}")]
     HeaderMismatch(String),
 }
