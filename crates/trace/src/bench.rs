@@ -26,16 +26,20 @@ use crate::Mode;
 /// What one timed run did.
 #[derive(Debug, Clone)]
 pub struct Throughput {
+    /// Photons traced.
     pub photons: u64,
     /// Collision events (scatter + fluoresce; the bare walk: its turns).
     pub events: u64,
+    /// Wall-clock time of the run, s.
     pub seconds: f64,
 }
 
 impl Throughput {
+    /// Photons traced per second of wall-clock time.
     pub fn photons_per_s(&self) -> f64 {
         self.photons as f64 / self.seconds
     }
+    /// Collision events per second of wall-clock time.
     pub fn events_per_s(&self) -> f64 {
         self.events as f64 / self.seconds
     }

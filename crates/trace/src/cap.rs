@@ -23,11 +23,19 @@ pub enum CapGeometry {
     /// A body from the geometry crate (a tagged mesh or an analytic shape).
     Body(Body),
     /// The infinite slab `z_bottom_mm ≤ z ≤ z_top_mm` (no side face).
-    Slab { z_bottom_mm: f64, z_top_mm: f64 },
+    Slab {
+        /// Bottom plane, mm.
+        z_bottom_mm: f64,
+        /// Top plane, mm; > `z_bottom_mm`.
+        z_top_mm: f64,
+    },
     /// A cylinder of radius `radius_mm` between two z planes.
     Cylinder {
+        /// Radius about the z axis, mm.
         radius_mm: f64,
+        /// Bottom plane, mm.
         z_bottom_mm: f64,
+        /// Top plane, mm; > `z_bottom_mm`.
         z_top_mm: f64,
     },
     /// All of space is medium: photons never meet a boundary (benchmarks of

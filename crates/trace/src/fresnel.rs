@@ -17,7 +17,9 @@ use geometry::DVec3;
 /// The outcome of a photon meeting an interface.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Interaction {
+    /// Reflected, with the new unit direction.
     Reflected(DVec3),
+    /// Refracted into the other medium, with the new unit direction.
     Refracted(DVec3),
 }
 

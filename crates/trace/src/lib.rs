@@ -26,6 +26,10 @@
 //! - [`runner`]: batches over threads, checkpoints, the observer.
 //! - [`scene_hash`], [`bench`]: the resolved-input hash; `stokes bench`'s
 //!   timed batches.
+//!
+//! [`bench`]: mod@bench
+
+#![warn(missing_docs)]
 
 pub mod bench;
 pub mod cap;
@@ -44,6 +48,7 @@ pub use ::tally::Mode;
 /// Errors of the trace crate.
 #[derive(Debug, thiserror::Error)]
 pub enum TraceError {
+    /// A scene the transport cannot trace (bad source, cap or optical data); the message says what.
     #[error("invalid trace setup: {0}")]
     InvalidSetup(String),
 }

@@ -37,6 +37,7 @@ impl Rng {
         Self { s }
     }
 
+    /// The next 64 random bits of the stream.
     #[inline]
     pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.s;

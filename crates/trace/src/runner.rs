@@ -93,7 +93,9 @@ pub fn useful_threads(requested: usize, batches: usize) -> usize {
 /// A shard `index/count`: the batches b with b mod count = index.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
+    /// This shard's number I, 0 ≤ I < N.
     pub index: u64,
+    /// Number of shards N, ≥ 1.
     pub count: u64,
 }
 
@@ -101,6 +103,7 @@ impl Shard {
     /// The whole run.
     pub const ALL: Shard = Shard { index: 0, count: 1 };
 
+    /// Whether batch `batch` belongs to this shard (batch mod N = I).
     pub fn holds(&self, batch: u64) -> bool {
         batch % self.count == self.index
     }
@@ -147,10 +150,15 @@ pub struct RunOptions {
 /// Where a run stands (this invocation only).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
+    /// Batches finished so far.
     pub batches_done: u64,
+    /// Batches this invocation traces in all.
     pub batches_todo: u64,
+    /// Photons of the finished batches (batches × batch size).
     pub photons_done: u64,
+    /// Photons this invocation traces in all (batches × batch size).
     pub photons_todo: u64,
+    /// Wall-clock time since the run started.
     pub elapsed: Duration,
 }
 
@@ -171,34 +179,57 @@ impl RunObserver for Silent {}
 /// The result of [`run_batches`].
 #[derive(Debug)]
 pub struct RunOutcome {
+    /// The tally with every batch traced so far added.
     pub tally: Tally,
+    /// Batches traced by this invocation.
     pub batches_traced: u64,
+    /// Photons of those batches (batches × batch size).
     pub photons_traced: u64,
     /// The stop flag ended the run before every batch was traced.
     pub interrupted: bool,
+    /// Wall-clock time of the run.
     pub elapsed: Duration,
     /// Worker threads used.
     pub threads: usize,
 }
 
+/// Why [`run_batches`] stopped without finishing.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// A traced batch could not be added to the tally.
     #[error(transparent)]
     Batch(#[from] TallyError),
+    /// A batch function panicked; the run stops.
     #[error("batch {batch} failed: {message}")]
-    Panicked { batch: u64, message: String },
+    Panicked {
+        /// The batch index.
+        batch: u64,
+        /// The panic's message.
+        message: String,
+    },
+    /// The batch function recorded a photon count other than the batch's.
     #[error(
         "batch {batch}: the batch function recorded {recorded} photons for a batch of {expected}"
     )]
     PhotonCount {
+        /// The batch index.
         batch: u64,
+        /// Photons the batch function put in `out.photons`.
         recorded: u64,
+        /// Photons the batch should hold.
         expected: u64,
     },
+    /// The observer's checkpoint failed (its message).
     #[error("checkpoint failed: {0}")]
     Checkpoint(String),
+    /// The worker thread pool could not be started.
     #[error("cannot start {threads} worker threads: {message}")]
-    ThreadPool { threads: usize, message: String },
+    ThreadPool {
+        /// Worker threads asked for.
+        threads: usize,
+        /// The thread pool's error.
+        message: String,
+    },
 }
 
 fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {

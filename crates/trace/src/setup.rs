@@ -11,23 +11,39 @@ use crate::tally::TallyLayout;
 /// Shape of the emitting area on the die top (z = 0, centred on the axis).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SourceShape {
-    Square { width_mm: f64, depth_mm: f64 },
-    Disk { radius_mm: f64 },
+    /// A rectangle |x| ≤ width/2, |y| ≤ depth/2.
+    Square {
+        /// Full width along x, mm.
+        width_mm: f64,
+        /// Full depth along y, mm.
+        depth_mm: f64,
+    },
+    /// A disk of radius r about the axis.
+    Disk {
+        /// Radius, mm.
+        radius_mm: f64,
+    },
+    /// A point at the origin.
     Point,
 }
 
 /// Angular distribution of the primary emission (upward hemisphere).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Emission {
+    /// Cosine-weighted over the upward hemisphere.
     Lambertian,
     /// All photons along +z.
     Collimated,
 }
 
+/// The primary source: where on the die top photons start, in which directions, and its power.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SourceModel {
+    /// The emitting area.
     pub shape: SourceShape,
+    /// The angular distribution.
     pub emission: Emission,
+    /// Optical power of the source, W (finite, ≥ 0).
     pub power_w: f64,
 }
 
@@ -35,16 +51,22 @@ pub struct SourceModel {
 /// |x| ≤ w/2, |y| ≤ d/2 at z = 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DieModel {
+    /// Footprint [w, d] in x and y, mm.
     pub size_mm: [f64; 2],
 }
 
+/// A resolved, validated scene as the CLI builds it; see the module doc.
 #[derive(Debug, Clone)]
 pub struct TraceScene {
+    /// Every spectral quantity on the scene's grid (media, die and substrate, source).
     pub optics: OpticalData,
+    /// The primary source.
     pub source: SourceModel,
     /// The cap as a closed body, already placed (bottom at z = gap).
     pub cap: Body,
+    /// The die top as a reflector, if the scene has a die.
     pub die: Option<DieModel>,
+    /// The shape of the tally to record.
     pub tally_layout: TallyLayout,
     /// Last-resort path limit; paths cut by it land in `truncated`.
     pub max_events: u64,
@@ -56,10 +78,15 @@ pub struct TraceScene {
 /// medium) where a scene file would give a mesh or analytic [`Body`].
 #[derive(Debug, Clone)]
 pub struct TransportSetup {
+    /// Every spectral quantity on the scene's grid (media, die and substrate, source).
     pub optics: OpticalData,
+    /// The primary source.
     pub source: SourceModel,
+    /// The cap as the transport sees it.
     pub cap: CapGeometry,
+    /// The die top as a reflector, if the scene has a die.
     pub die: Option<DieModel>,
+    /// The shape of the tally to record.
     pub tally_layout: TallyLayout,
     /// Last-resort path limit; paths cut by it land in `truncated`.
     pub max_events: u64,

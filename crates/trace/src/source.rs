@@ -19,7 +19,9 @@ use crate::setup::{Emission, SourceModel, SourceShape};
 /// A source prepared for sampling.
 #[derive(Debug, Clone)]
 pub struct SourceSampler {
+    /// The emitting area.
     pub shape: SourceShape,
+    /// The angular distribution.
     pub emission: Emission,
     /// The photon pdf as an alias table (bins drawn in O(1), no branch).
     bins: DiscreteAlias,

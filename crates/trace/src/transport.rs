@@ -245,10 +245,12 @@ impl Transport {
         &self.layout
     }
 
+    /// The source the transport was built with.
     pub fn source_model(&self) -> &SourceModel {
         &self.source_model
     }
 
+    /// Last-resort path limit, events; paths cut by it land in `truncated`.
     pub fn max_events(&self) -> u64 {
         self.max_events
     }

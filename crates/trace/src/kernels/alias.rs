@@ -12,7 +12,9 @@ use crate::rng::Rng;
 /// total variation below 2⁻³³ ≈ 1.2e-10 (far below any Monte Carlo error).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AliasSlot {
+    /// Keep this slot's own index if the low 32 random bits are below it (fixed point value/2³²).
     pub threshold: u32,
+    /// The index drawn otherwise.
     pub alias: u32,
 }
 
@@ -42,6 +44,7 @@ pub struct DiscreteAlias {
 }
 
 impl DiscreteAlias {
+    /// The alias table of `weights` (non-negative, finite).
     pub fn new(weights: &[f64]) -> Self {
         Self {
             slots: discrete_alias(weights),

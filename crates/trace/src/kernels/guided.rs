@@ -48,6 +48,7 @@ impl KeyMap {
 }
 
 impl Guide {
+    /// A guide over `x` (sorted, increasing) with `cells` cells of equal width under `map`.
     pub fn new(x: &[f64], cells: usize, map: KeyMap) -> Self {
         let mut bounds: Vec<f64> = (0..=cells)
             .map(|j| map.unit_to_key(j as f64 / cells as f64))
@@ -83,12 +84,14 @@ impl Guide {
 /// inversion formula as [`medium::phase::TabulatedPhase`], bit for bit.
 #[derive(Debug, Clone)]
 pub struct GuidedTable {
+    /// The tabulated phase function itself.
     pub table: medium::phase::TabulatedPhase,
     by_u: Guide,
     by_mu: Guide,
 }
 
 impl GuidedTable {
+    /// The table with guides over its CDF and its cos θ nodes (16 to 4096 cells).
     pub fn new(table: &medium::phase::TabulatedPhase) -> Self {
         let cells = table.cos_theta().len().clamp(16, 4096);
         let by_u = Guide::new(&table.cdf(), cells, KeyMap::Unit);
@@ -121,13 +124,18 @@ impl GuidedTable {
 
 /// A phase function prepared for the inner loop: tabulated ones get guides
 /// (mono samples from [`PhaseSamplers`] instead).
+///
+/// [`PhaseSamplers`]: super::PhaseSamplers
 #[derive(Debug, Clone)]
 pub enum FastPhase {
+    /// An analytic phase function (isotropic, Henyey–Greenstein), used as is.
     Plain(PhaseFunction),
+    /// A tabulated phase function with its guides.
     Guided(Box<GuidedTable>),
 }
 
 impl FastPhase {
+    /// Prepares `p`: tabulated ones get guides, others are kept as they are.
     pub fn new(p: &PhaseFunction) -> Self {
         match p {
             PhaseFunction::Tabulated(t) => FastPhase::Guided(Box::new(GuidedTable::new(t))),
@@ -135,6 +143,8 @@ impl FastPhase {
         }
     }
 
+    /// Samples cos θ from one uniform number u ∈ [0, 1), exactly as
+    /// [`PhaseFunction::sample_cos_theta`].
     #[inline]
     pub fn sample_cos_theta(&self, u: f64) -> f64 {
         match self {
@@ -143,6 +153,7 @@ impl FastPhase {
         }
     }
 
+    /// p(cos θ) per steradian, exactly as [`PhaseFunction::pdf`].
     #[inline]
     pub fn pdf(&self, cos_theta: f64) -> f64 {
         match self {

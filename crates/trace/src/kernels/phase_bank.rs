@@ -19,9 +19,13 @@ pub enum PhaseBank {
     Shared(FastPhase),
     /// Henyey–Greenstein with a per-bin g: p = (1−g²)/(4π (1+g²−2gμ)^{3/2}).
     Hg {
+        /// Asymmetry parameter g of each bin (0 for an isotropic bin).
         g: Vec<f64>,
+        /// (1 − g²)/(4π) of each bin.
         norm: Vec<f64>,
+        /// 1 + g² of each bin.
         g2p1: Vec<f64>,
+        /// 2g of each bin.
         two_g: Vec<f64>,
     },
     /// Tabulated in every bin on one common set of cos θ nodes: one guided
@@ -34,10 +38,15 @@ pub enum PhaseBank {
     /// It also samples: `alias[k * (m − 1) ..]` is bin k's Walker alias table
     /// over its m − 1 intervals (see [`PhaseBank::sample_cos_theta`]).
     TabulatedShared {
+        /// The common cos θ nodes, increasing.
         nodes: Vec<f64>,
+        /// Guided search over `nodes`.
         guide: Guide,
+        /// Bins rounded up to a multiple of 4: the row length of `pdf`.
         stride: usize,
+        /// p per steradian, node-major: `pdf[i * stride + k]` is bin k at node i (zero-padded).
         pdf: Vec<f64>,
+        /// Per-bin alias tables over the node intervals: bin k's at `k * (m − 1)`.
         alias: Vec<AliasSlot>,
     },
     /// Anything else: evaluated bin by bin (tabulated ones through guides).
