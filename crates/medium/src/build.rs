@@ -21,6 +21,7 @@ use crate::MediumError;
 /// Every optical input of a scene, resolved onto its grid.
 #[derive(Debug, Clone)]
 pub struct OpticsInput {
+    /// The scene's wavelength grid; every vector here has one value per bin.
     pub grid: WavelengthGrid,
     /// Source spectral power density per nm (bin averages; only its shape matters).
     pub source_power_density: Vec<f64>,
@@ -42,16 +43,25 @@ pub enum ComponentInput {
     /// Spheres: size distribution, fraction and options, and the particle
     /// index n + i k per bin.
     Particles {
+        /// Size distribution, volume fraction and options.
         model: ParticleModel,
+        /// Real part n_p of the particles' refractive index per bin (absolute, not relative to the
+        /// binder).
         index: Vec<f64>,
+        /// Imaginary part k_p of the particles' refractive index per bin.
         k: Vec<f64>,
+        /// The component's re-emission, if it fluoresces.
         fluorescence: Option<FluorescenceInput>,
     },
     /// Given coefficients per bin (1/mm) and a Henyey–Greenstein g.
     Bulk {
+        /// Scattering coefficient μ_s per bin, 1/mm.
         scattering_per_mm: Vec<f64>,
+        /// Henyey–Greenstein asymmetry g ∈ (−1, 1).
         anisotropy: f64,
+        /// Absorption coefficient μ_a per bin, 1/mm.
         absorption_per_mm: Vec<f64>,
+        /// The component's re-emission, if it fluoresces.
         fluorescence: Option<FluorescenceInput>,
     },
 }
@@ -60,12 +70,20 @@ pub enum ComponentInput {
 #[derive(Debug, Clone)]
 pub enum FluorescenceInput {
     /// A measured excitation–emission matrix.
-    Eem { eem: Eem, anti_stokes: bool },
+    Eem {
+        /// The matrix as read from its CSV.
+        eem: Eem,
+        /// Allow emission at wavelengths below the excitation (otherwise refused).
+        anti_stokes: bool,
+    },
     /// Kasha's rule: one emission spectrum (density per nm, bin averages)
     /// and a quantum yield per excitation bin.
     Kasha {
+        /// Emission spectrum per bin (density per nm, bin averages, any scale).
         emission: Vec<f64>,
+        /// Photon quantum yield per excitation bin, in [0, 1].
         quantum_yield: Vec<f64>,
+        /// Allow emission at wavelengths below the excitation (otherwise refused).
         anti_stokes: bool,
     },
 }

@@ -6,18 +6,24 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// z = re + i·im.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct C64 {
+    /// Real part.
     pub re: f64,
+    /// Imaginary part.
     pub im: f64,
 }
 
 impl C64 {
+    /// 0 + 0i.
     pub const ZERO: C64 = C64 { re: 0.0, im: 0.0 };
+    /// 1 + 0i.
     pub const ONE: C64 = C64 { re: 1.0, im: 0.0 };
 
+    /// re + i·im.
     pub const fn new(re: f64, im: f64) -> Self {
         Self { re, im }
     }
 
+    /// The complex conjugate re − i·im.
     pub fn conj(self) -> Self {
         Self::new(self.re, -self.im)
     }
@@ -37,6 +43,7 @@ impl C64 {
         C64::ONE / self
     }
 
+    /// z · s for a real s.
     pub fn scale(self, s: f64) -> Self {
         Self::new(self.re * s, self.im * s)
     }

@@ -31,8 +31,10 @@ use crate::MediumError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DependentScattering {
+    /// Independent scattering (default): the particles' cross-sections as they are.
     #[default]
     None,
+    /// Percus–Yevick hard-sphere structure factor S(q) at the component's volume fraction.
     PercusYevick,
 }
 
@@ -71,22 +73,30 @@ pub fn check_anisotropy(g: f64) -> Result<(), String> {
 /// The particle model of one `particles` component.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParticleModel {
+    /// Particle diameters.
     pub size: SizeDistribution,
+    /// Volume fraction f ∈ [0, 1).
     pub volume_fraction: f64,
+    /// Correction for dense packing.
     pub dependent_scattering: DependentScattering,
+    /// How the phase function is represented.
     pub phase: PhaseModel,
 }
 
 /// Per-bin results of a particle component.
 #[derive(Debug, Clone)]
 pub struct ParticleBins {
+    /// Scattering cross-section per particle per bin (number-weighted over sizes), mm².
     pub sigma_sca_mm2: Vec<f64>,
+    /// Absorption cross-section per particle per bin (number-weighted over sizes), mm².
     pub sigma_abs_mm2: Vec<f64>,
     /// Asymmetry g per bin (of the phase function actually used).
     pub g: Vec<f64>,
+    /// Phase function per bin.
     pub phase: Vec<PhaseFunction>,
     /// Size parameter setting the table resolution per bin (largest size, or +2σ of a lognormal).
     pub x_max: Vec<f64>,
+    /// Number-weighted mean particle volume V̄, mm³ (N = f / V̄).
     pub mean_particle_volume_mm3: f64,
 }
 

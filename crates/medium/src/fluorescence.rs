@@ -51,10 +51,11 @@ pub struct Eem {
     pub emission_nm: Vec<f64>,
     /// Excitation wavelength of each row, nm, strictly increasing.
     pub excitation_nm: Vec<f64>,
-    /// rows[j][c]: photons per nm at emission_nm[c] per photon absorbed at excitation_nm[j].
+    /// `rows[j][c]`: photons per nm at `emission_nm[c]` per photon absorbed at `excitation_nm[j]`.
     pub rows: Vec<Vec<f64>>,
     /// 1-based line of each row in the file.
     pub lines: Vec<usize>,
+    /// 1-based line of the header row in the file.
     pub header_line: usize,
 }
 

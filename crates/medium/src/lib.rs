@@ -22,6 +22,8 @@
 //! Parsers take text plus the name of its file (for messages), never a path.
 //! Encoding [`OpticalData`] to and from bytes lives in [`optics`].
 
+#![warn(missing_docs)]
+
 pub mod build;
 pub mod complex;
 pub mod component;
@@ -39,18 +41,29 @@ pub use phase::PhaseFunction;
 /// Errors of the medium crate.
 #[derive(Debug, thiserror::Error)]
 pub enum MediumError {
+    /// Optical input that breaks a physical rule (Mie domain, volume fraction, …); the message says
+    /// which.
     #[error("invalid medium: {0}")]
     Invalid(String),
+    /// A spectrum could not be resolved (see [`spectra::SpectraError`]).
     #[error(transparent)]
     Spectra(#[from] spectra::SpectraError),
     /// A value in a data file (EEM, size histogram): file, 1-based line, what and the fix.
     #[error("{file}:{line}: {message}")]
     Data {
+        /// The data file's name.
         file: String,
+        /// The offending line, 1-based.
         line: usize,
+        /// What is wrong and how to fix it.
         message: String,
     },
     /// A scene key with a bad value: the dotted key, what and the fix.
     #[error("{key}: {message}")]
-    Key { key: String, message: String },
+    Key {
+        /// The dotted scene key, e.g. `cap.components[0].volume_fraction`.
+        key: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
 }

@@ -53,8 +53,11 @@ pub struct MieCoefficients {
 /// Efficiencies and asymmetry of one sphere (dimensionless).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MieEfficiencies {
+    /// Extinction efficiency Q_ext = Q_sca + Q_abs.
     pub qext: f64,
+    /// Scattering efficiency Q_sca = σ_sca / (π d²/4).
     pub qsca: f64,
+    /// Absorption efficiency Q_abs = max(Q_ext − Q_sca, 0).
     pub qabs: f64,
     /// Radar backscattering efficiency (B&H eq. 4.82).
     pub qback: f64,

@@ -42,6 +42,7 @@ use crate::MediumError;
 /// The resolved optical data of one scene on its common grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OpticalData {
+    /// The common wavelength grid; every vector here has one value per bin.
     pub grid: WavelengthGrid,
     /// Source photon-number distribution over the bins, summing to 1.
     pub source_photon_pdf: Vec<f64>,
@@ -64,6 +65,7 @@ pub struct OpticalData {
 pub struct ComponentOptics {
     /// "particles" or "bulk", plus its position in the scene, for messages.
     pub label: String,
+    /// The component's scattering and absorption per bin.
     pub extinction: Extinction,
     /// Phase function of elastic scattering, one per grid bin.
     pub phase: Vec<PhaseFunction>,
@@ -77,9 +79,13 @@ pub enum Extinction {
     /// Particles: per-particle cross-sections (number-weighted over the size
     /// distribution); μ = N σ with N = f / mean particle volume.
     Particles {
+        /// Scattering cross-section per particle per bin, mm².
         sigma_sca_mm2: Vec<f64>,
+        /// Absorption cross-section per particle per bin, mm².
         sigma_abs_mm2: Vec<f64>,
+        /// Number-weighted mean particle volume V̄, mm³.
         mean_particle_volume_mm3: f64,
+        /// Volume fraction f ∈ [0, 1).
         volume_fraction: f64,
         /// Some(f0) when the cross-sections include the Percus–Yevick
         /// structure factor computed at volume fraction f0: they are then
@@ -89,7 +95,9 @@ pub enum Extinction {
     },
     /// Given coefficients (1/mm).
     Bulk {
+        /// Scattering coefficient μ_s per bin, 1/mm.
         mu_s_per_mm: Vec<f64>,
+        /// Absorption coefficient μ_a per bin, 1/mm.
         mu_a_per_mm: Vec<f64>,
     },
 }
@@ -185,6 +193,7 @@ const HEADER_LEN: usize = 8 + 4 + 8 + 32;
 pub struct Provenance {
     /// e.g. "stokes 0.1.0".
     pub producer: String,
+    /// The scene's `name`.
     pub scene_name: String,
     /// The scene after `--set`/`--concentration`, as JSON.
     pub scene_json: String,
@@ -205,25 +214,44 @@ impl Provenance {
 /// The body of a `.spectra` file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SpectraFile {
+    /// Where the data came from.
     pub provenance: Provenance,
+    /// The optical data.
     pub optics: OpticalData,
 }
 
 /// Why bytes are not a readable `.spectra` file.
 #[derive(Debug, thiserror::Error)]
 pub enum FormatError {
+    /// The bytes do not start with the magic `STOKESSP`.
     #[error("not a stokes .spectra file (it does not start with `STOKESSP`)")]
     BadMagic,
+    /// A format version other than the one this build reads ([`FORMAT_VERSION`]).
     #[error("written in .spectra format version {found}, this stokes reads version {FORMAT_VERSION}; re-run `stokes spectra` with this version")]
-    UnsupportedVersion { found: u32 },
+    UnsupportedVersion {
+        /// The file's format version.
+        found: u32,
+    },
+    /// Fewer bytes than the header promises.
     #[error("truncated: {got} bytes where the header promises {expected}; the file was cut short, re-run `stokes spectra`")]
-    Truncated { expected: u64, got: u64 },
+    Truncated {
+        /// The length the header promises, bytes.
+        expected: u64,
+        /// The length actually there, bytes.
+        got: u64,
+    },
+    /// Bytes left over after the body.
     #[error(
         "{extra} unexpected bytes after the body; the file is corrupt, re-run `stokes spectra`"
     )]
-    TrailingBytes { extra: u64 },
+    TrailingBytes {
+        /// Bytes after the body.
+        extra: u64,
+    },
+    /// The body's SHA-256 does not match the header's.
     #[error("checksum mismatch: the file is corrupt, re-run `stokes spectra`")]
     Checksum,
+    /// The body does not decode as a [`SpectraFile`] (the decoder's message).
     #[error("the body does not decode ({0}); the file is corrupt or from an incompatible build, re-run `stokes spectra`")]
     Body(String),
 }

@@ -20,7 +20,10 @@ pub enum PhaseFunction {
     /// p = 1/(4π).
     Isotropic,
     /// Henyey–Greenstein with asymmetry g ∈ (−1, 1).
-    HenyeyGreenstein { g: f64 },
+    HenyeyGreenstein {
+        /// Asymmetry g = ⟨cos θ⟩.
+        g: f64,
+    },
     /// A tabulated function in cos θ with an inverse-CDF sampler.
     Tabulated(TabulatedPhase),
 }
@@ -53,9 +56,13 @@ pub struct TabulatedPhase {
 /// fields in this order); [`TabulatedPhase::try_from`] checks it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TabulatedPhaseData {
+    /// Strictly increasing cos θ nodes from −1 to 1.
     pub cos_theta: Vec<f64>,
+    /// p(cos θ) per steradian at the nodes.
     pub pdf: Vec<f64>,
+    /// Cumulative probability at the nodes, 0 … 1.
     pub cdf: Vec<f64>,
+    /// Mean cosine g of the table.
     pub g: f64,
 }
 

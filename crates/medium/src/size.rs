@@ -19,17 +19,26 @@
 
 use crate::MediumError;
 
+/// Particle diameters of a `particles` component (see the module doc).
 #[derive(Debug, Clone, PartialEq)]
 pub enum SizeDistribution {
+    /// Every particle of one diameter.
     Monodisperse {
+        /// Diameter, µm.
         diameter_um: f64,
     },
+    /// A lognormal number distribution, truncated at ±4σ.
     Lognormal {
+        /// Median diameter d_m, µm.
         median_um: f64,
+        /// Standard deviation σ of ln d (dimensionless).
         sigma: f64,
     },
+    /// A histogram read from a CSV.
     Histogram {
+        /// Diameters, µm, strictly increasing.
         diameter_um: Vec<f64>,
+        /// Relative numbers of particles at each diameter (≥ 0, positive sum).
         weight: Vec<f64>,
     },
 }
