@@ -24,8 +24,11 @@ use crate::AnalyzeError;
 /// One sampled point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Point {
+    /// The parameter (e.g. volume fraction).
     pub x: f64,
+    /// The objective's value at `x`.
     pub y: f64,
+    /// Standard error of `y`; non-finite or ≤ 0 makes the fit unweighted.
     pub sigma: f64,
 }
 
@@ -38,10 +41,13 @@ pub struct Optimum {
     pub x_opt_stderr: f64,
     /// Bootstrap standard deviation and 16th / 84th percentiles of x*.
     pub x_opt_bootstrap_sd: f64,
+    /// 16th percentile of the bootstrap x*.
     pub x_opt_p16: f64,
+    /// 84th percentile of the bootstrap x*.
     pub x_opt_p84: f64,
     /// The fitted minimum value y(x*) and its standard error.
     pub y_opt: f64,
+    /// Standard error of `y_opt`.
     pub y_opt_stderr: f64,
     /// Coefficients a, b, c of y = a + b x + c x².
     pub coefficients: [f64; 3],
@@ -49,14 +55,18 @@ pub struct Optimum {
     pub fit_x: Vec<f64>,
     /// χ² of the fit and its degrees of freedom.
     pub chi2: f64,
+    /// Degrees of freedom: points − 3 (summed over the channels for channel fits).
     pub dof: usize,
     /// The best sampled point.
     pub best_grid_x: f64,
+    /// Its value.
     pub best_grid_y: f64,
     /// False when the vertex lies outside the fitted points' range (the
     /// minimum is at or beyond the end of the sweep).
     pub inside: bool,
+    /// Number of bootstrap refits.
     pub bootstrap_samples: usize,
+    /// Seed of the bootstrap's normal draws.
     pub bootstrap_seed: u64,
     /// How x* was found: `"objective_of_channel_fits"` ([`fit_channels_minimum`]:
     /// smooth channels such as R, G, B fitted against x, the objective of the
@@ -71,9 +81,13 @@ pub struct Optimum {
 /// One smooth channel's weighted parabola c(x) = a + b x + c x².
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct ChannelFit {
+    /// The channel's name (its metrics.json key, e.g. `center.R`).
     pub name: String,
+    /// Coefficients a, b, c.
     pub coefficients: [f64; 3],
+    /// χ² of the channel's fit.
     pub chi2: f64,
+    /// Its degrees of freedom (points − 3).
     pub dof: usize,
 }
 
@@ -320,8 +334,12 @@ const CURVE_POINTS: usize = 40;
 /// channel's value and standard error (e.g. R, G, B of the central zone).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChannelSample {
+    /// The parameter's value.
     pub x: f64,
+    /// Each channel's value, in the order of the channel names.
     pub values: Vec<f64>,
+    /// Each channel's standard error, same order; non-finite or ≤ 0 makes that channel's fit
+    /// unweighted.
     pub sigmas: Vec<f64>,
 }
 
@@ -643,8 +661,12 @@ fn birge_factor(weighted: bool, chi2: f64, dof: usize) -> f64 {
 /// of every parameter, and each smooth channel's value and standard error.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridSample {
+    /// The value of every parameter, in a fixed order.
     pub x: Vec<f64>,
+    /// Each channel's value, in the order of the channel names.
     pub values: Vec<f64>,
+    /// Each channel's standard error, same order; non-finite or ≤ 0 makes that channel's fit
+    /// unweighted.
     pub sigmas: Vec<f64>,
 }
 
@@ -653,11 +675,15 @@ pub struct GridSample {
 /// [`GridOptimum::scale`]): Σₖ coefficientsₖ · termsₖ.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct SurfaceFit {
+    /// The channel's name (its metrics.json key, e.g. `center.R`).
     pub name: String,
     /// `"1"`, `"t0"`, …, `"t0*t0"`, `"t0*t1"`, …
     pub terms: Vec<String>,
+    /// One coefficient per term.
     pub coefficients: Vec<f64>,
+    /// χ² of the channel's fit.
     pub chi2: f64,
+    /// Its degrees of freedom (runs − terms).
     pub dof: usize,
 }
 
@@ -667,37 +693,48 @@ pub struct SurfaceFit {
 /// of the samples' coordinates.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct GridOptimum {
+    /// The minimum x*, one coordinate per parameter.
     pub x_opt: Vec<f64>,
     /// Standard errors of x* by the delta method.
     pub x_opt_stderr: Vec<f64>,
     /// Bootstrap standard deviation and 16th / 84th percentiles of each coordinate of x*.
     pub x_opt_bootstrap_sd: Vec<f64>,
+    /// 16th percentile of each coordinate of the bootstrap x*.
     pub x_opt_p16: Vec<f64>,
+    /// 84th percentile of each coordinate of the bootstrap x*.
     pub x_opt_p84: Vec<f64>,
     /// The objective of the fitted surfaces at x* and its standard error.
     pub y_opt: f64,
+    /// Standard error of `y_opt`.
     pub y_opt_stderr: f64,
     /// The box of the fitted runs (x* never leaves it).
     pub fit_lower: Vec<f64>,
+    /// Upper corner of that box.
     pub fit_upper: Vec<f64>,
     /// The fitted runs' parameter values.
     pub fit_x: Vec<Vec<f64>>,
     /// Sum of the channels' χ² and degrees of freedom.
     pub chi2: f64,
+    /// Degrees of freedom summed over the channels.
     pub dof: usize,
     /// The best sampled point and its objective.
     pub best_grid_x: Vec<f64>,
+    /// Its objective.
     pub best_grid_y: f64,
     /// False when x* lies on a face of the fitted box (the minimum may lie
     /// beyond the study in that parameter).
     pub inside: bool,
+    /// Number of bootstrap refits.
     pub bootstrap_samples: usize,
+    /// Seed of the bootstrap's normal draws.
     pub bootstrap_seed: u64,
     /// `"objective_of_channel_surfaces"`.
     pub method: &'static str,
     /// tᵢ = (xᵢ − centreᵢ)/scaleᵢ, the variables of the surfaces.
     pub centre: Vec<f64>,
+    /// Scale of each parameter in tᵢ.
     pub scale: Vec<f64>,
+    /// Each channel's response surface.
     pub channels: Vec<SurfaceFit>,
 }
 

@@ -6,7 +6,7 @@
 //! A pixel's spectral value is the **hemispherically averaged spectral
 //! radiance** L_k = Φ_k / (A_pix · π · Δλ_k) in W·m⁻²·sr⁻¹·nm⁻¹ (per nm, not
 //! per band): Φ_k is the radiant power in bin k leaving the pixel's area
-//! A_pix [m²] into the whole hemisphere at the source power of the tally
+//! A_pix \[m²\] into the whole hemisphere at the source power of the tally
 //! header, Δλ_k the bin width. (For a Lambertian emitter this is its
 //! radiance; in general, exitance / π.) X, Y, Z = K_m Σ_k L_k Δλ_k x̄_k …, so
 //! Y is the luminance in cd/m²; R, G, B are linear sRGB of that XYZ
@@ -18,7 +18,9 @@ use serde::Serialize;
 /// Top-face images on a pixels × pixels grid over [−hx, hx] × [−hy, hy] mm.
 #[derive(Debug, Clone)]
 pub struct TopImage {
+    /// Pixels along each side (the image is square in pixels).
     pub pixels: usize,
+    /// Half extents [hx, hy] of the imaged area, mm.
     pub half_extent_mm: [f64; 2],
     /// Bin centres, nm.
     pub wavelengths_nm: Vec<f64>,
@@ -56,7 +58,7 @@ impl TopImage {
 /// Shape measures of the bright spot on the top face (finding 2).
 ///
 /// For a distribution I(x, y) around its centroid and a direction φ, let
-/// u = (x − x̄) cos φ + (y − ȳ) sin φ and K(φ) = E[u⁴] / E[u²]² (the
+/// u = (x − x̄) cos φ + (y − ȳ) sin φ and K(φ) = E\[u⁴\] / E\[u²\]² (the
 /// kurtosis of the projection). Second moments cannot tell a square from a
 /// disk (both have isotropic covariance), fourth moments can: the ratio of K
 /// along the diagonals to K along the axes,
@@ -73,12 +75,13 @@ pub struct SpotShape {
         deserialize_with = "crate::metrics::nullable_f64"
     )]
     pub centroid_x_mm: f64,
+    /// Luminance-weighted centroid y, mm.
     #[serde(
         default = "crate::metrics::nan",
         deserialize_with = "crate::metrics::nullable_f64"
     )]
     pub centroid_y_mm: f64,
-    /// √E[r²] of the luminance distribution, mm.
+    /// √E\[r²\] of the luminance distribution, mm.
     #[serde(
         default = "crate::metrics::nan",
         deserialize_with = "crate::metrics::nullable_f64"

@@ -22,6 +22,8 @@
 //! never depends on `trace` (the transport); `crates/cli/tests/architecture.rs`
 //! checks it.
 
+#![warn(missing_docs)]
+
 mod cie;
 pub mod fit;
 pub mod image;
@@ -48,5 +50,10 @@ pub enum AnalyzeError {
     Insufficient(String),
     /// Reading or writing a file (only in [`output`]).
     #[error("{path}: {msg}")]
-    Io { path: String, msg: String },
+    Io {
+        /// The file or directory.
+        path: String,
+        /// The operating system's error.
+        msg: String,
+    },
 }

@@ -29,12 +29,16 @@ use serde::Serialize;
 /// The inverse golden ratio, (√5 − 1)/2.
 const INV_PHI: f64 = 0.618_033_988_749_894_8;
 
+/// Bracket and stopping rules of [`golden_section`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchOptions {
+    /// Lower end of the initial bracket.
     pub lo: f64,
+    /// Upper end of the initial bracket; > `lo`.
     pub hi: f64,
     /// Stop when the bracket is narrower than this.
     pub tol: f64,
+    /// Stop after this many evaluations.
     pub max_evals: usize,
     /// The noise floor does not stop the search before this many evaluations.
     pub min_evals: usize,
@@ -42,37 +46,53 @@ pub struct SearchOptions {
     pub noise_k: f64,
 }
 
+/// One evaluation of the objective.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
 pub struct Evaluation {
+    /// Where the objective was evaluated.
     pub x: f64,
+    /// The objective's value.
     pub value: f64,
+    /// Its standard error.
     pub stderr: f64,
     /// Bracket after this evaluation.
     pub bracket_lo: f64,
+    /// Upper end of that bracket.
     pub bracket_hi: f64,
 }
 
+/// Why the search stopped (module docs).
 #[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
+    /// The bracket is narrower than `tol`.
     Tolerance,
+    /// The bracket is flat within the noise.
     NoiseFloor,
+    /// `max_evals` evaluations were made.
     MaxEvaluations,
 }
 
+/// The outcome of [`golden_section`].
 #[derive(Debug, Clone, Serialize)]
 pub struct SearchResult {
     /// Midpoint of the final bracket.
     pub x: f64,
     /// Half the final bracket width.
     pub x_halfwidth: f64,
+    /// Lower end of the final bracket.
     pub bracket_lo: f64,
+    /// Upper end of the final bracket.
     pub bracket_hi: f64,
     /// The evaluated point with the smallest value.
     pub best_x: f64,
+    /// Its value.
     pub best_value: f64,
+    /// Its standard error.
     pub best_stderr: f64,
+    /// Why the search stopped.
     pub stop: StopReason,
+    /// Every evaluation, in order.
     pub evaluations: Vec<Evaluation>,
 }
 

@@ -33,7 +33,9 @@ pub fn binomial_stderr(p: f64, n: f64) -> f64 {
 /// vector (whatever [`Groups::from_batches`]'s selector concatenates).
 #[derive(Debug, Clone)]
 pub struct Groups {
+    /// Photons launched in each group.
     pub photons: Vec<f64>,
+    /// Summed vector S_g of each group (all groups the same length).
     pub sums: Vec<Vec<f64>>,
 }
 
@@ -74,10 +76,12 @@ impl Groups {
         Self { photons, sums }
     }
 
+    /// Number of groups.
     pub fn len(&self) -> usize {
         self.photons.len()
     }
 
+    /// Whether there are no groups (no batches).
     pub fn is_empty(&self) -> bool {
         self.photons.is_empty()
     }

@@ -21,22 +21,34 @@ use tally::{
 /// Parameters of the toy LED.
 #[derive(Debug, Clone)]
 pub struct SyntheticLed {
+    /// Photons launched in all.
     pub photons: u64,
+    /// Photons per batch.
     pub batch_photons: u64,
+    /// Seed of the toy's random draws (also the header's seed).
     pub seed: u64,
+    /// Pixels along each side of the top-face image.
     pub pixels: usize,
+    /// Polar-angle bins over [0°, 180°].
     pub angle_bins: usize,
     /// Grid: min, max, step in nm.
     pub grid: (f64, f64, f64),
     /// exit.top, exit.side, exit.bottom, absorbed.die, absorbed.substrate,
     /// absorbed.medium, truncated.
     pub bucket_probs: [f64; 7],
+    /// Probability that a photon is "blue" (N(450 nm, 8.5 nm)), else "yellow".
     pub blue_fraction: f64,
+    /// Half width of the uniform square of the spot, mm.
     pub square_half_mm: f64,
+    /// Weight of the square in the spot mixture, in [0, 1].
     pub square_weight: f64,
+    /// σ of the round Gaussian of the spot, mm.
     pub round_sigma_mm: f64,
+    /// Cap radius, mm: cuts the Gaussian and sets the image's half extents.
     pub cap_radius_mm: f64,
+    /// The header's volume fraction.
     pub volume_fraction: Option<f64>,
+    /// The header's source power, W.
     pub power_in_w: f64,
 }
 

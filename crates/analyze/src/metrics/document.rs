@@ -38,22 +38,39 @@ impl Metrics {
 /// The `metrics.json` document (docs/reference.md).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Metrics {
+    /// Document format, [`METRICS_FORMAT`].
     pub format: String,
+    /// The scene's `name`.
     pub scene: String,
+    /// Hex SHA-256 of the resolved scene, optical data and geometry.
     pub scene_hash: String,
+    /// `stokes <version>` that traced the tally.
     pub producer: String,
+    /// The run's seed.
     pub seed: u64,
+    /// Photons launched.
     pub photons: u64,
+    /// Transport mode, `"mono"` or `"poly"`.
     pub mode: String,
+    /// Volume fraction of the first particles component; `None` without one.
     pub volume_fraction: Option<f64>,
+    /// Batches in the tally.
     pub batches: usize,
+    /// Groups of batches the standard errors use (≥ 20 unless fewer batches).
     pub stderr_groups: usize,
+    /// Where the launched photons ended.
     pub buckets: Buckets,
+    /// Colour of the central zone.
     pub center: Center,
+    /// Colour, power and colour rendering of all light leaving the top face.
     pub top: Top,
+    /// Power balance.
     pub power: Power,
+    /// Counted transport events.
     pub events: Events,
+    /// Shape of the bright spot on the top face.
     pub spot: SpotShape,
+    /// Trace wall time from the sidecar, s; `None` without it.
     pub elapsed_s: Option<f64>,
     /// The resolved scene, every leaf under its dotted `--set` key path
     /// (`cap.height_mm`), when the tally's `<tally>.scene.json` was found
@@ -64,44 +81,59 @@ pub struct Metrics {
 /// Fractions of launched photons per end bucket (keys with dots, docs/reference.md).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Buckets {
+    /// Fraction that left through the cap's top face.
     #[serde(rename = "exit.top")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub exit_top: f64,
+    /// Binomial standard error of `exit_top`, √(p(1 − p)/N).
     #[serde(rename = "exit.top_stderr")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub exit_top_stderr: f64,
+    /// Fraction that left through the cap's side.
     #[serde(rename = "exit.side")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub exit_side: f64,
+    /// Binomial standard error of `exit_side`.
     #[serde(rename = "exit.side_stderr")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub exit_side_stderr: f64,
+    /// Fraction that left through the cap's bottom (or was lost downward, or never entered the
+    /// cap).
     #[serde(rename = "exit.bottom")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub exit_bottom: f64,
+    /// Binomial standard error of `exit_bottom`.
     #[serde(rename = "exit.bottom_stderr")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub exit_bottom_stderr: f64,
+    /// Fraction absorbed by the die top.
     #[serde(rename = "absorbed.die")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub absorbed_die: f64,
+    /// Binomial standard error of `absorbed_die`.
     #[serde(rename = "absorbed.die_stderr")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub absorbed_die_stderr: f64,
+    /// Fraction absorbed by the substrate.
     #[serde(rename = "absorbed.substrate")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub absorbed_substrate: f64,
+    /// Binomial standard error of `absorbed_substrate`.
     #[serde(rename = "absorbed.substrate_stderr")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub absorbed_substrate_stderr: f64,
+    /// Fraction absorbed in the cap: binder absorption, non-fluorescent absorption, 1 − QY.
     #[serde(rename = "absorbed.medium")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub absorbed_medium: f64,
+    /// Binomial standard error of `absorbed_medium`.
     #[serde(rename = "absorbed.medium_stderr")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub absorbed_medium_stderr: f64,
+    /// Fraction ended by the event limit (a reported last resort; normally 0).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub truncated: f64,
+    /// Binomial standard error of `truncated`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub truncated_stderr: f64,
     /// Σ of all bucket fractions (1 when the books balance).
@@ -113,36 +145,53 @@ pub struct Buckets {
 #[allow(non_snake_case)]
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Center {
+    /// A text restating the unit of R, G, B.
     pub unit: String,
+    /// Full widths [w, d] of the zone, mm.
     pub zone_mm: [f64; 2],
+    /// X of the zone's mean exitance M, X = Σ_i M_i x̄_i (W/mm² per W of source, CIE-weighted).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub X: f64,
+    /// Y of the zone's mean exitance (W/mm² per W of source, CIE-weighted).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub Y: f64,
+    /// Z of the zone's mean exitance (W/mm² per W of source, CIE-weighted).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub Z: f64,
+    /// Linear sRGB red of that XYZ (IEC 61966-2-1 matrix), W/mm² per W of source.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub R: f64,
+    /// Standard error of `R` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub R_stderr: f64,
+    /// Linear sRGB green, as `R`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub G: f64,
+    /// Standard error of `G` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub G_stderr: f64,
+    /// Linear sRGB blue, as `R`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub B: f64,
+    /// Standard error of `B` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub B_stderr: f64,
+    /// W = (R + G + B)/3, as `R`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub W: f64,
+    /// Standard error of `W` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub W_stderr: f64,
+    /// Deviation from white d (docs/reference.md, Formulas); independent of source power.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub d: f64,
+    /// Standard error of `d` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub d_stderr: f64,
+    /// CIE 1931 chromaticity x of the zone.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub x: f64,
+    /// CIE 1931 chromaticity y of the zone.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub y: f64,
     /// Photons leaving the zone per launched photon.
@@ -154,48 +203,70 @@ pub struct Center {
 #[allow(non_snake_case)]
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Top {
+    /// X = Σ_i Φ_i x̄_i, Φ_i the bin's power, W (CIE-weighted).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub X: f64,
+    /// Standard error of `X` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub X_stderr: f64,
+    /// Y = luminous_lm / 683.002, W (CIE-weighted).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub Y: f64,
+    /// Standard error of `Y` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub Y_stderr: f64,
+    /// Z = Σ_i Φ_i z̄_i, W (CIE-weighted).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub Z: f64,
+    /// Standard error of `Z` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub Z_stderr: f64,
+    /// CIE 1931 chromaticity x.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub x: f64,
+    /// Standard error of `x` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub x_stderr: f64,
+    /// CIE 1931 chromaticity y.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub y: f64,
+    /// Standard error of `y` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub y_stderr: f64,
+    /// CIE 1976 u′.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub u_prime: f64,
+    /// Standard error of `u_prime` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub u_prime_stderr: f64,
+    /// CIE 1976 v′.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub v_prime: f64,
+    /// Standard error of `v_prime` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub v_prime_stderr: f64,
+    /// Correlated colour temperature, K (Ohno 2013, locus over 360–830 nm); NaN if undefined.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub cct_k: f64,
+    /// Standard error of `cct_k` (batch means), K.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub cct_k_stderr: f64,
+    /// Signed distance Duv to the Planckian locus in CIE 1960 uv; NaN if undefined.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv: f64,
+    /// Standard error of `duv` (batch means).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv_stderr: f64,
+    /// Radiant power, W.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub radiant_w: f64,
+    /// Standard error of `radiant_w` (batch means), W.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub radiant_w_stderr: f64,
+    /// Luminous flux, lm (683.002 lm/W · Y).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub luminous_lm: f64,
+    /// Standard error of `luminous_lm` (batch means), lm.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub luminous_lm_stderr: f64,
     /// Luminous efficacy of the radiation, lm/W.
@@ -205,20 +276,29 @@ pub struct Top {
     /// CIE 13.3 general index Ra and special index R9, ANSI/IES TM-30-18
     /// fidelity Rf and gamut Rg. NaN (null in JSON) where the CCT is
     /// undefined (light far from the Planckian locus, e.g. the bare blue die).
+    ///
+    /// [`colour_quality`]: super::colour_quality
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub ra: f64,
+    /// Standard error of `ra` (jackknife over batch groups).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub ra_stderr: f64,
+    /// CIE 13.3 special index R9 (saturated red).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub r9: f64,
+    /// Standard error of `r9` (jackknife over batch groups).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub r9_stderr: f64,
+    /// ANSI/IES TM-30-18 fidelity index Rf (0–100).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub tm30_rf: f64,
+    /// Standard error of `tm30_rf` (jackknife over batch groups).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub tm30_rf_stderr: f64,
+    /// TM-30-18 gamut index Rg (100 = the reference's gamut).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub tm30_rg: f64,
+    /// Standard error of `tm30_rg` (jackknife over batch groups).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub tm30_rg_stderr: f64,
 }
@@ -226,11 +306,13 @@ pub struct Top {
 /// Power balance, W.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Power {
+    /// Source power (`source.power_w`), W.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub in_w: f64,
     /// Radiant power leaving the cap (top + side + bottom).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub out_w: f64,
+    /// Standard error of `out_w` (batch means), W.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub out_w_stderr: f64,
     /// P_in × (escaped photon fraction) − out_w: the power the escaping
@@ -241,6 +323,7 @@ pub struct Power {
     /// out_w / in_w.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub efficiency: f64,
+    /// Mean source photon energy ⟨E⟩ = Σ_k pdf_k · hc/λ_k, J.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub mean_source_photon_energy_j: f64,
 }
@@ -248,9 +331,13 @@ pub struct Power {
 /// Counted transport events.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Events {
+    /// Elastic scatterings.
     pub scatter: u64,
+    /// Re-emissions.
     pub fluoresce: u64,
+    /// Fresnel interfaces met, and bounces off the die and the substrate.
     pub interface: u64,
+    /// The sum of the three.
     pub total: u64,
     /// total / photons.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
@@ -260,23 +347,31 @@ pub struct Events {
 /// One polar-angle bin of the colour-over-angle table (LM-79 style).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AngularRow {
+    /// Lower edge of the polar band, degrees from +z.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub theta_min_deg: f64,
+    /// Upper edge of the polar band, degrees from +z.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub theta_max_deg: f64,
     /// Radiant power into this polar band, W.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub power_w: f64,
+    /// CIE 1931 chromaticity x of the band's light.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub x: f64,
+    /// CIE 1931 chromaticity y of the band's light.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub y: f64,
+    /// CIE 1976 u′ of the band's light.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub u_prime: f64,
+    /// CIE 1976 v′ of the band's light.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub v_prime: f64,
+    /// Correlated colour temperature of the band's light, K; NaN if undefined.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub cct_k: f64,
+    /// Duv of the band's light; NaN if undefined.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv: f64,
     /// Δu′v′ from the chromaticity of all light leaving into θ < 90°.

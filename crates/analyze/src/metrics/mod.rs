@@ -44,15 +44,19 @@ use crate::AnalyzeError;
 /// Everything `stokes analyze` writes.
 #[derive(Debug, Clone)]
 pub struct Analysis {
+    /// The `metrics.json` document.
     pub metrics: Metrics,
     /// Bin centres and widths, nm.
     pub wavelengths_nm: Vec<f64>,
+    /// Bin widths Δλ_k, nm (the end bins are half bins).
     pub bin_widths_nm: Vec<f64>,
     /// Photons per nm per launched photon leaving the top, side, bottom faces.
     pub face_spectra_per_nm: [Vec<f64>; 3],
     /// Photons per nm per launched photon leaving the central zone.
     pub center_spectrum_per_nm: Vec<f64>,
+    /// The colour-over-angle table, one row per polar-angle bin.
     pub angular: Vec<AngularRow>,
+    /// The top-face images.
     pub image: TopImage,
 }
 

@@ -5,35 +5,49 @@
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Style {
+    /// A polyline through the points.
     Line,
+    /// A marker at each point.
     Markers,
+    /// A polyline with a marker at each point.
     LineMarkers,
 }
 
 /// One data series: points (x, y, optional ±error in y).
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// Legend label.
     pub name: String,
+    /// RGB colour.
     pub color: [u8; 3],
+    /// How the series is drawn.
     pub style: Style,
+    /// (x, y, optional ±error in y), in data units.
     pub points: Vec<(f64, f64, Option<f64>)>,
 }
 
 /// A 2-D plot.
 #[derive(Debug, Clone)]
 pub struct Plot {
+    /// Title above the plot.
     pub title: String,
+    /// Label of the x axis.
     pub x_label: String,
+    /// Label of the y axis.
     pub y_label: String,
+    /// The series, drawn in order.
     pub series: Vec<Series>,
     /// Fixed ranges, else from the data (with 5 % margins).
     pub x_range: Option<(f64, f64)>,
+    /// Fixed y range, else from the data.
     pub y_range: Option<(f64, f64)>,
     /// Equal scale on both axes (chromaticity diagrams).
     pub equal_aspect: bool,
 }
 
+/// Width of a plot, pixels (PNG) and user units (SVG).
 pub const WIDTH: usize = 720;
+/// Height of a plot, pixels (PNG) and user units (SVG).
 pub const HEIGHT: usize = 480;
 const ML: f64 = 80.0;
 const MR: f64 = 150.0;
@@ -396,22 +410,31 @@ impl Plot {
     }
 }
 
+/// Horizontal anchor of a text: where `x` is on it.
 #[derive(Clone, Copy)]
 pub enum Anchor {
+    /// `x` is the text's left end.
     Start,
+    /// `x` is the text's middle.
     Middle,
+    /// `x` is the text's right end.
     End,
 }
 
 /// An RGB raster with anti-aliased-enough thick lines, disks and a 5 × 7 font.
 pub struct Canvas {
+    /// Width, pixels.
     pub width: usize,
+    /// Height, pixels.
     pub height: usize,
+    /// RGB bytes, row-major from the top, 3 per pixel (`width × height × 3`).
     pub pixels: Vec<u8>,
+    /// Drawing is clipped to (left, top, right, bottom) in pixels when set.
     pub clip: Option<(f64, f64, f64, f64)>,
 }
 
 impl Canvas {
+    /// A white canvas without clipping.
     pub fn new(width: usize, height: usize) -> Self {
         Self {
             width,
@@ -458,6 +481,7 @@ impl Canvas {
         }
     }
 
+    /// A filled disk of radius `r` pixels centred at (cx, cy).
     pub fn disk(&mut self, cx: f64, cy: f64, r: f64, c: [u8; 3]) {
         for y in (cy - r - 1.0).floor() as i64..=(cy + r + 1.0).ceil() as i64 {
             for x in (cx - r - 1.0).floor() as i64..=(cx + r + 1.0).ceil() as i64 {
@@ -467,6 +491,8 @@ impl Canvas {
         }
     }
 
+    /// A filled `w × h` rectangle with its top-left pixel at (x, y), cut at the canvas edge (no
+    /// clip, no blending).
     pub fn fill_rect(&mut self, x: usize, y: usize, w: usize, h: usize, c: [u8; 3]) {
         for yy in y..(y + h).min(self.height) {
             for xx in x..(x + w).min(self.width) {

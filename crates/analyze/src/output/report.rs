@@ -61,7 +61,9 @@ use crate::AnalyzeError;
 /// What one run directory provides.
 #[derive(Debug, Clone)]
 pub struct RunData {
+    /// The run directory.
     pub dir: PathBuf,
+    /// The run's name in tables and plots: the directory's file name.
     pub name: String,
     /// `metrics.json`, typed.
     pub metrics: Metrics,
@@ -366,8 +368,11 @@ struct OptimumDoc<'a> {
 /// The report's outcome: the table rows and the optimum.
 #[derive(Debug, Clone)]
 pub struct Report {
+    /// The table printed on stdout: every value rounded to its standard error.
     pub table: String,
+    /// The fitted optimum, or why there is none.
     pub optimum: Result<Optimum, String>,
+    /// The files written, in writing order.
     pub written: Vec<PathBuf>,
 }
 
