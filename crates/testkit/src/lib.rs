@@ -23,6 +23,8 @@
 //! - [`percus_yevick`]: the PY hard-sphere S(q) by a second route (the
 //!   direct correlation function, transformed numerically).
 
+#![warn(missing_docs)]
+
 pub mod percus_yevick;
 
 use std::f64::consts::PI;
@@ -47,6 +49,7 @@ pub fn seed(base: u64) -> u64 {
 pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -236,8 +239,11 @@ pub fn batch_mean(values: &[f64]) -> (f64, f64) {
 /// Result of a chi-square test.
 #[derive(Debug, Clone)]
 pub struct Chi2Outcome {
+    /// Pearson's X² = Σ (o − e)²/e over the cells after pooling.
     pub statistic: f64,
+    /// Degrees of freedom: cells after pooling − 1.
     pub dof: usize,
+    /// Probability of a statistic at least this large under the null hypothesis.
     pub p_value: f64,
     /// Cells that expected fewer than 5 counts, pooled into one.
     pub pooled_cells: usize,
@@ -435,6 +441,7 @@ pub struct Comparison {
 
 /// The result of one comparison: (name, mean a, se a, mean b, se b, dof).
 impl Comparison {
+    /// An empty family; `what` names the test in its messages.
     pub fn new(what: &str) -> Self {
         Self {
             what: what.to_string(),
@@ -453,10 +460,12 @@ impl Comparison {
         self.rows.push((name.to_string(), ma, sa, mb, sb, dof));
     }
 
+    /// Number of comparisons added.
     pub fn len(&self) -> usize {
         self.rows.len()
     }
 
+    /// Whether no comparison was added.
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
     }
