@@ -17,7 +17,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STOKES := $(CURDIR)/target/release/stokes
 
-.PHONY: all build venv test test-rust test-python test-seeds require-oiiotool bench clean-sweep
+.PHONY: all build venv test test-rust test-python test-seeds require-oiiotool bench curve-bench clean-sweep
 .DEFAULT_GOAL := all
 
 all: build
@@ -59,6 +59,23 @@ require-oiiotool:
 
 bench: build
 	$(STOKES) bench
+
+# One reweighted run (the whole curve 9 … 15 %, README "A whole curve from
+# one run") against `make sweep` (11 direct runs), side by side in one
+# invocation: prints both wall times and their ratio. Same PHOTONS per run.
+CURVE_PHOTONS ?= 2000000
+CURVE_OUT     ?= out/curve-bench
+curve-bench: build
+	@rm -rf $(CURVE_OUT); mkdir -p $(CURVE_OUT); \
+	t0=$$(date +%s.%N); \
+	$(STOKES) run data/scenes/white-led.toml -o $(CURVE_OUT)/reweighted --mode mono \
+	  --concentration 0.12 --photons $(CURVE_PHOTONS) --reweight 0.75..1.25:21 --quiet > /dev/null || exit 1; \
+	t1=$$(date +%s.%N); \
+	$(MAKE) --no-print-directory sweep OUT=$(CURVE_OUT)/sweep MODE=mono PHOTONS=$(CURVE_PHOTONS) > $(CURVE_OUT)/sweep.log || exit 1; \
+	t2=$$(date +%s.%N); \
+	awk -v a=$$t0 -v b=$$t1 -v c=$$t2 'BEGIN { r = b - a; s = c - b; \
+	  printf "reweighted run (1 trace, 21 concentrations): %.1f s\nmake sweep (11 traces): %.1f s\nratio: %.3f\n", r, s, r / s }'; \
+	grep -h '"x_opt"' $(CURVE_OUT)/reweighted/curve_optimum.json $(CURVE_OUT)/sweep/report/optimum.json
 
 # The statistical tests (fixed seeds, thresholds from their estimators'
 # variance with the multiple-comparison correction in each test's doc

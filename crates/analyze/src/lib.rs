@@ -12,6 +12,8 @@
 //! - [`image`]: the top-face images and the spot-shape measures (finding 2);
 //! - [`fit`]: the optimum of d from weighted quadratic fits of the smooth
 //!   R, G, B (d itself is V-shaped), delta method and bootstrap;
+//! - [`curve`]: the concentration curve of a reweighted tally (one run,
+//!   every concentration of a range) and its optimum;
 //! - [`search`]: golden-section search with common random numbers;
 //! - [`numfmt`]: numbers rounded to their standard errors;
 //! - [`synthetic`]: tallies with known answers, for tests and examples;
@@ -23,6 +25,7 @@
 //! checks it.
 
 mod cie;
+pub mod curve;
 pub mod fit;
 pub mod image;
 pub mod metrics;

@@ -47,6 +47,17 @@ impl Groups {
         target: usize,
         select: impl Fn(&BatchSummary, &mut Vec<f64>),
     ) -> Self {
+        Self::from_records(batches, target, |b| b.photons, select)
+    }
+
+    /// [`Groups::from_batches`] for any per-batch records (in batch order)
+    /// with `photons(record)` photons each.
+    pub fn from_records<T>(
+        batches: &[T],
+        target: usize,
+        photons_of: impl Fn(&T) -> u64,
+        select: impl Fn(&T, &mut Vec<f64>),
+    ) -> Self {
         let b = batches.len();
         let g = target.min(b).max(1);
         let mut photons = vec![0.0; g];
@@ -56,7 +67,7 @@ impl Groups {
             let gi = if b == 0 { 0 } else { i * g / b };
             buf.clear();
             select(batch, &mut buf);
-            photons[gi] += batch.photons as f64;
+            photons[gi] += photons_of(batch) as f64;
             let s = &mut sums[gi];
             if s.is_empty() {
                 s.resize(buf.len(), 0.0);

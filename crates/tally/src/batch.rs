@@ -248,9 +248,7 @@ impl BatchTally {
         } else {
             None
         };
-        let in_center = face == ExitFace::Top
-            && top_exit_point.x.abs() <= 0.5 * self.layout.central_zone_mm[0]
-            && top_exit_point.y.abs() <= 0.5 * self.layout.central_zone_mm[1];
+        let in_center = self.in_center(face, top_exit_point);
         let f = face as usize;
         match carried {
             Carried::Bin { bin, weight } => {
@@ -279,6 +277,15 @@ impl BatchTally {
                 }
             }
         }
+    }
+
+    /// Whether an escape through `face` at `top_exit_point` (used for the
+    /// top face only) counts in the central zone.
+    #[inline]
+    pub fn in_center(&self, face: ExitFace, top_exit_point: DVec3) -> bool {
+        face == ExitFace::Top
+            && top_exit_point.x.abs() <= 0.5 * self.layout.central_zone_mm[0]
+            && top_exit_point.y.abs() <= 0.5 * self.layout.central_zone_mm[1]
     }
 
     /// Asks the CPU to fetch the image entry (pixel of `p`, bin `bin`) that

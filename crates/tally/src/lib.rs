@@ -23,6 +23,8 @@
 //! - [`section`]: the optional parts of a tally ([`Sections`], stored as
 //!   tagged sections of a version-3 file) and how a new one is added
 //!   ([`TallySection`]);
+//! - [`reweight`]: the `REWEIGHT` section, per-scale-factor tallies of a
+//!   curve from one run ([`reweight::Reweight`]);
 //! - [`lock`]: one writer per tally ([`TallyLock`]);
 //! - [`error`]: [`TallyFileError`], the error of every file operation here.
 //!
@@ -35,6 +37,7 @@ pub mod error;
 pub mod file;
 pub mod lock;
 pub mod mode;
+pub mod reweight;
 pub mod section;
 pub mod sidecar;
 pub mod total;

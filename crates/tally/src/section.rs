@@ -29,6 +29,7 @@
 use std::fmt::Debug;
 
 use crate::error::TallyFileError;
+use crate::reweight::{Reweight, ReweightBatch};
 use crate::total::{TallyError, TallyHeader};
 
 /// One optional part of a tally, stored as a tagged section (see `# Format`).
@@ -129,23 +130,33 @@ pub fn decode_section<T: TallySection>(
 /// The optional parts of a [`crate::Tally`]; none by default. Each is a
 /// [`TallySection`] of the file.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Sections {}
+pub struct Sections {
+    /// `REWEIGHT`: the per-scale-factor tallies of a curve ([`crate::reweight`]).
+    pub reweight: Option<Reweight>,
+}
 
 /// What one batch accumulates for the optional parts of its tally.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct BatchSections {}
+pub struct BatchSections {
+    /// The batch's reweighted tallies (when the run reweights).
+    pub reweight: Option<ReweightBatch>,
+}
 
 impl Sections {
     /// Whether the tally has no optional part (it is then written as
     /// version 2, byte for byte as before sections existed).
     pub fn is_empty(&self) -> bool {
-        true
+        self.reweight.is_none()
     }
 
     /// Appends the sections in increasing tag order, without their count.
     pub(crate) fn encode(&self, out: &mut Vec<u8>) -> u64 {
-        let _ = out;
-        0
+        let mut count = 0;
+        if let Some(r) = &self.reweight {
+            put_section(r, out);
+            count += 1;
+        }
+        count
     }
 
     /// Decodes one section of the file into its field.
@@ -155,7 +166,10 @@ impl Sections {
         words: &[u64],
         header: &TallyHeader,
     ) -> Result<(), TallyFileError> {
-        let _ = (words, header);
+        if tag == Reweight::TAG {
+            self.reweight = Some(decode_section(words, header)?);
+            return Ok(());
+        }
         Err(TallyFileError::Corrupt(format!(
             "it holds a section `{}` this stokes does not know (a newer stokes wrote it?): \
              read it with the stokes that wrote it",
@@ -166,18 +180,43 @@ impl Sections {
     /// Adds another shard's sections (see [`TallySection::merge`]); both
     /// tallies must have the same parts.
     pub(crate) fn merge(&mut self, other: &Sections) -> Result<(), TallyError> {
-        let _ = other;
+        match (&mut self.reweight, &other.reweight) {
+            (Some(a), Some(b)) => a.merge(b)?,
+            (None, None) => {}
+            _ => {
+                return Err(TallyError::HeaderMismatch(
+                    "reweighting (one tally has `--reweight`, the other not)".into(),
+                ))
+            }
+        }
         Ok(())
     }
 
     /// Adds a batch's part (checked like the rest of the batch).
     pub(crate) fn add_batch(&mut self, index: u64, b: &BatchSections) -> Result<(), TallyError> {
-        let _ = (index, b);
+        match (&mut self.reweight, &b.reweight) {
+            (Some(t), Some(rb)) => t.add_batch(index, rb)?,
+            (None, None) => {}
+            (t, _) => {
+                return Err(TallyError::BadBatch {
+                    batch: index,
+                    what: format!(
+                        "it {} reweighted tallies and the tally {}",
+                        if t.is_some() { "lacks" } else { "has" },
+                        if t.is_some() { "has them" } else { "has none" }
+                    ),
+                })
+            }
+        }
         Ok(())
     }
 }
 
 impl BatchSections {
     /// Zero everything, keeping allocations.
-    pub fn clear(&mut self) {}
+    pub fn clear(&mut self) {
+        if let Some(r) = &mut self.reweight {
+            r.clear();
+        }
+    }
 }

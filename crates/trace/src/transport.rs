@@ -128,12 +128,15 @@
 //! - `poly`: the poly packet as a carrier: spectral tracking, real
 //!   collisions, roulette at reflectors, dispersive collapse.
 //! - `spectral_pass`: the fused spectral update, scalar and AVX2.
+//! - `reweight`: what a mono photon carries for the reweighted tallies of a
+//!   curve ([`Transport::with_reweight`]).
 //! - `prepare`: [`Transport::from_setup`], validation and flattening in
 //!   named steps.
 
 mod mono;
 mod poly;
 mod prepare;
+mod reweight;
 mod spectral_pass;
 mod walk;
 
@@ -222,6 +225,8 @@ pub struct Transport {
     /// (component, row) when one component fluoresces and all its used
     /// emission rows are equal (Kasha's rule): the excitation draw is skipped.
     fixed_row: Option<(usize, usize)>,
+    /// Reweighting to other volume fractions (mono), when asked for.
+    reweight: Option<reweight::ReweightSetup>,
 }
 
 /// Largest attenuation coefficient a scene may have, 1/mm: a mean free path

@@ -28,7 +28,10 @@
 //! (measured: SEs 30–40 % too large against replicates). Spot-shape measures and the
 //! angular table have no error (the tally keeps no per-batch image).
 
+mod colour;
 mod document;
+
+pub(crate) use colour::{ColourScale, N_TOP};
 
 pub(crate) use document::{nan, nullable_f64};
 pub use document::{AngularRow, Buckets, Center, Events, Metrics, Power, Top, METRICS_FORMAT};
@@ -66,12 +69,6 @@ pub fn colour_quality(grid: &WavelengthGrid, power_per_bin: &[f64]) -> [f64; 4] 
     [ra, r9, rf, rg]
 }
 
-/// Everything computed from one spectrum-like vector of photon numbers.
-struct Scale {
-    /// hc/λ_k / ⟨E⟩ · P_in: watts per (photon per launched photon) in bin k.
-    w_per_photon_fraction: Vec<f64>,
-}
-
 fn nan_if_err(r: Result<(f64, f64), String>) -> (f64, f64) {
     r.unwrap_or((f64::NAN, f64::NAN))
 }
@@ -107,25 +104,10 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let grid = WavelengthGrid::from_centers(h.grid_nm.clone())
         .map_err(|e| AnalyzeError::BadTally(e.to_string()))?;
     let widths = grid.bin_widths_nm();
-    let col = Colorimetry::new(&grid);
+    let scale = ColourScale::new(h, &grid)?;
+    let col = &scale.col;
     let n_photons = t.photons as f64;
-
-    let mean_e: f64 = h
-        .source_photon_pdf
-        .iter()
-        .zip(&h.grid_nm)
-        .map(|(p, &l)| p * cie::photon_energy_j(l))
-        .sum();
-    if !(mean_e > 0.0) || !(h.power_in_w >= 0.0) {
-        return bad("source photon pdf or power is not positive".into());
-    }
-    let scale = Scale {
-        w_per_photon_fraction: h
-            .grid_nm
-            .iter()
-            .map(|&l| cie::photon_energy_j(l) / mean_e * h.power_in_w)
-            .collect(),
-    };
+    let mean_e = scale.mean_photon_energy_j;
     let frac = |v: &[u64]| -> Vec<f64> { v.iter().map(|&x| from_fixed(x) / n_photons).collect() };
 
     // --- buckets (binomial) ---
@@ -170,23 +152,8 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
 
     // --- center ---
     let zone = h.layout.central_zone_mm;
-    let zone_area = zone[0] * zone[1];
-    let center_xyz = |s: &[f64]| -> Xyz {
-        let m: Vec<f64> = s[3 * n..4 * n]
-            .iter()
-            .zip(&scale.w_per_photon_fraction)
-            .map(|(v, w)| v * w / h.power_in_w.max(f64::MIN_POSITIVE) / zone_area)
-            .collect();
-        col.xyz(&m)
-    };
-    let center_vals = |s: &[f64], out: &mut [f64]| {
-        let rgb = cie::linear_srgb_from_xyz(center_xyz(s));
-        out[0] = rgb[0];
-        out[1] = rgb[1];
-        out[2] = rgb[2];
-        out[3] = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
-        out[4] = cie::deviation_from_white(rgb);
-    };
+    let center_xyz = |s: &[f64]| scale.center_xyz(&s[3 * n..4 * n]);
+    let center_vals = |s: &[f64], out: &mut [f64]| scale.center_values(&s[3 * n..4 * n], out);
     let mut cv = [0.0; 5];
     center_vals(&full, &mut cv);
     let ce = groups.delta_stderrs(5, center_vals);
@@ -214,33 +181,8 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     };
 
     // --- top ---
-    let power_of = |s: &[f64]| -> Vec<f64> {
-        s.iter()
-            .zip(&scale.w_per_photon_fraction)
-            .map(|(v, w)| v * w)
-            .collect()
-    };
-    let top_vals = |s: &[f64], out: &mut [f64]| {
-        let pw = power_of(&s[..n]);
-        let c = col.xyz(&pw);
-        let (x, y) = c.chromaticity_xy();
-        let (u, v) = c.uv_prime();
-        let (cct, duv) = nan_if_err(cie::cct_duv_ohno(u, v));
-        let vals = [
-            c.x,
-            c.y,
-            c.z,
-            x,
-            y,
-            u,
-            v,
-            cct,
-            duv,
-            pw.iter().sum(),
-            cie::KM_LM_PER_W * c.y,
-        ];
-        out[..11].copy_from_slice(&vals);
-    };
+    let power_of = |s: &[f64]| scale.power_of(s);
+    let top_vals = |s: &[f64], out: &mut [f64]| scale.top_values(&s[..n], out);
     let mut tv = [0.0; 11];
     top_vals(&full, &mut tv);
     let te = groups.delta_stderrs(11, top_vals);

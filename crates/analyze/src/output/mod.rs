@@ -19,6 +19,7 @@
 //!   has no light.
 //! - `image.exr`: see [`exr`]. `image.png`: see [`png`].
 
+pub mod curve;
 pub mod exr;
 pub mod plot;
 pub mod png;

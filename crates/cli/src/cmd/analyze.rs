@@ -90,14 +90,64 @@ pub fn run(args: Args) -> Result<()> {
             out.display()
         )
     })?;
+    let curve = write_curve_of(&args.tally, &out)?;
     if !args.quiet {
         crate::files::print(&format!(
-            "{}wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png}}\n",
+            "{}{}wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png{}}}\n",
             summary_table(&analysis.metrics),
-            out.display()
+            curve.as_deref().unwrap_or(""),
+            out.display(),
+            if curve.is_some() {
+                ", curve.csv, curve_optimum.json"
+            } else {
+                ""
+            }
         ))?;
     }
     Ok(())
+}
+
+/// When the tally at `tally` is reweighted (`--reweight`), writes its
+/// curve.csv and curve_optimum.json into `out` and returns a summary line.
+pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
+    let t = tally::read_tally_file(tally)
+        .with_context(|| format!("cannot analyze {}", tally.display()))?;
+    if t.sections.reweight.is_none() {
+        return Ok(None);
+    }
+    for name in analyze::output::curve::CURVE_FILES {
+        let kind = if name.ends_with(".csv") {
+            crate::files::Kind::Csv("volume_fraction,")
+        } else {
+            crate::files::Kind::Json
+        };
+        crate::files::guard_output(&out.join(name), kind, &[tally.to_path_buf()])?;
+    }
+    let curve = analyze::curve::curve(&t)
+        .with_context(|| format!("cannot analyze the curve of {}", tally.display()))?;
+    analyze::output::curve::write_curve(&curve, out)
+        .with_context(|| format!("cannot write the curve into {}", out.display()))?;
+    let o = curve.optimum();
+    let (first, last) = (&curve.points[0], &curve.points[curve.points.len() - 1]);
+    Ok(Some(format!(
+        "  curve     {} points, volume fraction {:.2} … {:.2} %; optimum of d {}\n",
+        curve.points.len(),
+        100.0 * first.volume_fraction,
+        100.0 * last.volume_fraction,
+        match o {
+            Ok(o) => format!(
+                "at {} % (d = {}{})",
+                pm(100.0 * o.x_opt, 100.0 * o.x_opt_stderr, 3),
+                pm(o.y_opt, o.y_opt_stderr, 4),
+                if o.inside {
+                    ""
+                } else {
+                    ", at the end of the range"
+                }
+            ),
+            Err(e) => format!("not found: {e}"),
+        }
+    )))
 }
 
 /// Reads and analyses one tally file (with its sidecar's elapsed time).

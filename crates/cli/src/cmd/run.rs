@@ -233,5 +233,11 @@ pub fn run_pipeline(
     let analysis = crate::cmd::analyze::analyze_file(&tally)?;
     analyze::output::write_analysis(&analysis, dir)
         .with_context(|| format!("cannot write the analysis into {}", dir.display()))?;
+    // A reweighted run (`--reweight`, `run.reweight`) also gets its curve.
+    if let Some(line) = crate::cmd::analyze::write_curve_of(&tally, dir)? {
+        if !quiet {
+            eprint!("{line}");
+        }
+    }
     Ok(analysis)
 }

@@ -62,6 +62,25 @@ pub struct TraceFlags {
     /// Cap geometry to trace in.
     #[arg(long, value_enum, default_value_t = GeometryChoice::Auto)]
     pub geometry: GeometryChoice,
+    /// Also tally the curve: reweight every photon to N scale factors from
+    /// A to B of the first particle component's volume fraction (mono only;
+    /// `stokes analyze` writes curve.csv) [default: run.reweight of the scene, else none].
+    #[arg(long, value_name = "A..B:N", value_parser = parse_reweight)]
+    pub reweight: Option<ScaleGrid>,
+}
+
+/// A `--reweight` grid: its text and its factors.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScaleGrid {
+    pub text: String,
+    pub scales: Vec<f64>,
+}
+
+fn parse_reweight(s: &str) -> Result<ScaleGrid, String> {
+    Ok(ScaleGrid {
+        text: s.to_string(),
+        scales: tally::reweight::parse_scale_grid(s)?,
+    })
 }
 
 /// A count written as an integer (`2000000`) or in exponent form (`2e6`).
@@ -86,11 +105,13 @@ fn mode_parser() -> impl clap::builder::TypedValueParser<Value = Mode> {
 }
 
 /// What the flags and the scene say about a trace.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Resolved {
     pub photons: u64,
     pub seed: u64,
     pub mode: Mode,
+    /// The reweighting factors, if any (mono only: checked here).
+    pub reweight: Option<Vec<f64>>,
 }
 
 impl TraceFlags {
@@ -110,6 +131,7 @@ impl TraceFlags {
         push("--batch-photons", self.batch_photons.map(|v| v.to_string()));
         let geometry = clap::ValueEnum::to_possible_value(&self.geometry).expect("not skipped");
         push("--geometry", Some(geometry.get_name().to_string()));
+        push("--reweight", self.reweight.as_ref().map(|g| g.text.clone()));
         a
     }
 
@@ -141,10 +163,29 @@ impl TraceFlags {
             };
             anyhow::anyhow!("{e}{from_scene}")
         })?;
+        let reweight = match (&self.reweight, &spec.run.reweight) {
+            (Some(g), _) => Some(g.scales.clone()),
+            (None, Some(text)) => Some(
+                tally::reweight::parse_scale_grid(text)
+                    .map_err(|e| anyhow::anyhow!("{}: run.reweight: {e}", loaded.path.display()))?,
+            ),
+            (None, None) => None,
+        };
+        if reweight.is_some() && mode == Mode::Poly {
+            bail!(
+                "--reweight (run.reweight of {}) works in mono mode only: a poly packet's \
+                 spectral tracking draws its flights from a majorant and its losses by \
+                 spectrum-averaged roulette, both of which depend on the particle fraction, \
+                 so the per-path weight would be a whole spectrum per scale factor (not \
+                 derived here). Fix: add --mode mono, or drop --reweight",
+                loaded.path.display()
+            );
+        }
         Ok(Resolved {
             photons,
             seed,
             mode,
+            reweight,
         })
     }
 }
@@ -284,6 +325,7 @@ pub fn run(args: Args) -> Result<()> {
         photons,
         seed,
         mode,
+        reweight,
     } = args.flags.resolve(&loaded)?;
     let shard = args.shard.unwrap_or(Shard::ALL);
     if !(args.checkpoint_s.is_finite() && args.checkpoint_s >= 0.0) {
@@ -353,9 +395,39 @@ pub fn run(args: Args) -> Result<()> {
                     out_path.display()
                 );
             }
+            let had = t.sections.reweight.as_ref().map(|r| r.scales.clone());
+            if had != reweight {
+                bail!(
+                    "{} was traced {}, this run asks {}: continue it with the same \
+                     --reweight (or run.reweight), or choose another -o",
+                    out_path.display(),
+                    had.as_ref()
+                        .map_or("without --reweight".to_string(), |s| format!(
+                            "with {} reweighting factors from {} to {}",
+                            s.len(),
+                            s[0],
+                            s[s.len() - 1]
+                        )),
+                    reweight
+                        .as_ref()
+                        .map_or("for none".to_string(), |s| format!(
+                            "for {} factors from {} to {}",
+                            s.len(),
+                            s[0],
+                            s[s.len() - 1]
+                        ))
+                );
+            }
             t
         }
-        None => Tally::new(header),
+        None => {
+            let n_bins = header.layout.n_bins;
+            let mut t = Tally::new(header);
+            t.sections.reweight = reweight
+                .clone()
+                .map(|s| tally::reweight::Reweight::new(s, n_bins));
+            t
+        }
     };
 
     let nb = runner::n_batches(photons, batch_photons);
@@ -397,7 +469,11 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
 
-    let transport = Transport::new(prepared.scene).with_context(|| {
+    let transport = Transport::new(prepared.scene).and_then(|t| match &reweight {
+        Some(s) => t.with_reweight(s.clone()),
+        None => Ok(t),
+    });
+    let transport = transport.with_context(|| {
         format!(
             "cannot trace {} with {}{}",
             loaded.path.display(),

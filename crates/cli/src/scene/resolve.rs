@@ -505,6 +505,11 @@ impl Resolver {
                 tally::Mode::deserialize(IntoDeserializer::<Error>::into_deserializer(m.as_str()));
             self.ok(mode, |e| format!("run.mode = \"{m}\": {e}"));
         }
+        if let Some(g) = &r.reweight {
+            if let Err(e) = tally::reweight::parse_scale_grid(g) {
+                self.problem(format!("run.reweight = \"{g}\": {e}"));
+            }
+        }
     }
 
     /// Scenes that cannot exist: particles packed beyond random close

@@ -555,6 +555,11 @@ pub struct RunSpec {
     /// [`super::resolve`]); absent = the default mode.
     #[serde(default)]
     pub mode: Option<String>,
+    /// Scale factors `A..B:N` of the first particle component's volume
+    /// fraction to reweight to (SPEC §10; checked in [`super::resolve`]);
+    /// absent = no reweighting.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reweight: Option<String>,
 }
 
 impl Default for RunSpec {
@@ -563,6 +568,7 @@ impl Default for RunSpec {
             photons: default_photons(),
             seed: default_seed(),
             mode: None,
+            reweight: None,
         }
     }
 }

@@ -8,15 +8,24 @@ use geometry::DVec3;
 
 use crate::kernels::{deflect, isotropic_direction, PendingDraw};
 use crate::rng::Rng;
-use crate::tally::{BatchTally, Bucket, Carried, EventKind};
+use crate::tally::reweight::{PhotonEnd, ReweightBatch};
+use crate::tally::{BatchTally, Bucket, Carried, EventKind, ExitFace};
 
 use super::walk::{Carrier, Collision, Reflector};
 use super::{FluorBins, Transport};
 
-/// A mono photon's bin and its pre-drawn next collision.
+/// A mono photon's bin and its pre-drawn next collision; with `REWEIGHT`,
+/// also what reweighting needs of its path (docs/physics.md
+/// "Reweighting"): its count of events of the scaled particle component
+/// and its optical depth in that component. Without, those fields are
+/// never touched (the hooks compile to nothing).
 #[derive(Debug, Clone, Copy)]
-struct MonoPhoton {
+struct MonoPhoton<const REWEIGHT: bool> {
     bin: usize,
+    /// Scatterings and absorptions by the scaled component so far.
+    particle_events: u32,
+    /// Σ μ_t,p(bin) · length over the flights in the cap so far.
+    particle_depth: f64,
     /// The outcome of its next real collision, drawn ahead
     /// ([`Transport::draw_mono_collision`]): valid until the bin changes.
     next: MonoCollision,
@@ -30,7 +39,7 @@ struct MonoCollision {
     angle: PendingDraw,
 }
 
-impl Carrier for MonoPhoton {
+impl<const REWEIGHT: bool> Carrier for MonoPhoton<REWEIGHT> {
     #[inline(always)]
     fn flight_coefficient(&self, tr: &Transport) -> f64 {
         tr.mu_t[self.bin]
@@ -60,6 +69,12 @@ impl Carrier for MonoPhoton {
     ) -> Collision {
         let bin = self.bin;
         let MonoCollision { outcome: j, angle } = self.next;
+        if REWEIGHT {
+            let c = tr.reweight.as_ref().map_or(usize::MAX, |r| r.component);
+            if j == c || j == tr.n_comp + c {
+                self.particle_events += 1;
+            }
+        }
         if j < tr.n_comp {
             let d = deflect(dir, tr.mono_phases.finish(&angle), rng);
             out.count_event(EventKind::Scatter);
@@ -94,6 +109,36 @@ impl Carrier for MonoPhoton {
     fn left_top(&self, out: &BatchTally, point: DVec3) {
         out.prefetch_top_exit(point, self.bin);
     }
+
+    #[inline(always)]
+    fn flew(&mut self, tr: &Transport, length_mm: f64) {
+        if REWEIGHT {
+            if let Some(r) = &tr.reweight {
+                self.particle_depth += r.mu_t_particle[self.bin] * length_mm;
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn ended(&self, out: &mut BatchTally, end: PhotonEnd) {
+        if REWEIGHT {
+            if let Some(r) = out.sections.reweight.as_mut() {
+                r.record(self.particle_events, self.particle_depth, end);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn escaped(&self, out: &mut BatchTally, face: ExitFace, top_exit: DVec3) {
+        if REWEIGHT {
+            let end = PhotonEnd::Escaped {
+                face,
+                in_center: out.in_center(face, top_exit),
+                bin: self.bin,
+            };
+            self.ended(out, end);
+        }
+    }
 }
 
 /// Samples the new bin of a mono re-emission after absorption in bin k.
@@ -108,12 +153,36 @@ impl Transport {
     /// arithmetic, was measured slower: the lost branch prediction costs
     /// more than the overlap gains.)
     pub(super) fn trace_mono_batch(&self, rng: &mut Rng, photons: u64, out: &mut BatchTally) {
+        match &self.reweight {
+            None => self.trace_mono_photons::<false>(rng, photons, out),
+            Some(r) => {
+                let n = self.n;
+                let part = out
+                    .sections
+                    .reweight
+                    .get_or_insert_with(|| ReweightBatch::new(&r.scales, n));
+                debug_assert!(part.scales == r.scales);
+                self.trace_mono_photons::<true>(rng, photons, out)
+            }
+        }
+    }
+
+    /// [`Self::trace_mono_batch`] with or without the reweighting records.
+    #[inline(always)]
+    fn trace_mono_photons<const REWEIGHT: bool>(
+        &self,
+        rng: &mut Rng,
+        photons: u64,
+        out: &mut BatchTally,
+    ) {
         for _ in 0..photons {
             let pos = self.source.sample_position(rng);
             let dir = self.source.sample_direction(rng);
             let bin = self.source.sample_bin(rng);
-            let mut photon = MonoPhoton {
+            let mut photon = MonoPhoton::<REWEIGHT> {
                 bin,
+                particle_events: 0,
+                particle_depth: 0.0,
                 next: self.draw_mono_collision(bin, rng),
             };
             self.walk(&mut photon, pos, dir, rng, out);

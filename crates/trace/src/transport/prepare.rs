@@ -464,6 +464,7 @@ impl Transport {
             avx2: detect_avx2(),
             shared_phase,
             fixed_row,
+            reweight: None,
             optics,
         })
     }

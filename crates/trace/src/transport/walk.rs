@@ -16,6 +16,7 @@ use geometry::{DVec3, Hit, SurfaceTag};
 use crate::fresnel::{self, Interaction};
 use crate::kernels::cosine_hemisphere_up;
 use crate::rng::Rng;
+use crate::tally::reweight::PhotonEnd;
 use crate::tally::{BatchTally, Bucket, Carried, EventKind, ExitFace};
 
 use super::Transport;
@@ -83,6 +84,25 @@ pub(super) trait Carrier {
     /// chance to prefetch the image pixel it will probably be tallied in).
     #[inline(always)]
     fn left_top(&self, _out: &BatchTally, _point: DVec3) {}
+    /// A flight of `length_mm` inside the cap ended (at a collision or a
+    /// surface): for a reweighting carrier, its particle optical depth.
+    #[inline(always)]
+    fn flew(&mut self, _tr: &Transport, _length_mm: f64) {}
+    /// The carrier's story ended (after the tally recorded it): for a
+    /// reweighting carrier, its weighted tallies.
+    #[inline(always)]
+    fn ended(&self, _out: &mut BatchTally, _end: PhotonEnd) {}
+    /// The carrier escaped through `face` (leaving the top face at
+    /// `top_exit`), after the tally recorded it: as [`Carrier::ended`].
+    #[inline(always)]
+    fn escaped(&self, _out: &mut BatchTally, _face: ExitFace, _top_exit: DVec3) {}
+}
+
+/// Records the end of a carrier's story in `bucket` (absorbed, truncated).
+#[inline(always)]
+fn end<C: Carrier>(carrier: &C, out: &mut BatchTally, bucket: Bucket) {
+    out.record_end(bucket);
+    carrier.ended(out, PhotonEnd::Ended(bucket));
 }
 
 impl Transport {
@@ -103,7 +123,7 @@ impl Transport {
         let mut events: u64 = 0;
         loop {
             if events > self.max_events {
-                out.record_end(Bucket::Truncated);
+                end(carrier, out, Bucket::Truncated);
                 return;
             }
             match region {
@@ -115,12 +135,13 @@ impl Transport {
                         f64::INFINITY
                     };
                     if let Some(hit) = self.cap.exit(pos, dir, dist) {
+                        carrier.flew(self, hit.t);
                         events += 1;
                         out.count_event(EventKind::Interface);
                         if let Some(floor) = self.floor_under(&hit) {
                             // The binder touches the die or the substrate.
                             if !carrier.survives(self, floor, rng) {
-                                out.record_end(floor.absorbed());
+                                end(carrier, out, floor.absorbed());
                                 return;
                             }
                             dir = cosine_hemisphere_up(rng);
@@ -144,9 +165,10 @@ impl Transport {
                         continue;
                     }
                     if !dist.is_finite() {
-                        out.record_end(Bucket::Truncated);
+                        end(carrier, out, Bucket::Truncated);
                         return;
                     }
+                    carrier.flew(self, dist);
                     pos += dist * dir;
                     match carrier.collide(self, dir, rng, out) {
                         Collision::Deflected(d) => {
@@ -155,7 +177,7 @@ impl Transport {
                         }
                         Collision::Null => {}
                         Collision::Ended(bucket) => {
-                            out.record_end(bucket);
+                            end(carrier, out, bucket);
                             return;
                         }
                     }
@@ -203,13 +225,14 @@ impl Transport {
                     };
                     let Some((reflector, q)) = floor else {
                         out.record_escape(last_face, top_exit, dir, carrier.carried(self));
+                        carrier.escaped(out, last_face, top_exit);
                         return;
                     };
                     let survived = carrier.survives(self, reflector, rng);
                     events += 1;
                     out.count_event(EventKind::Interface);
                     if !survived {
-                        out.record_end(reflector.absorbed());
+                        end(carrier, out, reflector.absorbed());
                         return;
                     }
                     pos = q;

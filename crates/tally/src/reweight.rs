@@ -1,0 +1,404 @@
+//! The reweighted tallies of a curve (SPEC §10, docs/physics.md
+//! "Reweighting"): one trace at volume fraction c₀ estimates every
+//! c = s·c₀ of a grid of scale factors s at once. A photon whose path had
+//! n_p events of the scaled particle component (scatterings and
+//! absorptions) and particle optical depth τ_p carries, for each s, the
+//! weight w(s) = s^{n_p} · exp(−(s − 1) · τ_p) (the likelihood ratio of its
+//! path), and each s gets the weighted buckets, face spectra and
+//! central-zone spectrum (not the image, not the far-field yet).
+//!
+//! # Section `REWEIGHT`, payload (u64 words)
+//!
+//! | words | content |
+//! |---|---|
+//! | 1 | S, the number of scale factors (1 … [`MAX_SCALES`]) |
+//! | 1 | n, bins (must be the layout's) |
+//! | S | the scale factors s_j (f64 bits, finite, ≥ 0, increasing) |
+//! | 7 S | totals: weighted bucket counts, entry `j · 7 + b`, fixed point |
+//! | 3 n S | totals: face spectra, entry `(j · 3 + f) · n + k`, fixed point |
+//! | n S | totals: central-zone spectrum, entry `j · n + k`, fixed point |
+//! | S | totals: Σ w², entry j, fixed point |
+//! | 1 | B, the number of batch records |
+//! | B × (1 + S (7 + 2n + 1)) | per batch, in batch order: its index, then f64 bits of its buckets (7 S), top-face spectrum (n S), central-zone spectrum (n S) and Σ w² (S), laid out as the totals |
+//!
+//! Fixed point here has scale 2^[`REWEIGHT_FIXED_BITS`] (not the tally's
+//! 2^32): a weight can exceed 1 (far from s = 1 by orders of magnitude), so
+//! the totals need more headroom; 2^−24 ≈ 6e−8 photon is the resolution,
+//! far below one batch's statistical noise. The per-batch records keep the
+//! side and bottom spectra out (totals only) to keep the file small: a
+//! record is S (2n + 8) words, 56 KB for 41 factors at 81 bins.
+
+use crate::batch::{Bucket, ExitFace, N_BUCKETS};
+use crate::error::TallyFileError;
+use crate::section::{TallySection, Words};
+use crate::total::{TallyError, TallyHeader};
+
+/// Bits after the binary point of the section's fixed-point totals.
+pub const REWEIGHT_FIXED_BITS: i32 = 24;
+/// The most scale factors one tally can hold.
+pub const MAX_SCALES: usize = 1001;
+
+const SCALE: f64 = (1u64 << REWEIGHT_FIXED_BITS) as f64;
+/// Largest value one batch entry may hold (the totals then have room for
+/// a million such batches).
+const MAX_BATCH_VALUE: f64 = 1.0e6 * 1.0e4;
+
+fn to_fixed(x: f64) -> u64 {
+    (x * SCALE).round() as u64
+}
+
+/// Value of a fixed-point total of this section.
+pub fn reweight_from_fixed(v: u64) -> f64 {
+    v as f64 / SCALE
+}
+
+/// One batch's record of the reweighted tallies (f64, for batch means).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReweightRecord {
+    pub batch_index: u64,
+    /// `j · 7 + b`.
+    pub buckets: Vec<f64>,
+    /// `j · n + k`.
+    pub top_spectrum: Vec<f64>,
+    /// `j · n + k`.
+    pub center_spectrum: Vec<f64>,
+    /// Σ w², entry j.
+    pub sum_w2: Vec<f64>,
+}
+
+/// The `REWEIGHT` section of a tally: the scale factors and, per factor,
+/// the weighted totals and the per-batch records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reweight {
+    pub scales: Vec<f64>,
+    pub n_bins: usize,
+    /// Fixed point, `j · 7 + b`.
+    pub buckets: Vec<u64>,
+    /// Fixed point, `(j · 3 + f) · n + k`.
+    pub face_spectra: Vec<u64>,
+    /// Fixed point, `j · n + k`.
+    pub center_spectrum: Vec<u64>,
+    /// Fixed point, Σ w² per j.
+    pub sum_w2: Vec<u64>,
+    /// In batch order.
+    pub batches: Vec<ReweightRecord>,
+}
+
+/// Why a grid of scale factors is not usable.
+pub fn check_scales(scales: &[f64]) -> Result<(), String> {
+    if scales.is_empty() || scales.len() > MAX_SCALES {
+        return Err(format!(
+            "{} scale factors (1 … {MAX_SCALES} allowed)",
+            scales.len()
+        ));
+    }
+    if scales.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+        return Err("a scale factor is not a finite number ≥ 0".into());
+    }
+    if scales.windows(2).any(|w| w[1] <= w[0]) {
+        return Err("the scale factors are not strictly increasing".into());
+    }
+    Ok(())
+}
+
+/// The scale factors of `A..B:N` (`--reweight`, `run.reweight`): N
+/// equally spaced factors from A to B, both included (N = 1: A = B).
+pub fn parse_scale_grid(text: &str) -> Result<Vec<f64>, String> {
+    let fix = "write A..B:N, e.g. 0.75..1.25:21 (scale factors of the first particle \
+               component's volume fraction, N of them from A to B)";
+    let (range, count) = text
+        .split_once(':')
+        .ok_or_else(|| format!("`{text}` has no `:N`: {fix}"))?;
+    let (a, b) = range
+        .split_once("..")
+        .ok_or_else(|| format!("`{text}` has no `A..B`: {fix}"))?;
+    let num = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{v}` in `{text}` is not a number: {fix}"))
+    };
+    let (a, b) = (num(a)?, num(b)?);
+    let n: usize = count
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{count}` in `{text}` is not a whole number: {fix}"))?;
+    let scales: Vec<f64> = match n {
+        0 => Vec::new(),
+        1 if a == b => vec![a],
+        1 => return Err(format!("`{text}`: one factor needs A = B: {fix}")),
+        _ => (0..n)
+            .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+            .collect(),
+    };
+    check_scales(&scales).map_err(|e| format!("`{text}`: {e}: {fix}"))?;
+    Ok(scales)
+}
+
+impl Reweight {
+    /// An empty section for `scales` (checked by [`check_scales`]) and `n_bins`.
+    pub fn new(scales: Vec<f64>, n_bins: usize) -> Self {
+        let s = scales.len();
+        Self {
+            n_bins,
+            buckets: vec![0; s * N_BUCKETS],
+            face_spectra: vec![0; s * 3 * n_bins],
+            center_spectrum: vec![0; s * n_bins],
+            sum_w2: vec![0; s],
+            batches: Vec::new(),
+            scales,
+        }
+    }
+
+    /// Adds one batch's part, checked (same factors and bins, values
+    /// finite, ≥ 0 and within the fixed-point range).
+    pub fn add_batch(&mut self, index: u64, b: &ReweightBatch) -> Result<(), TallyError> {
+        let bad = |what: String| TallyError::BadBatch { batch: index, what };
+        if b.scales != self.scales || b.n_bins != self.n_bins {
+            return Err(bad(
+                "its reweighting factors or bins are not the tally's".into()
+            ));
+        }
+        for (name, v) in [
+            ("reweight.buckets", &b.buckets),
+            ("reweight.face_spectra", &b.face_spectra),
+            ("reweight.center_spectrum", &b.center_spectrum),
+            ("reweight.sum_w2", &b.sum_w2),
+        ] {
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if let Some((i, x)) = v
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !(**x >= 0.0 && **x < MAX_BATCH_VALUE))
+            {
+                return Err(bad(format!(
+                    "{name}[{i}] = {x} (must be finite, ≥ 0 and below {MAX_BATCH_VALUE:e}: \
+                     a weight this large means a scale factor far outside what the run can reach)"
+                )));
+            }
+        }
+        let pos = match self.batches.binary_search_by_key(&index, |r| r.batch_index) {
+            Ok(_) => return Err(TallyError::DuplicateBatch(index)),
+            Err(p) => p,
+        };
+        add_fixed(&mut self.buckets, &b.buckets, index)?;
+        add_fixed(&mut self.face_spectra, &b.face_spectra, index)?;
+        add_fixed(&mut self.center_spectrum, &b.center_spectrum, index)?;
+        add_fixed(&mut self.sum_w2, &b.sum_w2, index)?;
+        let n = self.n_bins;
+        let top = (0..self.scales.len())
+            .flat_map(|j| b.face_spectra[j * 3 * n..j * 3 * n + n].iter().copied())
+            .collect();
+        self.batches.insert(
+            pos,
+            ReweightRecord {
+                batch_index: index,
+                buckets: b.buckets.clone(),
+                top_spectrum: top,
+                center_spectrum: b.center_spectrum.clone(),
+                sum_w2: b.sum_w2.clone(),
+            },
+        );
+        Ok(())
+    }
+
+    fn record_words(&self) -> usize {
+        1 + self.scales.len() * (N_BUCKETS + 2 * self.n_bins + 1)
+    }
+}
+
+fn add_fixed(dst: &mut [u64], src: &[f64], batch: u64) -> Result<(), TallyError> {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = d
+            .checked_add(to_fixed(*s))
+            .ok_or_else(|| TallyError::BadBatch {
+                batch,
+                what: "the reweighted totals overflow (weights too large)".into(),
+            })?;
+    }
+    Ok(())
+}
+
+fn add_u64(dst: &mut [u64], src: &[u64]) -> Result<(), TallyError> {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = d.checked_add(*s).ok_or_else(|| {
+            TallyError::HeaderMismatch("reweighted totals (they overflow when added)".into())
+        })?;
+    }
+    Ok(())
+}
+
+fn put_f64s(out: &mut Vec<u64>, v: &[f64]) {
+    out.extend(v.iter().map(|x| x.to_bits()));
+}
+
+impl TallySection for Reweight {
+    const TAG: [u8; 8] = *b"REWEIGHT";
+
+    fn encode(&self, out: &mut Vec<u64>) {
+        out.push(self.scales.len() as u64);
+        out.push(self.n_bins as u64);
+        put_f64s(out, &self.scales);
+        out.extend_from_slice(&self.buckets);
+        out.extend_from_slice(&self.face_spectra);
+        out.extend_from_slice(&self.center_spectrum);
+        out.extend_from_slice(&self.sum_w2);
+        out.push(self.batches.len() as u64);
+        for r in &self.batches {
+            out.push(r.batch_index);
+            put_f64s(out, &r.buckets);
+            put_f64s(out, &r.top_spectrum);
+            put_f64s(out, &r.center_spectrum);
+            put_f64s(out, &r.sum_w2);
+        }
+    }
+
+    fn decode(w: &mut Words<'_>, header: &TallyHeader) -> Result<Self, TallyFileError> {
+        let s = w.u64()? as usize;
+        let n = w.u64()? as usize;
+        if n != header.layout.n_bins {
+            return Err(w.corrupt(format!("{n} bins, the layout has {}", header.layout.n_bins)));
+        }
+        if s == 0 || s > MAX_SCALES {
+            return Err(w.corrupt(format!("{s} scale factors")));
+        }
+        let scales = w.f64s(s)?;
+        check_scales(&scales).map_err(|e| w.corrupt(e))?;
+        let mut r = Reweight::new(scales, n);
+        r.buckets.copy_from_slice(w.take(s * N_BUCKETS)?);
+        r.face_spectra.copy_from_slice(w.take(s * 3 * n)?);
+        r.center_spectrum.copy_from_slice(w.take(s * n)?);
+        r.sum_w2.copy_from_slice(w.take(s)?);
+        let b = w.u64()? as usize;
+        if b.checked_mul(r.record_words())
+            .is_none_or(|x| x > w.remaining())
+        {
+            return Err(w.corrupt(format!("{b} batch records do not fit its payload")));
+        }
+        for _ in 0..b {
+            let batch_index = w.u64()?;
+            if r.batches
+                .last()
+                .is_some_and(|l| l.batch_index >= batch_index)
+            {
+                return Err(w.corrupt("its batch records are not in increasing batch order"));
+            }
+            let rec = ReweightRecord {
+                batch_index,
+                buckets: w.f64s(s * N_BUCKETS)?,
+                top_spectrum: w.f64s(s * n)?,
+                center_spectrum: w.f64s(s * n)?,
+                sum_w2: w.f64s(s)?,
+            };
+            r.batches.push(rec);
+        }
+        Ok(r)
+    }
+
+    fn merge(&mut self, other: &Self) -> Result<(), TallyError> {
+        if self.scales != other.scales || self.n_bins != other.n_bins {
+            return Err(TallyError::HeaderMismatch(
+                "reweighting factors (`--reweight`)".into(),
+            ));
+        }
+        if let Some(r) = other.batches.iter().find(|r| {
+            self.batches
+                .binary_search_by_key(&r.batch_index, |x| x.batch_index)
+                .is_ok()
+        }) {
+            return Err(TallyError::DuplicateBatch(r.batch_index));
+        }
+        add_u64(&mut self.buckets, &other.buckets)?;
+        add_u64(&mut self.face_spectra, &other.face_spectra)?;
+        add_u64(&mut self.center_spectrum, &other.center_spectrum)?;
+        add_u64(&mut self.sum_w2, &other.sum_w2)?;
+        self.batches.extend(other.batches.iter().cloned());
+        self.batches.sort_by_key(|r| r.batch_index);
+        Ok(())
+    }
+}
+
+/// Where a photon's story ended, as the reweighted tallies need it.
+#[derive(Debug, Clone, Copy)]
+pub enum PhotonEnd {
+    /// Absorbed or truncated.
+    Ended(Bucket),
+    /// Escaped through `face` (in the central zone or not) in bin `bin`.
+    Escaped {
+        face: ExitFace,
+        in_center: bool,
+        bin: usize,
+    },
+}
+
+/// What one batch accumulates for the reweighted tallies (f64), laid out
+/// as [`Reweight`]'s totals.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReweightBatch {
+    pub scales: Vec<f64>,
+    pub n_bins: usize,
+    /// ln s_j (−∞ for s = 0).
+    ln_scales: Vec<f64>,
+    pub buckets: Vec<f64>,
+    pub face_spectra: Vec<f64>,
+    pub center_spectrum: Vec<f64>,
+    pub sum_w2: Vec<f64>,
+}
+
+impl ReweightBatch {
+    pub fn new(scales: &[f64], n_bins: usize) -> Self {
+        let s = scales.len();
+        Self {
+            scales: scales.to_vec(),
+            n_bins,
+            ln_scales: scales.iter().map(|s| s.ln()).collect(),
+            buckets: vec![0.0; s * N_BUCKETS],
+            face_spectra: vec![0.0; s * 3 * n_bins],
+            center_spectrum: vec![0.0; s * n_bins],
+            sum_w2: vec![0.0; s],
+        }
+    }
+
+    /// Zero everything, keeping the allocations.
+    pub fn clear(&mut self) {
+        self.buckets.fill(0.0);
+        self.face_spectra.fill(0.0);
+        self.center_spectrum.fill(0.0);
+        self.sum_w2.fill(0.0);
+    }
+
+    /// The weight w(s) = s^{n_p} · exp(−(s − 1) · τ_p) of a path with
+    /// `n_p` particle events and particle optical depth `tau_p` at factor j.
+    #[inline]
+    pub fn weight(&self, j: usize, n_p: u32, tau_p: f64) -> f64 {
+        let log_pow = if n_p == 0 {
+            0.0
+        } else {
+            n_p as f64 * self.ln_scales[j]
+        };
+        (log_pow - (self.scales[j] - 1.0) * tau_p).exp()
+    }
+
+    /// Adds one photon's story with its weight at every factor.
+    #[inline]
+    pub fn record(&mut self, n_p: u32, tau_p: f64, end: PhotonEnd) {
+        let n = self.n_bins;
+        for j in 0..self.scales.len() {
+            let w = self.weight(j, n_p, tau_p);
+            self.sum_w2[j] += w * w;
+            match end {
+                PhotonEnd::Ended(b) => self.buckets[j * N_BUCKETS + b as usize] += w,
+                PhotonEnd::Escaped {
+                    face,
+                    in_center,
+                    bin,
+                } => {
+                    self.buckets[j * N_BUCKETS + face.bucket() as usize] += w;
+                    self.face_spectra[(j * 3 + face as usize) * n + bin] += w;
+                    if in_center {
+                        self.center_spectrum[j * n + bin] += w;
+                    }
+                }
+            }
+        }
+    }
+}
