@@ -426,9 +426,9 @@ fn sweep_of_synthetic_tallies_gives_montage_and_plots() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let png = std::fs::read(out.join("montage.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    // Width: 5 tiles of 128 px + gaps (PNG IHDR width at bytes 16..20).
+    // Width: 5 tiles of 128 px + 10 px gaps (PNG IHDR width at bytes 16..20).
     let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
-    assert_eq!(w, 5 * (128 + 8) + 8);
+    assert_eq!(w, 5 * (128 + 10) + 10);
     let spectra = std::fs::read_to_string(out.join("spectra.svg")).unwrap();
     assert_eq!(spectra.matches("<polyline").count(), 5);
 }
