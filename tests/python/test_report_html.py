@@ -53,7 +53,7 @@ def chromium(exe, tmp_path, *args):
 
 def write_far_field(run_dir):
     """farfield.csv and color_over_angle.csv in the schema of `stokes analyze`
-    (SPEC §9), made by hand: a Lambertian I = 10 cd · cos θ in 10° × 90° bins,
+    (docs/reference.md), made by hand: a Lambertian I = 10 cd · cos θ in 10° × 90° bins,
     Δu′v′ rising with θ."""
     quantities = ["intensity_w_sr", "intensity_cd", "x", "y", "u_prime", "v_prime", "cct_k"]
     head = ["theta_min_deg", "theta_max_deg", "phi_min_deg", "phi_max_deg"]

@@ -21,9 +21,12 @@ A design study over several parameters (--param A --param B, or --param A,B):
 sweep.csv and the table get one column per parameter, and optimum.json holds the
 best run and the minimum of d of weighted quadratic response surfaces of R, G, B
 in all the parameters (needs at least 3 values of each), with standard errors.
-  rgbd, spectra, angular,       plots, each as .svg and .png
-  chromaticity
-  montage.png                   top-face images: normalised per image, and on one scale";
+  rgbd, spectra, angular,       plots, each as .svg and .png (the PNG is the SVG rendered
+  chromaticity                  with the built-in DejaVu Sans font)
+  polar, color_over_angle       far-field plots of the run nearest the optimum, when its
+                                directory has farfield.csv / color_over_angle.csv
+  montage.png                   top-face images: normalised per image, and on one scale
+  report.html                   one self-contained page: optimum, table, plots, montage";
 
 /// Gather a sweep's analyses (see LONG_HELP).
 #[derive(Debug, clap::Args)]

@@ -64,46 +64,34 @@ pub(super) fn sweep_plots(
             Figure::Plot(rgbd_plot(runs, optimum, x_label, x_scale)),
         ));
     }
-    let n = runs.len();
+    // One line per run, coloured in parameter order.
+    let per_run = |style: Style, points: &dyn Fn(&RunData) -> Vec<(f64, f64, Option<f64>)>| {
+        runs.iter()
+            .enumerate()
+            .map(|(i, r)| Series::new(label(r), palette(i, runs.len()), style, points(r)))
+            .collect::<Vec<_>>()
+    };
     let mut spectra = Plot::new(
         "top-face spectra",
         "wavelength (nm)",
         "photons per nm per launched photon",
     );
-    spectra.series = runs
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            Series::new(
-                label(r),
-                palette(i, n),
-                Style::Line,
-                r.spectrum.iter().map(|&(l, v)| (l, v, None)).collect(),
-            )
-        })
-        .collect();
+    spectra.series = per_run(Style::Line, &|r| {
+        r.spectrum.iter().map(|&(l, v)| (l, v, None)).collect()
+    });
     plots.push(("spectra", Figure::Plot(spectra)));
     let mut angular = Plot::new(
         "CCT over angle (light escaping into θ < 90°)",
         "polar angle θ from the package axis (°)",
         "correlated colour temperature (K)",
     );
-    angular.series = runs
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            Series::new(
-                label(r),
-                palette(i, n),
-                Style::LineMarkers,
-                r.angular
-                    .iter()
-                    .filter(|a| a.0 < 90.0 && a.2 > 0.0)
-                    .map(|&(t, c, _)| (t, c, None))
-                    .collect(),
-            )
-        })
-        .collect();
+    angular.series = per_run(Style::LineMarkers, &|r| {
+        r.angular
+            .iter()
+            .filter(|a| a.0 < 90.0 && a.2 > 0.0)
+            .map(|&(t, c, _)| (t, c, None))
+            .collect()
+    });
     angular.x_range = Some((0.0, 90.0));
     plots.push(("angular", Figure::Plot(angular)));
     plots.push((
