@@ -107,3 +107,20 @@ fuzz:
 	  $(CARGO) +nightly fuzz run --sanitizer none --debug-assertions $$t corpus/$$t $$(test -d regressions/$$t && echo regressions/$$t) -- \
 	    $(FUZZ_LIMIT) -timeout=$(FUZZ_TIMEOUT) -print_final_stats=1 || exit 1; \
 	done
+
+# The warm-white two-phosphor study (README, "Warm white from datasheet phosphors"):
+# the two volume fractions that put data/phosphors/warm-white.toml at 3000 K on the
+# Planckian locus, and the garnet alone on the locus for comparison.
+WW_OUT     ?= out/warm-white
+WW_PHOTONS ?= 20000
+WW_THREADS ?= 2
+.PHONY: warm-white
+warm-white: build
+	$(STOKES) optimize data/phosphors/warm-white.toml \
+	  --param cap.components.0.volume_fraction --range 0.04..0.24 \
+	  --param cap.components.1.volume_fraction --range 0.0..0.04 \
+	  --target-cct 3000 --target-duv 0 --max-evals 30 \
+	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/two-phosphor
+	$(STOKES) optimize data/phosphors/yag.toml \
+	  --param concentration --range 0.02..0.30 --target-duv 0 \
+	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/garnet-only

@@ -13,6 +13,8 @@
 //! - [`fit`]: the optimum of d from weighted quadratic fits of the smooth
 //!   R, G, B (d itself is V-shaped), delta method and bootstrap;
 //! - [`search`]: golden-section search with common random numbers;
+//! - [`root2`]: two equations in two unknowns (Newton–Broyden) with common
+//!   random numbers: two concentrations to a target chromaticity;
 //! - [`numfmt`]: numbers rounded to their standard errors;
 //! - [`synthetic`]: tallies with known answers, for tests and examples;
 //! - [`output`]: the **only** module that touches files (metrics.json, CSV,
@@ -28,6 +30,7 @@ pub mod image;
 pub mod metrics;
 pub mod numfmt;
 pub mod output;
+pub mod root2;
 pub mod search;
 pub mod stats;
 pub mod synthetic;

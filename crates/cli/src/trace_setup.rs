@@ -96,8 +96,9 @@ fn write_canonical(v: &serde_json::Value, out: &mut String) {
 /// The optical part of the resolved scene as canonical JSON: every key
 /// `stokes spectra` computes the `.spectra` file from — the grid,
 /// `source.spectrum`, `die.reflectance`, `substrate.reflectance`,
-/// `cap.index`, `cap.absorption_per_mm` and every key of
-/// `cap.components` except `volume_fraction` (which trace applies). Recorded
+/// `cap.index`, `cap.absorption_per_mm`, every key of
+/// `cap.components` except `volume_fraction` (which trace applies) and,
+/// when the scene has it, `[operating]` (the quenching temperature). Recorded
 /// in the `.spectra` file; `trace` recomputes it and refuses a mismatch.
 pub fn optical_scene_json(spec: &SceneSpec) -> String {
     use serde_json::{json, Value};
@@ -128,7 +129,7 @@ pub fn optical_scene_json(spec: &SceneSpec) -> String {
             .collect(),
         _ => Vec::new(),
     };
-    let optical = json!({
+    let mut optical = json!({
         "grid": get(&["grid"]),
         "source": { "spectrum": get(&["source", "spectrum"]) },
         "die": die,
@@ -139,6 +140,11 @@ pub fn optical_scene_json(spec: &SceneSpec) -> String {
             "components": components,
         },
     });
+    // The operating temperature sets every thermal quenching; a scene
+    // without `[operating]` keeps the optical JSON (and hash) it always had.
+    if let operating @ Value::Object(_) = get(&["operating"]) {
+        optical["operating"] = operating;
+    }
     let mut out = String::new();
     write_canonical(&optical, &mut out);
     out

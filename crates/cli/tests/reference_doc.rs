@@ -180,7 +180,7 @@ fn every_scene_key_the_parser_accepts_is_documented_and_no_other() {
     let doc = reference();
     let dir = tempfile::tempdir().unwrap();
     // (reference heading, --set probe that makes the loader list that table's keys)
-    let tables: [(&str, &str); 14] = [
+    let tables: [(&str, &str); 17] = [
         ("### Top level", "__probe=1"),
         ("### `[grid]`", "grid.__probe=1"),
         ("### `[source]`", "source.__probe=1"),
@@ -209,6 +209,15 @@ fn every_scene_key_the_parser_accepts_is_documented_and_no_other() {
         ),
         ("### `[tally]`", "tally.__probe=1"),
         ("### `[run]`", "run.__probe=1"),
+        ("### `[operating]`", "operating.__probe=1"),
+        (
+            "### size = { d_values = … }",
+            "cap.components.0.size={ d_values = { d10_um = 1, d50_um = 2, d90_um = 3, __probe = 1 } }",
+        ),
+        (
+            "### quenching = { … }",
+            "cap.components.0.fluorescence={ emission = 1.0, quantum_yield = 1.0, quenching = { activation_ev = 0.3, rate = 1, __probe = 1 } }",
+        ),
         (
             "### Spectrum: `{ gaussian = … }`",
             "source.spectrum={ gaussian = { peak_nm = 450, fwhm_nm = 20, __probe = 1 } }",

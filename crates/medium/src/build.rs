@@ -16,6 +16,7 @@ use spectra::{density_to_per_bin, power_to_photons, WavelengthGrid};
 use crate::component::{bulk, particle_bins, particles, ParticleModel};
 use crate::fluorescence::{kasha, Eem};
 use crate::optics::{ComponentOptics, Fluorescence, OpticalData};
+use crate::phosphor::{excitation_efficiency, ThermalQuenching};
 use crate::MediumError;
 
 /// Every optical input of a scene, resolved onto its grid.
@@ -34,6 +35,9 @@ pub struct OpticsInput {
     pub cap_absorption_per_mm: Vec<f64>,
     /// The components, in scene order.
     pub components: Vec<ComponentInput>,
+    /// The package's operating temperature, K (`[operating] temperature_c`):
+    /// the temperature of every thermal quenching.
+    pub operating_temperature_k: f64,
 }
 
 /// One component of the cap medium, resolved onto the grid.
@@ -60,13 +64,23 @@ pub enum ComponentInput {
 #[derive(Debug, Clone)]
 pub enum FluorescenceInput {
     /// A measured excitation–emission matrix.
-    Eem { eem: Eem, anti_stokes: bool },
+    Eem {
+        eem: Eem,
+        anti_stokes: bool,
+        /// Thermal quenching of every row's yield at the operating temperature.
+        quenching: Option<ThermalQuenching>,
+    },
     /// Kasha's rule: one emission spectrum (density per nm, bin averages)
     /// and a quantum yield per excitation bin.
     Kasha {
         emission: Vec<f64>,
         quantum_yield: Vec<f64>,
         anti_stokes: bool,
+        /// Relative excitation spectrum (bin averages, any scale):
+        /// QY(λx) ← QY(λx) · exc(λx) / max exc.
+        excitation: Option<Vec<f64>>,
+        /// Thermal quenching at the operating temperature.
+        quenching: Option<ThermalQuenching>,
     },
 }
 
@@ -104,7 +118,14 @@ pub fn build_optics(input: OpticsInput) -> Result<(OpticalData, Vec<String>), Me
                 let bins = particle_bins(&grid, &model, &index, &k, &input.cap_index, &key)?;
                 let fl = fluorescence
                     .map(|f| {
-                        component_fluorescence(&grid, f, &bins.sigma_abs_mm2, &key, &mut notes)
+                        component_fluorescence(
+                            &grid,
+                            f,
+                            &bins.sigma_abs_mm2,
+                            input.operating_temperature_k,
+                            &key,
+                            &mut notes,
+                        )
                     })
                     .transpose()?;
                 particles(&format!("particles #{i}"), bins, &model, fl)
@@ -116,7 +137,16 @@ pub fn build_optics(input: OpticsInput) -> Result<(OpticalData, Vec<String>), Me
                 fluorescence,
             } => {
                 let fl = fluorescence
-                    .map(|f| component_fluorescence(&grid, f, &absorption_per_mm, &key, &mut notes))
+                    .map(|f| {
+                        component_fluorescence(
+                            &grid,
+                            f,
+                            &absorption_per_mm,
+                            input.operating_temperature_k,
+                            &key,
+                            &mut notes,
+                        )
+                    })
                     .transpose()?;
                 bulk(
                     &format!("bulk #{i}"),
@@ -144,33 +174,64 @@ pub fn build_optics(input: OpticsInput) -> Result<(OpticalData, Vec<String>), Me
     Ok((optics, notes))
 }
 
-/// The fluorescence of one component; `absorption` per bin (σ_abs or μ_a).
+/// The fluorescence of one component; `absorption` per bin (σ_abs or μ_a);
+/// quenching at `temperature_k`.
 fn component_fluorescence(
     grid: &WavelengthGrid,
     f: FluorescenceInput,
     absorption: &[f64],
+    temperature_k: f64,
     key: &str,
     notes: &mut Vec<String>,
 ) -> Result<Fluorescence, MediumError> {
-    match f {
-        FluorescenceInput::Eem { eem, anti_stokes } => {
+    let fkey = format!("{key}.fluorescence");
+    let (mut fl, quenching) = match f {
+        FluorescenceInput::Eem {
+            eem,
+            anti_stokes,
+            quenching,
+        } => {
             let (fl, note) = eem.to_fluorescence(grid, absorption, anti_stokes, key)?;
             notes.extend(note);
-            Ok(fl)
+            (fl, quenching)
         }
         FluorescenceInput::Kasha {
             emission,
-            quantum_yield,
+            mut quantum_yield,
             anti_stokes,
-        } => kasha(
-            grid,
-            &emission,
-            &quantum_yield,
-            absorption,
-            anti_stokes,
-            &format!("{key}.fluorescence"),
-        ),
+            excitation,
+            quenching,
+        } => {
+            if let Some(exc) = excitation {
+                let w = excitation_efficiency(
+                    &exc,
+                    absorption,
+                    grid.centers_nm(),
+                    &format!("{fkey}.excitation"),
+                )?;
+                for (q, w) in quantum_yield.iter_mut().zip(w) {
+                    *q *= w;
+                }
+            }
+            let fl = kasha(
+                grid,
+                &emission,
+                &quantum_yield,
+                absorption,
+                anti_stokes,
+                &fkey,
+            )?;
+            (fl, quenching)
+        }
+    };
+    if let Some(q) = quenching {
+        q.validate(&format!("{fkey}.quenching"))?;
+        let factor = q.factor(temperature_k);
+        for y in fl.quantum_yield.iter_mut() {
+            *y *= factor;
+        }
     }
+    Ok(fl)
 }
 
 #[cfg(test)]
@@ -193,6 +254,7 @@ mod tests {
                 fluorescence: None,
             }],
             grid,
+            operating_temperature_k: 298.15,
         }
     }
 

@@ -15,6 +15,8 @@
 //!   inversion every table sampler uses, resampling onto common nodes;
 //! - [`component`]: `particles` and `bulk` components → [`ComponentOptics`];
 //! - [`fluorescence`]: Kasha emission and EEM tables → [`Fluorescence`];
+//! - [`phosphor`]: datasheet phosphor data: relative excitation, thermal
+//!   quenching at the operating temperature, lognormal sizes from D-values;
 //! - [`optics`]: the contract types and the `.spectra` byte format;
 //! - [`build`]: the optics builder, a scene's spectra on its grid → [`OpticalData`].
 //!
@@ -30,6 +32,7 @@ pub mod fluorescence;
 pub mod mie;
 pub mod optics;
 pub mod phase;
+pub mod phosphor;
 pub mod size;
 pub mod table;
 

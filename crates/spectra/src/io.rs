@@ -10,7 +10,10 @@
 //! ```
 //! - The first non-comment line is a header of exactly two column names; the
 //!   first must not be a number (a file starting with data is refused as
-//!   "missing header"). The names themselves are free (`wavelength_nm,k`).
+//!   "missing header"). The names themselves are free (`wavelength_nm,k`),
+//!   except that a value column named [`RELATIVE_COLUMN`] (`relative`) marks
+//!   the values as relative (any scale): a scene must then give a `scale`
+//!   wherever the quantity's absolute value matters (see [`crate::SpectrumSpec`]).
 //! - Every other line holds two numbers: a wavelength in nm and a value.
 //!   Wavelengths are finite, positive and strictly increasing; values are
 //!   finite (and non-negative or positive if the caller's [`ValueRules`] say
@@ -158,10 +161,22 @@ pub fn read_input_text(path: &Path, max_bytes: u64) -> Result<String, SpectraErr
     })
 }
 
+/// The value column name that marks a spectrum CSV as relative (any scale).
+pub const RELATIVE_COLUMN: &str = "relative";
+
 /// Read a spectrum CSV file (see the module's `# Format`).
 pub fn read_spectrum_csv(path: &Path, rules: &ValueRules) -> Result<Tabulated, SpectraError> {
+    read_spectrum_csv_labelled(path, rules).map(|(t, _)| t)
+}
+
+/// As [`read_spectrum_csv`], also returning the header's value column name
+/// (e.g. `value`, `k`, or [`RELATIVE_COLUMN`]).
+pub fn read_spectrum_csv_labelled(
+    path: &Path,
+    rules: &ValueRules,
+) -> Result<(Tabulated, String), SpectraError> {
     let text = read_input_text(path, MAX_TEXT_INPUT_BYTES)?;
-    parse_spectrum_csv(&text, path, rules)
+    parse_spectrum_csv_labelled(&text, path, rules)
 }
 
 fn csv_err(file: &Path, line: usize, message: String) -> SpectraError {
@@ -178,9 +193,19 @@ pub fn parse_spectrum_csv(
     file: &Path,
     rules: &ValueRules,
 ) -> Result<Tabulated, SpectraError> {
+    parse_spectrum_csv_labelled(text, file, rules).map(|(t, _)| t)
+}
+
+/// As [`parse_spectrum_csv`], also returning the header's value column name.
+pub fn parse_spectrum_csv_labelled(
+    text: &str,
+    file: &Path,
+    rules: &ValueRules,
+) -> Result<(Tabulated, String), SpectraError> {
     let mut lambda = Vec::new();
     let mut values = Vec::new();
     let mut header_seen = false;
+    let mut value_column = String::new();
     let mut last_line = 0;
     for (idx, raw) in text.lines().enumerate() {
         let line_no = idx + 1;
@@ -212,6 +237,7 @@ pub fn parse_spectrum_csv(
                 ));
             }
             header_seen = true;
+            value_column = fields[1].to_string();
             continue;
         }
         if fields.len() != 2 {
@@ -279,7 +305,9 @@ pub fn parse_spectrum_csv(
             ),
         ));
     }
-    Tabulated::new(lambda, values).map_err(|e| csv_err(file, last_line, e.to_string()))
+    Tabulated::new(lambda, values)
+        .map(|t| (t, value_column))
+        .map_err(|e| csv_err(file, last_line, e.to_string()))
 }
 
 #[cfg(test)]

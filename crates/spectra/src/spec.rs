@@ -1,7 +1,15 @@
 //! The scene-file form of a spectrum (docs/reference.md): a number (constant), a CSV
 //! path (relative to the scene file), or an inline table
-//! `{ gaussian = { peak_nm, fwhm_nm, peak } }` / `{ blackbody_k = T }` —
-//! and its resolution onto a grid ([`SpectrumSpec::resolve`]).
+//! `{ gaussian = { peak_nm, fwhm_nm, peak } }` / `{ blackbody_k = T }` /
+//! `{ csv = PATH, scale = { at_nm, value } }` (a measured, possibly relative
+//! shape fixed to one value at one wavelength) — and its resolution onto a
+//! grid ([`SpectrumSpec::resolve`]).
+//!
+//! A CSV whose value column is named `relative` ([`crate::io::RELATIVE_COLUMN`])
+//! holds a shape of any scale: it is accepted as it stands only where the
+//! quantity's scale does not matter ([`ValueRules::relative_ok`]: emission and
+//! source spectra, excitation spectra); elsewhere (k, μ_a, n, a reflectance)
+//! it needs a `scale`.
 //!
 //! Resolution returns **bin averages** (physics §2.1): for a density-like
 //! quantity (a source spectrum in W/nm, an emission spectrum per nm) that is
@@ -16,7 +24,7 @@ use serde::de::{self, MapAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::analytic::{Blackbody, Gaussian};
-use crate::io::read_spectrum_csv;
+use crate::io::{read_spectrum_csv_labelled, RELATIVE_COLUMN};
 use crate::{SpectraError, WavelengthGrid};
 
 /// A spectrum as written in a scene file. Deserialises from a number, a
@@ -29,6 +37,27 @@ pub enum SpectrumSpec {
     File(String),
     Gaussian(GaussianWrapper),
     Blackbody(BlackbodyWrapper),
+    Csv(CsvSpec),
+}
+
+/// `{ csv = "shape.csv", scale = { at_nm = 455, value = 1.8e-3 } }`: the
+/// file's linear interpolant multiplied so that it equals `value` at `at_nm`
+/// (f(λ) = value · g(λ) / g(at_nm)); without `scale`, the file as it stands.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CsvSpec {
+    pub csv: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scale: Option<ScaleSpec>,
+}
+
+/// `scale = { at_nm = 455, value = 1.8e-3 }` (`k = …` is accepted for
+/// `value`, as the imaginary index is written in SPEC §8).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScaleSpec {
+    pub at_nm: f64,
+    #[serde(alias = "k")]
+    pub value: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,8 +92,8 @@ pub struct BlackbodyWrapper {
     pub blackbody_k: f64,
 }
 
-const FORMS: &str = "a number (constant), a CSV path string, { gaussian = { peak_nm = …, fwhm_nm = …, peak = …, min_nm = …, max_nm = … } } \
-                     or { blackbody_k = … }";
+const FORMS: &str = "a number (constant), a CSV path string, { gaussian = { peak_nm = …, fwhm_nm = …, peak = …, min_nm = …, max_nm = … } }, \
+                     { blackbody_k = … } or { csv = \"shape.csv\", scale = { at_nm = …, value = … } }";
 
 struct SpecVisitor;
 
@@ -102,6 +131,36 @@ impl<'de> Visitor<'de> for SpecVisitor {
                 "an empty table is not a spectrum; expected {FORMS}"
             )));
         };
+        if key == "csv" || key == "scale" {
+            let (mut csv, mut scale) = (None, None);
+            let mut next = Some(key);
+            while let Some(k) = next {
+                match k.as_str() {
+                    "csv" if csv.is_none() => csv = Some(map.next_value::<String>()?),
+                    "scale" if scale.is_none() => scale = Some(map.next_value::<ScaleSpec>()?),
+                    "csv" | "scale" => {
+                        return Err(de::Error::custom(format!("`{k}` is given twice")))
+                    }
+                    other => {
+                        return Err(de::Error::custom(format!(
+                            "unexpected key `{other}` in a csv spectrum: write {{ csv = \"shape.csv\", scale = {{ at_nm = 455, value = 1.8e-3 }} }}"
+                        )))
+                    }
+                }
+                next = map.next_key::<String>()?;
+            }
+            let Some(csv) = csv else {
+                return Err(de::Error::custom(
+                    "`scale` needs the file it scales: write { csv = \"shape.csv\", scale = { at_nm = 455, value = 1.8e-3 } }",
+                ));
+            };
+            if csv.trim().is_empty() {
+                return Err(de::Error::custom(
+                    "csv = \"\" is not a file; give the CSV path",
+                ));
+            }
+            return Ok(SpectrumSpec::Csv(CsvSpec { csv, scale }));
+        }
         let spec = match key.as_str() {
             "gaussian" => SpectrumSpec::Gaussian(GaussianWrapper {
                 gaussian: map.next_value::<GaussianSpec>()?,
@@ -149,9 +208,12 @@ pub struct ValueRules {
     pub non_negative: bool,
     /// Values must be > 0 (refractive indices).
     pub positive: bool,
-    /// Values must be ≤ 1 (diffuse reflectances).
+    /// Values must be ≤ 1 (diffuse reflectances, quantum yields).
     pub at_most_one: bool,
     pub coverage: Coverage,
+    /// Only the shape matters (emission, source and excitation spectra): a
+    /// relative CSV (value column `relative`) is accepted without a `scale`.
+    pub relative_ok: bool,
 }
 
 impl ValueRules {
@@ -162,6 +224,7 @@ impl ValueRules {
             positive: false,
             at_most_one: false,
             coverage: Coverage::Require,
+            relative_ok: false,
         }
     }
     /// Finite and ≥ 0; the data must cover the grid.
@@ -171,6 +234,7 @@ impl ValueRules {
             positive: false,
             at_most_one: false,
             coverage: Coverage::Require,
+            relative_ok: false,
         }
     }
     /// Finite and > 0 (refractive index); the data must cover the grid.
@@ -180,15 +244,28 @@ impl ValueRules {
             positive: true,
             at_most_one: false,
             coverage: Coverage::Require,
+            relative_ok: false,
         }
     }
-    /// Non-negative, zero outside the data (emission spectra, absorption bands).
+    /// Non-negative, zero outside the data, any scale (emission and source
+    /// spectra, excitation spectra: only their shape matters).
     pub const fn emission() -> Self {
         Self {
             non_negative: true,
             positive: false,
             at_most_one: false,
             coverage: Coverage::ZeroExtend,
+            relative_ok: true,
+        }
+    }
+    /// In [0, 1], zero outside the data, absolute (a photon quantum yield).
+    pub const fn quantum_yield() -> Self {
+        Self {
+            non_negative: true,
+            positive: false,
+            at_most_one: true,
+            coverage: Coverage::ZeroExtend,
+            relative_ok: false,
         }
     }
     /// In [0, 1] (a diffuse reflectance); the data must cover the grid.
@@ -198,6 +275,7 @@ impl ValueRules {
             positive: false,
             at_most_one: true,
             coverage: Coverage::Require,
+            relative_ok: false,
         }
     }
     /// The same rules with zero-extension allowed. (Zero-extension is
@@ -243,6 +321,36 @@ fn fmt_ranges(ranges: &[(f64, f64)]) -> String {
         .map(|(a, b)| format!("{a}–{b} nm"))
         .collect::<Vec<_>>()
         .join(" and ")
+}
+
+/// The factor that makes `tab` equal `scale.value` at `scale.at_nm`.
+fn scale_factor(
+    tab: &crate::Tabulated,
+    scale: &ScaleSpec,
+    path: &Path,
+    rules: &ValueRules,
+) -> Result<f64, SpectraError> {
+    let bad = |m: String| Err(SpectraError::InvalidSpectrum(m));
+    let ScaleSpec { at_nm, value } = *scale;
+    if !(at_nm.is_finite() && at_nm >= tab.min_nm() && at_nm <= tab.max_nm()) {
+        return bad(format!(
+            "scale.at_nm = {at_nm} is outside the data of {} ({}–{} nm); give a wavelength inside it",
+            path.display(),
+            tab.min_nm(),
+            tab.max_nm()
+        ));
+    }
+    if let Some(m) = rules.check_value(value) {
+        return bad(format!("scale.value = {value} {m}"));
+    }
+    let at = tab.value_at(at_nm);
+    if !(at.abs() > 0.0) {
+        return bad(format!(
+            "{} is zero at scale.at_nm = {at_nm}: no factor makes it {value} there; scale it at a wavelength where it is not zero (e.g. its peak)",
+            path.display()
+        ));
+    }
+    Ok(value / at)
 }
 
 impl SpectrumSpec {
@@ -344,9 +452,30 @@ impl SpectrumSpec {
                 }
                 Blackbody { temperature_k: *t }.bin_averages(grid)
             }
-            SpectrumSpec::File(p) => {
+            SpectrumSpec::File(p) | SpectrumSpec::Csv(CsvSpec { csv: p, .. }) => {
+                let scale = match self {
+                    SpectrumSpec::Csv(c) => c.scale,
+                    _ => None,
+                };
                 let path = base_dir.join(p);
-                let tab = read_spectrum_csv(&path, &rules)?;
+                // A relative shape is checked for sign only; its scaled values are checked below.
+                let read_rules = if scale.is_some() {
+                    ValueRules {
+                        at_most_one: false,
+                        positive: false,
+                        ..rules
+                    }
+                } else {
+                    rules
+                };
+                let (tab, column) = read_spectrum_csv_labelled(&path, &read_rules)?;
+                if column == RELATIVE_COLUMN && scale.is_none() && !rules.relative_ok {
+                    return bad(format!(
+                        "{} is a relative spectrum (value column `{RELATIVE_COLUMN}`), but this quantity needs absolute values; \
+                         give its value at one wavelength: {key} = {{ csv = \"{p}\", scale = {{ at_nm = …, value = … }} }}",
+                        path.display()
+                    ));
+                }
                 let (lo, hi) = (grid.min_nm(), grid.max_nm());
                 if !tab.covers(lo, hi) {
                     let mut missing = Vec::new();
@@ -375,7 +504,14 @@ impl SpectrumSpec {
                         fmt_ranges(&missing)
                     ));
                 }
+                let factor = match scale {
+                    None => 1.0,
+                    Some(sc) => scale_factor(&tab, &sc, &path, &rules)?,
+                };
                 tab.bin_averages(grid)
+                    .into_iter()
+                    .map(|v| v * factor)
+                    .collect()
             }
         };
         if rules.positive {

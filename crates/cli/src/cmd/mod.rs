@@ -7,6 +7,7 @@ pub mod merge;
 pub mod mesh;
 pub mod mie;
 pub mod optimize;
+pub mod optimize_xy;
 pub mod report;
 pub mod run;
 pub mod spectra;

@@ -10,6 +10,14 @@
 //! zone for d, top.cct_k or top.duv for a target) through the evaluations
 //! nearest the best (`analyze::fit::fit_channels_minimum`), or the search's
 //! final bracket when the fit does not determine an inner minimum.
+//!
+//! With `--target-x X --target-y Y` the one parameter is fitted to a
+//! measured chromaticity (the calibration of a k scale): the objective is
+//! the distance in CIE 1931 (x, y), fitted from top.x and top.y.
+//!
+//! With **two** parameters (`--param A --range … --param B --range …`) the
+//! package is put at a target chromaticity, two equations in two unknowns
+//! ([`super::optimize_xy`]).
 
 use std::path::PathBuf;
 
@@ -24,9 +32,22 @@ use crate::scene::SceneArgs;
 const LONG_HELP: &str = "\
 KEY is `concentration` (the volume fraction of the first particle component,
 as --concentration) or any scene key path accepted by --set, e.g.
-cap.height_mm. The objective is center.d unless --target-cct K
-(|top.cct_k - K|) or --target-duv D (|top.duv - D|) is given; its standard
-error comes from the analysis. The search stops when the bracket is narrower
+cap.height_mm or cap.components.0.k.scale.value. The objective is center.d
+unless --target-cct K (|top.cct_k - K|), --target-duv D (|top.duv - D|) or
+--target-x X --target-y Y (the distance of top.x, top.y from (X, Y): the
+calibration of a k scale to a measured sample) is given; its standard
+error comes from the analysis.
+
+Two parameters (--param A --range A0..A1 --param B --range B0..B1, e.g. the
+volume fractions of two phosphors): the top face is put at a target
+chromaticity — --target-cct K with --target-duv D (default 0), an ANSI
+C78.377 bin centre --target-ansi 3000K, or --target-x X --target-y Y — by a
+Newton-Broyden iteration on CIE 1960 (u, v) from the middle of the ranges;
+it stops when both u and v are within --tol-uv (default 0.0005) or within
+--noise-k standard errors, or after --max-evals. optimize.json then holds
+the answer for both parameters with their errors and correlation, the
+metrics there (lumens, Ra, R9, TM-30 Rf and Rg with their errors) and every
+evaluation. The search stops when the bracket is narrower
 than --tol, when the bracket is flat within --noise-k standard errors (the
 noise floor: more photons would be needed; not before 5 evaluations), or
 after --max-evals. All evaluations use one seed (--seed, else the scene's
@@ -54,27 +75,39 @@ not change .spectra).";
 pub struct Args {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// The parameter: `concentration` or a --set key path.
-    #[arg(long, value_name = "KEY")]
-    pub param: String,
-    /// Search interval A..B.
-    #[arg(long, value_name = "A..B")]
-    pub range: String,
-    /// Meet this top-face CCT (K) instead of minimising d.
-    #[arg(long, value_name = "K", conflicts_with = "target_duv")]
+    /// The parameter: `concentration` or a --set key path (give it twice for two parameters).
+    #[arg(long, value_name = "KEY", required = true)]
+    pub param: Vec<String>,
+    /// Search interval A..B (one per --param, in order).
+    #[arg(long, value_name = "A..B", required = true)]
+    pub range: Vec<String>,
+    /// Meet this top-face CCT (K) instead of minimising d (two parameters: with --target-duv).
+    #[arg(long, value_name = "K")]
     pub target_cct: Option<f64>,
-    /// Meet this top-face Duv instead of minimising d.
-    #[arg(long, value_name = "D")]
+    /// Meet this top-face Duv instead of minimising d (two parameters: with --target-cct, default 0).
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
     pub target_duv: Option<f64>,
+    /// Meet this top-face CIE 1931 x (with --target-y).
+    #[arg(long, value_name = "X", requires = "target_y")]
+    pub target_x: Option<f64>,
+    /// Meet this top-face CIE 1931 y (with --target-x).
+    #[arg(long, value_name = "Y", requires = "target_x")]
+    pub target_y: Option<f64>,
+    /// Two parameters: meet the centre of this ANSI C78.377 bin (2700K … 6500K).
+    #[arg(long, value_name = "NAME")]
+    pub target_ansi: Option<String>,
+    /// Two parameters: stop when u and v (CIE 1960) are this close to the target.
+    #[arg(long, value_name = "D", default_value_t = 0.0005)]
+    pub tol_uv: f64,
     /// Stop when the parameter is bracketed to this width [default: 1 % of the range].
     #[arg(long, value_name = "T")]
     pub tol: Option<f64>,
     /// Noise floor: a bracket flat within this many standard errors stops the search.
     #[arg(long, value_name = "K", default_value_t = 1.0)]
     pub noise_k: f64,
-    /// At most this many evaluations (traces).
-    #[arg(long, value_name = "N", default_value_t = 20)]
-    pub max_evals: usize,
+    /// At most this many evaluations (traces) [default: 20; two parameters: 30].
+    #[arg(long, value_name = "N")]
+    pub max_evals: Option<usize>,
     /// Output directory.
     #[arg(
         short = 'o',
@@ -122,6 +155,120 @@ pub fn parse_range(s: &str) -> Result<(f64, f64)> {
 /// The noise floor does not stop the search before this many evaluations.
 const MIN_EVALS: usize = 5;
 
+/// What a one-parameter search minimises.
+#[derive(Debug, Clone, Copy)]
+enum Objective {
+    /// center.d
+    White,
+    /// |top.cct_k − K|
+    Cct(f64),
+    /// |top.duv − D|
+    Duv(f64),
+    /// distance of (top.x, top.y) from (X, Y)
+    Xy(f64, f64),
+}
+
+impl Objective {
+    fn of(args: &Args) -> Result<Self> {
+        if args.target_ansi.is_some() {
+            bail!("--target-ansi needs two parameters (e.g. the volume fractions of two phosphors); for one give --target-cct or --target-duv");
+        }
+        Ok(
+            match (args.target_cct, args.target_duv, args.target_x.zip(args.target_y)) {
+                (None, None, None) => Objective::White,
+                (Some(k), None, None) => Objective::Cct(k),
+                (None, Some(d), None) => Objective::Duv(d),
+                (None, None, Some((x, y))) => Objective::Xy(x, y),
+                _ => bail!(
+                    "one parameter meets one target: give one of --target-cct, --target-duv, --target-x/--target-y                      (a CCT and a Duv together need two parameters)"
+                ),
+            },
+        )
+    }
+
+    fn name(&self) -> String {
+        match self {
+            Objective::White => "center.d".to_string(),
+            Objective::Cct(k) => format!("|top.cct_k - {k}|"),
+            Objective::Duv(d) => format!("|top.duv - {d}|"),
+            Objective::Xy(x, y) => format!("|top.(x, y) - ({x}, {y})|"),
+        }
+    }
+
+    /// The metrics.json keys the answer is fitted from.
+    fn channel_keys(&self) -> Vec<&'static str> {
+        match self {
+            Objective::White => vec!["center.R", "center.G", "center.B"],
+            Objective::Cct(_) => vec!["top.cct_k"],
+            Objective::Duv(_) => vec!["top.duv"],
+            Objective::Xy(..) => vec!["top.x", "top.y"],
+        }
+    }
+
+    /// The channels and their standard errors.
+    fn channels(&self, m: &analyze::metrics::Metrics) -> (Vec<f64>, Vec<f64>) {
+        match self {
+            Objective::White => (
+                vec![m.center.R, m.center.G, m.center.B],
+                vec![m.center.R_stderr, m.center.G_stderr, m.center.B_stderr],
+            ),
+            Objective::Cct(_) => (vec![m.top.cct_k], vec![m.top.cct_k_stderr]),
+            Objective::Duv(_) => (vec![m.top.duv], vec![m.top.duv_stderr]),
+            Objective::Xy(..) => (vec![m.top.x, m.top.y], vec![m.top.x_stderr, m.top.y_stderr]),
+        }
+    }
+
+    /// The objective of the channel values.
+    fn of_channels(&self, v: &[f64]) -> f64 {
+        match *self {
+            Objective::White => spectra::color::deviation_from_white([v[0], v[1], v[2]]),
+            Objective::Cct(k) => (v[0] - k).abs(),
+            Objective::Duv(d) => (v[0] - d).abs(),
+            Objective::Xy(x, y) => (v[0] - x).hypot(v[1] - y),
+        }
+    }
+
+    /// The objective of an evaluation and its standard error.
+    fn value(&self, m: &analyze::metrics::Metrics) -> (f64, f64) {
+        match *self {
+            Objective::White => (m.center.d, m.center.d_stderr),
+            Objective::Cct(k) => ((m.top.cct_k - k).abs(), m.top.cct_k_stderr),
+            Objective::Duv(d) => ((m.top.duv - d).abs(), m.top.duv_stderr),
+            Objective::Xy(x, y) => {
+                let (dx, dy) = (m.top.x - x, m.top.y - y);
+                let r = dx.hypot(dy);
+                let e = (dx * m.top.x_stderr).hypot(dy * m.top.y_stderr) / r;
+                (
+                    r,
+                    if r > 0.0 {
+                        e
+                    } else {
+                        m.top.x_stderr.hypot(m.top.y_stderr)
+                    },
+                )
+            }
+        }
+    }
+}
+
+/// The scene with parameter `param` set to `x` (`concentration` or a --set key).
+pub(crate) fn scene_with(scene: &SceneArgs, param: &str, x: f64) -> SceneArgs {
+    let mut scene = scene.clone();
+    if param == "concentration" {
+        scene.concentration = Some(x);
+    } else {
+        scene.set.push(format!("{param}={x}"));
+    }
+    scene
+}
+
+/// True when `param` changes neither the `.spectra` nor the mesh: a volume
+/// fraction (trace applies it to the number density).
+pub(crate) fn keeps_optics(param: &str) -> bool {
+    param == "concentration"
+        || (param.starts_with("cap.components.") && param.ends_with(".volume_fraction"))
+}
+
 /// The one answer of optimize.json.
 #[derive(Serialize)]
 struct Answer {
@@ -165,7 +312,7 @@ struct Doc<'a> {
 }
 
 /// The large files of a run directory (the small ones are enough for `stokes report`).
-const LARGE_FILES: [&str; 6] = [
+pub(crate) const LARGE_FILES: [&str; 6] = [
     "scene.tally",
     "scene.tally.run.json",
     "scene.tally.scene.json",
@@ -175,38 +322,46 @@ const LARGE_FILES: [&str; 6] = [
 ];
 
 pub fn run(args: Args) -> Result<()> {
-    let (lo, hi) = parse_range(&args.range)?;
+    if args.param.len() != args.range.len() {
+        bail!(
+            "{} --param but {} --range: give one --range A..B after each --param",
+            args.param.len(),
+            args.range.len()
+        );
+    }
+    if args
+        .param
+        .iter()
+        .any(|p| p == "concentration" && args.scene.concentration.is_some())
+    {
+        bail!("--param concentration and --concentration both given: drop --concentration");
+    }
+    match args.param.len() {
+        1 => {}
+        2 => return super::optimize_xy::run(args),
+        n => bail!(
+            "{n} --param given: optimize searches one parameter, or two to a target chromaticity"
+        ),
+    }
+    let (param, range) = (args.param[0].clone(), args.range[0].clone());
+    let (lo, hi) = parse_range(&range)?;
     let tol = args.tol.unwrap_or(0.01 * (hi - lo));
     if !(tol > 0.0) {
         bail!("--tol must be positive");
     }
-    if args.param == "concentration" && args.scene.concentration.is_some() {
-        bail!("--param concentration and --concentration both given: drop --concentration");
-    }
-    let objective = match (args.target_cct, args.target_duv) {
-        (Some(k), _) => format!("|top.cct_k - {k}|"),
-        (_, Some(d)) => format!("|top.duv - {d}|"),
-        _ => "center.d".to_string(),
-    };
-    let channel_keys: Vec<&'static str> = match (args.target_cct, args.target_duv) {
-        (Some(_), _) => vec!["top.cct_k"],
-        (_, Some(_)) => vec!["top.duv"],
-        _ => vec!["center.R", "center.G", "center.B"],
-    };
+    let max_evals = args.max_evals.unwrap_or(20);
+    let target = Objective::of(&args)?;
+    let objective = target.name();
+    let channel_keys = target.channel_keys();
     // Refuse a bad scene or --param before anything is created in the output
     // directory: check the scene with the parameter at both ends of the range
     // and its midpoint (the same scene validation as every stage); the seed
     // is the midpoint scene's.
     let mut seed = 0;
     for x in [lo, hi, 0.5 * (lo + hi)] {
-        let mut scene = args.scene.clone();
-        if args.param == "concentration" {
-            scene.concentration = Some(x);
-        } else {
-            scene.set.push(format!("{}={x}", args.param));
-        }
+        let scene = scene_with(&args.scene, &param, x);
         let loaded = crate::scene::load_scene(&scene)
-            .with_context(|| format!("--param {} = {x} in --range {}", args.param, args.range))?;
+            .with_context(|| format!("--param {param} = {x} in --range {range}"))?;
         seed = args.trace.seed.unwrap_or(loaded.spec.run.seed);
     }
     let mut trace = args.trace.clone();
@@ -216,7 +371,7 @@ pub fn run(args: Args) -> Result<()> {
     // A concentration changes neither the optical data per particle nor the
     // mesh (trace rescales the number density), so make them once.
     let (mut spectra, mut mesh) = (args.spectra.clone(), args.mesh.clone());
-    if args.param == "concentration" {
+    if keeps_optics(&param) {
         for (stage, slot, name) in [
             ("spectra", &mut spectra, "scene.spectra"),
             ("mesh", &mut mesh, "scene.ply"),
@@ -241,25 +396,20 @@ pub fn run(args: Args) -> Result<()> {
     };
     say(format!(
         "{:>4} {:>12} {:>20}   (seed {seed}, same for every evaluation)",
-        "eval", args.param, objective
+        "eval", param, objective
     ))?;
     let opts = analyze::search::SearchOptions {
         lo,
         hi,
         tol,
-        max_evals: args.max_evals.max(2),
-        min_evals: MIN_EVALS.min(args.max_evals.max(2)),
+        max_evals: max_evals.max(2),
+        min_evals: MIN_EVALS.min(max_evals.max(2)),
         noise_k: args.noise_k,
     };
     let mut runs: Vec<Run> = Vec::new();
     let result = analyze::search::golden_section(opts, |x| -> Result<(f64, f64)> {
         let n_eval = runs.len() + 1;
-        let mut scene = args.scene.clone();
-        if args.param == "concentration" {
-            scene.concentration = Some(x);
-        } else {
-            scene.set.push(format!("{}={x}", args.param));
-        }
+        let scene = scene_with(&args.scene, &param, x);
         let dir = args.output.join(format!("eval-{n_eval:02}"));
         let a = run_pipeline(
             &scene,
@@ -269,24 +419,13 @@ pub fn run(args: Args) -> Result<()> {
             mesh.as_deref(),
             true,
         )
-        .with_context(|| format!("evaluation {n_eval} at {} = {x}", args.param))?;
+        .with_context(|| format!("evaluation {n_eval} at {param} = {x}"))?;
         let m = &a.metrics;
-        let (v, e) = match (args.target_cct, args.target_duv) {
-            (Some(k), _) => ((m.top.cct_k - k).abs(), m.top.cct_k_stderr),
-            (_, Some(d)) => ((m.top.duv - d).abs(), m.top.duv_stderr),
-            _ => (m.center.d, m.center.d_stderr),
-        };
+        let (v, e) = target.value(m);
         if !v.is_finite() {
-            bail!("evaluation {n_eval} at {} = {x}: the objective is not a number (no light in the zone, or no CCT)", args.param);
+            bail!("evaluation {n_eval} at {param} = {x}: the objective is not a number (no light in the zone, or no CCT)");
         }
-        let (channels, channels_stderr) = match (args.target_cct, args.target_duv) {
-            (Some(_), _) => (vec![m.top.cct_k], vec![m.top.cct_k_stderr]),
-            (_, Some(_)) => (vec![m.top.duv], vec![m.top.duv_stderr]),
-            _ => (
-                vec![m.center.R, m.center.G, m.center.B],
-                vec![m.center.R_stderr, m.center.G_stderr, m.center.B_stderr],
-            ),
-        };
+        let (channels, channels_stderr) = target.channels(m);
         runs.push(Run {
             dir,
             x,
@@ -311,12 +450,7 @@ pub fn run(args: Args) -> Result<()> {
             sigmas: r.channels_stderr.clone(),
         })
         .collect();
-    let (target_cct, target_duv) = (args.target_cct, args.target_duv);
-    let objective_of = move |v: &[f64]| match (target_cct, target_duv) {
-        (Some(k), _) => (v[0] - k).abs(),
-        (_, Some(d)) => (v[0] - d).abs(),
-        _ => spectra::color::deviation_from_white([v[0], v[1], v[2]]),
-    };
+    let objective_of = move |v: &[f64]| target.of_channels(v);
     // Every evaluation takes part: the golden section's first points span the
     // range, which keeps the channel fits from following the noise of the
     // final, narrow bracket.
@@ -405,19 +539,15 @@ pub fn run(args: Args) -> Result<()> {
             hi
         };
         say(format!(
-            "{}: no minimum inside the evaluated points: {objective} keeps falling toward {} = {} (the fits of {} through all {} evaluations are lowest at the evaluation {}); the optimum may lie outside --range {}: widen the range",
-            args.param,
-            args.param,
+            "{param}: no minimum inside the evaluated points: {objective} keeps falling toward {param} = {} (the fits of {} through all {} evaluations are lowest at the evaluation {}); the optimum may lie outside --range {range}: widen the range",
             numfmt::sig4(end),
             channel_keys.join(", "),
             result.evaluations.len(),
             numfmt::sig4(answer.x),
-            args.range
         ))?;
     } else {
         say(format!(
-            "{} = {}  ({how}; {} evaluations, stopped because {stop}; final bracket {} … {})",
-            args.param,
+            "{param} = {}  ({how}; {} evaluations, stopped because {stop}; final bracket {} … {})",
             numfmt::pm(answer.x, answer.x_stderr),
             result.evaluations.len(),
             numfmt::sig4(result.bracket_lo),
@@ -430,7 +560,7 @@ pub fn run(args: Args) -> Result<()> {
             ))?;
         }
         if answer.at_range_edge {
-            say(format!("note: the answer is at the edge of --range {}: the optimum may lie outside it; widen the range", args.range))?;
+            say(format!("note: the answer is at the edge of --range {range}: the optimum may lie outside it; widen the range"))?;
         }
     }
     // Keep the best run whole, the others' small outputs only.
@@ -448,9 +578,8 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     say(format!(
-        "best evaluation: {} ({} = {}){}",
+        "best evaluation: {} ({param} = {}){}",
         best_dir.display(),
-        args.param,
         numfmt::sig4(best_x),
         if args.keep_all {
             ""
@@ -459,7 +588,7 @@ pub fn run(args: Args) -> Result<()> {
         }
     ))?;
     let doc = Doc {
-        param: &args.param,
+        param: &param,
         objective,
         seed,
         photons: args.trace.photons,

@@ -147,6 +147,15 @@ pub fn build_optics(loaded: &LoadedScene) -> Result<(OpticalData, Vec<String>)> 
         cap_index: s.cap_index.clone(),
         cap_absorption_per_mm: s.cap_absorption_per_mm.clone(),
         components,
+        operating_temperature_k: medium::phosphor::operating_temperature_k(
+            spec.operating
+                .as_ref()
+                .map_or(medium::phosphor::DEFAULT_OPERATING_TEMPERATURE_C, |o| {
+                    o.temperature_c
+                }),
+            "operating.temperature_c",
+        )
+        .map_err(|e| anyhow::anyhow!("{scene}: {e}"))?,
     };
     let (optics, eem_notes) =
         medium::build::build_optics(input).map_err(|e| anyhow::anyhow!("{scene}: {e}"))?;
@@ -169,6 +178,19 @@ fn size_distribution(
             median_um: *median_um,
             sigma: *sigma,
         },
+        ParticleSizeSpec::DValues {
+            d10_um,
+            d50_um,
+            d90_um,
+            basis,
+        } => medium::phosphor::lognormal_from_d_values(
+            *d10_um,
+            *d50_um,
+            *d90_um,
+            basis.unwrap_or_default(),
+            &format!("{key}.size.d_values"),
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}", loaded.path.display()))?,
         ParticleSizeSpec::Histogram { file } => {
             let scene = loaded.path.display();
             let path = loaded.resolve_path(file);
@@ -202,12 +224,14 @@ fn fluorescence(
             Some(FluorescenceInput::Eem {
                 eem,
                 anti_stokes: e.anti_stokes,
+                quenching: e.quenching,
             })
         }
         Some(FluorescenceSpec::Kasha(k)) => {
             let KashaSpectra {
                 emission,
                 quantum_yield,
+                excitation,
             } = spectra.kasha().cloned().with_context(|| {
                 format!("internal error: {scene}: {fkey}: the Kasha spectra were not resolved")
             })?;
@@ -215,6 +239,8 @@ fn fluorescence(
                 emission,
                 quantum_yield,
                 anti_stokes: k.anti_stokes,
+                excitation,
+                quenching: k.quenching,
             })
         }
     })

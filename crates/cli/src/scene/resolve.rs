@@ -84,12 +84,13 @@ pub enum ComponentSpectra {
     },
 }
 
-/// The spectra of a Kasha fluorescence: emission density per nm and the
-/// quantum yield per excitation bin.
+/// The spectra of a Kasha fluorescence: emission density per nm, the
+/// quantum yield per excitation bin, and the relative excitation spectrum.
 #[derive(Debug, Clone)]
 pub struct KashaSpectra {
     pub emission: Vec<f64>,
     pub quantum_yield: Vec<f64>,
+    pub excitation: Option<Vec<f64>>,
 }
 
 impl ComponentSpectra {
@@ -233,7 +234,8 @@ impl Resolver {
                         self.problem(format!("{key} = {x} {m}"));
                     }
                 }
-                SpectrumSpec::File(f) => self.file(key, f),
+                SpectrumSpec::File(f)
+                | SpectrumSpec::Csv(spectra::spec::CsvSpec { csv: f, .. }) => self.file(key, f),
                 _ => {}
             }
             return Vec::new();
@@ -286,6 +288,15 @@ impl Resolver {
         }
         let cap = self.cap(spec);
         self.components(spec);
+        if let Some(op) = &spec.operating {
+            self.ok(
+                medium::phosphor::operating_temperature_k(
+                    op.temperature_c,
+                    "operating.temperature_c",
+                ),
+                |e| e.to_string(),
+            );
+        }
         self.tally_and_run(spec);
         self.physical_limits(spec, source.as_ref(), cap.as_ref(), die.as_ref());
 
@@ -423,6 +434,21 @@ impl Resolver {
             ParticleSizeSpec::Histogram { file } => {
                 self.file(&format!("{key}.size.histogram"), file)
             }
+            ParticleSizeSpec::DValues {
+                d10_um,
+                d50_um,
+                d90_um,
+                basis,
+            } => {
+                let fitted = medium::phosphor::lognormal_from_d_values(
+                    *d10_um,
+                    *d50_um,
+                    *d90_um,
+                    basis.unwrap_or_default(),
+                    &format!("{key}.size.d_values"),
+                );
+                self.ok(fitted, |e| e.to_string());
+            }
         }
         let index = self.spectrum(&format!("{key}.index"), &p.index, ValueRules::positive());
         let k = self.spectrum(
@@ -442,6 +468,13 @@ impl Resolver {
 
     fn fluorescence(&mut self, key: &str, f: &FluorescenceSpec) -> Option<KashaSpectra> {
         let fkey = format!("{key}.fluorescence");
+        let quenching = match f {
+            FluorescenceSpec::Eem(e) => e.quenching,
+            FluorescenceSpec::Kasha(k) => k.quenching,
+        };
+        if let Some(q) = quenching {
+            self.ok(q.validate(&format!("{fkey}.quenching")), |e| e.to_string());
+        }
         match f {
             FluorescenceSpec::Eem(e) => {
                 self.file(&format!("{fkey}.eem"), &e.eem);
@@ -456,11 +489,15 @@ impl Resolver {
                 let quantum_yield = self.spectrum(
                     &format!("{fkey}.quantum_yield"),
                     &k.quantum_yield,
-                    ValueRules::non_negative().zero_extend(),
+                    ValueRules::quantum_yield(),
                 );
+                let excitation = k.excitation.as_ref().map(|x| {
+                    self.spectrum(&format!("{fkey}.excitation"), x, ValueRules::emission())
+                });
                 Some(KashaSpectra {
                     emission,
                     quantum_yield,
+                    excitation,
                 })
             }
         }

@@ -13,6 +13,7 @@
 //! [`super::resolve`].
 
 use medium::component::{DependentScattering, PhaseModel};
+use medium::phosphor::{SizeBasis, ThermalQuenching};
 use serde::{Deserialize, Serialize};
 use spectra::SpectrumSpec;
 
@@ -31,6 +32,22 @@ pub struct SceneSpec {
     pub tally: TallySpec,
     #[serde(default)]
     pub run: RunSpec,
+    /// `[operating]`: the package's operating conditions; absent = 25 °C.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub operating: Option<OperatingSpec>,
+}
+
+/// `[operating]`: the conditions the package runs at.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingSpec {
+    /// Phosphor temperature, °C (the temperature of every thermal quenching).
+    #[serde(default = "default_temperature_c")]
+    pub temperature_c: f64,
+}
+
+fn default_temperature_c() -> f64 {
+    medium::phosphor::DEFAULT_OPERATING_TEMPERATURE_C
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -342,6 +359,14 @@ pub enum ParticleSizeSpec {
     Lognormal { median_um: f64, sigma: f64 },
     /// `size = { histogram = "file.csv" }`: CSV `diameter_um,weight` (number weights).
     Histogram { file: String },
+    /// `size = { d_values = { d10_um, d50_um, d90_um, basis } }`: a datasheet's
+    /// D-values, fitted by a lognormal (`medium::phosphor::lognormal_from_d_values`).
+    DValues {
+        d10_um: f64,
+        d50_um: f64,
+        d90_um: f64,
+        basis: Option<SizeBasis>,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -364,8 +389,19 @@ pub struct ParticlesSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "lowercase")]
 enum SizeKeys {
-    Lognormal { median_um: f64, sigma: f64 },
+    Lognormal {
+        median_um: f64,
+        sigma: f64,
+    },
     Histogram(String),
+    #[serde(rename = "d_values")]
+    DValues {
+        d10_um: f64,
+        d50_um: f64,
+        d90_um: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        basis: Option<SizeBasis>,
+    },
 }
 
 /// A `particles` component as written: both ways of giving the size.
@@ -398,6 +434,20 @@ impl TryFrom<ParticlesKeys> for ParticlesSpec {
                 ParticleSizeSpec::Lognormal { median_um, sigma }
             }
             (None, Some(SizeKeys::Histogram(file))) => ParticleSizeSpec::Histogram { file },
+            (
+                None,
+                Some(SizeKeys::DValues {
+                    d10_um,
+                    d50_um,
+                    d90_um,
+                    basis,
+                }),
+            ) => ParticleSizeSpec::DValues {
+                d10_um,
+                d50_um,
+                d90_um,
+                basis,
+            },
             (Some(_), Some(_)) => return Err("give either diameter_um or size, not both".into()),
             (None, None) => {
                 return Err("the particle size is missing: give diameter_um = 15.0 or \
@@ -425,6 +475,20 @@ impl From<ParticlesSpec> for ParticlesKeys {
                 (None, Some(SizeKeys::Lognormal { median_um, sigma }))
             }
             ParticleSizeSpec::Histogram { file } => (None, Some(SizeKeys::Histogram(file))),
+            ParticleSizeSpec::DValues {
+                d10_um,
+                d50_um,
+                d90_um,
+                basis,
+            } => (
+                None,
+                Some(SizeKeys::DValues {
+                    d10_um,
+                    d50_um,
+                    d90_um,
+                    basis,
+                }),
+            ),
         };
         ParticlesKeys {
             diameter_um,
@@ -491,7 +555,8 @@ impl<'de> Deserialize<'de> for FluorescenceSpec {
 }
 
 const FLUORESCENCE_FORMS: &str =
-    "{ eem = \"file.csv\" } or { emission = SPECTRUM, quantum_yield = 0.9 } (optional: anti_stokes = true)";
+    "{ eem = \"file.csv\" } or { emission = SPECTRUM, quantum_yield = 0.9 } (optional: anti_stokes = true, \
+     excitation = SPECTRUM, quenching = { activation_ev = 0.35, rate = 3.0e3 })";
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -501,6 +566,9 @@ pub struct EemSpec {
     /// Allow emission below the excitation wavelength.
     #[serde(default)]
     pub anti_stokes: bool,
+    /// Thermal quenching of every row's yield at `[operating] temperature_c`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quenching: Option<ThermalQuenching>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -511,6 +579,12 @@ pub struct KashaSpec {
     pub quantum_yield: SpectrumSpec,
     #[serde(default)]
     pub anti_stokes: bool,
+    /// Relative excitation spectrum: QY(λx) = QY · exc(λx) / max exc.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excitation: Option<SpectrumSpec>,
+    /// Thermal quenching at `[operating] temperature_c`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quenching: Option<ThermalQuenching>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -192,6 +192,36 @@ pub fn ansi_c78377_quadrangle(cct_k: f64, duv: f64) -> Option<&'static str> {
         .map(|(n, _, _)| *n)
 }
 
+/// The CIE 1976 (u′, v′) at `cct_k` and `duv`: the Planckian locus point
+/// moved by `duv` along the locus normal in CIE 1960 (u, v), toward larger
+/// v for a positive Duv (the sign of [`cct_duv_ohno`]). The inverse of
+/// [`cct_duv_ohno`] to its accuracy; the normal is taken from the locus
+/// tangent by central differences at ±0.01 % in T.
+pub fn uv_prime_of_cct_duv(cct_k: f64, duv: f64) -> (f64, f64) {
+    let (u, v) = planck_uv_1960(cct_k);
+    let (u1, v1) = planck_uv_1960(cct_k * 1.0001);
+    let (u0, v0) = planck_uv_1960(cct_k * 0.9999);
+    let (tu, tv) = (u1 - u0, v1 - v0);
+    let len = (tu * tu + tv * tv).sqrt();
+    // Normal = tangent turned by 90°, oriented toward +v.
+    let (mut nu, mut nv) = (-tv / len, tu / len);
+    if nv < 0.0 {
+        (nu, nv) = (-nu, -nv);
+    }
+    (u + duv * nu, 1.5 * (v + duv * nv))
+}
+
+/// The centre (target CCT, Duv) of an ANSI C78.377-2017 nominal CCT
+/// quadrangle by name ("2700K" … "6500K", the `K` optional), with the
+/// standard's centre-line Duv = 57700/T² − 44.6/T + 0.0085; None for
+/// another name.
+pub fn ansi_c78377_centre(name: &str) -> Option<(f64, f64)> {
+    let n = name.trim().trim_end_matches(['K', 'k']);
+    ANSI.iter()
+        .find(|(m, _, _)| m.trim_end_matches('K') == n)
+        .map(|&(_, t, _)| (t, 57_700.0 / (t * t) - 44.6 / t + 0.0085))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -238,6 +268,29 @@ mod tests {
         assert!(cct_duv_ohno(0.2, 0.05).is_err());
         assert!(cct_robertson(0.2, 0.05).is_err());
         assert!(cct_duv_ohno(f64::NAN, 0.4).is_err());
+    }
+
+    #[test]
+    fn cct_duv_points_round_trip_and_ansi_centres() {
+        for (t, duv) in [
+            (2700.0, 0.0),
+            (3000.0, 0.002),
+            (4000.0, -0.003),
+            (6500.0, 0.001),
+        ] {
+            let (u, v) = uv_prime_of_cct_duv(t, duv);
+            let (t2, d2) = cct_duv_ohno(u, v).unwrap();
+            assert!(
+                (t2 - t).abs() < 0.5 && (d2 - duv).abs() < 2e-5,
+                "{t} {duv}: {t2} {d2}"
+            );
+        }
+        let (t, d) = ansi_c78377_centre("3000K").unwrap();
+        assert_eq!(t, 3045.0);
+        assert!((d - (57_700.0 / (t * t) - 44.6 / t + 0.0085)).abs() < 1e-15);
+        assert_eq!(ansi_c78377_centre("2700"), ansi_c78377_centre("2700K"));
+        assert!(ansi_c78377_centre("3100K").is_none());
+        assert_eq!(ansi_c78377_quadrangle(t, d), Some("3000K"));
     }
 
     #[test]

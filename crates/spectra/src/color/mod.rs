@@ -17,7 +17,10 @@ pub mod cri;
 pub mod data;
 pub mod tm30;
 
-pub use cct::{ansi_c78377_quadrangle, cct_duv_ohno, cct_robertson, duv_planck, planck_uv_prime};
+pub use cct::{
+    ansi_c78377_centre, ansi_c78377_quadrangle, cct_duv_ohno, cct_robertson, duv_planck,
+    planck_uv_prime, uv_prime_of_cct_duv,
+};
 pub use cri::{color_rendering_index, Cri};
 pub use tm30::{tm30, Tm30};
 
