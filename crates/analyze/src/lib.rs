@@ -15,6 +15,8 @@
 //! - [`curve`]: the concentration curve of a reweighted tally (one run,
 //!   every concentration of a range) and its optimum;
 //! - [`search`]: golden-section search with common random numbers;
+//! - [`root2`]: two equations in two unknowns (Newton–Broyden) with common
+//!   random numbers: two concentrations to a target chromaticity;
 //! - [`numfmt`]: numbers rounded to their standard errors;
 //! - [`synthetic`]: tallies with known answers, for tests and examples;
 //! - [`output`]: the **only** module that touches files (metrics.json, CSV,
@@ -33,6 +35,7 @@ pub mod image;
 pub mod metrics;
 pub mod numfmt;
 pub mod output;
+pub mod root2;
 pub mod search;
 pub mod stats;
 pub mod synthetic;
