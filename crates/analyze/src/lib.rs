@@ -8,6 +8,8 @@
 //! - [`metrics`]: a [`tally::Tally`] → [`metrics::Analysis`] (every
 //!   `metrics.json` key of docs/reference.md plus images, spectra and the angular table);
 //!   `metrics::Metrics` is the document, written and read back typed;
+//! - [`farfield`]: the far-field section → intensity and colour per (θ, φ)
+//!   bin, colour over angle, `angle.*`;
 //! - [`stats`]: batch means, the delta method, binomial errors;
 //! - [`image`]: the top-face images and the spot-shape measures (finding 2);
 //! - [`fit`]: the optimum of d from weighted quadratic fits of the smooth
@@ -23,6 +25,7 @@
 //! checks it.
 
 mod cie;
+pub mod farfield;
 pub mod fit;
 pub mod image;
 pub mod metrics;

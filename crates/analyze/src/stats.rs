@@ -47,16 +47,27 @@ impl Groups {
         target: usize,
         select: impl Fn(&BatchSummary, &mut Vec<f64>),
     ) -> Self {
-        let b = batches.len();
+        Self::from_items(batches, target, |b| b.photons, select)
+    }
+
+    /// [`Groups::from_batches`] over any per-batch records (in batch
+    /// order): `photons` gives a record's photon count, `select` its vector.
+    pub fn from_items<T>(
+        items: &[T],
+        target: usize,
+        photons_of: impl Fn(&T) -> u64,
+        select: impl Fn(&T, &mut Vec<f64>),
+    ) -> Self {
+        let b = items.len();
         let g = target.min(b).max(1);
         let mut photons = vec![0.0; g];
         let mut sums: Vec<Vec<f64>> = vec![Vec::new(); g];
         let mut buf = Vec::new();
-        for (i, batch) in batches.iter().enumerate() {
+        for (i, item) in items.iter().enumerate() {
             let gi = if b == 0 { 0 } else { i * g / b };
             buf.clear();
-            select(batch, &mut buf);
-            photons[gi] += batch.photons as f64;
+            select(item, &mut buf);
+            photons[gi] += photons_of(item) as f64;
             let s = &mut sums[gi];
             if s.is_empty() {
                 s.resize(buf.len(), 0.0);

@@ -144,6 +144,17 @@ pub struct BatchTally {
 
 impl BatchTally {
     pub fn new(layout: TallyLayout) -> Self {
+        Self::with_sections(layout, BatchSections::default())
+    }
+
+    /// A batch tally for `tally`: its layout and the batch part of its
+    /// optional sections (e.g. a far-field).
+    pub fn for_tally(tally: &crate::Tally) -> Self {
+        Self::with_sections(tally.header.layout.clone(), tally.sections.new_batch())
+    }
+
+    /// A batch tally of `layout` with the given (empty) section parts.
+    pub fn with_sections(layout: TallyLayout, sections: BatchSections) -> Self {
         let n = layout.n_bins;
         Self {
             photons: 0,
@@ -153,7 +164,7 @@ impl BatchTally {
             center_spectrum: vec![0.0; n],
             image: vec![0.0; layout.pixels * layout.pixels * n],
             angular: vec![0.0; layout.angle_bins * n],
-            sections: BatchSections::default(),
+            sections,
             touched_pixels: Vec::new(),
             pixel_touched: vec![false; layout.pixels * layout.pixels],
             angle_edges_cos: (1..layout.angle_bins)
@@ -252,6 +263,7 @@ impl BatchTally {
             && top_exit_point.x.abs() <= 0.5 * self.layout.central_zone_mm[0]
             && top_exit_point.y.abs() <= 0.5 * self.layout.central_zone_mm[1];
         let f = face as usize;
+        self.sections.record_escape(direction, carried);
         match carried {
             Carried::Bin { bin, weight } => {
                 self.face_spectra[f][bin] += weight;

@@ -23,6 +23,8 @@
 //! - [`section`]: the optional parts of a tally ([`Sections`], stored as
 //!   tagged sections of a version-3 file) and how a new one is added
 //!   ([`TallySection`]);
+//! - [`farfield`]: the optional far-field over the whole sphere
+//!   ([`FarField`], section `FARFIELD`);
 //! - [`lock`]: one writer per tally ([`TallyLock`]);
 //! - [`error`]: [`TallyFileError`], the error of every file operation here.
 //!
@@ -32,6 +34,7 @@
 pub mod atomic;
 pub mod batch;
 pub mod error;
+pub mod farfield;
 pub mod file;
 pub mod lock;
 pub mod mode;
@@ -47,6 +50,7 @@ pub use batch::{
     BatchTally, Bucket, Carried, EventKind, ExitFace, TallyLayout, N_BUCKETS, N_EVENTS,
 };
 pub use error::TallyFileError;
+pub use farfield::{BatchFarField, FarField, FarFieldBatchRecord, MAX_FARFIELD_BINS};
 pub use file::{
     read_tally, read_tally_file, write_tally_bytes, write_tally_file, PREAMBLE_LEN,
     TALLY_FORMAT_VERSION, TALLY_MAGIC,

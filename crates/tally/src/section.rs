@@ -28,8 +28,11 @@
 
 use std::fmt::Debug;
 
+use crate::batch::Carried;
 use crate::error::TallyFileError;
+use crate::farfield::{BatchFarField, FarField};
 use crate::total::{TallyError, TallyHeader};
+use glam::DVec3;
 
 /// One optional part of a tally, stored as a tagged section (see `# Format`).
 pub trait TallySection: Clone + Debug + PartialEq + Sized {
@@ -129,23 +132,39 @@ pub fn decode_section<T: TallySection>(
 /// The optional parts of a [`crate::Tally`]; none by default. Each is a
 /// [`TallySection`] of the file.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Sections {}
+pub struct Sections {
+    /// The far-field over the whole sphere ([`crate::farfield`]).
+    pub farfield: Option<FarField>,
+}
 
 /// What one batch accumulates for the optional parts of its tally.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct BatchSections {}
+pub struct BatchSections {
+    pub farfield: Option<BatchFarField>,
+}
 
 impl Sections {
     /// Whether the tally has no optional part (it is then written as
     /// version 2, byte for byte as before sections existed).
     pub fn is_empty(&self) -> bool {
-        true
+        self.farfield.is_none()
+    }
+
+    /// The empty batch part of these sections (what a batch accumulates).
+    pub fn new_batch(&self) -> BatchSections {
+        BatchSections {
+            farfield: self.farfield.as_ref().map(FarField::new_batch),
+        }
     }
 
     /// Appends the sections in increasing tag order, without their count.
     pub(crate) fn encode(&self, out: &mut Vec<u8>) -> u64 {
-        let _ = out;
-        0
+        let mut count = 0;
+        if let Some(f) = &self.farfield {
+            put_section(f, out);
+            count += 1;
+        }
+        count
     }
 
     /// Decodes one section of the file into its field.
@@ -155,7 +174,10 @@ impl Sections {
         words: &[u64],
         header: &TallyHeader,
     ) -> Result<(), TallyFileError> {
-        let _ = (words, header);
+        if tag == FarField::TAG {
+            self.farfield = Some(decode_section(words, header)?);
+            return Ok(());
+        }
         Err(TallyFileError::Corrupt(format!(
             "it holds a section `{}` this stokes does not know (a newer stokes wrote it?): \
              read it with the stokes that wrote it",
@@ -166,18 +188,43 @@ impl Sections {
     /// Adds another shard's sections (see [`TallySection::merge`]); both
     /// tallies must have the same parts.
     pub(crate) fn merge(&mut self, other: &Sections) -> Result<(), TallyError> {
-        let _ = other;
+        match (&mut self.farfield, &other.farfield) {
+            (Some(a), Some(b)) => a.merge(b)?,
+            (None, None) => {}
+            _ => return Err(TallyError::HeaderMismatch("far-field (one has it)".into())),
+        }
         Ok(())
     }
 
     /// Adds a batch's part (checked like the rest of the batch).
     pub(crate) fn add_batch(&mut self, index: u64, b: &BatchSections) -> Result<(), TallyError> {
-        let _ = (index, b);
+        match (&mut self.farfield, &b.farfield) {
+            (Some(f), Some(bf)) => f.add_batch(index, bf)?,
+            (None, None) => {}
+            _ => {
+                return Err(TallyError::BadBatch {
+                    batch: index,
+                    what: "its far-field part does not match the tally's".into(),
+                })
+            }
+        }
         Ok(())
     }
 }
 
 impl BatchSections {
     /// Zero everything, keeping allocations.
-    pub fn clear(&mut self) {}
+    pub fn clear(&mut self) {
+        if let Some(f) = &mut self.farfield {
+            f.clear();
+        }
+    }
+
+    /// A photon escaped for good in unit direction `direction`.
+    #[inline]
+    pub fn record_escape(&mut self, direction: DVec3, carried: Carried<'_>) {
+        if let Some(f) = &mut self.farfield {
+            f.record(direction, carried);
+        }
+    }
 }

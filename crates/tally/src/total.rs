@@ -114,7 +114,7 @@ impl TallyTotals {
     }
 }
 
-fn add_fixed(dst: &mut [u64], src: &[f64]) {
+pub(crate) fn add_fixed(dst: &mut [u64], src: &[f64]) {
     for (d, s) in dst.iter_mut().zip(src) {
         // Most image entries of a batch are 0 (to_fixed(0) = 0): skip them.
         if *s != 0.0 {
@@ -245,7 +245,7 @@ impl TallyHeader {
     }
 }
 
-fn check_values(batch: u64, name: &str, v: &[f64]) -> Result<(), TallyError> {
+pub(crate) fn check_values(batch: u64, name: &str, v: &[f64]) -> Result<(), TallyError> {
     check_values_at(batch, name, 0, v)
 }
 

@@ -246,3 +246,35 @@ pub fn timed_batches(
         tally,
     ))
 }
+
+/// [`timed_batches`] into `tally` (which may hold optional sections, e.g. a
+/// far-field), with the clock also on adding each batch into the tally:
+/// the cost of a section is paid in both places.
+pub fn timed_batches_into(
+    t: &Transport,
+    mut tally: Tally,
+    batches: u64,
+) -> Result<(Throughput, Tally), TallyError> {
+    let h = &tally.header;
+    let (mode, seed, per_batch) = (h.mode, h.seed, h.batch_photons);
+    let mut out = BatchTally::for_tally(&tally);
+    let mut events = 0;
+    let mut seconds = 0.0;
+    for b in 0..batches {
+        let start = Instant::now();
+        out.clear();
+        t.trace_batch(mode, &mut Rng::for_batch(seed, b), per_batch, &mut out);
+        tally.add_batch(b, &out)?;
+        seconds += start.elapsed().as_secs_f64();
+        events +=
+            out.events[EventKind::Scatter as usize] + out.events[EventKind::Fluoresce as usize];
+    }
+    Ok((
+        Throughput {
+            photons: batches * per_batch,
+            events,
+            seconds,
+        },
+        tally,
+    ))
+}

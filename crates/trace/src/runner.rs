@@ -231,7 +231,7 @@ where
     let threads = useful_threads(opts.threads, todo.len());
     let seed = tally.header.seed;
     let batch_photons = tally.header.batch_photons;
-    let layout = tally.header.layout.clone();
+    let template = BatchTally::for_tally(&tally);
     let state = Mutex::new(tally);
     let next = AtomicUsize::new(0);
     let abort = AtomicBool::new(false);
@@ -255,10 +255,10 @@ where
     pool.in_place_scope(|scope| {
         for _ in 0..threads.min(todo.len()) {
             let tx = tx.clone();
-            let (state, next, abort, fail, batch_fn, layout) =
-                (&state, &next, &abort, &fail, &batch_fn, &layout);
+            let (state, next, abort, fail, batch_fn, template) =
+                (&state, &next, &abort, &fail, &batch_fn, &template);
             scope.spawn(move |_| {
-                let mut out = BatchTally::new(layout.clone());
+                let mut out = template.clone();
                 loop {
                     if stop.load(Ordering::SeqCst) || abort.load(Ordering::SeqCst) {
                         break;

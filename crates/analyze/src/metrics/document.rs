@@ -54,6 +54,13 @@ pub struct Metrics {
     pub power: Power,
     pub events: Events,
     pub spot: SpotShape,
+    /// All light leaving the package, every face (absent in documents of a
+    /// stokes before the key).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub total: Option<Total>,
+    /// Colour over angle, from the far-field (only for a tally with one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle: Option<Angle>,
     pub elapsed_s: Option<f64>,
     /// The resolved scene, every leaf under its dotted `--set` key path
     /// (`cap.height_mm`), when the tally's `<tally>.scene.json` was found
@@ -331,4 +338,47 @@ mod tests {
             .unwrap_err()
             .contains("stokes-metrics/1"));
     }
+}
+
+/// Everything leaving the package, every face: what an integrating sphere
+/// measures.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Total {
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub radiant_w: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub radiant_w_stderr: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub luminous_lm: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub luminous_lm_stderr: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub x: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub x_stderr: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub y: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub y_stderr: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub cct_k: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub cct_k_stderr: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub duv: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub duv_stderr: f64,
+}
+
+/// Colour uniformity over angle (LM-79 style, [`crate::farfield`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Angle {
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub delta_uv_max: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub delta_uv_max_stderr: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub duv_max: f64,
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub duv_max_stderr: f64,
 }

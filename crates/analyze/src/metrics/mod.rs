@@ -31,7 +31,9 @@
 mod document;
 
 pub(crate) use document::{nan, nullable_f64};
-pub use document::{AngularRow, Buckets, Center, Events, Metrics, Power, Top, METRICS_FORMAT};
+pub use document::{
+    Angle, AngularRow, Buckets, Center, Events, Metrics, Power, Top, Total, METRICS_FORMAT,
+};
 
 use spectra::WavelengthGrid;
 use tally::{from_fixed, Bucket, Tally, N_BUCKETS};
@@ -54,6 +56,8 @@ pub struct Analysis {
     pub center_spectrum_per_nm: Vec<f64>,
     pub angular: Vec<AngularRow>,
     pub image: TopImage,
+    /// The far-field, when the tally has one.
+    pub farfield: Option<crate::farfield::FarFieldAnalysis>,
 }
 
 /// [Ra, R9, Rf, Rg] of a spectral power distribution (power per bin), NaN
@@ -110,22 +114,10 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let col = Colorimetry::new(&grid);
     let n_photons = t.photons as f64;
 
-    let mean_e: f64 = h
-        .source_photon_pdf
-        .iter()
-        .zip(&h.grid_nm)
-        .map(|(p, &l)| p * cie::photon_energy_j(l))
-        .sum();
-    if !(mean_e > 0.0) || !(h.power_in_w >= 0.0) {
-        return bad("source photon pdf or power is not positive".into());
-    }
     let scale = Scale {
-        w_per_photon_fraction: h
-            .grid_nm
-            .iter()
-            .map(|&l| cie::photon_energy_j(l) / mean_e * h.power_in_w)
-            .collect(),
+        w_per_photon_fraction: crate::farfield::watts_per_photon_fraction(h)?,
     };
+    let mean_e = crate::farfield::mean_source_photon_energy_j(h)?;
     let frac = |v: &[u64]| -> Vec<f64> { v.iter().map(|&x| from_fixed(x) / n_photons).collect() };
 
     // --- buckets (binomial) ---
@@ -298,6 +290,7 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
         .sum::<f64>()
     };
     let out_w = out_of(&full);
+    let total_light = total_of(&groups, &full, n, &power_of, &col);
     let escaped = buckets.exit_top + buckets.exit_side + buckets.exit_bottom;
     let power = Power {
         in_w: h.power_in_w,
@@ -367,6 +360,7 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     ];
     let center_spectrum_per_nm = per_nm(&full[3 * n..]);
 
+    let farfield = crate::farfield::analyze_farfield(tally)?;
     let metrics = Metrics {
         format: METRICS_FORMAT.into(),
         scene: h.scene_name.clone(),
@@ -384,6 +378,13 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
         power,
         events,
         spot,
+        total: Some(total_light),
+        angle: farfield.as_ref().map(|f| Angle {
+            delta_uv_max: f.angle[0],
+            delta_uv_max_stderr: f.angle_stderr[0],
+            duv_max: f.angle[1],
+            duv_max_stderr: f.angle_stderr[1],
+        }),
         elapsed_s,
         scene_params: None,
     };
@@ -395,7 +396,50 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
         center_spectrum_per_nm,
         angular,
         image,
+        farfield,
     })
+}
+
+/// `total.*`: the colour and power of the light of all three faces (the
+/// first `3n` entries of the group vectors), with batch-means errors.
+fn total_of(
+    groups: &Groups,
+    full: &[f64],
+    n: usize,
+    power_of: &dyn Fn(&[f64]) -> Vec<f64>,
+    col: &Colorimetry,
+) -> Total {
+    let vals = |s: &[f64], out: &mut [f64]| {
+        let mut faces = vec![0.0; n];
+        for c in s[..3 * n].chunks(n) {
+            for (a, v) in faces.iter_mut().zip(c) {
+                *a += v;
+            }
+        }
+        let pw = power_of(&faces);
+        let c = col.xyz(&pw);
+        let (x, y) = c.chromaticity_xy();
+        let (u, v) = c.uv_prime();
+        let (cct, duv) = nan_if_err(cie::cct_duv_ohno(u, v));
+        out[..6].copy_from_slice(&[pw.iter().sum(), cie::KM_LM_PER_W * c.y, x, y, cct, duv]);
+    };
+    let mut v = [0.0; 6];
+    vals(full, &mut v);
+    let e = groups.delta_stderrs(6, vals);
+    Total {
+        radiant_w: v[0],
+        radiant_w_stderr: e[0],
+        luminous_lm: v[1],
+        luminous_lm_stderr: e[1],
+        x: v[2],
+        x_stderr: e[2],
+        y: v[3],
+        y_stderr: e[3],
+        cct_k: v[4],
+        cct_k_stderr: e[4],
+        duv: v[5],
+        duv_stderr: e[5],
+    }
 }
 
 fn top_image(

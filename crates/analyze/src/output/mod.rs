@@ -18,8 +18,11 @@
 //!   θ < 90° (the LM-79 colour-over-angle spread). Empty fields where a bin
 //!   has no light.
 //! - `image.exr`: see [`exr`]. `image.png`: see [`png`].
+//! - With a far-field: `farfield.csv`, `color_over_angle.csv`,
+//!   `farfield.ies`, `farfield.ldt` ([`FARFIELD_FILES`]): see [`photometry`].
 
 pub mod exr;
+pub mod photometry;
 pub mod plot;
 pub mod png;
 pub mod report;
@@ -119,6 +122,15 @@ pub const ANALYSIS_FILES: [&str; 5] = [
     "metrics.json",
 ];
 
+/// The far-field files [`write_analysis`] adds for a tally with a
+/// far-field (renamed into place before `metrics.json`).
+pub const FARFIELD_FILES: [&str; 4] = [
+    "farfield.csv",
+    "color_over_angle.csv",
+    "farfield.ies",
+    "farfield.ldt",
+];
+
 /// Writes every `stokes analyze` output ([`ANALYSIS_FILES`]) into `dir`,
 /// which must exist, all or nothing: every file is encoded and written to a
 /// temporary file before the first is renamed into place, so a failure
@@ -139,13 +151,23 @@ pub fn write_analysis(a: &Analysis, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeE
         a.image.pixels,
         a.image.pixels,
     )?;
-    let files = vec![
+    let mut files = vec![
         (dir.join(spectra), spectra_csv(a).into_bytes()),
         (dir.join(angular), angular_csv(a).into_bytes()),
         (dir.join(exr_name), exr_bytes),
         (dir.join(png_name), png_bytes),
-        (dir.join(metrics), metrics_json(a).into_bytes()),
     ];
+    if let Some(f) = &a.farfield {
+        let [csv, color, ies, ldt] = FARFIELD_FILES;
+        files.push((dir.join(csv), photometry::farfield_csv(f).into_bytes()));
+        files.push((
+            dir.join(color),
+            photometry::color_over_angle_csv(f).into_bytes(),
+        ));
+        files.push((dir.join(ies), photometry::farfield_ies(a, f).into_bytes()));
+        files.push((dir.join(ldt), photometry::farfield_ldt(a, f).into_bytes()));
+    }
+    files.push((dir.join(metrics), metrics_json(a).into_bytes()));
     tally::write_atomic_set(&files).map_err(|e| io_err(dir, format!("cannot write: {e}")))?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
 }

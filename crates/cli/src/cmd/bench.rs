@@ -109,6 +109,7 @@ fn print_one_mode(
     walk: &Throughput,
     inf: &Throughput,
     reference: &Throughput,
+    farfield: &(Throughput, Throughput),
 ) -> Result<()> {
     if args.json {
         let v = serde_json::json!({
@@ -118,6 +119,7 @@ fn print_one_mode(
             "bare_walk": throughput_json(walk, limit),
             "infinite": throughput_json(inf, limit),
             "reference": throughput_json(reference, limit),
+            "farfield": farfield_json(farfield, limit),
         });
         outln!("{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
@@ -132,7 +134,33 @@ fn print_one_mode(
         "{}",
         line(&format!("(c) reference scene, {m}"), reference, limit)
     )?;
+    print_farfield(m, farfield, limit)
+}
+
+/// (d): the reference scene's photons/s without and with a far-field.
+fn print_farfield(mode: &str, (off, on): &(Throughput, Throughput), limit: f64) -> Result<()> {
+    outln!(
+        "{}",
+        line(&format!("(d) far-field off, {mode} (+adds)"), off, limit)
+    )?;
+    outln!(
+        "{}",
+        line(&format!("(d) far-field 5°×24 on, {mode}"), on, limit)
+    )?;
+    outln!(
+        "  far-field on/off photons/s = {:.3} (slowdown {:.1} %)",
+        on.photons_per_s() / off.photons_per_s(),
+        100.0 * (1.0 - on.photons_per_s() / off.photons_per_s())
+    )?;
     Ok(())
+}
+
+fn farfield_json((off, on): &(Throughput, Throughput), limit: f64) -> serde_json::Value {
+    serde_json::json!({
+        "off": throughput_json(off, limit),
+        "on": throughput_json(on, limit),
+        "ratio_on_over_off": on.photons_per_s() / off.photons_per_s(),
+    })
 }
 
 /// The central-zone d of a tally and its variance, as `stokes analyze`
@@ -212,10 +240,29 @@ pub fn run(args: Args) -> Result<()> {
     let ib = 20u64;
     let ip = args.infinite_photons.div_ceil(ib);
     let per_batch = args.photons / args.batches;
+    // (d) the far-field's cost: the reference scene with and without a
+    // 5° × 24 far-field, tracing and adding batches both timed.
+    let farfield_cost = |mode: Mode| -> Result<(Throughput, Throughput)> {
+        let header = bench::bench_header(&reference, mode, 6, per_batch);
+        let plain = Tally::new(header.clone());
+        let mut with = Tally::new(header);
+        let weights = analyze::farfield::projection_weights(&with.header)?;
+        let n = with.header.layout.n_bins;
+        with.sections.farfield =
+            Some(tally::FarField::new(36, 24, n, weights).map_err(|e| anyhow::anyhow!("{e}"))?);
+        let run = |t: &Tally| {
+            bench::timed_batches_into(&reference, t.clone(), args.batches)
+                .context("the benchmark's batches do not make a tally")
+        };
+        let (off, _) = best(&|| run(&plain))?;
+        let (on, _) = best(&|| run(&with))?;
+        Ok((off, on))
+    };
     if let Some(mode) = args.mode {
         let (inf, _) = best(&|| timed(&infinite, mode, 2, ib, ip))?;
         let (reference_t, _) = best(&|| timed(&reference, mode, 4, args.batches, per_batch))?;
-        return print_one_mode(&args, mode, limit, &walk, &inf, &reference_t);
+        let ff = farfield_cost(mode)?;
+        return print_one_mode(&args, mode, limit, &walk, &inf, &reference_t, &ff);
     }
     let (inf_mono, _) = best(&|| timed(&infinite, Mode::Mono, 2, ib, ip))?;
     let (inf_poly, _) = best(&|| timed(&infinite, Mode::Poly, 3, ib, ip))?;
@@ -224,6 +271,7 @@ pub fn run(args: Args) -> Result<()> {
         best(&|| timed(&reference, Mode::Mono, 4, args.batches, per_batch))?;
     let (ref_poly, tally_poly) =
         best(&|| timed(&reference, Mode::Poly, 5, args.batches, per_batch))?;
+    let ff = farfield_cost(Mode::DEFAULT)?;
     let (d_mono, var_mono) = center_d_with_variance(&tally_mono)?;
     let (d_poly, var_poly) = center_d_with_variance(&tally_poly)?;
     let eff_mono = 1.0 / (var_mono * ref_mono.seconds);
@@ -242,6 +290,7 @@ pub fn run(args: Args) -> Result<()> {
             "infinite_poly": t(&inf_poly),
             "reference_mono": t(&ref_mono),
             "reference_poly": t(&ref_poly),
+            "farfield": farfield_json(&ff, limit),
             "d": { "mono": d_mono, "poly": d_poly,
                    "var_mono": var_mono, "var_poly": var_poly,
                    "efficiency_mono": eff_mono, "efficiency_poly": eff_poly,
@@ -255,6 +304,7 @@ pub fn run(args: Args) -> Result<()> {
     outln!("{}", line("(b) unbounded medium, poly", &inf_poly, limit))?;
     outln!("{}", line("(c) reference scene, mono", &ref_mono, limit))?;
     outln!("{}", line("(c) reference scene, poly", &ref_poly, limit))?;
+    print_farfield(Mode::DEFAULT.as_str(), &ff, limit)?;
     outln!(
         "central-zone d, {} photons per mode in {} batches:",
         per_batch * args.batches,

@@ -355,7 +355,7 @@ pub fn run(args: Args) -> Result<()> {
             }
             t
         }
-        None => Tally::new(header),
+        None => new_tally(header, spec)?,
     };
 
     let nb = runner::n_batches(photons, batch_photons);
@@ -502,4 +502,22 @@ pub fn run_record(tally_path: &Path) -> Option<RunInfo> {
         eprintln!("warning: {e}; its time is left out");
         None
     })
+}
+
+/// A new, empty tally of `header` with the optional sections `spec` asks
+/// for (`[farfield]`: the far-field with stokes' projections).
+fn new_tally(header: TallyHeader, spec: &crate::scene::SceneSpec) -> Result<Tally> {
+    let mut tally = Tally::new(header);
+    if let Some(f) = &spec.farfield {
+        let theta_bins = f
+            .theta_bins()
+            .ok_or_else(|| anyhow::anyhow!("farfield.theta_step_deg must divide 180°"))?;
+        let weights = analyze::farfield::projection_weights(&tally.header)?;
+        let n = tally.header.layout.n_bins;
+        tally.sections.farfield = Some(
+            tally::FarField::new(theta_bins, f.phi_bins as usize, n, weights)
+                .map_err(|e| anyhow::anyhow!("farfield: {e}"))?,
+        );
+    }
+    Ok(tally)
 }

@@ -493,6 +493,23 @@ impl Resolver {
             ));
         }
 
+        if let Some(f) = &spec.farfield {
+            let max = tally::MAX_FARFIELD_BINS;
+            match f.theta_bins() {
+                Some(t) if t <= max => {}
+                _ => self.problem(format!(
+                    "farfield.theta_step_deg = {} must divide 180° into 1 … {max} whole bins (e.g. 5)",
+                    f.theta_step_deg
+                )),
+            }
+            if !(1..=max as u32).contains(&f.phi_bins) {
+                self.problem(format!(
+                    "farfield.phi_bins = {} must be between 1 (φ folded) and {max}",
+                    f.phi_bins
+                ));
+            }
+        }
+
         let r = &spec.run;
         if r.photons == 0 {
             self.problem("run.photons = 0 must be ≥ 1".into());

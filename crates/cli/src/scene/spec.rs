@@ -29,6 +29,10 @@ pub struct SceneSpec {
     pub cap: CapSpec,
     #[serde(default)]
     pub tally: TallySpec,
+    /// The optional far-field tally; absent, the scene (its JSON, its
+    /// hash, its tally) is exactly what it was before the key existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub farfield: Option<FarFieldSpec>,
     #[serde(default)]
     pub run: RunSpec,
 }
@@ -542,6 +546,36 @@ fn default_central_zone() -> [f64; 2] {
 }
 fn default_angle_bins() -> u32 {
     18
+}
+
+/// `[farfield]`: escape directions binned over the whole sphere.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FarFieldSpec {
+    /// θ bin width from +z, degrees; 180 / step must be a whole number.
+    #[serde(default = "default_theta_step_deg")]
+    pub theta_step_deg: f64,
+    /// φ bins around z over 360°; 1 folds φ (rotationally symmetric package).
+    #[serde(default = "default_phi_bins")]
+    pub phi_bins: u32,
+}
+
+fn default_theta_step_deg() -> f64 {
+    5.0
+}
+fn default_phi_bins() -> u32 {
+    24
+}
+
+impl FarFieldSpec {
+    /// θ bins over 0–180°, or None when 180 / `theta_step_deg` is not a
+    /// whole number of at least 1.
+    pub fn theta_bins(&self) -> Option<usize> {
+        let b = 180.0 / self.theta_step_deg;
+        let r = b.round();
+        (self.theta_step_deg.is_finite() && r >= 1.0 && (b - r).abs() < 1e-9 * r)
+            .then_some(r as usize)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
