@@ -141,7 +141,7 @@ pub fn curve(tally: &Tally) -> Result<Curve, AnalyzeError> {
         .map(|b| b.photons)
         .zip(&r.batches)
         .collect();
-    let groups = Groups::from_records(
+    let groups = Groups::from_items(
         &records,
         DEFAULT_GROUPS,
         |(p, _)| *p,

@@ -28,9 +28,12 @@
 
 use std::fmt::Debug;
 
+use crate::batch::Carried;
 use crate::error::TallyFileError;
+use crate::farfield::{BatchFarField, FarField};
 use crate::reweight::{Reweight, ReweightBatch};
 use crate::total::{TallyError, TallyHeader};
+use glam::DVec3;
 
 /// One optional part of a tally, stored as a tagged section (see `# Format`).
 pub trait TallySection: Clone + Debug + PartialEq + Sized {
@@ -131,6 +134,8 @@ pub fn decode_section<T: TallySection>(
 /// [`TallySection`] of the file.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sections {
+    /// `FARFIELD`: the far-field over the whole sphere ([`crate::farfield`]).
+    pub farfield: Option<FarField>,
     /// `REWEIGHT`: the per-scale-factor tallies of a curve ([`crate::reweight`]).
     pub reweight: Option<Reweight>,
 }
@@ -138,7 +143,10 @@ pub struct Sections {
 /// What one batch accumulates for the optional parts of its tally.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct BatchSections {
-    /// The batch's reweighted tallies (when the run reweights).
+    /// The batch's far-field part (when the run has a far-field).
+    pub farfield: Option<BatchFarField>,
+    /// The batch's reweighted tallies (when the run reweights; created by
+    /// the transport at the batch's first photon).
     pub reweight: Option<ReweightBatch>,
 }
 
@@ -146,12 +154,24 @@ impl Sections {
     /// Whether the tally has no optional part (it is then written as
     /// version 2, byte for byte as before sections existed).
     pub fn is_empty(&self) -> bool {
-        self.reweight.is_none()
+        self.farfield.is_none() && self.reweight.is_none()
+    }
+
+    /// The empty batch part of these sections (what a batch accumulates).
+    pub fn new_batch(&self) -> BatchSections {
+        BatchSections {
+            farfield: self.farfield.as_ref().map(FarField::new_batch),
+            reweight: None,
+        }
     }
 
     /// Appends the sections in increasing tag order, without their count.
     pub(crate) fn encode(&self, out: &mut Vec<u8>) -> u64 {
         let mut count = 0;
+        if let Some(f) = &self.farfield {
+            put_section(f, out);
+            count += 1;
+        }
         if let Some(r) = &self.reweight {
             put_section(r, out);
             count += 1;
@@ -166,6 +186,10 @@ impl Sections {
         words: &[u64],
         header: &TallyHeader,
     ) -> Result<(), TallyFileError> {
+        if tag == FarField::TAG {
+            self.farfield = Some(decode_section(words, header)?);
+            return Ok(());
+        }
         if tag == Reweight::TAG {
             self.reweight = Some(decode_section(words, header)?);
             return Ok(());
@@ -180,6 +204,11 @@ impl Sections {
     /// Adds another shard's sections (see [`TallySection::merge`]); both
     /// tallies must have the same parts.
     pub(crate) fn merge(&mut self, other: &Sections) -> Result<(), TallyError> {
+        match (&mut self.farfield, &other.farfield) {
+            (Some(a), Some(b)) => a.merge(b)?,
+            (None, None) => {}
+            _ => return Err(TallyError::HeaderMismatch("far-field (one has it)".into())),
+        }
         match (&mut self.reweight, &other.reweight) {
             (Some(a), Some(b)) => a.merge(b)?,
             (None, None) => {}
@@ -194,6 +223,16 @@ impl Sections {
 
     /// Adds a batch's part (checked like the rest of the batch).
     pub(crate) fn add_batch(&mut self, index: u64, b: &BatchSections) -> Result<(), TallyError> {
+        match (&mut self.farfield, &b.farfield) {
+            (Some(f), Some(bf)) => f.add_batch(index, bf)?,
+            (None, None) => {}
+            _ => {
+                return Err(TallyError::BadBatch {
+                    batch: index,
+                    what: "its far-field part does not match the tally's".into(),
+                })
+            }
+        }
         match (&mut self.reweight, &b.reweight) {
             (Some(t), Some(rb)) => t.add_batch(index, rb)?,
             (None, None) => {}
@@ -215,8 +254,19 @@ impl Sections {
 impl BatchSections {
     /// Zero everything, keeping allocations.
     pub fn clear(&mut self) {
+        if let Some(f) = &mut self.farfield {
+            f.clear();
+        }
         if let Some(r) = &mut self.reweight {
             r.clear();
+        }
+    }
+
+    /// A photon escaped for good in unit direction `direction`.
+    #[inline]
+    pub fn record_escape(&mut self, direction: DVec3, carried: Carried<'_>) {
+        if let Some(f) = &mut self.farfield {
+            f.record(direction, carried);
         }
     }
 }

@@ -26,25 +26,11 @@ pub(crate) struct ColourScale {
 
 impl ColourScale {
     pub fn new(h: &TallyHeader, grid: &WavelengthGrid) -> Result<Self, AnalyzeError> {
-        let mean_e: f64 = h
-            .source_photon_pdf
-            .iter()
-            .zip(&h.grid_nm)
-            .map(|(p, &l)| p * cie::photon_energy_j(l))
-            .sum();
-        if !(mean_e > 0.0) || !(h.power_in_w >= 0.0) {
-            return Err(AnalyzeError::BadTally(
-                "source photon pdf or power is not positive".into(),
-            ));
-        }
+        let mean_e = crate::farfield::mean_source_photon_energy_j(h)?;
         let zone = h.layout.central_zone_mm;
         Ok(Self {
             col: Colorimetry::new(grid),
-            w_per_photon_fraction: h
-                .grid_nm
-                .iter()
-                .map(|&l| cie::photon_energy_j(l) / mean_e * h.power_in_w)
-                .collect(),
+            w_per_photon_fraction: crate::farfield::watts_per_photon_fraction(h)?,
             power_in_w: h.power_in_w,
             zone_area_mm2: zone[0] * zone[1],
             mean_photon_energy_j: mean_e,
