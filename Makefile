@@ -118,7 +118,7 @@ WW_THREADS ?= 2
 warm-white: build
 	$(STOKES) optimize data/phosphors/warm-white.toml \
 	  --param cap.components.0.volume_fraction --range 0.04..0.24 \
-	  --param cap.components.1.volume_fraction --range 0.0..0.04 \
+	  --param cap.components.1.volume_fraction --range 0.0..0.01 \
 	  --target-cct 3000 --target-duv 0 --max-evals 30 \
 	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/two-phosphor
 	$(STOKES) optimize data/phosphors/yag.toml \

@@ -10,8 +10,9 @@
 //!
 //! 1. F at the start p₀ and at p₀ + h₁e₁, p₀ + h₂e₂: the Jacobian J by
 //!    forward differences (3 evaluations).
-//! 2. Newton step Δp = −J⁻¹ F(p_k) from the best point so far, shortened to
-//!    stay inside the bounds; F(p_k + Δp); Broyden update
+//! 2. Newton step Δp = −J⁻¹ F(p_k) from the best point so far, each
+//!    coordinate clamped to its bounds (projected Newton); F(p_k + Δp);
+//!    Broyden update
 //!    J ← J + (ΔF − J Δp) Δpᵀ / (Δpᵀ Δp), only from steps at least
 //!    [`MIN_UPDATE_REACH`] of the first differences long (a shorter step's
 //!    ΔF is mostly noise, and learning the slope from it sends the next
@@ -58,7 +59,9 @@ pub enum Root2Stop {
     Converged,
     NoiseFloor,
     MaxEvaluations,
-    /// The Jacobian became singular: the two parameters move F the same way.
+    /// No step is possible: the Jacobian is singular (the two parameters
+    /// move F the same way), or the Newton step leaves the bounds in the
+    /// only direction it could move (the root lies outside the ranges).
     Singular,
 }
 
@@ -166,18 +169,9 @@ pub fn solve<E>(
         };
         let d = mul(&inv, best.f);
         let step = [-d[0], -d[1]];
-        // Shorten the step to stay inside the bounds (same direction).
-        let mut t: f64 = 1.0;
-        for i in 0..2 {
-            let to = best.p[i] + step[i];
-            if to > opts.hi[i] && step[i] != 0.0 {
-                t = t.min((opts.hi[i] - best.p[i]) / step[i]);
-            }
-            if to < opts.lo[i] && step[i] != 0.0 {
-                t = t.min((opts.lo[i] - best.p[i]) / step[i]);
-            }
-        }
-        let p = clamp([best.p[0] + t * step[0], best.p[1] + t * step[1]]);
+        // Projected Newton: a coordinate that would leave its range stops
+        // at the bound, the other still moves.
+        let p = clamp([best.p[0] + step[0], best.p[1] + step[1]]);
         let dp = [p[0] - best.p[0], p[1] - best.p[1]];
         let dp2 = dp[0] * dp[0] + dp[1] * dp[1];
         if !(dp2 > 0.0) {

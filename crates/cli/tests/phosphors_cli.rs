@@ -320,7 +320,7 @@ fn two_volume_fractions_reach_a_warm_white_target() {
         "--param",
         "cap.components.1.volume_fraction",
         "--range",
-        "0.0..0.04",
+        "0.0..0.01",
         "--target-cct",
         "3000",
         "--photons",

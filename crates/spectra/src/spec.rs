@@ -51,7 +51,7 @@ pub struct CsvSpec {
 }
 
 /// `scale = { at_nm = 455, value = 1.8e-3 }` (`k = …` is accepted for
-/// `value`, as the imaginary index is written in SPEC §8).
+/// `value`, as the imaginary index is written in docs/reference.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScaleSpec {
@@ -471,9 +471,8 @@ impl SpectrumSpec {
                 let (tab, column) = read_spectrum_csv_labelled(&path, &read_rules)?;
                 if column == RELATIVE_COLUMN && scale.is_none() && !rules.relative_ok {
                     return bad(format!(
-                        "{} is a relative spectrum (value column `{RELATIVE_COLUMN}`), but this quantity needs absolute values; \
-                         give its value at one wavelength: {key} = {{ csv = \"{p}\", scale = {{ at_nm = …, value = … }} }}",
-                        path.display()
+                        "\"{p}\" is a relative spectrum (value column `{RELATIVE_COLUMN}`) and this quantity needs absolute values; \
+                         give its value at one wavelength:\n  {key} = {{ csv = \"{p}\", scale = {{ at_nm = …, value = … }} }}"
                     ));
                 }
                 let (lo, hi) = (grid.min_nm(), grid.max_nm());
