@@ -134,7 +134,9 @@ pub fn excitation_efficiency(
 #[serde(rename_all = "lowercase")]
 pub enum SizeBasis {
     #[default]
+    /// D-values of the volume (mass) distribution (laser diffraction); the default.
     Volume,
+    /// D-values of the number distribution.
     Number,
 }
 

@@ -41,6 +41,7 @@ pub enum SpectrumSpec {
     Gaussian(GaussianWrapper),
     /// An inline blackbody, `{ blackbody_k = T }`.
     Blackbody(BlackbodyWrapper),
+    /// A CSV with an optional `scale`, `{ csv = PATH, scale = { … } }`.
     Csv(CsvSpec),
 }
 
@@ -49,8 +50,10 @@ pub enum SpectrumSpec {
 /// (f(λ) = value · g(λ) / g(at_nm)); without `scale`, the file as it stands.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CsvSpec {
+    /// Path of the spectrum CSV, relative to the scene file.
     pub csv: String,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// The point the file's shape is fixed to; `None` uses the file's values as they stand.
     pub scale: Option<ScaleSpec>,
 }
 
@@ -59,8 +62,12 @@ pub struct CsvSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScaleSpec {
+    /// Wavelength (nm) at which the scaled spectrum equals `value`; must lie
+    /// inside the file's data.
     pub at_nm: f64,
     #[serde(alias = "k")]
+    /// The spectrum's value at `at_nm`, in the quantity's own unit; checked by
+    /// the quantity's rules, and the file must be non-zero at `at_nm`.
     pub value: f64,
 }
 

@@ -42,7 +42,9 @@ pub const MAX_FARFIELD_BINS: usize = 1440;
 /// The run's far-field: its binning, projection weights, totals and per-batch records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FarField {
+    /// `T`, polar bins over θ ∈ [0°, 180°] from +z (1 … [`MAX_FARFIELD_BINS`]).
     pub theta_bins: usize,
+    /// `P`, azimuth bins over φ ∈ [0°, 360°); 1 folds φ into rings of θ.
     pub phi_bins: usize,
     /// `Q` weight vectors over the grid bins.
     pub weights: Vec<Vec<f64>>,
@@ -55,7 +57,9 @@ pub struct FarField {
 /// One batch's projections (`T·P·Q`, index `j · Q + q`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FarFieldBatchRecord {
+    /// The batch's index (strictly increasing over the records).
     pub batch_index: u64,
+    /// `Σ_k w_q[k] · s_j[k]` of the batch, index `j · Q + q`.
     pub sums: Vec<f64>,
 }
 

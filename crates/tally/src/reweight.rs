@@ -55,6 +55,7 @@ pub fn reweight_from_fixed(v: u64) -> f64 {
 /// One batch's record of the reweighted tallies (f64, for batch means).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReweightRecord {
+    /// The batch's index (records are kept in increasing index).
     pub batch_index: u64,
     /// `j · 7 + b`.
     pub buckets: Vec<f64>,
@@ -70,7 +71,9 @@ pub struct ReweightRecord {
 /// the weighted totals and the per-batch records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reweight {
+    /// The scale factors s_j of the volume fraction (c = s·c₀): finite, ≥ 0, increasing, 1 … [`MAX_SCALES`] of them.
     pub scales: Vec<f64>,
+    /// The grid's bin count `n` (must be the tally layout's).
     pub n_bins: usize,
     /// Fixed point, `j · 7 + b`.
     pub buckets: Vec<u64>,
@@ -324,8 +327,11 @@ pub enum PhotonEnd {
     Ended(Bucket),
     /// Escaped through `face` (in the central zone or not) in bin `bin`.
     Escaped {
+        /// The face it left through.
         face: ExitFace,
+        /// Whether it left the top face within the central zone.
         in_center: bool,
+        /// Its grid bin.
         bin: usize,
     },
 }
@@ -334,17 +340,24 @@ pub enum PhotonEnd {
 /// as [`Reweight`]'s totals.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReweightBatch {
+    /// The scale factors s_j, as in [`Reweight::scales`].
     pub scales: Vec<f64>,
+    /// The grid's bin count `n`.
     pub n_bins: usize,
     /// ln s_j (−∞ for s = 0).
     ln_scales: Vec<f64>,
+    /// Weighted bucket counts, `j · 7 + b`.
     pub buckets: Vec<f64>,
+    /// Weighted face spectra, `(j · 3 + f) · n + k`.
     pub face_spectra: Vec<f64>,
+    /// Weighted central-zone spectrum, `j · n + k`.
     pub center_spectrum: Vec<f64>,
+    /// Σ w² per factor j.
     pub sum_w2: Vec<f64>,
 }
 
 impl ReweightBatch {
+    /// Empty accumulators for `scales` on a grid of `n_bins` bins.
     pub fn new(scales: &[f64], n_bins: usize) -> Self {
         let s = scales.len();
         Self {
