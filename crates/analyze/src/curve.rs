@@ -59,13 +59,17 @@ pub const OPTIMUM_HALF_WINDOW: usize = 4;
 /// One point of the curve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurvePoint {
+    /// The scale factor s of the tally's volume fraction.
     pub scale: f64,
+    /// The volume fraction this point estimates, s · c₀.
     pub volume_fraction: f64,
     /// R, G, B, d (central zone), x, y, CCT (K), Duv, luminous flux (lm) of the top face.
     pub values: [f64; N_VALUES],
+    /// Standard errors of `values` (batch means, delta method), same order.
     pub stderrs: [f64; N_VALUES],
     /// Fractions of launched photons per bucket (file order).
     pub buckets: [f64; N_BUCKETS],
+    /// Standard errors of `buckets`.
     pub buckets_stderr: [f64; N_BUCKETS],
     /// Kish effective sample size (Σ w)² / Σ w².
     pub ess: f64,
@@ -74,8 +78,11 @@ pub struct CurvePoint {
 /// The curve of a reweighted tally, and what its optimum needs.
 #[derive(Debug, Clone)]
 pub struct Curve {
+    /// The traced volume fraction c₀ (every point is a reweighting of it).
     pub base_volume_fraction: f64,
+    /// Photons launched in the trace (shared by every point).
     pub photons: u64,
+    /// The points, one per scale factor, in increasing s.
     pub points: Vec<CurvePoint>,
     /// Per group of batches: per factor j, [top (n) | center (n) | buckets (7)].
     groups: Groups,

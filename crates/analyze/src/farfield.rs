@@ -94,11 +94,17 @@ pub const BIN_VALUES: [&str; 7] = [
 /// One (θ, φ) bin: [`BIN_VALUES`] and their standard errors.
 #[derive(Debug, Clone)]
 pub struct FarFieldBin {
+    /// Lower polar edge (°, from +z).
     pub theta_min_deg: f64,
+    /// Upper polar edge (°).
     pub theta_max_deg: f64,
+    /// Lower azimuth edge (°, in [0, 360)).
     pub phi_min_deg: f64,
+    /// Upper azimuth edge (°).
     pub phi_max_deg: f64,
+    /// The bin's values, in [`BIN_VALUES`] order (intensity in W/sr and cd).
     pub values: [f64; 7],
+    /// Standard errors of `values`.
     pub stderrs: [f64; 7],
 }
 
@@ -116,27 +122,36 @@ pub const RING_VALUES: [&str; 7] = [
 /// One θ ring (all φ).
 #[derive(Debug, Clone)]
 pub struct ColorRing {
+    /// Lower polar edge (°, from +z).
     pub theta_min_deg: f64,
+    /// Upper polar edge (°).
     pub theta_max_deg: f64,
     /// At least 10 % of the peak ring intensity.
     pub included: bool,
+    /// The ring's values, in [`RING_VALUES`] order.
     pub values: [f64; 7],
+    /// Standard errors of `values`.
     pub stderrs: [f64; 7],
 }
 
 /// The far-field analysis of a tally.
 #[derive(Debug, Clone)]
 pub struct FarFieldAnalysis {
+    /// `T`, polar bins over [0°, 180°].
     pub theta_bins: usize,
+    /// `P`, azimuth bins over [0°, 360°) (1 = folded into rings).
     pub phi_bins: usize,
     /// `theta_bins × phi_bins` bins, θ-major.
     pub bins: Vec<FarFieldBin>,
+    /// The θ rings, in increasing θ (colour over angle).
     pub rings: Vec<ColorRing>,
     /// [delta_uv_max, duv_max] and their standard errors.
     pub angle: [f64; 2],
+    /// Standard errors of `angle`.
     pub angle_stderr: [f64; 2],
     /// All far-field light: radiant W and lumens.
     pub radiant_w: f64,
+    /// Luminous flux (lm) of all far-field light.
     pub luminous_lm: f64,
 }
 

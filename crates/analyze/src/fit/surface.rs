@@ -10,8 +10,12 @@ use super::*;
 /// of every parameter, and each smooth channel's value and standard error.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridSample {
+    /// The run's parameter values, one per parameter.
     pub x: Vec<f64>,
+    /// Each smooth channel's value at the run, in the channels' order.
     pub values: Vec<f64>,
+    /// Standard errors of `values` (fit weights 1/σ² when all are finite and
+    /// positive; unweighted otherwise).
     pub sigmas: Vec<f64>,
 }
 
@@ -20,11 +24,15 @@ pub struct GridSample {
 /// [`GridOptimum::scale`]): Σₖ coefficientsₖ · termsₖ.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct SurfaceFit {
+    /// The channel's name.
     pub name: String,
     /// `"1"`, `"t0"`, …, `"t0*t0"`, `"t0*t1"`, …
     pub terms: Vec<String>,
+    /// The fitted coefficient of each term.
     pub coefficients: Vec<f64>,
+    /// Weighted χ² of the fit.
     pub chi2: f64,
+    /// Degrees of freedom of the fit (runs − terms).
     pub dof: usize,
 }
 
@@ -34,37 +42,48 @@ pub struct SurfaceFit {
 /// of the samples' coordinates.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct GridOptimum {
+    /// The minimiser x* of the objective over the fitted box.
     pub x_opt: Vec<f64>,
     /// Standard errors of x* by the delta method.
     pub x_opt_stderr: Vec<f64>,
     /// Bootstrap standard deviation and 16th / 84th percentiles of each coordinate of x*.
     pub x_opt_bootstrap_sd: Vec<f64>,
+    /// 16th percentile of the bootstrap x*.
     pub x_opt_p16: Vec<f64>,
+    /// 84th percentile of the bootstrap x*.
     pub x_opt_p84: Vec<f64>,
     /// The objective of the fitted surfaces at x* and its standard error.
     pub y_opt: f64,
+    /// Standard error of `y_opt`.
     pub y_opt_stderr: f64,
     /// The box of the fitted runs (x* never leaves it).
     pub fit_lower: Vec<f64>,
+    /// Upper corners of the fitted box.
     pub fit_upper: Vec<f64>,
     /// The fitted runs' parameter values.
     pub fit_x: Vec<Vec<f64>>,
     /// Sum of the channels' χ² and degrees of freedom.
     pub chi2: f64,
+    /// Sum of the channels' degrees of freedom.
     pub dof: usize,
     /// The best sampled point and its objective.
     pub best_grid_x: Vec<f64>,
+    /// Objective at `best_grid_x`.
     pub best_grid_y: f64,
     /// False when x* lies on a face of the fitted box (the minimum may lie
     /// beyond the study in that parameter).
     pub inside: bool,
+    /// Number of bootstrap refits.
     pub bootstrap_samples: usize,
+    /// Seed of the bootstrap's RNG.
     pub bootstrap_seed: u64,
     /// `"objective_of_channel_surfaces"`.
     pub method: &'static str,
     /// tᵢ = (xᵢ − centreᵢ)/scaleᵢ, the variables of the surfaces.
     pub centre: Vec<f64>,
+    /// Half-widths of the fitted box per parameter (centreᵢ is its midpoint).
     pub scale: Vec<f64>,
+    /// The channels' fitted surfaces.
     pub channels: Vec<SurfaceFit>,
 }
 
