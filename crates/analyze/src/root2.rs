@@ -31,37 +31,51 @@ use serde::Serialize;
 /// first differences' steps.
 pub const MIN_UPDATE_REACH: f64 = 0.5;
 
+/// The setup of [`solve`]: start, first steps, bounds and stopping rules.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Root2Options {
+    /// The starting parameters p₀.
     pub start: [f64; 2],
     /// Finite-difference steps of the first Jacobian.
     pub step: [f64; 2],
+    /// Lower bounds of the parameters (steps are shortened to stay inside).
     pub lo: [f64; 2],
+    /// Upper bounds of the parameters.
     pub hi: [f64; 2],
     /// Stop when |F_i| ≤ tol_i for both.
     pub tol: [f64; 2],
     /// Stop when |F_i| ≤ noise_k σ_i for both.
     pub noise_k: f64,
+    /// Most evaluations of F before stopping (`MaxEvaluations`).
     pub max_evals: usize,
 }
 
+/// One evaluation of F: the parameters, F there and its standard errors.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
 pub struct Root2Evaluation {
+    /// The parameters p.
     pub p: [f64; 2],
+    /// F(p).
     pub f: [f64; 2],
+    /// Standard errors σ of F(p).
     pub f_stderr: [f64; 2],
 }
 
+/// Why the solver stopped.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Root2Stop {
+    /// |F_i| ≤ tol_i for both.
     Converged,
+    /// |F_i| ≤ noise_k σ_i for both: the step is within the noise.
     NoiseFloor,
+    /// `max_evals` evaluations were used.
     MaxEvaluations,
     /// The Jacobian became singular: the two parameters move F the same way.
     Singular,
 }
 
+/// The solver's answer: the best evaluation, its uncertainty, and the history.
 #[derive(Debug, Clone, Serialize)]
 pub struct Root2Result {
     /// The best evaluation's parameters.
@@ -76,7 +90,9 @@ pub struct Root2Result {
     pub best: usize,
     /// The last Jacobian, row i = ∂F_i/∂p.
     pub jacobian: [[f64; 2]; 2],
+    /// Every evaluation, in the order made.
     pub evaluations: Vec<Root2Evaluation>,
+    /// Why it stopped.
     pub stop: Root2Stop,
 }
 

@@ -439,28 +439,40 @@ mod tests {
 /// measures.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Total {
+    /// Radiant flux (W) of all escaping light; NaN (`null`) when absent.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub radiant_w: f64,
+    /// Standard error of `radiant_w` (W).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub radiant_w_stderr: f64,
+    /// Luminous flux (lm) of all escaping light.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub luminous_lm: f64,
+    /// Standard error of `luminous_lm` (lm).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub luminous_lm_stderr: f64,
+    /// CIE 1931 chromaticity x of the summed XYZ.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub x: f64,
+    /// Standard error of `x`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub x_stderr: f64,
+    /// CIE 1931 chromaticity y of the summed XYZ.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub y: f64,
+    /// Standard error of `y`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub y_stderr: f64,
+    /// Correlated colour temperature (K).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub cct_k: f64,
+    /// Standard error of `cct_k` (K).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub cct_k_stderr: f64,
+    /// Distance Duv from the Planckian locus (CIE 1960 uv, positive above it).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv: f64,
+    /// Standard error of `duv`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv_stderr: f64,
 }
@@ -468,12 +480,16 @@ pub struct Total {
 /// Colour uniformity over angle (LM-79 style, [`crate::farfield`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Angle {
+    /// Largest Δu′v′ of an included ring from the flux-weighted mean colour; NaN (`null`) when absent.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub delta_uv_max: f64,
+    /// Standard error of `delta_uv_max`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub delta_uv_max_stderr: f64,
+    /// Largest |Duv(θ) − Duv₀| over the included rings.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv_max: f64,
+    /// Standard error of `duv_max`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv_max_stderr: f64,
 }

@@ -77,8 +77,12 @@ pub fn color_over_angle_csv(f: &FarFieldAnalysis) -> String {
 /// The photometric grid of the `.ies` and `.ldt` files (module `# Format`):
 /// vertical angles, horizontal angles and candela `[h][v]`.
 pub struct CandelaGrid {
+    /// Vertical angles γ (°), 0 = +z of the package: 0, the θ-bin centres, 180.
     pub vertical_deg: Vec<f64>,
+    /// Horizontal (C) angles (°): 0 alone when φ is folded, else the φ-bin
+    /// edges 0 … 360 (candela there is the mean of the two bins).
     pub horizontal_deg: Vec<f64>,
+    /// Luminous intensity (cd), `candela[h][v]`.
     pub candela: Vec<Vec<f64>>,
 }
 

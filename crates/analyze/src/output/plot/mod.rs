@@ -15,8 +15,11 @@ use font::{escape, text_width, FONT_FAMILY};
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Style {
+    /// A solid line through the points.
     Line,
+    /// Markers only, no line.
     Markers,
+    /// A solid line with markers.
     LineMarkers,
     /// A dashed line (fits, reference curves).
     Dashed,
@@ -25,15 +28,20 @@ pub enum Style {
 /// One data series: points (x, y, optional ±error in y).
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// The legend's label.
     pub name: String,
+    /// RGB colour.
     pub color: [u8; 3],
+    /// How it is drawn.
     pub style: Style,
+    /// (x, y, ± error in y) in the axes' units.
     pub points: Vec<(f64, f64, Option<f64>)>,
     /// Drawn against the right-hand axis ([`Plot::y2_label`]).
     pub right_axis: bool,
 }
 
 impl Series {
+    /// A series on the left axis, drawn as `style` in `color`.
     pub fn new(
         name: impl Into<String>,
         color: [u8; 3],
@@ -53,13 +61,17 @@ impl Series {
 /// A 2-D plot.
 #[derive(Debug, Clone)]
 pub struct Plot {
+    /// Title above the plot.
     pub title: String,
     /// Axis titles, with their units: `wavelength (nm)`.
     pub x_label: String,
+    /// The left axis's title, with its unit.
     pub y_label: String,
+    /// The series, drawn and listed in the legend in this order.
     pub series: Vec<Series>,
     /// Fixed ranges, else from the data (with 5 % margins).
     pub x_range: Option<(f64, f64)>,
+    /// Fixed y range (left axis).
     pub y_range: Option<(f64, f64)>,
     /// Equal scale on both axes (chromaticity diagrams).
     pub equal_aspect: bool,
@@ -68,6 +80,7 @@ pub struct Plot {
 }
 
 impl Plot {
+    /// An empty plot with these titles, ranges from the data, no right axis.
     pub fn new(
         title: impl Into<String>,
         x_label: impl Into<String>,
@@ -88,9 +101,11 @@ impl Plot {
 
 /// The plot area in SVG pixels (the canvas grows around it to fit the text).
 pub const FRAME_WIDTH: f64 = 560.0;
+/// Height of the plot area in SVG pixels.
 pub const FRAME_HEIGHT: f64 = 360.0;
 /// Text sizes in SVG pixels.
 pub const TEXT_PX: f64 = 13.0;
+/// Size of the title text in SVG pixels.
 pub const TITLE_PX: f64 = 15.0;
 /// Space around everything.
 const PAD: f64 = 12.0;

@@ -12,9 +12,13 @@ use super::{
 /// One polar-angle bin's value with its standard error.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AngularValue {
+    /// Lower polar edge (°, from the package axis).
     pub theta_min_deg: f64,
+    /// Upper polar edge (°).
     pub theta_max_deg: f64,
+    /// The bin's value (in the plot's radial unit).
     pub value: f64,
+    /// Standard error of `value`.
     pub stderr: f64,
 }
 
@@ -31,6 +35,7 @@ impl From<[f64; 4]> for AngularValue {
 }
 
 impl AngularValue {
+    /// Centre of the bin, (θ_min + θ_max)/2 (°).
     pub fn theta_deg(&self) -> f64 {
         0.5 * (self.theta_min_deg + self.theta_max_deg)
     }
@@ -43,15 +48,22 @@ impl AngularValue {
 /// to the left of the axis, e.g. the C0 and C180 half-planes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Side {
+    /// θ drawn to the right of the axis.
     Right,
+    /// θ drawn to the left of the axis.
     Left,
 }
 
+/// One curve of a polar plot: a named series of θ bins on one side.
 #[derive(Debug, Clone)]
 pub struct PolarCurve {
+    /// The legend's label.
     pub name: String,
+    /// RGB colour.
     pub color: [u8; 3],
+    /// The half of the diagram it is drawn on.
     pub side: Side,
+    /// Its θ bins.
     pub bins: Vec<AngularValue>,
 }
 
@@ -59,10 +71,13 @@ pub struct PolarCurve {
 /// only when some curve has light there (`full_circle`).
 #[derive(Debug, Clone)]
 pub struct PolarPlot {
+    /// Title above the plot.
     pub title: String,
     /// The radial quantity with its unit: `intensity (cd)`.
     pub r_label: String,
+    /// The curves, listed in the legend in this order.
     pub curves: Vec<PolarCurve>,
+    /// Draw the whole circle (θ to 180°); else the upper half only.
     pub full_circle: bool,
 }
 

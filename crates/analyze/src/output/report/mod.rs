@@ -94,8 +94,11 @@ struct OptimumDoc<'a> {
 /// The report's outcome: the table rows and the optimum.
 #[derive(Debug, Clone)]
 pub struct Report {
+    /// The per-run table as text, one row per run under a header row.
     pub table: String,
+    /// The optimum of d, or why it could not be fitted.
     pub optimum: Result<Optimum, String>,
+    /// The files written, in the order they were written.
     pub written: Vec<PathBuf>,
 }
 

@@ -10,7 +10,9 @@ use crate::AnalyzeError;
 /// What one run directory provides.
 #[derive(Debug, Clone)]
 pub struct RunData {
+    /// The run directory.
     pub dir: PathBuf,
+    /// The directory's file name, the run's label in tables and legends.
     pub name: String,
     /// `metrics.json`, typed.
     pub metrics: Metrics,
