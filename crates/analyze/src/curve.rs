@@ -1,4 +1,4 @@
-//! The concentration curve of a reweighted tally (SPEC §10, docs/physics.md
+//! The concentration curve of a reweighted tally (docs/physics.md
 //! "Reweighting"): for each scale factor s of its `REWEIGHT` section, the
 //! point c = s·c₀ with the central zone's R, G, B, d, the top face's x, y,
 //! CCT, Duv and luminous flux, the weighted buckets, each with its standard

@@ -362,6 +362,11 @@ fn every_metrics_key_and_csv_column_is_documented_and_no_other() {
         "4000".as_ref(),
         "--threads".as_ref(),
         "1".as_ref(),
+        // With a far-field, so the keys that only a far-field gives are written too.
+        "--set".as_ref(),
+        "farfield.theta_step_deg=5".as_ref(),
+        "--set".as_ref(),
+        "farfield.phi_bins=24".as_ref(),
         "-q".as_ref(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -1,4 +1,4 @@
-//! End-to-end tests of reweighting (`stokes trace --reweight`, SPEC §10):
+//! End-to-end tests of reweighting (`stokes trace --reweight`, docs/physics.md §2.7):
 //! the curve of one reweighted run agrees with direct traces at the other
 //! concentrations within 3σ (σ from the batch-means errors of both), the
 //! shards of a reweighted run merge into the unsharded tally byte for byte,

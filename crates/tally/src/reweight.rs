@@ -1,4 +1,4 @@
-//! The reweighted tallies of a curve (SPEC §10, docs/physics.md
+//! The reweighted tallies of a curve (docs/physics.md
 //! "Reweighting"): one trace at volume fraction c₀ estimates every
 //! c = s·c₀ of a grid of scale factors s at once. A photon whose path had
 //! n_p events of the scaled particle component (scatterings and

@@ -664,7 +664,7 @@ pub struct RunSpec {
     #[serde(default)]
     pub mode: Option<String>,
     /// Scale factors `A..B:N` of the first particle component's volume
-    /// fraction to reweight to (SPEC §10; checked in [`super::resolve`]);
+    /// fraction to reweight to (docs/physics.md §2.7; checked in [`super::resolve`]);
     /// absent = no reweighting.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reweight: Option<String>,

@@ -1,4 +1,4 @@
-//! Reweighting (perturbation Monte Carlo, SPEC §10, docs/physics.md
+//! Reweighting (perturbation Monte Carlo, docs/physics.md
 //! "Reweighting"): what a mono photon needs to carry the weights
 //! w(s) = s^{n_p} · exp(−(s − 1) · τ_p) of a grid of scale factors s of the
 //! first particle component's volume fraction.
