@@ -170,9 +170,12 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
     flipped[bytes.len() / 2] ^= 4;
     std::fs::write(dir.path().join("flipped.tally"), &flipped).unwrap();
     // A version from the future (this build writes 2 and reads 1 and 2).
-    let mut v3 = bytes.clone();
-    v3[8] = 3;
-    std::fs::write(dir.path().join("v3.tally"), &v3).unwrap();
+    // A version newer than this build reads.
+    let mut newer = bytes.clone();
+    newer[8..12].copy_from_slice(&(tally::TALLY_FORMAT_VERSION + 1).to_le_bytes());
+    std::fs::write(dir.path().join("newer.tally"), &newer).unwrap();
+    let newer_version = format!("version {}", tally::TALLY_FORMAT_VERSION + 1);
+    let reads = format!("reads version {}", tally::TALLY_FORMAT_VERSION);
     std::fs::write(
         dir.path().join("foreign.tally"),
         b"ply\nformat ascii 1.0\nend_header\n",
@@ -188,8 +191,8 @@ fn merge_refuses_other_scenes_overlaps_and_bad_files_by_name() {
         ("cut.tally", &["cut.tally", "truncated"][..]),
         ("flipped.tally", &["flipped.tally", "checksum"][..]),
         (
-            "v3.tally",
-            &["v3.tally", "version 3", "reads version 2"][..],
+            "newer.tally",
+            &["newer.tally", newer_version.as_str(), reads.as_str()][..],
         ),
         (
             "foreign.tally",
