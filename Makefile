@@ -125,11 +125,13 @@ fuzz:
 	    $(FUZZ_LIMIT) -timeout=$(FUZZ_TIMEOUT) -print_final_stats=1 || exit 1; \
 	done
 
-# The warm-white two-phosphor study (README, "Warm white from datasheet phosphors"):
-# the two volume fractions that put data/phosphors/warm-white.toml at 3000 K on the
-# Planckian locus, and the garnet alone on the locus for comparison.
+# The warm-white study (README, "Warm white from datasheet phosphors"): the two
+# volume fractions that put each two-phosphor package at 3000 K on the Planckian
+# locus (data/phosphors/warm-white.toml: yellow Ce:YAG + red CaAlSiN3:Eu;
+# warm-white-luag.toml: green Ce:LuAG + the same red), and the garnet alone on
+# the locus for comparison. About 2 minutes on 2 cores at the default photons.
 WW_OUT     ?= out/warm-white
-WW_PHOTONS ?= 20000
+WW_PHOTONS ?= 200000
 WW_THREADS ?= 2
 .PHONY: warm-white
 warm-white: build
@@ -137,7 +139,12 @@ warm-white: build
 	  --param cap.components.0.volume_fraction --range 0.04..0.24 \
 	  --param cap.components.1.volume_fraction --range 0.0..0.01 \
 	  --target-cct 3000 --target-duv 0 --max-evals 30 \
-	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/two-phosphor
+	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/yag-casn
+	$(STOKES) optimize data/phosphors/warm-white-luag.toml \
+	  --param cap.components.0.volume_fraction --range 0.04..0.24 \
+	  --param cap.components.1.volume_fraction --range 0.0..0.06 \
+	  --target-cct 3000 --target-duv 0 --max-evals 30 \
+	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/luag-casn
 	$(STOKES) optimize data/phosphors/yag.toml \
 	  --param concentration --range 0.02..0.30 --target-duv 0 \
 	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/garnet-only

@@ -464,36 +464,60 @@ fn bad_datasheet_input_names_the_key_and_the_fix() {
     );
 }
 
-/// The shipped datasets and scenes load and trace; their spectra say they
-/// are literature-shaped.
+/// Every shipped dataset says it is literature-shaped and is a relative
+/// two-column CSV; every shipped scene traces, with photon books that
+/// balance and every photon of the source accounted for.
 #[test]
 fn the_phosphor_scenes_run_and_their_data_say_where_they_come_from() {
     let p = phosphors_dir();
-    for f in [
-        "yag-absorption.csv",
-        "yag-emission.csv",
-        "yag-excitation.csv",
-        "casn-absorption.csv",
-        "casn-emission.csv",
-    ] {
-        let text = std::fs::read_to_string(p.join(f)).unwrap();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&p)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let csvs: Vec<&PathBuf> = files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "csv"))
+        .collect();
+    let scenes: Vec<&PathBuf> = files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    assert!(csvs.len() >= 5 && scenes.len() >= 3, "{files:?}");
+    for f in csvs {
+        let text = std::fs::read_to_string(f).unwrap();
         assert!(
             text.contains("LITERATURE-SHAPED, NOT A VENDOR'S MEASUREMENT"),
-            "{f}"
+            "{}",
+            f.display()
         );
-        assert!(text.contains("wavelength_nm,relative"), "{f}");
+        assert!(text.contains("wavelength_nm,relative"), "{}", f.display());
     }
     let dir = tempfile::tempdir().unwrap();
-    for s in ["yag", "casn", "warm-white"] {
-        let out = dir.path().join(s);
+    for s in scenes {
+        let out = dir.path().join(s.file_stem().unwrap());
         ok(stokes([
             "run",
-            p.join(format!("{s}.toml")).to_str().unwrap(),
+            s.to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
             "--photons",
             "1000",
         ]));
-        assert!(out.join("metrics.json").exists());
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap())
+                .unwrap();
+        let buckets = m["buckets"].as_object().unwrap();
+        let sum: f64 = buckets
+            .iter()
+            .filter(|(k, _)| !k.ends_with("_stderr") && k.as_str() != "sum")
+            .map(|(_, v)| v.as_f64().unwrap())
+            .sum();
+        assert!(
+            (sum - 1.0).abs() < 1e-12,
+            "{}: buckets sum to {sum}",
+            s.display()
+        );
+        assert_eq!(m["photons"].as_u64(), Some(1000), "{}", s.display());
     }
 }
