@@ -518,6 +518,12 @@ fn the_phosphor_scenes_run_and_their_data_say_where_they_come_from() {
             "{}: buckets sum to {sum}",
             s.display()
         );
-        assert_eq!(m["photons"].as_u64(), Some(1000), "{}", s.display());
+        // (rounded up to whole batches)
+        let photons = m["photons"].as_u64().unwrap();
+        assert!(
+            (1000..1100).contains(&photons),
+            "{}: {photons} photons",
+            s.display()
+        );
     }
 }
