@@ -363,6 +363,63 @@ fn two_volume_fractions_reach_a_warm_white_target() {
 }
 
 /// Bad datasheet input is refused with the key and the fix.
+/// The emission band at temperature (`fluorescence.thermal_shift`): in the
+/// `.spectra` that `stokes spectra` writes, the emission of a band measured
+/// at 25 °C (a Gaussian at 560 nm, 70 nm wide: its tails at the grid's ends
+/// are 2·10⁻⁸ of its peak), run at 125 °C with 0.05 nm/K and 4·10⁻⁴ /K, has its
+/// mean wavelength 5 nm to the red and its standard deviation 1.04 times as
+/// large (to 0.01 nm and 10⁻³, the bin-centre moments of a 10 nm grid); at
+/// 25 °C the key changes nothing.
+#[test]
+fn the_emission_band_shifts_and_broadens_with_temperature() {
+    let dir = tempfile::tempdir().unwrap();
+    let comp = |shift: &str| {
+        format!(
+            "[[cap.components]]\nkind = \"particles\"\ndiameter_um = 15.0\nindex = 1.83\n\
+             k = {{ gaussian = {{ peak_nm = 455, fwhm_nm = 40, peak = 1.8e-3 }} }}\nvolume_fraction = 0.1\n\
+             fluorescence = {{ emission = {{ gaussian = {{ peak_nm = 560, fwhm_nm = 70 }} }}, quantum_yield = 0.95{shift} }}\n"
+        )
+    };
+    let shift = ", thermal_shift = { shift_nm_per_k = 0.05, broadening_per_k = 4e-4 }";
+    // (mean, standard deviation) of the emission row excited at 450 nm
+    let moments = |name: &str, shift: &str, t_c: f64| -> (f64, f64) {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &path,
+            particle_scene(&comp(shift), &format!("[operating]\ntemperature_c = {t_c}")),
+        )
+        .unwrap();
+        let out = dir.path().join(format!("{name}.spectra"));
+        ok(stokes([
+            "spectra",
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]));
+        let file = medium::optics::decode(&std::fs::read(&out).unwrap()).unwrap();
+        let o = &file.optics;
+        let n = o.grid.len();
+        let k = o.grid.bin_of(450.0).unwrap();
+        let row = &o.components[0].fluorescence.as_ref().unwrap().emission_pdf[k * n..(k + 1) * n];
+        let l = o.grid.centers_nm();
+        let mean: f64 = row.iter().zip(l).map(|(p, l)| p * l).sum();
+        let var: f64 = row.iter().zip(l).map(|(p, l)| p * (l - mean).powi(2)).sum();
+        (mean, var.sqrt())
+    };
+    let (m0, s0) = moments("cold", "", 25.0);
+    let (m1, s1) = moments("cold-key", shift, 25.0);
+    assert!(
+        (m1 - m0).abs() < 1e-9 && (s1 - s0).abs() < 1e-9,
+        "{m0} {s0} / {m1} {s1}"
+    );
+    let (m2, s2) = moments("hot", shift, 125.0);
+    assert!((m2 - m0 - 5.0).abs() < 0.01, "mean {m2} vs {m0} + 5 nm");
+    assert!((s2 / s0 - 1.04).abs() < 1e-3, "width ratio {}", s2 / s0);
+    // Without the key, the emission does not depend on the temperature.
+    let (m3, _) = moments("hot-nokey", "", 125.0);
+    assert!((m3 - m0).abs() < 1e-9, "{m3} vs {m0}");
+}
+
 #[test]
 fn bad_datasheet_input_names_the_key_and_the_fix() {
     let dir = tempfile::tempdir().unwrap();
@@ -393,6 +450,17 @@ fn bad_datasheet_input_names_the_key_and_the_fix() {
         &particles(&format!("\"{abs}\""), "diameter_um = 15.0", &good_fl),
         "",
         &["cap.components[0].k", "relative", "scale = { at_nm"],
+    );
+    // an emission shift of 2 nm/K (a hundred times a garnet's)
+    check(
+        "shift",
+        &particles(
+            &good_k,
+            "diameter_um = 15.0",
+            &format!("{{ emission = \"{em}\", quantum_yield = 0.95, thermal_shift = {{ shift_nm_per_k = 2.0 }} }}"),
+        ),
+        "[operating]\ntemperature_c = 150.0",
+        &["cap.components[0].fluorescence.thermal_shift", "shift_nm_per_k", "nm/K"],
     );
     // excitation zero where it absorbs
     let exc = dir.path().join("exc.csv");

@@ -6,11 +6,17 @@
 //!   excitation spectrum does not turn into emission becomes heat.
 //! - Thermal quenching (Struck–Fonger, one-barrier Arrhenius form):
 //!   QY(T) = QY / (1 + rate · exp(−E_a / (k_B T))), T in kelvin.
+//! - Emission at temperature (optional): the band shifts by s·ΔT nm and
+//!   widens by the factor β = 1 + b·ΔT about its mean wavelength λ̄, ΔT =
+//!   T − T_ref: e_T(λ) = e(λ̄ + (λ − λ̄ − s·ΔT)/β) / β (see
+//!   [`EmissionThermalShift`]).
 //! - D-values (D10, D50, D90, volume- or number-weighted): the lognormal
 //!   whose quantiles they are, fitted by least squares in ln d (see
 //!   [`lognormal_from_d_values`]).
 
 use serde::{Deserialize, Serialize};
+
+use spectra::WavelengthGrid;
 
 use crate::fluorescence::MAX_UNCOVERED_ABSORPTION;
 use crate::size::SizeDistribution;
@@ -81,6 +87,110 @@ pub fn operating_temperature_k(temperature_c: f64, key: &str) -> Result<f64, Med
         });
     }
     Ok(t)
+}
+
+/// The shift and broadening of an emission band with temperature (scene key
+/// `fluorescence.thermal_shift = { shift_nm_per_k, broadening_per_k,
+/// reference_c }`): the given emission is the band at `reference_c`; at T
+/// it is moved by s·ΔT and stretched by β = 1 + b·ΔT about its mean
+/// wavelength λ̄ (photon-weighted, at the reference), ΔT = T − T_ref:
+/// e_T(λ) = e(λ̄ + (λ − λ̄ − s·ΔT)/β) / β, which keeps its photon integral.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmissionThermalShift {
+    /// Shift of the band per kelvin, nm/K (positive: to the red).
+    pub shift_nm_per_k: f64,
+    /// Relative broadening per kelvin, 1/K (β = 1 + b·ΔT); default 0.
+    #[serde(default)]
+    pub broadening_per_k: f64,
+    /// The temperature at which the given emission was measured, °C; default 25.
+    #[serde(default = "default_reference_c")]
+    pub reference_c: f64,
+}
+
+fn default_reference_c() -> f64 {
+    DEFAULT_OPERATING_TEMPERATURE_C
+}
+
+/// The largest |shift| per kelvin accepted, nm/K (garnets and nitrides
+/// shift by a few hundredths of a nm per kelvin).
+pub const MAX_SHIFT_NM_PER_K: f64 = 1.0;
+
+impl EmissionThermalShift {
+    /// The shift s·ΔT (nm) and stretch β at `temperature_k`; refused (naming
+    /// `key`) for parameters that are not finite, a |shift| above
+    /// [`MAX_SHIFT_NM_PER_K`], a reference below absolute zero, or a band
+    /// that would shrink to β ≤ 0.1.
+    pub fn at(&self, temperature_k: f64, key: &str) -> Result<(f64, f64), MediumError> {
+        let bad = |message: String| {
+            Err(MediumError::Key {
+                key: key.to_string(),
+                message,
+            })
+        };
+        if !(self.shift_nm_per_k.is_finite() && self.shift_nm_per_k.abs() <= MAX_SHIFT_NM_PER_K) {
+            return bad(format!(
+                "shift_nm_per_k = {} must be a shift within ±{MAX_SHIFT_NM_PER_K} nm/K \
+                 (Ce:YAG moves by a few hundredths of a nm per kelvin)",
+                self.shift_nm_per_k
+            ));
+        }
+        if !self.broadening_per_k.is_finite() {
+            return bad(format!(
+                "broadening_per_k = {} must be a finite relative broadening per kelvin",
+                self.broadening_per_k
+            ));
+        }
+        let reference_k = operating_temperature_k(self.reference_c, &format!("{key}.reference_c"))?;
+        let dt = temperature_k - reference_k;
+        let stretch = 1.0 + self.broadening_per_k * dt;
+        if !(stretch > 0.1) {
+            return bad(format!(
+                "broadening_per_k = {} shrinks the band to {stretch:.3} of its width at {:.1} K \
+                 (ΔT = {dt:.1} K); give a smaller broadening",
+                self.broadening_per_k, temperature_k
+            ));
+        }
+        Ok((self.shift_nm_per_k * dt, stretch))
+    }
+
+    /// The grid on which the bin averages of the reference emission are
+    /// β × the bin averages of the emission at T on `grid`: its centres are
+    /// λ̄ + (λ_i − λ̄ − s·ΔT)/β (an affine image of `grid`, so its bin edges
+    /// are the images of the grid's). `mean_nm` is λ̄.
+    pub fn reference_grid(
+        &self,
+        grid: &WavelengthGrid,
+        mean_nm: f64,
+        temperature_k: f64,
+        key: &str,
+    ) -> Result<WavelengthGrid, MediumError> {
+        let (shift_nm, stretch) = self.at(temperature_k, key)?;
+        let centres = grid
+            .centers_nm()
+            .iter()
+            .map(|l| mean_nm + (l - mean_nm - shift_nm) / stretch)
+            .collect();
+        WavelengthGrid::from_centers(centres).map_err(|e| MediumError::Key {
+            key: key.to_string(),
+            message: format!(
+                "the shifted band reaches outside the wavelengths stokes handles ({e}); \
+                 give a smaller shift_nm_per_k or broadening_per_k"
+            ),
+        })
+    }
+}
+
+/// The photon-weighted mean wavelength of bin averages `values` on `grid`,
+/// nm (None for a spectrum that is zero).
+pub fn mean_wavelength_nm(values: &[f64], grid: &WavelengthGrid) -> Option<f64> {
+    let w = grid.bin_widths_nm();
+    let (mut n, mut nl) = (0.0, 0.0);
+    for ((v, dw), l) in values.iter().zip(&w).zip(grid.centers_nm()) {
+        n += v * dw;
+        nl += v * dw * l;
+    }
+    (n > 0.0).then(|| nl / n)
 }
 
 /// The relative excitation efficiency per bin, exc(k) / max exc, from the
@@ -185,6 +295,95 @@ pub fn lognormal_from_d_values(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bin averages of a Gaussian band on the reference grid, over β,
+    /// are exactly those of the Gaussian moved by s·ΔT and widened by β
+    /// about λ̄ (peak λ̄ + β(λ₀ − λ̄) + s·ΔT, FWHM β·w, peak value / β), and
+    /// the shifted band's mean wavelength moves by s·ΔT.
+    #[test]
+    fn a_shifted_broadened_gaussian_is_the_gaussian_moved_and_widened() {
+        use spectra::analytic::Gaussian;
+        let grid = WavelengthGrid::uniform(380.0, 780.0, 5.0).unwrap();
+        let band = Gaussian {
+            peak_nm: 560.0,
+            fwhm_nm: 110.0,
+            peak: 1.0,
+        };
+        let averages = |g: &Gaussian, on: &WavelengthGrid| -> Vec<f64> {
+            on.edges_nm()
+                .windows(2)
+                .map(|w| g.integral(w[0], w[1]) / (w[1] - w[0]))
+                .collect()
+        };
+        let reference = averages(&band, &grid);
+        let mean = mean_wavelength_nm(&reference, &grid).unwrap();
+        let shift = EmissionThermalShift {
+            shift_nm_per_k: 0.04,
+            broadening_per_k: 5e-4,
+            reference_c: 25.0,
+        };
+        let t = operating_temperature_k(150.0, "t").unwrap();
+        let (ds, beta) = shift.at(t, "k").unwrap();
+        assert!((ds - 5.0).abs() < 1e-12 && (beta - 1.0625).abs() < 1e-12);
+        let on_ref = shift.reference_grid(&grid, mean, t, "k").unwrap();
+        let hot: Vec<f64> = averages(&band, &on_ref).iter().map(|v| v / beta).collect();
+        let expected = averages(
+            &Gaussian {
+                peak_nm: mean + beta * (560.0 - mean) + ds,
+                fwhm_nm: beta * 110.0,
+                peak: 1.0 / beta,
+            },
+            &grid,
+        );
+        for (i, (a, b)) in hot.iter().zip(&expected).enumerate() {
+            assert!((a - b).abs() < 1e-12, "bin {i}: {a} vs {b}");
+        }
+        // Without broadening, the band's mean moves by the shift alone
+        // (up to what the grid's ends cut off of its tails: < 0.01 nm for this band).
+        let pure = EmissionThermalShift {
+            broadening_per_k: 0.0,
+            ..shift
+        };
+        let g2 = pure.reference_grid(&grid, mean, t, "k").unwrap();
+        let moved = mean_wavelength_nm(&averages(&band, &g2), &grid).unwrap();
+        assert!((moved - mean - 5.0).abs() < 0.01, "{moved} vs {mean} + 5");
+        // At the reference temperature nothing changes.
+        let same = shift
+            .reference_grid(
+                &grid,
+                mean,
+                operating_temperature_k(25.0, "t").unwrap(),
+                "k",
+            )
+            .unwrap();
+        assert_eq!(same.centers_nm(), grid.centers_nm());
+    }
+
+    #[test]
+    fn bad_thermal_shifts_name_the_key() {
+        let t = operating_temperature_k(150.0, "t").unwrap();
+        for (s, b, r, needle) in [
+            (2.0, 0.0, 25.0, "shift_nm_per_k"),
+            (f64::NAN, 0.0, 25.0, "shift_nm_per_k"),
+            (0.05, -0.01, 25.0, "broadening_per_k"),
+            (0.05, f64::INFINITY, 25.0, "broadening_per_k"),
+            (0.05, 0.0, -300.0, "reference_c"),
+        ] {
+            let e = EmissionThermalShift {
+                shift_nm_per_k: s,
+                broadening_per_k: b,
+                reference_c: r,
+            }
+            .at(t, "cap.components[0].fluorescence.thermal_shift")
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.contains("cap.components[0].fluorescence.thermal_shift"),
+                "{e}"
+            );
+            assert!(e.contains(needle), "{needle}: {e}");
+        }
+    }
 
     /// The formula at five temperatures, with the exponent evaluated by hand
     /// from k_B.

@@ -168,6 +168,8 @@ pub fn resolve(spec: &SceneSpec, path: &Path, base_dir: &Path) -> Result<SceneMo
         problems: Vec::new(),
         grid: None,
         spectra: SceneSpectra::default(),
+        temperature_k: medium::phosphor::DEFAULT_OPERATING_TEMPERATURE_C
+            + medium::phosphor::ZERO_CELSIUS_K,
     };
     let model = r.scene(spec);
     // Values quoted in the problems are the user's: no raw control characters.
@@ -193,6 +195,9 @@ struct Resolver {
     problems: Vec<String>,
     grid: Option<WavelengthGrid>,
     spectra: SceneSpectra,
+    /// `[operating] temperature_c` in kelvin (25 °C when absent or invalid:
+    /// an invalid one is a problem of its own).
+    temperature_k: f64,
 }
 
 impl Resolver {
@@ -286,17 +291,19 @@ impl Resolver {
                 ValueRules::reflectance(),
             ));
         }
-        let cap = self.cap(spec);
-        self.components(spec);
         if let Some(op) = &spec.operating {
-            self.ok(
+            if let Some(t) = self.ok(
                 medium::phosphor::operating_temperature_k(
                     op.temperature_c,
                     "operating.temperature_c",
                 ),
                 |e| e.to_string(),
-            );
+            ) {
+                self.temperature_k = t;
+            }
         }
+        let cap = self.cap(spec);
+        self.components(spec);
         self.tally_and_run(spec);
         self.physical_limits(spec, source.as_ref(), cap.as_ref(), die.as_ref());
 
@@ -481,11 +488,14 @@ impl Resolver {
                 None
             }
             FluorescenceSpec::Kasha(k) => {
-                let emission = self.spectrum(
+                let mut emission = self.spectrum(
                     &format!("{fkey}.emission"),
                     &k.emission,
                     ValueRules::emission(),
                 );
+                if let Some(shift) = &k.thermal_shift {
+                    emission = self.emission_at_temperature(&fkey, &k.emission, shift, emission);
+                }
                 let quantum_yield = self.spectrum(
                     &format!("{fkey}.quantum_yield"),
                     &k.quantum_yield,
@@ -499,6 +509,47 @@ impl Resolver {
                     quantum_yield,
                     excitation,
                 })
+            }
+        }
+    }
+
+    /// The emission at `[operating] temperature_c` from its bin averages at
+    /// the reference temperature (`reference`): the spectrum resolved again
+    /// on the affine image of the grid that
+    /// `medium::phosphor::EmissionThermalShift::reference_grid` gives, over β.
+    fn emission_at_temperature(
+        &mut self,
+        fkey: &str,
+        emission: &SpectrumSpec,
+        shift: &medium::phosphor::EmissionThermalShift,
+        reference: Vec<f64>,
+    ) -> Vec<f64> {
+        let key = format!("{fkey}.thermal_shift");
+        let Some(grid) = self.grid.clone() else {
+            return reference;
+        };
+        let Some(mean_nm) = medium::phosphor::mean_wavelength_nm(&reference, &grid) else {
+            return reference;
+        };
+        let t = self.temperature_k;
+        let Some((on, stretch)) = self.ok(
+            shift
+                .reference_grid(&grid, mean_nm, t, &key)
+                .and_then(|g| shift.at(t, &key).map(|(_, b)| (g, b))),
+            |e| e.to_string(),
+        ) else {
+            return reference;
+        };
+        match emission.resolve(
+            &self.base_dir,
+            &on,
+            &format!("{fkey}.emission"),
+            ValueRules::emission(),
+        ) {
+            Ok(v) => v.iter().map(|x| x / stretch).collect(),
+            Err(e) => {
+                self.problem(format!("{key}: {e}"));
+                reference
             }
         }
     }

@@ -13,7 +13,7 @@
 //! [`super::resolve`].
 
 use medium::component::{DependentScattering, PhaseModel};
-use medium::phosphor::{SizeBasis, ThermalQuenching};
+use medium::phosphor::{EmissionThermalShift, SizeBasis, ThermalQuenching};
 use serde::{Deserialize, Serialize};
 use spectra::SpectrumSpec;
 
@@ -589,6 +589,9 @@ pub struct KashaSpec {
     /// Thermal quenching at `[operating] temperature_c`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quenching: Option<ThermalQuenching>,
+    /// The emission band's shift and broadening at `[operating] temperature_c`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal_shift: Option<EmissionThermalShift>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
