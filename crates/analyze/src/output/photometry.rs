@@ -25,7 +25,10 @@
 //!   point source), units metres; input watts = the source's optical power.
 //! - `farfield.ldt`: EULUMDAT, intensities in cd per 1000 lm of the lamp
 //!   flux, which is the far-field's total luminous flux (so the light
-//!   output ratio is 100 %); Isym 1 when φ is folded, else 0.
+//!   output ratio is 100 %); Ityp 1 and Isym 1 when φ is folded, else
+//!   Ityp 3 (a point source of other symmetry) and Isym 0; downward flux
+//!   fraction from the rings γ ≤ 90°; the ten direct ratios (room indices
+//!   0.6 … 5) are written 0 (not computed: they depend on the room method).
 
 use crate::farfield::{FarFieldAnalysis, BIN_VALUES, RING_VALUES};
 use crate::metrics::Analysis;
@@ -180,11 +183,14 @@ pub fn farfield_ies(a: &Analysis, f: &FarFieldAnalysis) -> String {
         "[LUMINAIRE] phosphor-converted LED package, scene {}\n",
         one_line(&m.scene, 80)
     );
+    // Lines stay under 132 characters (the LM-63 limit before 2019); [MORE]
+    // continues the keyword above.
+    s += "[FILEGENINFO] Absolute photometry: candela values are absolute (lumens per lamp -1).\n";
     s += &format!(
-        "[FILEGENINFO] Absolute photometry: candela values are absolute (lumens per lamp -1). \
-         Far field of stokes {}; +z of the package is vertical angle 0\n",
+        "[MORE] Monte Carlo far field of {}; +z of the package is vertical angle 0.\n",
         one_line(&m.producer, 60)
     );
+    s += "[MORE] Input watts: the optical power of the source (blue die), not electrical.\n";
     s += &format!("[_TOTAL_LUMENS] {}\n", fmt_num(f.luminous_lm));
     s += "TILT=NONE\n";
     s += &format!(
@@ -248,7 +254,9 @@ pub fn farfield_ldt(a: &Analysis, f: &FarFieldAnalysis) -> String {
     };
     let mut lines: Vec<String> = vec![
         "stokes".into(),
-        (if folded { "1" } else { "0" }).into(),
+        // Ityp: 1 point source symmetric about the vertical axis, 3 point
+        // source with any other symmetry (EULUMDAT, Stockmar 1990).
+        (if folded { "1" } else { "3" }).into(),
         (if folded { "1" } else { "0" }).into(),
         mc.to_string(),
         fmt_num(dc),
