@@ -109,3 +109,39 @@ def test_ldt_flux_read_back_by_luxpy(run):
     got = flux_lm(lid, lid["tflux"] / 1000.0)
     assert abs(got / want - 1) < 0.005, (got, want)
     assert abs(lid["tflux"] / metrics["total"]["luminous_lm"] - 1) < 1e-6
+
+
+def rings(out):
+    rows = list(csv.DictReader((out / "color_over_angle.csv").open()))
+    return [{k: float(v) if v else float("nan") for k, v in r.items()} for r in rows]
+
+
+def test_the_reference_scene_shows_the_yellow_ring_with_error_bars(run):
+    """Done-means 4 of issue 13: on the reference scene (12 %, the optimum
+    of d) the forward light turns yellow with θ. The ring colour is read from
+    color_over_angle.csv with its standard errors (batch means, delta
+    method): the forward ring nearest the horizon that still has 10 % of the
+    peak intensity (`included`) against the ring on the axis. Its v′ (the
+    yellow direction in u′v′) and its Δu′v′ from the on-axis colour both
+    exceed the on-axis value by more than 3 combined standard errors.
+    (The `delta_uv` column is measured from the flux-weighted mean of all
+    included rings, back hemisphere too, which is yellower than the axis: it
+    falls from the axis to about 60° and rises again towards 90°.)"""
+    out, _ = run
+    r = rings(out)
+    axis = r[0]
+    forward = [x for x in r if x["theta_max_deg"] <= 90 and x["included"] == 1]
+    edge = forward[-1]
+    assert edge["theta_min_deg"] >= 70, edge
+    dv = edge["v_prime"] - axis["v_prime"]
+    sv = np.hypot(edge["v_prime_stderr"], axis["v_prime_stderr"])
+    assert dv > 3 * sv, (dv, sv)
+    du = edge["u_prime"] - axis["u_prime"]
+    d = np.hypot(du, dv)
+    # delta method for the distance; the two rings are independent estimates
+    sd = np.sqrt((du * np.hypot(edge["u_prime_stderr"], axis["u_prime_stderr"])) ** 2
+                 + (dv * sv) ** 2) / d
+    assert d > 3 * sd, (d, sd)
+    # and every stderr column is finite and positive on the forward rings
+    for x in forward:
+        assert x["delta_uv_stderr"] > 0 and x["v_prime_stderr"] > 0

@@ -32,6 +32,10 @@ pub enum Kind {
     Png,
     /// OpenEXR magic.
     Exr,
+    /// An IES LM-63 file: first line `IES:LM-63-…` (`farfield.ies`).
+    Ies,
+    /// A stokes EULUMDAT file: company line `stokes` (`farfield.ldt`).
+    Ldt,
 }
 
 impl Kind {
@@ -44,6 +48,8 @@ impl Kind {
             Kind::Csv(h) => format!("a CSV with the header `{h}…`"),
             Kind::Png => "a PNG image".into(),
             Kind::Exr => "an OpenEXR image".into(),
+            Kind::Ies => "an IES LM-63 file (first line `IES:LM-63-…`)".into(),
+            Kind::Ldt => "a stokes EULUMDAT file (company line `stokes`)".into(),
         }
     }
 
@@ -60,6 +66,8 @@ impl Kind {
             Kind::Csv(h) => head.starts_with(h.as_bytes()),
             Kind::Png => head.starts_with(b"\x89PNG\r\n\x1a\n"),
             Kind::Exr => head.starts_with(&[0x76, 0x2f, 0x31, 0x01]),
+            Kind::Ies => head.starts_with(b"IES:LM-63-"),
+            Kind::Ldt => head.starts_with(b"stokes\r\n"),
         }
     }
 }
@@ -195,14 +203,22 @@ pub fn output_dir(dir: &Path) -> Result<()> {
         .map_err(|e| anyhow::anyhow!("cannot create the output directory {}: {e}", dir.display()))
 }
 
-/// The outputs of `stokes analyze` in `dir`, with their kinds.
+/// The outputs of `stokes analyze` in `dir`, with their kinds: every file
+/// it may write, the far-field files too (written only for a tally with a
+/// far-field, removed as stale otherwise).
 pub fn analysis_outputs(dir: &Path) -> Vec<(PathBuf, Kind)> {
-    analyze::output::ANALYSIS_FILES
+    use analyze::output::{ANALYSIS_FILES, FARFIELD_FILES};
+    ANALYSIS_FILES
         .iter()
+        .chain(FARFIELD_FILES.iter())
         .map(|name| {
             let kind = match *name {
                 "spectra.csv" => Kind::Csv("wavelength_nm,"),
                 "angular.csv" => Kind::Csv("theta_min_deg,"),
+                "farfield.csv" => Kind::Csv("theta_min_deg,theta_max_deg,phi_min_deg,"),
+                "color_over_angle.csv" => Kind::Csv("theta_min_deg,theta_max_deg,included,"),
+                "farfield.ies" => Kind::Ies,
+                "farfield.ldt" => Kind::Ldt,
                 "image.exr" => Kind::Exr,
                 "image.png" => Kind::Png,
                 _ => Kind::Json,

@@ -291,3 +291,90 @@ fn two_traces_on_one_tally_the_second_exits_2_naming_the_first() {
     let t = tally::read_tally_file(&d.join("x.tally")).unwrap();
     assert_eq!(t.header.seed, 3, "the second run changed the tally");
 }
+
+#[test]
+fn analyze_guards_and_replaces_its_far_field_files_and_drops_stale_ones() {
+    let dir = tiny_dir();
+    let d = dir.path();
+    let trace = |out: &str, farfield: bool| {
+        let mut args = vec![
+            "trace",
+            "tiny.toml",
+            "--spectra",
+            "tiny.spectra",
+            "--geometry",
+            "analytic",
+            "-o",
+            out,
+            "--photons",
+            "2000",
+        ];
+        if farfield {
+            args.extend_from_slice(&[
+                "--set",
+                "farfield.theta_step_deg=10",
+                "--set",
+                "farfield.phi_bins=4",
+            ]);
+        }
+        ok(stokes(&args, d));
+    };
+    trace("ff.tally", true);
+    trace("plain.tally", false);
+    let far = [
+        "color_over_angle.csv",
+        "farfield.csv",
+        "farfield.ies",
+        "farfield.ldt",
+    ];
+    // A user's own photometry under each far-field name is never replaced,
+    // and a refused analyze writes nothing of its set.
+    let users: [(&str, &[u8]); 4] = [
+        (
+            "farfield.ies",
+            b"IESNA:LM-63-2002\n[TEST] lab measurement\n",
+        ),
+        ("farfield.ldt", b"ACME Lighting\r\n1\r\n1\r\n"),
+        ("farfield.csv", b"angle,cd\n0,100\n"),
+        ("color_over_angle.csv", b"theta,duv\n"),
+    ];
+    for (name, bytes) in users {
+        let out = d.join(format!("out_{name}"));
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join(name), bytes).unwrap();
+        let o = format!("out_{name}");
+        refused(
+            &stokes(&["analyze", "ff.tally", "-o", &o, "-q"], d),
+            &[name, "stokes replaces only its own outputs"],
+        );
+        assert_eq!(
+            names(&out),
+            [name],
+            "a refused analyze wrote part of its set"
+        );
+        assert_eq!(std::fs::read(out.join(name)).unwrap(), bytes);
+    }
+    std::fs::create_dir(d.join("out")).unwrap();
+    ok(stokes(&["analyze", "ff.tally", "-o", "out", "-q"], d));
+    let first = std::fs::read(d.join("out/farfield.ies")).unwrap();
+    // Its own far-field files are replaced by a second analyze.
+    ok(stokes(&["analyze", "ff.tally", "-o", "out", "-q"], d));
+    assert_eq!(std::fs::read(d.join("out/farfield.ies")).unwrap(), first);
+    let mut all: Vec<&str> = vec![
+        "angular.csv",
+        "image.exr",
+        "image.png",
+        "metrics.json",
+        "spectra.csv",
+    ];
+    all.extend(far);
+    all.sort();
+    assert_eq!(names(&d.join("out")), all);
+    // A tally without a far-field into the same directory: the far-field
+    // files of the earlier analysis do not stay beside its metrics.
+    ok(stokes(&["analyze", "plain.tally", "-o", "out", "-q"], d));
+    let left = names(&d.join("out"));
+    for f in far {
+        assert!(!left.iter().any(|n| n == f), "stale {f} left: {left:?}");
+    }
+}

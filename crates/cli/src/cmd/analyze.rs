@@ -90,13 +90,29 @@ pub fn run(args: Args) -> Result<()> {
             out.display()
         )
     })?;
+    if analysis.farfield.is_none() {
+        // Far-field files of an earlier analysis (checked ours above) would
+        // not belong to this tally.
+        for name in analyze::output::FARFIELD_FILES {
+            let p = out.join(name);
+            if p.is_file() {
+                std::fs::remove_file(&p)
+                    .with_context(|| format!("cannot remove the stale {}", p.display()))?;
+            }
+        }
+    }
     let curve = write_curve_of(&args.tally, &out)?;
     if !args.quiet {
         crate::files::print(&format!(
-            "{}{}wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png{}}}\n",
+            "{}{}wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png{}{}}}\n",
             summary_table(&analysis.metrics),
             curve.as_deref().unwrap_or(""),
             out.display(),
+            if analysis.farfield.is_some() {
+                ", farfield.csv, color_over_angle.csv, farfield.ies, farfield.ldt"
+            } else {
+                ""
+            },
             if curve.is_some() {
                 ", curve.csv, curve_optimum.json"
             } else {
