@@ -151,7 +151,12 @@ impl PolarPlot {
         let legend_h = (1.25 * TEXT_PX + 6.0) * named.len() as f64;
         let cx = PAD + angle_label_w + RADIUS;
         let cy = top + RADIUS;
-        let bottom_extent = if self.full_circle { RADIUS } else { 0.0 };
+        // A full circle has the 180° label below it: the caption goes under that.
+        let bottom_extent = if self.full_circle {
+            RADIUS + 10.0 + 1.2 * TEXT_PX
+        } else {
+            0.0
+        };
         let height = cy + bottom_extent + 1.3 * TEXT_PX + 14.0 + legend_h + PAD;
         let width = (2.0 * (PAD + angle_label_w + RADIUS))
             .max(text_width(&self.title, TITLE_PX) + 2.0 * PAD)
