@@ -42,6 +42,8 @@ enum Command {
     Merge(cmd::merge::Args),
     /// Analyze a tally → metrics.json, image.exr, image.png, spectra.csv, angular.csv
     Analyze(cmd::analyze::Args),
+    /// One concentration curve from several reweighted runs → curve.csv, curve_optimum.json
+    Curve(cmd::curve::Args),
     /// Gather analyses of a sweep → sweep.csv, plots, montage, optimum
     Report(cmd::report::Args),
     /// All stages for one scene into a directory
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Trace(a) => cmd::trace::run(a),
         Command::Merge(a) => cmd::merge::run(a),
         Command::Analyze(a) => cmd::analyze::run(a),
+        Command::Curve(a) => cmd::curve::run(a),
         Command::Report(a) => cmd::report::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Optimize(a) => cmd::optimize::run(a),

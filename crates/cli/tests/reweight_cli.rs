@@ -285,3 +285,122 @@ fn what_reweighting_cannot_do_is_refused_by_name() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("Percus–Yevick") && e.contains("directly"), "{e}");
 }
+
+/// The anchors of the 0 … 20 % curve from four runs (`stokes curve` help):
+/// c₀ and the `--reweight` grid, all on one 0.5 % grid of concentrations.
+const ANCHORS: [(&str, &str); 4] = [
+    ("0.01", "0..3:7"),
+    ("0.04", "0.25..2:15"),
+    ("0.09", "0.5555555555555556..1.5555555555555556:19"),
+    ("0.16", "0.6875..1.25:19"),
+];
+
+/// `stokes curve` of four reweighted runs (10⁵ photons each) covers
+/// 0 … 20 % in 0.5 % steps; at 2 % (mixed from the 1 % and 4 % runs), 6 %
+/// (4 % and 9 %), 12 % (9 % and 16 %, the weakest point: ESS ~4 % of the
+/// photons) and 19 % (the 16 % run alone) its R, G, B and d agree with
+/// direct traces (10⁵ photons) within 3σ of the difference, σ² the sum of
+/// both batch-means variances (16 comparisons, family false-alarm rate
+/// ≤ 16 · 0.27 % ≈ 4 % for normal errors, fixed seeds). A point shared by
+/// two runs mixes them (empty `scale`), its ESS is the sum of theirs, and
+/// a run without reweighted tallies is refused.
+#[test]
+fn four_reweighted_runs_give_the_whole_curve_and_agree_with_direct_traces() {
+    let dir = reference_dir();
+    let d = dir.path();
+    let mut names = Vec::new();
+    for (i, (c, grid)) in ANCHORS.iter().enumerate() {
+        let name = format!("rw{c}.tally");
+        let seed = (101 + i).to_string();
+        ok(trace(
+            d,
+            &name,
+            &[
+                "--concentration",
+                c,
+                "--photons",
+                "100000",
+                "--seed",
+                &seed,
+                "--reweight",
+                grid,
+            ],
+        ));
+        names.push(name);
+    }
+    let mut args: Vec<&str> = vec!["curve"];
+    args.extend(names.iter().map(String::as_str));
+    args.extend(["-o", "combined", "-q"]);
+    ok(stokes(&args, d));
+    let curve = csv_rows(&std::fs::read_to_string(d.join("combined/curve.csv")).unwrap());
+    assert_eq!(curve.len(), 41, "0 … 20 % in 0.5 % steps");
+    for (i, p) in curve.iter().enumerate() {
+        assert!((p["volume_fraction"] - 0.005 * i as f64).abs() < 1e-12);
+    }
+    let opt: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("combined/curve_optimum.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(opt["runs"].as_array().unwrap().len(), 4);
+    assert_eq!(opt["photons"].as_u64(), Some(400000));
+
+    // The 2 % point mixes the 1 % run's s = 2 and the 4 % run's s = 0.5.
+    let alone = |name: &str, row: usize| {
+        let out = format!("alone_{row}");
+        ok(stokes(&["curve", name, "-o", &out, "-q"], d));
+        csv_rows(&std::fs::read_to_string(d.join(out).join("curve.csv")).unwrap())[row].clone()
+    };
+    let (a, b) = (alone(&names[0], 4), alone(&names[1], 2));
+    let mixed = &curve[4];
+    assert!(mixed["scale"].is_nan(), "a mixed point has no single scale");
+    assert!((mixed["ess"] - (a["ess"] + b["ess"])).abs() <= 1e-6 * mixed["ess"]);
+    let (lo, hi) = (a["R"].min(b["R"]), a["R"].max(b["R"]));
+    assert!(
+        lo <= mixed["R"] && mixed["R"] <= hi,
+        "a mixture lies between its runs"
+    );
+
+    for (row, c, seed) in [
+        (4, "0.02", "201"),
+        (12, "0.06", "202"),
+        (24, "0.12", "203"),
+        (38, "0.19", "204"),
+    ] {
+        let out = format!("direct{c}.tally");
+        ok(trace(
+            d,
+            &out,
+            &["--concentration", c, "--photons", "100000", "--seed", seed],
+        ));
+        let mdir = d.join(format!("direct{c}"));
+        std::fs::create_dir_all(&mdir).unwrap();
+        ok(stokes(
+            &["analyze", &out, "-o", mdir.to_str().unwrap(), "-q"],
+            d,
+        ));
+        let m = metrics(&mdir);
+        let p = &curve[row];
+        for k in ["R", "G", "B", "d"] {
+            let (a, sa) = (p[k], p[&format!("{k}_stderr")]);
+            let b = m["center"][k].as_f64().unwrap();
+            let sb = m["center"][&format!("{k}_stderr")].as_f64().unwrap();
+            let sigma = (sa * sa + sb * sb).sqrt();
+            assert!(sigma > 0.0 && sigma.is_finite(), "{c} {k}: σ {sigma}");
+            assert!(
+                (a - b).abs() <= 3.0 * sigma,
+                "at {c}: {k} combined {a} ± {sa}, direct {b} ± {sb} ({:.1}σ)",
+                (a - b).abs() / sigma
+            );
+        }
+    }
+
+    // A run without reweighted tallies is refused by name, nothing written.
+    let o = stokes(
+        &["curve", &names[0], "direct0.02.tally", "-o", "bad", "-q"],
+        d,
+    );
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("run 2") && e.contains("--reweight"), "{e}");
+    assert!(!d.join("bad/curve.csv").exists());
+}

@@ -18,7 +18,8 @@ pub const CURVE_FILES: [&str; 2] = ["curve.csv", "curve_optimum.json"];
 /// `curve.csv`: one row per scale factor, every column of
 /// [`CURVE_COLUMNS`] followed by its `_stderr` (0 for the exactly known
 /// volume fraction; NaN, written empty, for the ESS), then the scale factor
-/// and the weighted buckets with their errors.
+/// (empty for a point mixed from several runs) and the weighted buckets
+/// with their errors.
 pub fn curve_csv(c: &Curve) -> String {
     let mut head: Vec<String> = CURVE_COLUMNS
         .iter()
@@ -57,10 +58,21 @@ struct CurveOptimumDoc {
     channels: [&'static str; 3],
     /// How the error was obtained (the points share one run's photons).
     stderr_method: &'static str,
-    base_volume_fraction: f64,
+    /// c₀ of the run (null for a curve of several runs).
+    base_volume_fraction: Option<f64>,
     photons: u64,
+    /// A curve of several runs: each run's c₀ and photons.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    runs: Vec<CurveRunDoc>,
     fit: Option<Optimum>,
     error: Option<String>,
+}
+
+/// One run of a combined curve in `curve_optimum.json`.
+#[derive(Debug, Serialize)]
+struct CurveRunDoc {
+    base_volume_fraction: f64,
+    photons: u64,
 }
 
 /// The text of `curve_optimum.json`.
@@ -70,8 +82,19 @@ pub fn curve_optimum_json(c: &Curve, optimum: &Result<Optimum, AnalyzeError>) ->
         objective: "center.d",
         channels: ["center.R", "center.G", "center.B"],
         stderr_method: "jackknife over batch groups",
-        base_volume_fraction: c.base_volume_fraction,
+        base_volume_fraction: (c.runs.len() == 1).then_some(c.base_volume_fraction),
         photons: c.photons,
+        runs: if c.runs.len() > 1 {
+            c.runs
+                .iter()
+                .map(|r| CurveRunDoc {
+                    base_volume_fraction: r.base_volume_fraction,
+                    photons: r.photons,
+                })
+                .collect()
+        } else {
+            Vec::new()
+        },
         fit: optimum.as_ref().ok().cloned(),
         error: optimum.as_ref().err().map(|e| e.to_string()),
     };

@@ -115,21 +115,34 @@ pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
     if t.sections.reweight.is_none() {
         return Ok(None);
     }
+    guard_curve_outputs(out, &[tally.to_path_buf()])?;
+    let curve = analyze::curve::curve(&t)
+        .with_context(|| format!("cannot analyze the curve of {}", tally.display()))?;
+    write_curve_into(&curve, out).map(Some)
+}
+
+/// Refuses to write curve.csv and curve_optimum.json into `out` unless safe
+/// ([`crate::files::guard_output`]).
+pub fn guard_curve_outputs(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     for name in analyze::output::curve::CURVE_FILES {
         let kind = if name.ends_with(".csv") {
             crate::files::Kind::Csv("volume_fraction,")
         } else {
             crate::files::Kind::Json
         };
-        crate::files::guard_output(&out.join(name), kind, &[tally.to_path_buf()])?;
+        crate::files::guard_output(&out.join(name), kind, inputs)?;
     }
-    let curve = analyze::curve::curve(&t)
-        .with_context(|| format!("cannot analyze the curve of {}", tally.display()))?;
-    analyze::output::curve::write_curve(&curve, out)
+    Ok(())
+}
+
+/// Writes curve.csv and curve_optimum.json of `curve` into `out` (guarded
+/// by [`guard_curve_outputs`]) and returns a summary line.
+pub fn write_curve_into(curve: &analyze::curve::Curve, out: &Path) -> Result<String> {
+    analyze::output::curve::write_curve(curve, out)
         .with_context(|| format!("cannot write the curve into {}", out.display()))?;
     let o = curve.optimum();
     let (first, last) = (&curve.points[0], &curve.points[curve.points.len() - 1]);
-    Ok(Some(format!(
+    Ok(format!(
         "  curve     {} points, volume fraction {:.2} … {:.2} %; optimum of d {}\n",
         curve.points.len(),
         100.0 * first.volume_fraction,
@@ -147,7 +160,7 @@ pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
             ),
             Err(e) => format!("not found: {e}"),
         }
-    )))
+    ))
 }
 
 /// Reads and analyses one tally file (with its sidecar's elapsed time).

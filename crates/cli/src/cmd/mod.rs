@@ -3,6 +3,7 @@
 pub mod analyze;
 pub mod bench;
 pub mod color;
+pub mod curve;
 pub mod merge;
 pub mod mesh;
 pub mod mie;
