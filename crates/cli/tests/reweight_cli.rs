@@ -74,6 +74,23 @@ fn csv_rows(text: &str) -> Vec<std::collections::HashMap<String, f64>> {
         .collect()
 }
 
+/// metrics.json of a direct trace at volume fraction `c` (`directC.tally`, analysed into `directC/`).
+fn direct_metrics(d: &Path, c: &str, photons: &str, seed: &str) -> serde_json::Value {
+    let out = format!("direct{c}.tally");
+    ok(trace(
+        d,
+        &out,
+        &["--concentration", c, "--photons", photons, "--seed", seed],
+    ));
+    let mdir = d.join(format!("direct{c}"));
+    std::fs::create_dir_all(&mdir).unwrap();
+    ok(stokes(
+        &["analyze", &out, "-o", mdir.to_str().unwrap(), "-q"],
+        d,
+    ));
+    metrics(&mdir)
+}
+
 fn metrics(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap()
 }
@@ -126,19 +143,7 @@ fn one_reweighted_run_agrees_with_direct_traces_at_other_concentrations() {
     }
 
     for (row, c, seed) in [(0, "0.09", "21"), (20, "0.15", "31")] {
-        let out = format!("direct{c}.tally");
-        ok(trace(
-            d,
-            &out,
-            &["--concentration", c, "--photons", "200000", "--seed", seed],
-        ));
-        let mdir = d.join(format!("direct{c}"));
-        std::fs::create_dir_all(&mdir).unwrap();
-        ok(stokes(
-            &["analyze", &out, "-o", mdir.to_str().unwrap(), "-q"],
-            d,
-        ));
-        let m = metrics(&mdir);
+        let m = direct_metrics(d, c, "200000", seed);
         let p = &curve[row];
         assert!((p["volume_fraction"] - c.parse::<f64>().unwrap()).abs() < 1e-12);
         let mut checks: Vec<(String, f64, f64, f64, f64)> = ["R", "G", "B", "d"]
@@ -366,19 +371,7 @@ fn four_reweighted_runs_give_the_whole_curve_and_agree_with_direct_traces() {
         (24, "0.12", "203"),
         (38, "0.19", "204"),
     ] {
-        let out = format!("direct{c}.tally");
-        ok(trace(
-            d,
-            &out,
-            &["--concentration", c, "--photons", "100000", "--seed", seed],
-        ));
-        let mdir = d.join(format!("direct{c}"));
-        std::fs::create_dir_all(&mdir).unwrap();
-        ok(stokes(
-            &["analyze", &out, "-o", mdir.to_str().unwrap(), "-q"],
-            d,
-        ));
-        let m = metrics(&mdir);
+        let m = direct_metrics(d, c, "100000", seed);
         let p = &curve[row];
         for k in ["R", "G", "B", "d"] {
             let (a, sa) = (p[k], p[&format!("{k}_stderr")]);
@@ -403,4 +396,76 @@ fn four_reweighted_runs_give_the_whole_curve_and_agree_with_direct_traces() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("run 2") && e.contains("--reweight"), "{e}");
     assert!(!d.join("bad/curve.csv").exists());
+}
+
+/// `stokes optimize --one-run`: one reweighted run at the middle of
+/// --range (one evaluation, no search) whose answer is its curve's optimum
+/// (exactly curve_optimum.json's, with the jackknife error), inside the
+/// range; a parameter other than the concentration, or a target, is
+/// refused by name before anything is traced.
+#[test]
+fn optimize_one_run_answers_from_the_curve_of_one_reweighted_run() {
+    let dir = reference_dir();
+    let d = dir.path();
+    let scene = reference_scene();
+    let base = |param: &str, out: &str, extra: &[&str]| {
+        let mut a = vec![
+            "optimize",
+            scene.to_str().unwrap(),
+            "--param",
+            param,
+            "--range",
+            "0.09..0.15",
+            "--one-run",
+            "--mode",
+            "mono",
+            "--geometry",
+            "analytic",
+            "--spectra",
+            "ref.spectra",
+            "--photons",
+            "100000",
+            "--seed",
+            "11",
+            "-o",
+            out,
+        ];
+        a.extend_from_slice(extra);
+        stokes(&a, d)
+    };
+    let o = ok(base("concentration", "opt", &[]));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("one reweighted run at 0.12"), "{stdout}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("opt/optimize.json")).unwrap())
+            .unwrap();
+    let curve: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("opt/eval-01/curve_optimum.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(doc["method"], "one_reweighted_run");
+    assert_eq!(doc["answer"]["method"], "curve");
+    assert_eq!(doc["answer"]["x"], curve["fit"]["x_opt"]);
+    assert_eq!(doc["answer"]["x_stderr"], curve["fit"]["x_opt_stderr"]);
+    let (x, e) = (
+        doc["answer"]["x"].as_f64().unwrap(),
+        doc["answer"]["x_stderr"].as_f64().unwrap(),
+    );
+    assert!(
+        (0.09..0.15).contains(&x) && e > 0.0 && e < 0.01,
+        "{x} ± {e}"
+    );
+    assert_eq!(
+        doc["reweight"].as_str().unwrap().split(':').nth(1),
+        Some("21")
+    );
+    assert!(!d.join("opt/eval-02").exists(), "one evaluation, no search");
+
+    let o = base("cap.height_mm", "opt1", &[]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--one-run answers --param concentration"));
+    let o = base("concentration", "opt2", &["--target-cct", "5000"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--one-run minimises d only"));
+    assert!(!d.join("opt1").exists() && !d.join("opt2").exists());
 }

@@ -8,6 +8,8 @@ pub mod merge;
 pub mod mesh;
 pub mod mie;
 pub mod optimize;
+pub mod optimize_curve;
+pub mod optimize_eval;
 pub mod optimize_xy;
 pub mod report;
 pub mod run;

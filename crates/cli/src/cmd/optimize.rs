@@ -26,7 +26,8 @@ use serde::Serialize;
 
 use analyze::numfmt;
 
-use crate::cmd::run::{run_pipeline, TraceFlags};
+use super::optimize_eval::{say, strip_large_files, write_optimize_json, Evaluator};
+use crate::cmd::run::TraceFlags;
 use crate::scene::SceneArgs;
 
 const LONG_HELP: &str = "\
@@ -59,6 +60,13 @@ top.cct_k or top.duv for a target) through all the evaluations, with its
 standard error (delta method); when that minimum falls on the end of the
 evaluated points, no number but a note that the optimum may lie outside
 --range.
+
+--one-run (--param concentration, d only): no search; one mono run at the
+middle c0 of --range traced with --reweight (default: 21 factors from
+A/c0 to B/c0, i.e. the whole range) into OUT/eval-01, and the answer is the
+optimum of its curve (curve_optimum.json: d of the R, G, B fits against the
+concentration, its error by the jackknife over batch groups). Keep --range
+within about +-25 % of its middle: the reweighted errors grow away from c0.
 
 Files: OUT/optimize.json (the answer, the fit, every evaluation; printed on
 stdout instead of the table with --json) and OUT/eval-NN, one per
@@ -131,6 +139,11 @@ pub struct Args {
     /// Print optimize.json on stdout (the progress table goes to stderr).
     #[arg(long)]
     pub json: bool,
+    /// No search: the answer from one reweighted run at the middle of
+    /// --range (--param concentration, objective d, mono): its curve's
+    /// optimum (--reweight, default the factors covering --range in 21 points).
+    #[arg(long)]
+    pub one_run: bool,
 }
 
 /// Parses `A..B`.
@@ -271,17 +284,18 @@ pub(crate) fn keeps_optics(param: &str) -> bool {
 
 /// The one answer of optimize.json.
 #[derive(Serialize)]
-struct Answer {
-    x: f64,
-    x_stderr: f64,
+pub(crate) struct Answer {
+    pub x: f64,
+    pub x_stderr: f64,
     /// `fit` (the minimum of the objective of the channel fits), `edge` (the
     /// fits are lowest at the end of the evaluated points: x is that point,
-    /// no error, the optimum may lie beyond) or `bracket` (the final
-    /// bracket's midpoint ± half its width, when there is no fit).
-    method: &'static str,
+    /// no error, the optimum may lie beyond), `bracket` (the final
+    /// bracket's midpoint ± half its width, when there is no fit) or, with
+    /// `--one-run`, `curve` (the curve's optimum inside its points).
+    pub method: &'static str,
     /// True when the answer is at an end of what was evaluated (see
     /// `method`): the optimum may lie outside --range.
-    at_range_edge: bool,
+    pub at_range_edge: bool,
 }
 
 /// One evaluation's run and the channels the answer is fitted from.
@@ -366,34 +380,19 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mut trace = args.trace.clone();
     trace.seed = Some(seed);
-    std::fs::create_dir_all(&args.output)
-        .with_context(|| format!("cannot create {}", args.output.display()))?;
-    // A concentration changes neither the optical data per particle nor the
-    // mesh (trace rescales the number density), so make them once.
-    let (mut spectra, mut mesh) = (args.spectra.clone(), args.mesh.clone());
-    if keeps_optics(&param) {
-        for (stage, slot, name) in [
-            ("spectra", &mut spectra, "scene.spectra"),
-            ("mesh", &mut mesh, "scene.ply"),
-        ] {
-            if slot.is_none() {
-                let p = args.output.join(name);
-                let mut a = crate::cmd::run::scene_args(&args.scene);
-                a.extend(["-o".into(), p.clone().into()]);
-                crate::cmd::run::stage(stage, a, true)?;
-                *slot = Some(p);
-            }
-        }
+    if args.one_run {
+        return super::optimize_curve::run(&args, &param, (lo, hi), trace);
     }
+    let evaluator = Evaluator::new(
+        &args.output,
+        &args.scene,
+        std::slice::from_ref(&param),
+        trace,
+        args.spectra.clone(),
+        args.mesh.clone(),
+    )?;
     // The table goes to stdout, or to stderr when stdout carries the JSON.
-    let say = |line: String| -> Result<()> {
-        if args.json {
-            eprintln!("{line}");
-            Ok(())
-        } else {
-            outln!("{line}")
-        }
-    };
+    let say = |line: String| say(args.json, line);
     say(format!(
         "{:>4} {:>12} {:>20}   (seed {seed}, same for every evaluation)",
         "eval", param, objective
@@ -410,16 +409,9 @@ pub fn run(args: Args) -> Result<()> {
     let result = analyze::search::golden_section(opts, |x| -> Result<(f64, f64)> {
         let n_eval = runs.len() + 1;
         let scene = scene_with(&args.scene, &param, x);
-        let dir = args.output.join(format!("eval-{n_eval:02}"));
-        let a = run_pipeline(
-            &scene,
-            &dir,
-            &trace,
-            spectra.as_deref(),
-            mesh.as_deref(),
-            true,
-        )
-        .with_context(|| format!("evaluation {n_eval} at {param} = {x}"))?;
+        let (dir, a) = evaluator
+            .evaluate(n_eval, &scene)
+            .with_context(|| format!("evaluation {n_eval} at {param} = {x}"))?;
         let m = &a.metrics;
         let (v, e) = target.value(m);
         if !v.is_finite() {
@@ -565,15 +557,12 @@ pub fn run(args: Args) -> Result<()> {
     }
     // Keep the best run whole, the others' small outputs only.
     let best_dir = runs[best_i].dir.clone();
-    if !args.keep_all {
+    if strip_large_files(
+        runs.iter().map(|r| r.dir.as_path()),
+        &best_dir,
+        args.keep_all,
+    )? {
         for r in runs.iter_mut().filter(|r| r.dir != best_dir) {
-            for f in LARGE_FILES {
-                let p = r.dir.join(f);
-                if p.exists() {
-                    std::fs::remove_file(&p)
-                        .with_context(|| format!("cannot remove {}", p.display()))?;
-                }
-            }
             r.complete = false;
         }
     }
@@ -600,13 +589,5 @@ pub fn run(args: Args) -> Result<()> {
         runs,
         result: &result,
     };
-    let json = serde_json::to_string_pretty(&doc)? + "\n";
-    let path = args.output.join("optimize.json");
-    analyze::output::atomic_write(&path, json.as_bytes())?;
-    if args.json {
-        out!("{json}")?;
-    } else {
-        outln!("wrote {}", path.display())?;
-    }
-    Ok(())
+    write_optimize_json(&args.output, &doc, args.json)
 }

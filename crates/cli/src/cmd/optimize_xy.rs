@@ -19,8 +19,8 @@ use serde::Serialize;
 use analyze::numfmt;
 use analyze::root2::{Root2Options, Root2Result, Root2Stop};
 
-use super::optimize::{keeps_optics, parse_range, scene_with, Args, LARGE_FILES};
-use crate::cmd::run::run_pipeline;
+use super::optimize::{parse_range, scene_with, Args};
+use super::optimize_eval::{say, strip_large_files, write_optimize_json, Evaluator};
 
 /// The target chromaticity, as given and in CIE 1960 (u, v).
 #[derive(Debug, Clone, Serialize)]
@@ -191,31 +191,15 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mut trace = args.trace.clone();
     trace.seed = Some(seed);
-    std::fs::create_dir_all(&args.output)
-        .with_context(|| format!("cannot create {}", args.output.display()))?;
-    let (mut spectra, mut mesh) = (args.spectra.clone(), args.mesh.clone());
-    if params.iter().all(|p| keeps_optics(p)) {
-        for (stage, slot, name) in [
-            ("spectra", &mut spectra, "scene.spectra"),
-            ("mesh", &mut mesh, "scene.ply"),
-        ] {
-            if slot.is_none() {
-                let p = args.output.join(name);
-                let mut a = crate::cmd::run::scene_args(&args.scene);
-                a.extend(["-o".into(), p.clone().into()]);
-                crate::cmd::run::stage(stage, a, true)?;
-                *slot = Some(p);
-            }
-        }
-    }
-    let say = |line: String| -> Result<()> {
-        if args.json {
-            eprintln!("{line}");
-            Ok(())
-        } else {
-            outln!("{line}")
-        }
-    };
+    let evaluator = Evaluator::new(
+        &args.output,
+        &args.scene,
+        &params,
+        trace,
+        args.spectra.clone(),
+        args.mesh.clone(),
+    )?;
+    let say = |line: String| say(args.json, line);
     let objective = format!(
         "top (u, v) at {} (u' = {:.5}, v' = {:.5})",
         target.given, target.u_prime, target.v_prime
@@ -244,16 +228,7 @@ pub fn run(args: Args) -> Result<()> {
     let result = analyze::root2::solve(opts, |p| -> Result<([f64; 2], [f64; 2])> {
         let n_eval = runs.len() + 1;
         let scene = scene_with(&scene_with(&args.scene, &params[0], p[0]), &params[1], p[1]);
-        let dir = args.output.join(format!("eval-{n_eval:02}"));
-        let a = run_pipeline(
-            &scene,
-            &dir,
-            &trace,
-            spectra.as_deref(),
-            mesh.as_deref(),
-            true,
-        )
-        .with_context(|| {
+        let (dir, a) = evaluator.evaluate(n_eval, &scene).with_context(|| {
             format!(
                 "evaluation {n_eval} at {} = {}, {} = {}",
                 params[0], p[0], params[1], p[1]
@@ -334,17 +309,11 @@ pub fn run(args: Args) -> Result<()> {
         tm30_rg: t.tm30_rg,
         tm30_rg_stderr: t.tm30_rg_stderr,
     };
-    if !args.keep_all {
-        for (dir, _) in runs.iter().filter(|(d, _)| *d != best_dir) {
-            for f in LARGE_FILES {
-                let p = dir.join(f);
-                if p.exists() {
-                    std::fs::remove_file(&p)
-                        .with_context(|| format!("cannot remove {}", p.display()))?;
-                }
-            }
-        }
-    }
+    strip_large_files(
+        runs.iter().map(|(d, _)| d.as_path()),
+        &best_dir,
+        args.keep_all,
+    )?;
     say(format!("best evaluation: {}", best_dir.display()))?;
     let doc = Doc2 {
         params: &args.param,
@@ -367,13 +336,5 @@ pub fn run(args: Args) -> Result<()> {
         runs: runs.into_iter().map(|(d, _)| d).collect(),
         result: &result,
     };
-    let json = serde_json::to_string_pretty(&doc)? + "\n";
-    let path = args.output.join("optimize.json");
-    analyze::output::atomic_write(&path, json.as_bytes())?;
-    if args.json {
-        out!("{json}")?;
-    } else {
-        outln!("wrote {}", path.display())?;
-    }
-    Ok(())
+    write_optimize_json(&args.output, &doc, args.json)
 }
