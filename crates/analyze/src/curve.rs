@@ -11,8 +11,8 @@
 //! photons (unbiased for the run at s·c₀), and every colour number is the
 //! same function of those spectra as in `metrics.json`
 //! ([`crate::metrics`]'s colour scale). Standard errors by batch means with
-//! the delta method over the per-batch records of the section, exactly as
-//! for a plain tally ([`crate::stats`]): they grow away from s = 1 as the
+//! the delta method over the records of the section (blocks of consecutive
+//! batches), exactly as for a plain tally ([`crate::stats`]): they grow away from s = 1 as the
 //! weights spread. The effective sample size is ESS(s) = (Σ w)² / Σ w²
 //! (Kish), N at s = 1.
 //!
@@ -169,33 +169,37 @@ fn curve_run(tally: &Tally) -> Result<CurveRun, AnalyzeError> {
     if photons == 0 {
         return Err(bad("it holds no photons".into()));
     }
-    if r.n_bins != n
-        || r.batches.len() != tally.batches.len()
-        || r.batches
-            .iter()
-            .zip(&tally.batches)
-            .any(|(a, b)| a.batch_index != b.batch_index)
-    {
-        return Err(bad(
-            "its reweighted batch records do not match its batches".into()
-        ));
+    // Photons per record: the batches of its block.
+    let k = r.block_batches;
+    let mut photons_of = vec![0u64; r.records.len()];
+    for b in &tally.batches {
+        let q = b.batch_index / k;
+        match r.records.binary_search_by_key(&q, |x| x.block) {
+            Ok(p) => photons_of[p] += b.photons,
+            Err(_) => {
+                return Err(bad(format!(
+                    "its reweighted records have no block for batch {}",
+                    b.batch_index
+                )))
+            }
+        }
+    }
+    if r.n_bins != n || photons_of.contains(&0) {
+        return Err(bad("its reweighted records do not match its batches".into()));
     }
     let s = r.scales.len();
-    let records: Vec<(u64, &tally::reweight::ReweightRecord)> = tally
-        .batches
-        .iter()
-        .map(|b| b.photons)
-        .zip(&r.batches)
-        .collect();
+    let records: Vec<(u64, &tally::reweight::ReweightRecord)> =
+        photons_of.into_iter().zip(&r.records).collect();
+    let fx = |v: &[u64], out: &mut Vec<f64>| out.extend(v.iter().map(|&x| reweight_from_fixed(x)));
     let groups = Groups::from_items(
         &records,
         DEFAULT_GROUPS,
         |(p, _)| *p,
         |(_, rec), out| {
             for j in 0..s {
-                out.extend_from_slice(&rec.top_spectrum[j * n..(j + 1) * n]);
-                out.extend_from_slice(&rec.center_spectrum[j * n..(j + 1) * n]);
-                out.extend_from_slice(&rec.buckets[j * N_BUCKETS..(j + 1) * N_BUCKETS]);
+                fx(&rec.top_spectrum[j * n..(j + 1) * n], out);
+                fx(&rec.center_spectrum[j * n..(j + 1) * n], out);
+                fx(&rec.buckets[j * N_BUCKETS..(j + 1) * N_BUCKETS], out);
             }
         },
     );

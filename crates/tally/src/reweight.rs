@@ -7,10 +7,11 @@
 //! path), and each s gets the weighted buckets, face spectra and
 //! central-zone spectrum (not the image, not the far-field yet).
 //!
-//! # Section `REWEIGHT`, payload (u64 words)
+//! # Section `REWEIGHT`, payload (u64 words), version 2
 //!
 //! | words | content |
 //! |---|---|
+//! | 1 | [`VERSION_2`] (a version-1 payload starts with S ≤ [`MAX_SCALES`] instead) |
 //! | 1 | S, the number of scale factors (1 … [`MAX_SCALES`]) |
 //! | 1 | n, bins (must be the layout's) |
 //! | S | the scale factors s_j (f64 bits, finite, ≥ 0, increasing) |
@@ -18,15 +19,32 @@
 //! | 3 n S | totals: face spectra, entry `(j · 3 + f) · n + k`, fixed point |
 //! | n S | totals: central-zone spectrum, entry `j · n + k`, fixed point |
 //! | S | totals: Σ w², entry j, fixed point |
-//! | 1 | B, the number of batch records |
-//! | B × (1 + S (7 + 2n + 1)) | per batch, in batch order: its index, then f64 bits of its buckets (7 S), top-face spectrum (n S), central-zone spectrum (n S) and Σ w² (S), laid out as the totals |
+//! | 1 | K, batches per record (a power of two) |
+//! | 1 | R, the number of records (≤ [`MAX_RECORDS`]) |
+//! | R × (1 + S (7 + 2n + 1)) | per record, in increasing block order: its block q (it sums the batches b with ⌊b / K⌋ = q), then, fixed point, its buckets (7 S), top-face spectrum (n S), central-zone spectrum (n S) and Σ w² (S), laid out as the totals |
 //!
 //! Fixed point here has scale 2^[`REWEIGHT_FIXED_BITS`] (not the tally's
 //! 2^32): a weight can exceed 1 (far from s = 1 by orders of magnitude), so
 //! the totals need more headroom; 2^−24 ≈ 6e−8 photon is the resolution,
-//! far below one batch's statistical noise. The per-batch records keep the
-//! side and bottom spectra out (totals only) to keep the file small: a
-//! record is S (2n + 8) words, 56 KB for 41 factors at 81 bins.
+//! far below one batch's statistical noise.
+//!
+//! The records are what the batch-means standard errors need, and no more:
+//! the top-face and central-zone spectra and the buckets (not the side and
+//! bottom spectra, which only the totals keep), summed over blocks of K
+//! consecutive batches, K the smallest power of two with every batch index
+//! below [`MAX_RECORDS`] · K. Analysis pools batches into at most 32 groups
+//! anyway ([`MAX_RECORDS`] = 64 blocks are 33 … 64 of them once K > 1), so
+//! nothing it uses is lost, and a record is S (2n + 8) words whatever the
+//! photon count: at most 64 of them, 3.6 MB for 41 factors at 81 bins (a
+//! per-batch record was 56 KB, 11 MB for a 200-batch tally). K depends only
+//! on the largest batch index and the records are exact integer sums, so
+//! shards merge into the bytes of one run in any order, and a continued
+//! run coarsens its blocks as it grows.
+//!
+//! Version 1 (records per batch, f64 bits, no K and R words: a batch
+//! count B, then per batch its index and the values) is still read, as
+//! K = 1 records converted to fixed point and then coarsened; it is
+//! written as version 2.
 
 use crate::batch::{Bucket, ExitFace, N_BUCKETS};
 use crate::error::TallyFileError;
@@ -52,23 +70,37 @@ pub fn reweight_from_fixed(v: u64) -> f64 {
     v as f64 / SCALE
 }
 
-/// One batch's record of the reweighted tallies (f64, for batch means).
+/// The first payload word of a version-2 section (larger than any S).
+pub const VERSION_2: u64 = 0x5257_0002;
+/// The most records a section keeps (blocks of consecutive batches).
+pub const MAX_RECORDS: u64 = 64;
+
+/// One block's record of the reweighted tallies (fixed point, for batch means).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReweightRecord {
-    /// The batch's index (records are kept in increasing index).
-    pub batch_index: u64,
+    /// The block q: the record sums the batches b with ⌊b / K⌋ = q.
+    pub block: u64,
     /// `j · 7 + b`.
-    pub buckets: Vec<f64>,
+    pub buckets: Vec<u64>,
     /// `j · n + k`.
-    pub top_spectrum: Vec<f64>,
+    pub top_spectrum: Vec<u64>,
     /// `j · n + k`.
-    pub center_spectrum: Vec<f64>,
+    pub center_spectrum: Vec<u64>,
     /// Σ w², entry j.
-    pub sum_w2: Vec<f64>,
+    pub sum_w2: Vec<u64>,
+}
+
+impl ReweightRecord {
+    fn add(&mut self, o: &Self) -> Result<(), TallyError> {
+        add_u64(&mut self.buckets, &o.buckets)?;
+        add_u64(&mut self.top_spectrum, &o.top_spectrum)?;
+        add_u64(&mut self.center_spectrum, &o.center_spectrum)?;
+        add_u64(&mut self.sum_w2, &o.sum_w2)
+    }
 }
 
 /// The `REWEIGHT` section of a tally: the scale factors and, per factor,
-/// the weighted totals and the per-batch records.
+/// the weighted totals and the per-block records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reweight {
     /// The scale factors s_j of the volume fraction (c = s·c₀): finite, ≥ 0, increasing, 1 … [`MAX_SCALES`] of them.
@@ -83,8 +115,20 @@ pub struct Reweight {
     pub center_spectrum: Vec<u64>,
     /// Fixed point, Σ w² per j.
     pub sum_w2: Vec<u64>,
-    /// In batch order.
-    pub batches: Vec<ReweightRecord>,
+    /// K, batches per record: the smallest power of two with every batch
+    /// index below [`MAX_RECORDS`] · K.
+    pub block_batches: u64,
+    /// In increasing block order.
+    pub records: Vec<ReweightRecord>,
+}
+
+/// The K of a tally whose largest batch index is `max_index`.
+fn block_batches_for(max_index: u64) -> u64 {
+    let mut k = 1u64;
+    while max_index / k >= MAX_RECORDS {
+        k *= 2;
+    }
+    k
 }
 
 /// Why a grid of scale factors is not usable.
@@ -147,13 +191,15 @@ impl Reweight {
             face_spectra: vec![0; s * 3 * n_bins],
             center_spectrum: vec![0; s * n_bins],
             sum_w2: vec![0; s],
-            batches: Vec::new(),
+            block_batches: 1,
+            records: Vec::new(),
             scales,
         }
     }
 
     /// Adds one batch's part, checked (same factors and bins, values
-    /// finite, ≥ 0 and within the fixed-point range).
+    /// finite, ≥ 0 and within the fixed-point range). The tally has
+    /// checked that `index` is new.
     pub fn add_batch(&mut self, index: u64, b: &ReweightBatch) -> Result<(), TallyError> {
         let bad = |what: String| TallyError::BadBatch { batch: index, what };
         if b.scales != self.scales || b.n_bins != self.n_bins {
@@ -179,34 +225,57 @@ impl Reweight {
                 )));
             }
         }
-        let pos = match self.batches.binary_search_by_key(&index, |r| r.batch_index) {
-            Ok(_) => return Err(TallyError::DuplicateBatch(index)),
-            Err(p) => p,
+        let n = self.n_bins;
+        let fixed = |v: &[f64]| v.iter().map(|x| to_fixed(*x)).collect::<Vec<u64>>();
+        let top: Vec<f64> = (0..self.scales.len())
+            .flat_map(|j| b.face_spectra[j * 3 * n..j * 3 * n + n].iter().copied())
+            .collect();
+        let rec = ReweightRecord {
+            block: index,
+            buckets: fixed(&b.buckets),
+            top_spectrum: fixed(&top),
+            center_spectrum: fixed(&b.center_spectrum),
+            sum_w2: fixed(&b.sum_w2),
         };
+        // Coarsen the blocks when this index needs a larger K, then add.
+        let k = self.block_batches.max(block_batches_for(index));
+        let mut records = Vec::with_capacity(self.records.len() + 1);
+        add_records(&mut records, k, &self.records, self.block_batches)?;
+        add_records(&mut records, k, &[rec], 1)?;
         add_fixed(&mut self.buckets, &b.buckets, index)?;
         add_fixed(&mut self.face_spectra, &b.face_spectra, index)?;
         add_fixed(&mut self.center_spectrum, &b.center_spectrum, index)?;
         add_fixed(&mut self.sum_w2, &b.sum_w2, index)?;
-        let n = self.n_bins;
-        let top = (0..self.scales.len())
-            .flat_map(|j| b.face_spectra[j * 3 * n..j * 3 * n + n].iter().copied())
-            .collect();
-        self.batches.insert(
-            pos,
-            ReweightRecord {
-                batch_index: index,
-                buckets: b.buckets.clone(),
-                top_spectrum: top,
-                center_spectrum: b.center_spectrum.clone(),
-                sum_w2: b.sum_w2.clone(),
-            },
-        );
+        self.records = records;
+        self.block_batches = k;
         Ok(())
     }
 
     fn record_words(&self) -> usize {
         1 + self.scales.len() * (N_BUCKETS + 2 * self.n_bins + 1)
     }
+}
+
+/// Adds `src`, records of blocks of `k_src` batches, into `dst` (records of
+/// blocks of `k` batches, `k` a multiple of `k_src`), keeping block order.
+fn add_records(
+    dst: &mut Vec<ReweightRecord>,
+    k: u64,
+    src: &[ReweightRecord],
+    k_src: u64,
+) -> Result<(), TallyError> {
+    for r in src {
+        let block = r.block * k_src / k;
+        match dst.binary_search_by_key(&block, |x| x.block) {
+            Ok(p) => dst[p].add(r)?,
+            Err(p) => {
+                let mut r = r.clone();
+                r.block = block;
+                dst.insert(p, r);
+            }
+        }
+    }
+    Ok(())
 }
 
 fn add_fixed(dst: &mut [u64], src: &[f64], batch: u64) -> Result<(), TallyError> {
@@ -238,6 +307,7 @@ impl TallySection for Reweight {
     const TAG: [u8; 8] = *b"REWEIGHT";
 
     fn encode(&self, out: &mut Vec<u64>) {
+        out.push(VERSION_2);
         out.push(self.scales.len() as u64);
         out.push(self.n_bins as u64);
         put_f64s(out, &self.scales);
@@ -245,18 +315,21 @@ impl TallySection for Reweight {
         out.extend_from_slice(&self.face_spectra);
         out.extend_from_slice(&self.center_spectrum);
         out.extend_from_slice(&self.sum_w2);
-        out.push(self.batches.len() as u64);
-        for r in &self.batches {
-            out.push(r.batch_index);
-            put_f64s(out, &r.buckets);
-            put_f64s(out, &r.top_spectrum);
-            put_f64s(out, &r.center_spectrum);
-            put_f64s(out, &r.sum_w2);
+        out.push(self.block_batches);
+        out.push(self.records.len() as u64);
+        for r in &self.records {
+            out.push(r.block);
+            out.extend_from_slice(&r.buckets);
+            out.extend_from_slice(&r.top_spectrum);
+            out.extend_from_slice(&r.center_spectrum);
+            out.extend_from_slice(&r.sum_w2);
         }
     }
 
     fn decode(w: &mut Words<'_>, header: &TallyHeader) -> Result<Self, TallyFileError> {
-        let s = w.u64()? as usize;
+        let first = w.u64()?;
+        let v2 = first == VERSION_2;
+        let s = if v2 { w.u64()? } else { first } as usize;
         let n = w.u64()? as usize;
         if n != header.layout.n_bins {
             return Err(w.corrupt(format!("{n} bins, the layout has {}", header.layout.n_bins)));
@@ -271,28 +344,51 @@ impl TallySection for Reweight {
         r.face_spectra.copy_from_slice(w.take(s * 3 * n)?);
         r.center_spectrum.copy_from_slice(w.take(s * n)?);
         r.sum_w2.copy_from_slice(w.take(s)?);
+        let k = if v2 { w.u64()? } else { 1 };
+        if !k.is_power_of_two() {
+            return Err(w.corrupt(format!("{k} batches per record (not a power of two)")));
+        }
         let b = w.u64()? as usize;
         if b.checked_mul(r.record_words())
             .is_none_or(|x| x > w.remaining())
+            || (v2 && b as u64 > MAX_RECORDS)
         {
-            return Err(w.corrupt(format!("{b} batch records do not fit its payload")));
+            return Err(w.corrupt(format!("{b} records do not fit its payload")));
         }
+        let mut records: Vec<ReweightRecord> = Vec::with_capacity(b);
         for _ in 0..b {
-            let batch_index = w.u64()?;
-            if r.batches
-                .last()
-                .is_some_and(|l| l.batch_index >= batch_index)
-            {
-                return Err(w.corrupt("its batch records are not in increasing batch order"));
+            let block = w.u64()?;
+            if records.last().is_some_and(|l| l.block >= block) {
+                return Err(w.corrupt("its records are not in increasing block order"));
             }
-            let rec = ReweightRecord {
-                batch_index,
-                buckets: w.f64s(s * N_BUCKETS)?,
-                top_spectrum: w.f64s(s * n)?,
-                center_spectrum: w.f64s(s * n)?,
-                sum_w2: w.f64s(s)?,
+            let mut take = |m: usize| -> Result<Vec<u64>, TallyFileError> {
+                if v2 {
+                    Ok(w.take(m)?.to_vec())
+                } else {
+                    Ok(w.f64s(m)?.into_iter().map(to_fixed).collect())
+                }
             };
-            r.batches.push(rec);
+            records.push(ReweightRecord {
+                block,
+                buckets: take(s * N_BUCKETS)?,
+                top_spectrum: take(s * n)?,
+                center_spectrum: take(s * n)?,
+                sum_w2: take(s)?,
+            });
+        }
+        if v2 && records.last().is_some_and(|l| l.block >= MAX_RECORDS) {
+            return Err(w.corrupt(format!(
+                "a record of block ≥ {MAX_RECORDS} ({k} batches per record is too few)"
+            )));
+        }
+        if v2 {
+            r.records = records;
+            r.block_batches = k;
+        } else {
+            // Version 1: one record per batch (K = 1); coarsen to the K of its largest index.
+            let k = records.last().map_or(1, |l| block_batches_for(l.block));
+            add_records(&mut r.records, k, &records, 1).map_err(|e| w.corrupt(e.to_string()))?;
+            r.block_batches = k;
         }
         Ok(r)
     }
@@ -303,19 +399,16 @@ impl TallySection for Reweight {
                 "reweighting factors (`--reweight`)".into(),
             ));
         }
-        if let Some(r) = other.batches.iter().find(|r| {
-            self.batches
-                .binary_search_by_key(&r.batch_index, |x| x.batch_index)
-                .is_ok()
-        }) {
-            return Err(TallyError::DuplicateBatch(r.batch_index));
-        }
+        let k = self.block_batches.max(other.block_batches);
+        let mut records = Vec::new();
+        add_records(&mut records, k, &self.records, self.block_batches)?;
+        add_records(&mut records, k, &other.records, other.block_batches)?;
         add_u64(&mut self.buckets, &other.buckets)?;
         add_u64(&mut self.face_spectra, &other.face_spectra)?;
         add_u64(&mut self.center_spectrum, &other.center_spectrum)?;
         add_u64(&mut self.sum_w2, &other.sum_w2)?;
-        self.batches.extend(other.batches.iter().cloned());
-        self.batches.sort_by_key(|r| r.batch_index);
+        self.records = records;
+        self.block_batches = k;
         Ok(())
     }
 }

@@ -143,3 +143,59 @@ fn the_framing_round_trips_a_payload_and_checks_its_length() {
     let e = decode_section::<Probe>(&nan, &h).unwrap_err();
     assert!(e.to_string().contains("not a finite number"), "{e}");
 }
+
+/// The `REWEIGHT` records are blocks of K consecutive batches, K the
+/// smallest power of two with every index below 64·K: 300 batches give
+/// K = 8 and 38 records whose sums are the totals' (top-face spectrum),
+/// and the section is the same whether the batches come in order, in
+/// reverse, or as two shards (even and odd indices) merged; it survives
+/// its own encoding.
+#[test]
+fn reweight_records_are_blocks_independent_of_order_and_sharding() {
+    use tally::reweight::{PhotonEnd, Reweight, ReweightBatch, MAX_RECORDS};
+    use tally::{Bucket, ExitFace};
+    let scales = vec![0.8, 1.0, 1.2];
+    let header = header(5, 250);
+    let n = header.layout.n_bins;
+    let batch = |i: u64| {
+        let mut b = ReweightBatch::new(&scales, n);
+        for p in 0..(3 + i % 7) {
+            let end = if p % 3 == 0 {
+                PhotonEnd::Ended(Bucket::AbsorbedDie)
+            } else {
+                PhotonEnd::Escaped {
+                    face: ExitFace::Top,
+                    in_center: p % 2 == 0,
+                    bin: ((i + p) % n as u64) as usize,
+                }
+            };
+            b.record((i % 5 + p) as u32, 0.1 * (i + p) as f64, end);
+        }
+        b
+    };
+    let of = |idx: &mut dyn Iterator<Item = u64>| {
+        let mut r = Reweight::new(scales.clone(), n);
+        for i in idx {
+            r.add_batch(i, &batch(i)).unwrap();
+        }
+        r
+    };
+    let in_order = of(&mut (0..300));
+    assert_eq!(in_order.block_batches, 8);
+    assert_eq!(in_order.records.len(), 38);
+    assert!(in_order.records.len() as u64 <= MAX_RECORDS);
+    assert_eq!(of(&mut (0..300).rev()), in_order);
+    let mut even = of(&mut (0..300).step_by(2));
+    let odd = of(&mut (1..300).step_by(2));
+    even.merge(&odd).unwrap();
+    assert_eq!(even, in_order);
+    for k in 0..n * scales.len() {
+        let sum: u64 = in_order.records.iter().map(|r| r.top_spectrum[k]).sum();
+        let (j, bin) = (k / n, k % n);
+        assert_eq!(sum, in_order.face_spectra[j * 3 * n + bin], "entry {k}");
+    }
+    let mut words = Vec::new();
+    in_order.encode(&mut words);
+    let back = Reweight::decode(&mut Words::new(*b"REWEIGHT", &words), &header);
+    assert_eq!(back.unwrap(), in_order);
+}
