@@ -62,14 +62,15 @@ bench: build
 
 # One reweighted run (the whole curve 9 … 15 %, README "A whole curve from
 # one run") against `make sweep` (11 direct runs), side by side in one
-# invocation: prints both wall times and their ratio. Same PHOTONS per run.
+# invocation: prints both wall times and their ratio. Same PHOTONS per run
+# and the same FARFIELD (pipelines/sweep.mk) for both.
 CURVE_PHOTONS ?= 2000000
 CURVE_OUT     ?= out/curve-bench
 curve-bench: build
 	@rm -rf $(CURVE_OUT); mkdir -p $(CURVE_OUT); \
 	t0=$$(date +%s.%N); \
 	$(STOKES) run data/scenes/white-led.toml -o $(CURVE_OUT)/reweighted --mode mono \
-	  --concentration 0.12 --photons $(CURVE_PHOTONS) --reweight 0.75..1.25:21 --quiet > /dev/null || exit 1; \
+	  --concentration 0.12 --photons $(CURVE_PHOTONS) --reweight 0.75..1.25:21 $(FARFIELD) --quiet > /dev/null || exit 1; \
 	t1=$$(date +%s.%N); \
 	$(MAKE) --no-print-directory sweep OUT=$(CURVE_OUT)/sweep MODE=mono PHOTONS=$(CURVE_PHOTONS) > $(CURVE_OUT)/sweep.log || exit 1; \
 	t2=$$(date +%s.%N); \
