@@ -26,7 +26,7 @@ use serde::Serialize;
 
 use analyze::numfmt;
 
-use super::optimize_eval::{say, strip_large_files, write_optimize_json, Evaluator};
+use super::optimize_eval::{say, strip_large_files, write_optimize_json, AtAnswer, Evaluator};
 use crate::cmd::run::TraceFlags;
 use crate::scene::SceneArgs;
 
@@ -193,7 +193,7 @@ impl Objective {
                 (None, Some(d), None) => Objective::Duv(d),
                 (None, None, Some((x, y))) => Objective::Xy(x, y),
                 _ => bail!(
-                    "one parameter meets one target: give one of --target-cct, --target-duv, --target-x/--target-y                      (a CCT and a Duv together need two parameters)"
+                    "one parameter meets one target: give one of --target-cct, --target-duv, --target-x/--target-y (a CCT and a Duv together need two parameters)"
                 ),
             },
         )
@@ -303,6 +303,9 @@ pub(crate) struct Answer {
 struct Run {
     dir: PathBuf,
     x: f64,
+    /// Its top face's metrics.
+    #[serde(skip)]
+    top: analyze::metrics::Top,
     channels: Vec<f64>,
     channels_stderr: Vec<f64>,
     /// False when its large files were removed (not the best, no --keep-all).
@@ -321,6 +324,8 @@ struct Doc<'a> {
     fit: Option<analyze::fit::Optimum>,
     fit_error: Option<String>,
     best_run: PathBuf,
+    /// The best evaluation's top-face metrics.
+    at_best: AtAnswer,
     runs: Vec<Run>,
     result: &'a analyze::search::SearchResult,
 }
@@ -421,6 +426,7 @@ pub fn run(args: Args) -> Result<()> {
         runs.push(Run {
             dir,
             x,
+            top: m.top.clone(),
             channels,
             channels_stderr,
             complete: true,
@@ -545,7 +551,10 @@ pub fn run(args: Args) -> Result<()> {
             numfmt::sig4(result.bracket_lo),
             numfmt::sig4(result.bracket_hi),
         ))?;
-        if let (Ok(o), "fit") = (&fit, answer.method) {
+        // (For a target, the objective |q − q*| of the fit is 0 at its root
+        // by construction: the metrics below say how close the run came.)
+        if let (Ok(o), "fit", Objective::White | Objective::Xy(..)) = (&fit, answer.method, target)
+        {
             say(format!(
                 "{objective} there = {}",
                 numfmt::pm(o.y_opt, o.y_opt_stderr)
@@ -566,6 +575,12 @@ pub fn run(args: Args) -> Result<()> {
             r.complete = false;
         }
     }
+    let at_best = AtAnswer::of(best_dir.clone(), &runs[best_i].top);
+    say(format!(
+        "at the best evaluation ({param} = {}): {}",
+        numfmt::sig4(best_x),
+        at_best.summary()
+    ))?;
     say(format!(
         "best evaluation: {} ({param} = {}){}",
         best_dir.display(),
@@ -586,6 +601,7 @@ pub fn run(args: Args) -> Result<()> {
         fit_error: fit.as_ref().err().map(|e| e.to_string()),
         fit: fit.ok(),
         best_run: best_dir,
+        at_best,
         runs,
         result: &result,
     };

@@ -7,6 +7,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use serde::Serialize;
+
+use analyze::numfmt;
 
 use super::optimize::{keeps_optics, LARGE_FILES};
 use crate::cmd::run::{run_pipeline, TraceFlags};
@@ -127,4 +130,75 @@ pub(crate) fn write_optimize_json(
         outln!("wrote {}", path.display())?;
     }
     Ok(())
+}
+
+/// The top face's metrics of an evaluation (the answer's, or the best
+/// one's), each with its standard error: what a designer reads off an
+/// optimisation besides the parameters.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct AtAnswer {
+    dir: PathBuf,
+    x: f64,
+    x_stderr: f64,
+    y: f64,
+    y_stderr: f64,
+    cct_k: f64,
+    cct_k_stderr: f64,
+    duv: f64,
+    duv_stderr: f64,
+    luminous_lm: f64,
+    luminous_lm_stderr: f64,
+    radiant_w: f64,
+    radiant_w_stderr: f64,
+    ra: f64,
+    ra_stderr: f64,
+    r9: f64,
+    r9_stderr: f64,
+    tm30_rf: f64,
+    tm30_rf_stderr: f64,
+    tm30_rg: f64,
+    tm30_rg_stderr: f64,
+}
+
+impl AtAnswer {
+    /// The metrics of the evaluation in `dir`, from its top face.
+    pub fn of(dir: PathBuf, t: &analyze::metrics::Top) -> Self {
+        Self {
+            dir,
+            x: t.x,
+            x_stderr: t.x_stderr,
+            y: t.y,
+            y_stderr: t.y_stderr,
+            cct_k: t.cct_k,
+            cct_k_stderr: t.cct_k_stderr,
+            duv: t.duv,
+            duv_stderr: t.duv_stderr,
+            luminous_lm: t.luminous_lm,
+            luminous_lm_stderr: t.luminous_lm_stderr,
+            radiant_w: t.radiant_w,
+            radiant_w_stderr: t.radiant_w_stderr,
+            ra: t.ra,
+            ra_stderr: t.ra_stderr,
+            r9: t.r9,
+            r9_stderr: t.r9_stderr,
+            tm30_rf: t.tm30_rf,
+            tm30_rf_stderr: t.tm30_rf_stderr,
+            tm30_rg: t.tm30_rg,
+            tm30_rg_stderr: t.tm30_rg_stderr,
+        }
+    }
+
+    /// `CCT … K, Duv …, … lm, Ra …, R9 …, TM-30 Rf …, Rg …`, each ± its error.
+    pub fn summary(&self) -> String {
+        format!(
+            "CCT {} K, Duv {}, {} lm, Ra {}, R9 {}, TM-30 Rf {}, Rg {}",
+            numfmt::pm(self.cct_k, self.cct_k_stderr),
+            numfmt::pm(self.duv, self.duv_stderr),
+            numfmt::pm(self.luminous_lm, self.luminous_lm_stderr),
+            numfmt::pm(self.ra, self.ra_stderr),
+            numfmt::pm(self.r9, self.r9_stderr),
+            numfmt::pm(self.tm30_rf, self.tm30_rf_stderr),
+            numfmt::pm(self.tm30_rg, self.tm30_rg_stderr)
+        )
+    }
 }

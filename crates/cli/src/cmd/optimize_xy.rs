@@ -20,7 +20,7 @@ use analyze::numfmt;
 use analyze::root2::{Root2Options, Root2Result, Root2Stop};
 
 use super::optimize::{parse_range, scene_with, Args};
-use super::optimize_eval::{say, strip_large_files, write_optimize_json, Evaluator};
+use super::optimize_eval::{say, strip_large_files, write_optimize_json, AtAnswer, Evaluator};
 
 /// The target chromaticity, as given and in CIE 1960 (u, v).
 #[derive(Debug, Clone, Serialize)]
@@ -92,32 +92,6 @@ impl Target {
             duv,
         })
     }
-}
-
-/// The metrics at the answer, each with its standard error.
-#[derive(Serialize)]
-struct AtAnswer {
-    dir: PathBuf,
-    x: f64,
-    x_stderr: f64,
-    y: f64,
-    y_stderr: f64,
-    cct_k: f64,
-    cct_k_stderr: f64,
-    duv: f64,
-    duv_stderr: f64,
-    luminous_lm: f64,
-    luminous_lm_stderr: f64,
-    radiant_w: f64,
-    radiant_w_stderr: f64,
-    ra: f64,
-    ra_stderr: f64,
-    r9: f64,
-    r9_stderr: f64,
-    tm30_rf: f64,
-    tm30_rf_stderr: f64,
-    tm30_rg: f64,
-    tm30_rg_stderr: f64,
 }
 
 #[derive(Serialize)]
@@ -270,45 +244,14 @@ pub fn run(args: Args) -> Result<()> {
         result.best + 1,
         result.evaluations.len()
     ))?;
-    say(format!(
-        "there: CCT {} K, Duv {}, {} lm, Ra {}, R9 {}, TM-30 Rf {}, Rg {}",
-        numfmt::pm(t.cct_k, t.cct_k_stderr),
-        numfmt::pm(t.duv, t.duv_stderr),
-        numfmt::pm(t.luminous_lm, t.luminous_lm_stderr),
-        numfmt::pm(t.ra, t.ra_stderr),
-        numfmt::pm(t.r9, t.r9_stderr),
-        numfmt::pm(t.tm30_rf, t.tm30_rf_stderr),
-        numfmt::pm(t.tm30_rg, t.tm30_rg_stderr)
-    ))?;
+    let at_answer = AtAnswer::of(best_dir.clone(), t);
+    say(format!("there: {}", at_answer.summary()))?;
     if result.stop != Root2Stop::Converged && result.stop != Root2Stop::NoiseFloor {
         say(
             "note: the target was not reached; widen the --range or allow more --max-evals".into(),
         )?;
     }
     let best_dir = best_dir.clone();
-    let at_answer = AtAnswer {
-        dir: best_dir.clone(),
-        x: t.x,
-        x_stderr: t.x_stderr,
-        y: t.y,
-        y_stderr: t.y_stderr,
-        cct_k: t.cct_k,
-        cct_k_stderr: t.cct_k_stderr,
-        duv: t.duv,
-        duv_stderr: t.duv_stderr,
-        luminous_lm: t.luminous_lm,
-        luminous_lm_stderr: t.luminous_lm_stderr,
-        radiant_w: t.radiant_w,
-        radiant_w_stderr: t.radiant_w_stderr,
-        ra: t.ra,
-        ra_stderr: t.ra_stderr,
-        r9: t.r9,
-        r9_stderr: t.r9_stderr,
-        tm30_rf: t.tm30_rf,
-        tm30_rf_stderr: t.tm30_rf_stderr,
-        tm30_rg: t.tm30_rg,
-        tm30_rg_stderr: t.tm30_rg_stderr,
-    };
     strip_large_files(
         runs.iter().map(|(d, _)| d.as_path()),
         &best_dir,
