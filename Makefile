@@ -85,7 +85,8 @@ curve-bench: build
 # (≈ 1e-3 to 1e-2 each), i.e. almost always 0.
 SEED_TESTS := trace:transport_modes trace:transport_analytic trace:transport_body \
               trace:samplers_chi2 trace:caps_independent medium:chi2_phase analyze:search_synthetic \
-              stokes:plain_reference stokes:py_reference stokes:absolute_numbers stokes:mesh_geometry_cli
+              stokes:plain_reference stokes:py_reference stokes:absolute_numbers stokes:mesh_geometry_cli \
+              stokes:cup_reference
 
 test-seeds: build
 	@log=$(CURDIR)/target/test-seeds.log; mkdir -p target; : > $$log; fails=0; runs=0; \
