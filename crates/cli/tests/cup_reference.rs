@@ -103,16 +103,22 @@ fn with_box_die(mut c: Cup) -> Cup {
 }
 
 impl Cup {
-    /// The scene file (SPEC §7 keys).
-    fn scene(&self, name: &str, photons: u64, seed: u64) -> String {
-        let faces = if self.die_thickness_mm > 0.0 {
-            format!(
-                "faces = {{ top = {}, sides = {} }}\n",
-                self.top_share,
-                1.0 - self.top_share
+    /// The scene file (SPEC §7 keys); photons and seed go on the command
+    /// line (a TOML integer cannot hold every 64-bit seed).
+    fn scene(&self, name: &str) -> String {
+        // A box die: its height and the emission shares of its faces; a
+        // flat die: neither key (absent, the die top of today's scenes).
+        let (faces, thickness) = if self.die_thickness_mm > 0.0 {
+            (
+                format!(
+                    "faces = {{ top = {}, sides = {} }}\n",
+                    self.top_share,
+                    1.0 - self.top_share
+                ),
+                format!("thickness_mm = {}\n", self.die_thickness_mm),
             )
         } else {
-            String::new()
+            (String::new(), String::new())
         };
         let finish = match self.finish {
             Finish::Specular => "specular",
@@ -133,8 +139,7 @@ spectrum = {{ gaussian = {{ peak_nm = 550, fwhm_nm = 20, min_nm = 545, max_nm = 
 power_w = 1.0
 {faces}[die]
 size_mm = [{w}, {d}]
-thickness_mm = {t}
-reflectance = {rd}
+{thickness}reflectance = {rd}
 [substrate]
 reflectance = {rf}
 [reflector]
@@ -155,13 +160,9 @@ pixels = 8
 [farfield]
 theta_step_deg = {RING_DEG}
 phi_bins = 1
-[run]
-photons = {photons}
-seed = {seed}
 "#,
             w = self.die_size_mm[0],
             d = self.die_size_mm[1],
-            t = self.die_thickness_mm,
             rd = self.die_reflectance,
             rf = self.floor_reflectance,
             rb = self.bottom_radius_mm,
@@ -249,13 +250,20 @@ impl Run {
 
 /// Writes the scene into `dir` and runs `stokes run` on it.
 fn stokes_cup(dir: &Path, name: &str, c: &Cup, photons: u64, seed: u64) -> Run {
-    std::fs::write(
-        dir.join(format!("{name}.toml")),
-        c.scene(name, photons, seed),
-    )
-    .unwrap();
+    std::fs::write(dir.join(format!("{name}.toml")), c.scene(name)).unwrap();
+    let (photons_arg, seed_arg) = (photons.to_string(), seed.to_string());
     ok(stokes_in(
-        &["run", &format!("{name}.toml"), "-o", name, "--quiet"],
+        &[
+            "run",
+            &format!("{name}.toml"),
+            "-o",
+            name,
+            "--quiet",
+            "--photons",
+            &photons_arg,
+            "--seed",
+            &seed_arg,
+        ],
         dir,
     ));
     let out = dir.join(name);
@@ -968,7 +976,7 @@ fn the_reference_tracer_meets_the_view_factor_and_loses_nothing_at_reflectance_o
     // The reference's own geometry checked by the exact results A and B
     // (no stokes here): black cup, index 1 → the view factor; white cup →
     // everything through the top.
-    let n = 400_000;
+    let n = 1_000_000;
     for (i, c) in [
         cup(0.0, Finish::Specular, 0.0, 0.0, 1.0),
         with_box_die(cup(0.0, Finish::Diffuse, 0.0, 0.0, 1.0)),
@@ -1011,7 +1019,7 @@ fn the_reference_tracer_meets_the_view_factor_and_loses_nothing_at_reflectance_o
 /// A: `exit.top` of a black cup with a cap of index 1 is the view factor.
 fn check_view_factor(what: &str, c: &Cup, seed: u64) {
     let dir = tempfile::tempdir().unwrap();
-    let photons = 1_000_000;
+    let photons = 2_000_000;
     let run = stokes_cup(dir.path(), "black", c, photons, seed);
     run.assert_books(what);
     let (f, e) = c.first_flight_with_error();
@@ -1035,7 +1043,7 @@ fn check_view_factor(what: &str, c: &Cup, seed: u64) {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector], frustum cap and box die (branch pkg)"]
+#[ignore = "needs issue 12's [reflector] and cap.shape = \"frustum\": branch pkg, not on this branch yet"]
 fn a_black_cup_passes_the_view_factor_of_its_opening_flat_die() {
     check_view_factor(
         "black cup, flat die",
@@ -1045,7 +1053,7 @@ fn a_black_cup_passes_the_view_factor_of_its_opening_flat_die() {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector], frustum cap and box die (branch pkg)"]
+#[ignore = "needs issue 12's box die ([die] thickness_mm, source.faces) with [reflector] and the frustum cap: branch pkg, not on this branch yet"]
 fn a_black_cup_passes_the_view_factor_of_its_opening_box_die_with_side_emission() {
     check_view_factor(
         "black cup, box die",
@@ -1077,7 +1085,7 @@ fn check_nothing_lost(what: &str, c: &Cup, seed: u64) {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector], frustum cap and box die (branch pkg)"]
+#[ignore = "needs issue 12's [reflector] and cap.shape = \"frustum\": branch pkg, not on this branch yet"]
 fn a_white_cup_loses_nothing_but_through_the_top_flat_die_specular_wall() {
     check_nothing_lost(
         "white cup, flat die, specular",
@@ -1087,7 +1095,7 @@ fn a_white_cup_loses_nothing_but_through_the_top_flat_die_specular_wall() {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector], frustum cap and box die (branch pkg)"]
+#[ignore = "needs issue 12's box die ([die] thickness_mm, source.faces) with [reflector] and the frustum cap: branch pkg, not on this branch yet"]
 fn a_white_cup_loses_nothing_but_through_the_top_box_die_diffuse_wall() {
     check_nothing_lost(
         "white cup, box die, diffuse",
@@ -1106,7 +1114,7 @@ fn check_against_reference(what: &str, c: &Cup, seed: u64) {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector], frustum cap and box die (branch pkg)"]
+#[ignore = "needs issue 12's [reflector] and cap.shape = \"frustum\": branch pkg, not on this branch yet"]
 fn a_clear_filled_cup_matches_the_independent_ray_tracer_flat_die_specular_wall() {
     check_against_reference(
         "clear cup, flat die, specular",
@@ -1116,7 +1124,7 @@ fn a_clear_filled_cup_matches_the_independent_ray_tracer_flat_die_specular_wall(
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector], frustum cap and box die (branch pkg)"]
+#[ignore = "needs issue 12's box die ([die] thickness_mm, source.faces) with [reflector] and the frustum cap: branch pkg, not on this branch yet"]
 fn a_clear_filled_cup_matches_the_independent_ray_tracer_box_die_diffuse_wall() {
     check_against_reference(
         "clear cup, box die, diffuse",
