@@ -256,6 +256,7 @@ fn trace_a_few_photons(optics: medium::OpticalData) -> Result<()> {
         die: Some(DieModel {
             size_mm: [0.5, 0.5],
         }),
+        reflector: None,
         tally_layout: tally_layout.clone(),
         max_events: 200,
     };

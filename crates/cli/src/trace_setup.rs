@@ -279,6 +279,15 @@ pub fn geometry_entries(loaded: &LoadedScene) -> Result<Vec<(String, String)>> {
             e.push(("cap.height_mm".into(), height_mm.to_string()));
         }
         CapShapeSpec::Box { size_mm } => e.push(("cap.size_mm".into(), join(size_mm))),
+        CapShapeSpec::Frustum {
+            bottom_radius_mm,
+            top_radius_mm,
+            height_mm,
+        } => {
+            e.push(("cap.bottom_radius_mm".into(), bottom_radius_mm.to_string()));
+            e.push(("cap.top_radius_mm".into(), top_radius_mm.to_string()));
+            e.push(("cap.height_mm".into(), height_mm.to_string()));
+        }
         CapShapeSpec::Mesh { file } => {
             let path = loaded.resolve_path(file);
             let bytes = crate::scene::read_data_input(&path)
@@ -434,6 +443,18 @@ fn check_mesh_scene(
                 (CapShape::Box { size_mm: s1 }, CapShape::Box { size_mm: s2 }) => {
                     (0..3).all(|i| close(s1[i], s2[i]))
                 }
+                (
+                    CapShape::Frustum {
+                        bottom_radius_mm: a1,
+                        top_radius_mm: b1,
+                        height_mm: h1,
+                    },
+                    CapShape::Frustum {
+                        bottom_radius_mm: a2,
+                        top_radius_mm: b2,
+                        height_mm: h2,
+                    },
+                ) => close(a1, a2) && close(b1, b2) && close(h1, h2),
                 _ => false,
             };
             if !same_shape || !(close(a.gap_mm, cap.gap_mm) || a.gap_mm == cap.gap_mm) {
@@ -529,6 +550,7 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
         source,
         cap,
         die,
+        reflector: inputs.loaded.model.reflector.clone(),
         tally_layout,
         max_events: MAX_EVENTS,
     };

@@ -180,12 +180,13 @@ fn every_scene_key_the_parser_accepts_is_documented_and_no_other() {
     let doc = reference();
     let dir = tempfile::tempdir().unwrap();
     // (reference heading, --set probe that makes the loader list that table's keys)
-    let tables: [(&str, &str); 17] = [
+    let tables: [(&str, &str); 18] = [
         ("### Top level", "__probe=1"),
         ("### `[grid]`", "grid.__probe=1"),
         ("### `[source]`", "source.__probe=1"),
         ("### `[die]`", "die.__probe=1"),
         ("### `[substrate]`", "substrate.__probe=1"),
+        ("### `[reflector]`", "reflector.__probe=1"),
         ("### `[cap]`", "cap.__probe=1"),
         (
             "### `[[cap.components]]` kind = \"particles\"",
@@ -268,6 +269,7 @@ fn every_scene_key_the_parser_accepts_is_documented_and_no_other() {
             "cap.components.0.phase=__probe",
         ),
         ("### `[run]`", "mode", "run.mode=__probe"),
+        ("### `[reflector]`", "finish", "reflector.finish=__probe"),
     ];
     for (heading, key, probe) in values {
         let accepted = expected_after_probe(&refusal(dir.path(), probe));

@@ -14,6 +14,8 @@
 //!   [`Cylinder`], the cap cylinder as the transport traces it (exit from
 //!   inside, entry from outside, a flight ending inside answered without a
 //!   surface test).
+//! - [`cone`]: the cone of the `frustum` cap and of the reflector
+//!   [`Cup`] (whose inside is that frustum; [`Cup::exit`], [`Cup::check_cap`]).
 //! - [`mesh`]: [`TaggedMesh`], [`mesh_cap`] / [`mesh_die`] at a
 //!   [`MeshResolution`], [`TaggedMesh::check_closed_oriented`].
 //! - [`bvh`]: binned-SAH BVH + watertight ray–triangle test.
@@ -51,12 +53,14 @@
 pub use glam::DVec3;
 
 pub mod bvh;
+pub mod cone;
 pub mod mesh;
 pub mod ply;
 pub mod shape;
 
 use std::sync::Arc;
 
+pub use cone::{Cup, CupExit, CUP_FIT_TOLERANCE};
 pub use mesh::{mesh_cap, mesh_die, MeshResolution, TaggedMesh};
 pub use ply::{
     check_mesh_fits_cap, read_scene_meshes, write_scene_meshes, write_scene_meshes_stamped,

@@ -378,19 +378,28 @@ pub fn mesh_cap(cap: &Cap, res: MeshResolution) -> Result<TaggedMesh, GeometryEr
     let n = res.segments;
     let mut m = TaggedMesh::default();
     match cap.shape {
-        CapShape::Cylinder {
-            radius_mm: r,
-            height_mm: h,
-        } => {
+        CapShape::Cylinder { .. } | CapShape::Frustum { .. } => {
+            let (r, rt, h) = match cap.shape {
+                CapShape::Frustum {
+                    bottom_radius_mm,
+                    top_radius_mm,
+                    height_mm,
+                } => (bottom_radius_mm, top_radius_mm, height_mm),
+                CapShape::Cylinder {
+                    radius_mm,
+                    height_mm,
+                } => (radius_mm, radius_mm, height_mm),
+                _ => unreachable!("matched above"),
+            };
             let bottom = ring(&mut m.vertices, n, r, g);
-            let top = ring(&mut m.vertices, n, r, g + h);
+            let top = ring(&mut m.vertices, n, rt, g + h);
             for j in 0..n as usize {
                 let k = (j + 1) % n as usize;
                 m.triangles.push([bottom[j], bottom[k], top[k]]);
                 m.triangles.push([bottom[j], top[k], top[j]]);
                 m.tags.extend([SurfaceTag::CapSide, SurfaceTag::CapSide]);
             }
-            disk(&mut m, &top, r, g + h, res.rings, true, SurfaceTag::CapTop);
+            disk(&mut m, &top, rt, g + h, res.rings, true, SurfaceTag::CapTop);
             disk(
                 &mut m,
                 &bottom,
@@ -566,6 +575,14 @@ mod tests {
                 2.0 * PI * big_r * h * big_r * (1.0 - delta.cos())
             }
             CapShape::Box { .. } => 0.0,
+            CapShape::Frustum {
+                bottom_radius_mm: a,
+                top_radius_mm: b,
+                height_mm: h,
+            } => {
+                let (r, slant) = (a.max(b), (h * h + (b - a) * (b - a)).sqrt());
+                PI * (a + b) * slant * r * (1.0 - (alpha / 2.0).cos())
+            }
         }
     }
 

@@ -46,6 +46,16 @@ pub enum CapShape {
         /// Edge lengths [x, y, z], mm.
         size_mm: [f64; 3],
     },
+    /// Frustum of a cone: radius r₀ at its base, r₁ at its top, height h
+    /// (the binder filling a reflector cup; [`crate::cone`]).
+    Frustum {
+        /// Base radius r₀, mm.
+        bottom_radius_mm: f64,
+        /// Top radius r₁, mm.
+        top_radius_mm: f64,
+        /// Height h, mm.
+        height_mm: f64,
+    },
 }
 
 /// A placed cap: `shape` with its base at z = `gap_mm`.
@@ -90,6 +100,15 @@ impl Cap {
                     check_len(&format!("cap.size_mm[{i}]"), *v)?;
                 }
             }
+            CapShape::Frustum {
+                bottom_radius_mm,
+                top_radius_mm,
+                height_mm,
+            } => {
+                check_len("cap.bottom_radius_mm", bottom_radius_mm)?;
+                check_len("cap.top_radius_mm", top_radius_mm)?;
+                check_len("cap.height_mm", height_mm)?;
+            }
         }
         if !(gap_mm.is_finite() && gap_mm >= 0.0) {
             return Err(GeometryError::InvalidShape(format!(
@@ -126,6 +145,23 @@ impl Cap {
                 height_mm: h,
             } => PI * h * (3.0 * a * a + h * h) / 6.0,
             CapShape::Box { size_mm: s } => s[0] * s[1] * s[2],
+            CapShape::Frustum {
+                bottom_radius_mm: a,
+                top_radius_mm: b,
+                height_mm: h,
+            } => PI * h * (a * a + a * b + b * b) / 3.0,
+        }
+    }
+
+    /// For a frustum: (r₀, z₀ = gap, slope k, z_top). None for other shapes.
+    pub fn frustum_cone(&self) -> Option<(f64, f64, f64, f64)> {
+        match self.shape {
+            CapShape::Frustum {
+                bottom_radius_mm: a,
+                top_radius_mm: b,
+                height_mm: h,
+            } => Some((a, self.gap_mm, (b - a) / h, self.gap_mm + h)),
+            _ => None,
         }
     }
 
@@ -145,6 +181,14 @@ impl Cap {
                 DVec3::new(-s[0] / 2.0, -s[1] / 2.0, g),
                 DVec3::new(s[0] / 2.0, s[1] / 2.0, g + s[2]),
             ),
+            CapShape::Frustum {
+                bottom_radius_mm: a,
+                top_radius_mm: b,
+                height_mm: h,
+            } => {
+                let r = a.max(b);
+                (DVec3::new(-r, -r, g), DVec3::new(r, r, g + h))
+            }
         }
     }
 
@@ -165,6 +209,9 @@ impl Cap {
                 [e, e]
             }
             CapShape::Box { size_mm: s } => [s[0] / 2.0, s[1] / 2.0],
+            CapShape::Frustum {
+                top_radius_mm: b, ..
+            } => [b, b],
         }
     }
 
@@ -187,6 +234,12 @@ impl Cap {
                 .max(p.y.abs() - s[1] / 2.0)
                 .max(g - p.z)
                 .max(p.z - g - s[2]),
+            CapShape::Frustum { height_mm: h, .. } => {
+                let (r0, z0, k, _) = self.frustum_cone().unwrap_or_default();
+                ((p.x * p.x + p.y * p.y).sqrt() - (r0 + k * (p.z - z0)))
+                    .max(g - p.z)
+                    .max(p.z - g - h)
+            }
         }
     }
 
@@ -218,6 +271,7 @@ impl Cap {
             CapShape::Box { size_mm: s } => {
                 p.x.abs() <= s[0] / 2.0 && p.y.abs() <= s[1] / 2.0 && p.z >= g && p.z <= g + s[2]
             }
+            CapShape::Frustum { .. } => self.outside_by(p) <= 0.0,
         }
     }
 
@@ -283,6 +337,21 @@ impl Cap {
                     Face::ZHi,
                 )?;
             }
+            CapShape::Frustum { height_mm: h, .. } => {
+                iv.slab(
+                    o.z,
+                    d.z,
+                    g,
+                    g + h,
+                    SurfaceTag::CapBottom,
+                    SurfaceTag::CapTop,
+                    Face::ZLo,
+                    Face::ZHi,
+                )?;
+                let (r0, z0, k, _) = self.frustum_cone()?;
+                let (t0, t1) = crate::cone::cone_interval(o, d, r0, z0, k)?;
+                iv.clip(t0, t1, SurfaceTag::CapSide, Face::Cone)?;
+            }
         }
         if iv.t_in > iv.t_out {
             return None;
@@ -347,10 +416,16 @@ impl Cap {
                 }
                 (q - c).normalize_or(DVec3::Z)
             }
+            Face::Cone => {
+                let (r0, z0, k, z1) = self.frustum_cone().unwrap_or((1.0, 0.0, 0.0, 1.0));
+                let (point, normal) = crate::cone::cone_surface_point(q, r0, z0, k, z0, z1);
+                q = point;
+                normal
+            }
         };
         // Keep the other coordinates inside the bounds (they can stray by an
         // ulp at an edge).
-        if !matches!(face, Face::Sphere | Face::Radial) {
+        if !matches!(face, Face::Sphere | Face::Radial | Face::Cone) {
             q = q.clamp(lo, hi);
         }
         (q, n)
@@ -516,6 +591,8 @@ pub enum Face {
     Radial,
     /// The curved surface of a dome.
     Sphere,
+    /// The conical side of a frustum.
+    Cone,
 }
 
 /// Where a line is inside a convex body: t_in ≤ t ≤ t_out, with the surface

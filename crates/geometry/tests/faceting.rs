@@ -48,6 +48,7 @@ fn depth(cap: &Cap, q: DVec3) -> f64 {
             }
         }
         CapShape::Box { .. } => 0.0,
+        CapShape::Frustum { .. } => unreachable!("not among these shapes"),
     }
 }
 
@@ -74,6 +75,7 @@ fn sagitta(cap: &Cap, res: MeshResolution) -> f64 {
             big_r * (1.0 - ((alpha / 2.0).powi(2) + (beta / 2.0).powi(2)).sqrt().cos())
         }
         CapShape::Box { .. } => 0.0,
+        CapShape::Frustum { .. } => unreachable!("not among these shapes"),
     }
 }
 

@@ -124,6 +124,15 @@ fn analytic_edge_point(cap: &Cap, rng: &mut Rng) -> DVec3 {
             }
             p
         }
+        CapShape::Frustum {
+            bottom_radius_mm: a,
+            top_radius_mm: b,
+            height_mm: h,
+        } => {
+            let phi = std::f64::consts::TAU * rng.f();
+            let (r, z) = if rng.f() < 0.5 { (a, g) } else { (b, g + h) };
+            DVec3::new(r * phi.cos(), r * phi.sin(), z)
+        }
     }
 }
 

@@ -66,13 +66,14 @@ pub fn excerpt(s: &str) -> String {
 }
 
 /// [`excerpt`] for a message of several lines: each line escaped and cut at
-/// 200 characters, the line breaks kept.
+/// 400 characters (room for a table's list of expected keys), the line
+/// breaks kept.
 pub fn excerpt_lines(s: &str) -> String {
     s.split('\n')
         .map(|line| {
             let mut out = String::new();
             for (i, c) in line.chars().enumerate() {
-                if i == 200 {
+                if i == 400 {
                     out.push('…');
                     break;
                 }

@@ -46,6 +46,10 @@ pub enum Bucket {
     AbsorbedMedium = 5,
     /// Ended by the event limit (a counted last resort; normally none).
     Truncated = 6,
+    /// Absorbed by the wall of a reflector cup. Not one of the seven fixed
+    /// buckets of every record ([`Bucket::ALL`]): a tally of a scene with a
+    /// reflector counts it in its `REFLECTR` section ([`crate::reflector`]).
+    AbsorbedReflector = 7,
 }
 
 /// Number of [`Bucket`]s: the length of every `buckets` array.
@@ -73,6 +77,7 @@ impl Bucket {
             Bucket::AbsorbedSubstrate => "absorbed.substrate",
             Bucket::AbsorbedMedium => "absorbed.medium",
             Bucket::Truncated => "truncated",
+            Bucket::AbsorbedReflector => "absorbed.reflector",
         }
     }
 }
@@ -272,6 +277,14 @@ impl BatchTally {
     /// A photon ended in a bucket that is not an escape (absorbed, truncated).
     #[inline]
     pub fn record_end(&mut self, bucket: Bucket) {
+        if bucket == Bucket::AbsorbedReflector {
+            *self
+                .sections
+                .reflector_absorbed
+                .as_mut()
+                .expect("a reflector absorption in a tally without a reflector section") += 1;
+            return;
+        }
         self.buckets[bucket as usize] += 1;
     }
 

@@ -35,9 +35,10 @@
 //! | end − 32 | 32 | SHA-256 of every byte before it |
 //!
 //! Totals block (u64, spectral arrays in fixed point: value = stored / 2^32,
-//! see [`crate::total`]): `photons`; `buckets[7]` in [`crate::Bucket`]
+//! see [`crate::total`]): `photons`; `buckets[7]` in [`crate::Bucket::ALL`]
 //! order (exit.top, exit.side, exit.bottom, absorbed.die, absorbed.substrate,
-//! absorbed.medium, truncated); `events[3]` (scatter, fluoresce, interface);
+//! absorbed.medium, truncated; a reflector cup's `absorbed.reflector` is the
+//! `REFLECTR` section, [`crate::reflector`]); `events[3]` (scatter, fluoresce, interface);
 //! `face_spectra` top, side, bottom (`n` each); `center_spectrum` (`n`);
 //! the image block (the `p·p·n` image, index `(iy·p + ix)·n + k`, in one
 //! of three encodings, whichever is smallest, dense on a tie); `angular`
@@ -596,7 +597,7 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
     if t.totals
         .buckets
         .iter()
-        .fold(0u64, |s, &v| s.saturating_add(v))
+        .fold(t.sections.extra_ended_total(), |s, &v| s.saturating_add(v))
         != t.totals.photons
     {
         return bad("its buckets do not add up to its photon count".into());
@@ -624,7 +625,13 @@ fn check_consistent(t: &Tally, preamble_photons: u64) -> Result<(), TallyFileErr
                 b.batch_index, b.photons, h.batch_photons
             ));
         }
-        if b.buckets.iter().fold(0u64, |s, &v| s.saturating_add(v)) != b.photons {
+        if b.buckets
+            .iter()
+            .fold(t.sections.extra_ended(b.batch_index), |s, &v| {
+                s.saturating_add(v)
+            })
+            != b.photons
+        {
             return bad(format!(
                 "the buckets of batch {} do not add up to its photons",
                 b.batch_index

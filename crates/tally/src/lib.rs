@@ -25,6 +25,8 @@
 //!   ([`TallySection`]);
 //! - [`farfield`]: the optional far-field over the whole sphere
 //!   ([`FarField`], section `FARFIELD`);
+//! - [`reflector`]: the `REFLECTR` section, photons absorbed by a
+//!   reflector cup's wall (`absorbed.reflector`, [`ReflectorAbsorbed`]);
 //! - [`reweight`]: the `REWEIGHT` section, per-scale-factor tallies of a
 //!   curve from one run ([`reweight::Reweight`]);
 //! - [`lock`]: one writer per tally ([`TallyLock`]);
@@ -44,6 +46,7 @@ pub mod farfield;
 pub mod file;
 pub mod lock;
 pub mod mode;
+pub mod reflector;
 pub mod reweight;
 pub mod section;
 pub mod sidecar;
@@ -66,6 +69,7 @@ pub use file::{
 pub use glam::DVec3;
 pub use lock::{lock_path, TallyLock};
 pub use mode::Mode;
+pub use reflector::ReflectorAbsorbed;
 pub use section::{BatchSections, Sections, TallySection, Words};
 pub use sidecar::{read_run_sidecar, sidecar_path, write_run_sidecar, RunInfo};
 pub use total::{

@@ -31,6 +31,7 @@ use std::fmt::Debug;
 use crate::batch::Carried;
 use crate::error::TallyFileError;
 use crate::farfield::{BatchFarField, FarField};
+use crate::reflector::ReflectorAbsorbed;
 use crate::reweight::{Reweight, ReweightBatch};
 use crate::total::{TallyError, TallyHeader};
 use glam::DVec3;
@@ -138,6 +139,9 @@ pub struct Sections {
     pub farfield: Option<FarField>,
     /// `REWEIGHT`: the per-scale-factor tallies of a curve ([`crate::reweight`]).
     pub reweight: Option<Reweight>,
+    /// `REFLECTR`: photons absorbed by a reflector cup's wall
+    /// ([`crate::reflector`]); present exactly when the scene has one.
+    pub reflector: Option<ReflectorAbsorbed>,
 }
 
 /// What one batch accumulates for the optional parts of its tally.
@@ -148,13 +152,27 @@ pub struct BatchSections {
     /// The batch's reweighted tallies (when the run reweights; created by
     /// the transport at the batch's first photon).
     pub reweight: Option<ReweightBatch>,
+    /// Photons of the batch absorbed by the reflector wall (when the
+    /// tally has a reflector).
+    pub reflector_absorbed: Option<u64>,
 }
 
 impl Sections {
     /// Whether the tally has no optional part (it is then written as
     /// version 2, byte for byte as before sections existed).
     pub fn is_empty(&self) -> bool {
-        self.farfield.is_none() && self.reweight.is_none()
+        self.farfield.is_none() && self.reweight.is_none() && self.reflector.is_none()
+    }
+
+    /// Photons of batch `index` that ended outside the seven fixed buckets
+    /// (absorbed by the reflector wall).
+    pub fn extra_ended(&self, index: u64) -> u64 {
+        self.reflector.as_ref().map_or(0, |r| r.of_batch(index))
+    }
+
+    /// Photons of all batches that ended outside the seven fixed buckets.
+    pub fn extra_ended_total(&self) -> u64 {
+        self.reflector.as_ref().map_or(0, |r| r.total)
     }
 
     /// The empty batch part of these sections (what a batch accumulates).
@@ -162,6 +180,7 @@ impl Sections {
         BatchSections {
             farfield: self.farfield.as_ref().map(FarField::new_batch),
             reweight: None,
+            reflector_absorbed: self.reflector.as_ref().map(|_| 0),
         }
     }
 
@@ -170,6 +189,10 @@ impl Sections {
         let mut count = 0;
         if let Some(f) = &self.farfield {
             put_section(f, out);
+            count += 1;
+        }
+        if let Some(r) = &self.reflector {
+            put_section(r, out);
             count += 1;
         }
         if let Some(r) = &self.reweight {
@@ -194,6 +217,10 @@ impl Sections {
             self.reweight = Some(decode_section(words, header)?);
             return Ok(());
         }
+        if tag == ReflectorAbsorbed::TAG {
+            self.reflector = Some(decode_section(words, header)?);
+            return Ok(());
+        }
         Err(TallyFileError::Corrupt(format!(
             "it holds a section `{}` this stokes does not know (a newer stokes wrote it?): \
              read it with the stokes that wrote it",
@@ -208,6 +235,11 @@ impl Sections {
             (Some(a), Some(b)) => a.merge(b)?,
             (None, None) => {}
             _ => return Err(TallyError::HeaderMismatch("far-field (one has it)".into())),
+        }
+        match (&mut self.reflector, &other.reflector) {
+            (Some(a), Some(b)) => a.merge(b)?,
+            (None, None) => {}
+            _ => return Err(TallyError::HeaderMismatch("reflector (one has it)".into())),
         }
         match (&mut self.reweight, &other.reweight) {
             (Some(a), Some(b)) => a.merge(b)?,
@@ -230,6 +262,16 @@ impl Sections {
                 return Err(TallyError::BadBatch {
                     batch: index,
                     what: "its far-field part does not match the tally's".into(),
+                })
+            }
+        }
+        match (&mut self.reflector, b.reflector_absorbed) {
+            (Some(r), Some(a)) => r.add_batch(index, a),
+            (None, None) => {}
+            _ => {
+                return Err(TallyError::BadBatch {
+                    batch: index,
+                    what: "its reflector part does not match the tally's".into(),
                 })
             }
         }
@@ -259,6 +301,9 @@ impl BatchSections {
         }
         if let Some(r) = &mut self.reweight {
             r.clear();
+        }
+        if let Some(a) = &mut self.reflector_absorbed {
+            *a = 0;
         }
     }
 

@@ -343,7 +343,7 @@ impl Tally {
                 what: "its layout is not the tally's".into(),
             });
         }
-        let ended: u64 = b.buckets.iter().sum();
+        let ended: u64 = b.buckets.iter().sum::<u64>() + b.sections.reflector_absorbed.unwrap_or(0);
         if ended != b.photons {
             return Err(TallyError::BadBatch {
                 batch: index,

@@ -181,6 +181,7 @@ pub fn reference_like_setup(f: f64) -> TransportSetup {
         die: Some(DieModel {
             size_mm: [1.0, 1.0],
         }),
+        reflector: None,
         tally_layout: layout(n),
         max_events: 1_000_000,
     }

@@ -2,7 +2,7 @@
 //! built by the CLI from the scene file, the `.spectra` file and the `.ply`
 //! file. Owned by the transport work; fields may grow, meanings may not change.
 
-use geometry::Body;
+use geometry::{Body, Cup};
 use medium::OpticalData;
 
 use crate::cap::CapGeometry;
@@ -55,6 +55,28 @@ pub struct DieModel {
     pub size_mm: [f64; 2],
 }
 
+/// How the reflector wall returns light.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WallFinish {
+    /// A mirror: reflected about the wall's normal.
+    Specular,
+    /// Lambertian: a cosine lobe about the wall's inward normal.
+    Diffuse,
+}
+
+/// A reflector cup around the die: its conical wall (the floor is the die
+/// and the substrate at z = 0), the wall's reflectance per grid bin and its
+/// finish. The cap stands inside the cup ([`geometry::Cup::check_cap`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReflectorModel {
+    /// The wall.
+    pub cup: Cup,
+    /// R_wall(k), one value per grid bin, each in [0, 1].
+    pub reflectance: Vec<f64>,
+    /// Mirror or Lambertian.
+    pub finish: WallFinish,
+}
+
 /// A resolved, validated scene as the CLI builds it; see the module doc.
 #[derive(Debug, Clone)]
 pub struct TraceScene {
@@ -66,6 +88,8 @@ pub struct TraceScene {
     pub cap: Body,
     /// The die top as a reflector, if the scene has a die.
     pub die: Option<DieModel>,
+    /// The reflector cup, if the scene has one.
+    pub reflector: Option<ReflectorModel>,
     /// The shape of the tally to record.
     pub tally_layout: TallyLayout,
     /// Last-resort path limit; paths cut by it land in `truncated`.
@@ -86,6 +110,8 @@ pub struct TransportSetup {
     pub cap: CapGeometry,
     /// The die top as a reflector, if the scene has a die.
     pub die: Option<DieModel>,
+    /// The reflector cup, if the scene has one.
+    pub reflector: Option<ReflectorModel>,
     /// The shape of the tally to record.
     pub tally_layout: TallyLayout,
     /// Last-resort path limit; paths cut by it land in `truncated`.
@@ -99,6 +125,7 @@ impl From<TraceScene> for TransportSetup {
             source: s.source,
             cap: CapGeometry::from_body(s.cap),
             die: s.die,
+            reflector: s.reflector,
             tally_layout: s.tally_layout,
             max_events: s.max_events,
         }

@@ -227,6 +227,21 @@ pub struct Transport {
     fixed_row: Option<(usize, usize)>,
     /// Reweighting to other volume fractions (mono), when asked for.
     reweight: Option<reweight::ReweightSetup>,
+    /// The reflector cup's wall, when the scene has one.
+    wall: Option<Wall>,
+}
+
+/// The reflector wall as the walk reads it.
+#[derive(Debug, Clone)]
+struct Wall {
+    cup: geometry::Cup,
+    finish: crate::setup::WallFinish,
+    /// R_wall(k), padded to `np` bins.
+    refl: Vec<f64>,
+    refl_uniform: Option<f64>,
+    /// The cap's side lies on the wall (a frustum filling the cup): a hit
+    /// on it from inside is a wall bounce, not an interface.
+    cap_on_wall: bool,
 }
 
 /// Largest attenuation coefficient a scene may have, 1/mm: a mean free path
@@ -265,6 +280,12 @@ impl Transport {
         self.mu_bar
     }
 
+    /// Whether the scene has a reflector cup (its tally then needs the
+    /// `REFLECTR` section, [`tally::ReflectorAbsorbed`]).
+    pub fn has_reflector(&self) -> bool {
+        self.wall.is_some()
+    }
+
     /// Whether the binder index varies with wavelength (poly packets then
     /// collapse to one wavelength at interfaces).
     pub fn is_dispersive(&self) -> bool {
@@ -275,6 +296,11 @@ impl Transport {
     /// caller cleared). Deterministic given the rng state.
     pub fn trace_batch(&self, mode: Mode, rng: &mut Rng, photons: u64, out: &mut BatchTally) {
         debug_assert_eq!(out.layout.n_bins, self.n);
+        if self.wall.is_some() && out.sections.reflector_absorbed.is_none() {
+            // A tally without the reflector section refuses this batch
+            // when it is added (rather than losing the wall's photons).
+            out.sections.reflector_absorbed = Some(0);
+        }
         match mode {
             Mode::Mono => self.trace_mono_batch(rng, photons, out),
             Mode::Poly => self.trace_poly_batch(rng, photons, out),

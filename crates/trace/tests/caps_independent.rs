@@ -123,6 +123,7 @@ fn chord(shape: &CapShape, gap: f64, p: [f64; 3], d: [f64; 3]) -> (f64, Face) {
             let c = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - big_r * big_r;
             ((-b + (b * b - c).sqrt()), Face::Top)
         }
+        CapShape::Frustum { .. } => unreachable!("not among these shapes"),
     }
 }
 
@@ -133,6 +134,7 @@ fn on_bottom(shape: &CapShape, x: f64, y: f64) -> bool {
         CapShape::Cylinder { radius_mm: r, .. } | CapShape::Dome { radius_mm: r, .. } => {
             x * x + y * y <= r * r
         }
+        CapShape::Frustum { .. } => unreachable!("not among these shapes"),
     }
 }
 

@@ -137,6 +137,14 @@ pub struct Buckets {
     #[serde(rename = "absorbed.medium_stderr")]
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub absorbed_medium_stderr: f64,
+    /// Fraction absorbed by the wall of a reflector cup (0 without one).
+    #[serde(rename = "absorbed.reflector")]
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub absorbed_reflector: f64,
+    /// Binomial standard error of `absorbed_reflector`.
+    #[serde(rename = "absorbed.reflector_stderr")]
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub absorbed_reflector_stderr: f64,
     /// Fraction ended by the event limit (a reported last resort; normally 0).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub truncated: f64,

@@ -122,6 +122,8 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let bf: Vec<f64> = t.buckets.iter().map(|&b| b as f64 / n_photons).collect();
     let be: Vec<f64> = bf.iter().map(|&f| binomial_stderr(f, n_photons)).collect();
     let bi = |b: Bucket| b as usize;
+    // The reflector's bucket lives in its section (scenes with a cup).
+    let reflector_fraction = tally.sections.extra_ended_total() as f64 / n_photons;
     let buckets = Buckets {
         exit_top: bf[bi(Bucket::ExitTop)],
         exit_top_stderr: be[bi(Bucket::ExitTop)],
@@ -135,9 +137,11 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
         absorbed_substrate_stderr: be[bi(Bucket::AbsorbedSubstrate)],
         absorbed_medium: bf[bi(Bucket::AbsorbedMedium)],
         absorbed_medium_stderr: be[bi(Bucket::AbsorbedMedium)],
+        absorbed_reflector: reflector_fraction,
+        absorbed_reflector_stderr: binomial_stderr(reflector_fraction, n_photons),
         truncated: bf[bi(Bucket::Truncated)],
         truncated_stderr: be[bi(Bucket::Truncated)],
-        sum: bf.iter().sum(),
+        sum: bf.iter().sum::<f64>() + reflector_fraction,
     };
     debug_assert_eq!(bf.len(), N_BUCKETS);
 

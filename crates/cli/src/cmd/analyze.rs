@@ -183,8 +183,10 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
     );
     let b = &m.buckets;
     s += &format!(
-        "  buckets   top {:.4}  side {:.4}  bottom {:.4}  die {:.4}  substrate {:.4}  medium {:.4}  truncated {:.4}  (sum {:.6})\n",
-        b.exit_top, b.exit_side, b.exit_bottom, b.absorbed_die, b.absorbed_substrate, b.absorbed_medium, b.truncated, b.sum
+        "  buckets   top {:.4}  side {:.4}  bottom {:.4}  die {:.4}  substrate {:.4}  medium {:.4}  truncated {:.4}{}  (sum {:.6})\n",
+        b.exit_top, b.exit_side, b.exit_bottom, b.absorbed_die, b.absorbed_substrate, b.absorbed_medium, b.truncated,
+        if b.absorbed_reflector > 0.0 { format!("  reflector {:.4}", b.absorbed_reflector) } else { String::new() },
+        b.sum
     );
     let c = &m.center;
     s += &format!(

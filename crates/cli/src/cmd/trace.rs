@@ -584,6 +584,9 @@ pub fn run_record(tally_path: &Path) -> Option<RunInfo> {
 /// for (`[farfield]`: the far-field with stokes' projections).
 fn new_tally(header: TallyHeader, spec: &crate::scene::SceneSpec) -> Result<Tally> {
     let mut tally = Tally::new(header);
+    if spec.reflector.is_some() {
+        tally.sections.reflector = Some(tally::ReflectorAbsorbed::default());
+    }
     if let Some(f) = &spec.farfield {
         let theta_bins = f
             .theta_bins()

@@ -23,11 +23,11 @@ use geometry::{Cap, CapShape, Die, MeshResolution};
 use medium::component::{check_anisotropy, check_volume_fraction};
 use medium::size::SizeDistribution;
 use spectra::{SpectrumSpec, ValueRules, WavelengthGrid};
-use trace::setup::{Emission, SourceModel, SourceShape};
+use trace::setup::{Emission, ReflectorModel, SourceModel, SourceShape, WallFinish};
 
 use super::spec::{
-    CapShapeSpec, ComponentSpec, EmissionSpec, FluorescenceSpec, ParticleSizeSpec, ParticlesSpec,
-    SceneSpec, SourceShapeSpec,
+    CapShapeSpec, ComponentSpec, EmissionSpec, FinishSpec, FluorescenceSpec, ParticleSizeSpec,
+    ParticlesSpec, SceneSpec, SourceShapeSpec,
 };
 
 /// Most image cells (`tally.pixels`² × grid bins) a tally may hold: 2²⁷
@@ -50,6 +50,8 @@ pub struct SceneModel {
     /// The exact cap; None for `cap.shape = "mesh"`.
     pub cap: Option<Cap>,
     pub die: Option<Die>,
+    /// The reflector cup, when the scene has one (its reflectance on the grid).
+    pub reflector: Option<ReflectorModel>,
     /// Every spectrum of the scene on the grid.
     pub spectra: SceneSpectra,
 }
@@ -142,6 +144,15 @@ fn cap_shape(spec: &SceneSpec) -> Option<CapShape> {
             height_mm,
         }),
         CapShapeSpec::Box { size_mm } => Some(CapShape::Box { size_mm }),
+        CapShapeSpec::Frustum {
+            bottom_radius_mm,
+            top_radius_mm,
+            height_mm,
+        } => Some(CapShape::Frustum {
+            bottom_radius_mm,
+            top_radius_mm,
+            height_mm,
+        }),
         CapShapeSpec::Mesh { .. } => None,
     }
 }
@@ -287,6 +298,7 @@ impl Resolver {
             ));
         }
         let cap = self.cap(spec);
+        let reflector = self.reflector(spec, cap.as_ref(), die.as_ref());
         self.components(spec);
         if let Some(op) = &spec.operating {
             self.ok(
@@ -307,12 +319,51 @@ impl Resolver {
         if die_ok.is_none() && spec.die.is_some() {
             return None;
         }
+        if reflector.is_none() && spec.reflector.is_some() {
+            return None;
+        }
         Some(SceneModel {
             grid,
             source,
             cap: cap_ok,
             die: die_ok,
+            reflector,
             spectra: std::mem::take(&mut self.spectra),
+        })
+    }
+
+    /// `[reflector]`: the cup (`geometry::Cup::new`), its reflectance, the
+    /// die on its floor (`Cup::check_die`) and the cap inside it
+    /// (`Cup::check_cap`, for an exact cap; a mesh cap is checked by trace).
+    fn reflector(
+        &mut self,
+        spec: &SceneSpec,
+        cap: Option<&Cap>,
+        die: Option<&Die>,
+    ) -> Option<ReflectorModel> {
+        let r = spec.reflector.as_ref()?;
+        let reflectance = self.spectrum(
+            "reflector.reflectance",
+            &r.reflectance,
+            ValueRules::reflectance(),
+        );
+        let cup = self.ok(
+            geometry::Cup::new(r.bottom_radius_mm, r.top_radius_mm, r.height_mm),
+            |e| e.to_string(),
+        )?;
+        if let Some(d) = die {
+            self.ok(cup.check_die(d.size_mm), |e| e.to_string());
+        }
+        if let Some(c) = cap {
+            self.ok(cup.check_cap(c), |e| format!("[reflector] and [cap]: {e}"));
+        }
+        Some(ReflectorModel {
+            cup,
+            reflectance,
+            finish: match r.finish {
+                FinishSpec::Specular => WallFinish::Specular,
+                FinishSpec::Diffuse => WallFinish::Diffuse,
+            },
         })
     }
 

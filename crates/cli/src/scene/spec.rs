@@ -28,6 +28,10 @@ pub struct SceneSpec {
     #[serde(default)]
     pub substrate: Option<SubstrateSpec>,
     pub cap: CapSpec,
+    /// `[reflector]`: an optional reflector cup around the die; absent, the
+    /// scene (its JSON, its hash, its tally) is what it was before the key.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reflector: Option<ReflectorSpec>,
     #[serde(default)]
     pub tally: TallySpec,
     /// The optional far-field tally; absent, the scene (its JSON, its
@@ -166,6 +170,27 @@ pub struct DieSpec {
     pub thickness_mm: Option<f64>,
 }
 
+/// `[reflector]`: a conical cup wall from z = 0 to `height_mm`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReflectorSpec {
+    pub bottom_radius_mm: f64,
+    pub top_radius_mm: f64,
+    pub height_mm: f64,
+    /// Reflectance of the wall (spectrum allowed).
+    pub reflectance: SpectrumSpec,
+    /// `"specular"` (mirror) or `"diffuse"` (Lambertian).
+    pub finish: FinishSpec,
+}
+
+/// `reflector.finish`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FinishSpec {
+    Specular,
+    Diffuse,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SubstrateSpec {
@@ -186,6 +211,12 @@ pub enum CapShapeSpec {
     Box {
         size_mm: [f64; 3],
     },
+    /// A frustum of a cone (the binder filling a reflector cup).
+    Frustum {
+        bottom_radius_mm: f64,
+        top_radius_mm: f64,
+        height_mm: f64,
+    },
     /// A PLY file, relative to the scene.
     Mesh {
         file: String,
@@ -199,6 +230,7 @@ impl CapShapeSpec {
             CapShapeSpec::Cylinder { .. } => "cylinder",
             CapShapeSpec::Dome { .. } => "dome",
             CapShapeSpec::Box { .. } => "box",
+            CapShapeSpec::Frustum { .. } => "frustum",
             CapShapeSpec::Mesh { .. } => "mesh",
         }
     }
@@ -226,6 +258,7 @@ enum CapShapeName {
     Cylinder,
     Dome,
     Box,
+    Frustum,
     Mesh,
 }
 
@@ -240,6 +273,10 @@ struct CapKeys {
     height_mm: Option<f64>,
     #[serde(default)]
     size_mm: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    bottom_radius_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    top_radius_mm: Option<f64>,
     #[serde(default)]
     file: Option<String>,
     #[serde(default)]
@@ -286,6 +323,16 @@ impl TryFrom<CapKeys> for CapSpec {
                     .size_mm
                     .ok_or("cap.shape = \"box\" needs cap.size_mm = [x, y, z]")?,
             },
+            CapShapeName::Frustum => {
+                let need = |v: Option<f64>, key: &str| {
+                    v.ok_or_else(|| format!("cap.shape = \"frustum\" needs cap.{key}"))
+                };
+                CapShapeSpec::Frustum {
+                    bottom_radius_mm: need(k.bottom_radius_mm, "bottom_radius_mm")?,
+                    top_radius_mm: need(k.top_radius_mm, "top_radius_mm")?,
+                    height_mm: need(k.height_mm, "height_mm")?,
+                }
+            }
             CapShapeName::Mesh => CapShapeSpec::Mesh {
                 file: k
                     .file
@@ -311,6 +358,8 @@ impl From<CapSpec> for CapKeys {
             radius_mm: None,
             height_mm: None,
             size_mm: None,
+            bottom_radius_mm: None,
+            top_radius_mm: None,
             file: None,
             gap_mm: c.gap_mm,
             index: c.index,
@@ -336,6 +385,18 @@ impl From<CapSpec> for CapKeys {
             }
             CapShapeSpec::Box { size_mm } => {
                 (k.shape, k.size_mm) = (CapShapeName::Box, Some(size_mm))
+            }
+            CapShapeSpec::Frustum {
+                bottom_radius_mm,
+                top_radius_mm,
+                height_mm,
+            } => {
+                (k.shape, k.bottom_radius_mm, k.top_radius_mm, k.height_mm) = (
+                    CapShapeName::Frustum,
+                    Some(bottom_radius_mm),
+                    Some(top_radius_mm),
+                    Some(height_mm),
+                )
             }
             CapShapeSpec::Mesh { file } => (k.shape, k.file) = (CapShapeName::Mesh, Some(file)),
         }

@@ -30,6 +30,14 @@ pub(super) fn analytic_words(c: &Cap) -> String {
         CapShape::Box { size_mm: [x, y, z] } => {
             format!("box size_mm={x},{y},{z} gap_mm={}", c.gap_mm)
         }
+        CapShape::Frustum {
+            bottom_radius_mm,
+            top_radius_mm,
+            height_mm,
+        } => format!(
+            "frustum bottom_radius_mm={bottom_radius_mm} top_radius_mm={top_radius_mm} height_mm={height_mm} gap_mm={}",
+            c.gap_mm
+        ),
     }
 }
 
@@ -72,9 +80,14 @@ pub(super) fn parse_analytic(words: &[&str], lno: usize) -> Result<Cap, String> 
                 size_mm: [p[0], p[1], p[2]],
             }
         }
+        Some("frustum") => CapShape::Frustum {
+            bottom_radius_mm: num("bottom_radius_mm")?,
+            top_radius_mm: num("top_radius_mm")?,
+            height_mm: num("height_mm")?,
+        },
         other => {
             return Err(bad(format!(
-                "unknown shape {other:?} (cylinder | dome | box)"
+                "unknown shape {other:?} (cylinder | dome | box | frustum)"
             )))
         }
     };

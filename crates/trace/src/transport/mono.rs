@@ -55,6 +55,7 @@ impl<const REWEIGHT: bool> Carrier for MonoPhoton<REWEIGHT> {
         let refl = match reflector {
             Reflector::Die => tr.die_refl[self.bin],
             Reflector::Substrate => tr.substrate.as_ref().map_or(0.0, |r| r[self.bin]),
+            Reflector::Wall => tr.wall.as_ref().map_or(0.0, |w| w.refl[self.bin]),
         };
         rng.uniform() < refl
     }

@@ -62,6 +62,10 @@ impl Carrier for Packet {
             (Reflector::Substrate, Some(sub)) => {
                 tr.poly_reflector(self, sub, tr.substrate_uniform, rng)
             }
+            (Reflector::Wall, _) => match &tr.wall {
+                Some(w) => tr.poly_reflector(self, &w.refl, w.refl_uniform, rng),
+                None => false,
+            },
             _ => tr.poly_reflector(self, &tr.die_refl, tr.die_uniform, rng),
         }
     }

@@ -14,7 +14,7 @@ use crate::tally::TallyLayout;
 use crate::TraceError;
 
 use super::spectral_pass::detect_avx2;
-use super::{FluorBins, Transport, MAX_COEFFICIENT_PER_MM};
+use super::{FluorBins, Transport, Wall, MAX_COEFFICIENT_PER_MM};
 
 fn invalid<T>(m: String) -> Result<T, TraceError> {
     Err(TraceError::InvalidSetup(m))
@@ -121,6 +121,60 @@ fn check_surfaces(optics: &OpticalData, n: usize) -> Result<(), TraceError> {
         n,
         Some(MAX_COEFFICIENT_PER_MM),
     )
+}
+
+/// The reflector wall: its reflectance on the grid, and whether the cap's
+/// side lies on it (the cap must stand inside the cup).
+fn prepare_wall(
+    r: crate::setup::ReflectorModel,
+    cap: &CapGeometry,
+    n: usize,
+    np: usize,
+) -> Result<Wall, TraceError> {
+    check_bins("reflector reflectance", &r.reflectance, n, Some(1.0))?;
+    let cup = geometry::Cup::new(r.cup.bottom_radius_mm, r.cup.top_radius_mm, r.cup.height_mm)
+        .map_err(|e| TraceError::InvalidSetup(e.to_string()))?;
+    let cap_on_wall = match cap {
+        CapGeometry::Body(b) => match b.as_analytic() {
+            Some(c) => cup
+                .check_cap(c)
+                .map_err(|e| TraceError::InvalidSetup(e.to_string()))?,
+            // A mesh cap: its side lies on the wall when its bounds are
+            // the filling frustum's (the same check on the exact shape
+            // the mesh renders was made by the caller).
+            None => {
+                let (lo, hi) = b.bounds();
+                let tol = 1e-6 * cup.top_radius_mm.max(cup.bottom_radius_mm);
+                lo.z.abs() <= tol
+                    && (hi.x - cup.radius_at(hi.z).max(cup.bottom_radius_mm)).abs() <= tol
+            }
+        },
+        CapGeometry::Cylinder {
+            radius_mm,
+            z_bottom_mm,
+            z_top_mm,
+        } => {
+            let c = geometry::Cap {
+                shape: geometry::CapShape::Cylinder {
+                    radius_mm: *radius_mm,
+                    height_mm: z_top_mm - z_bottom_mm,
+                },
+                gap_mm: *z_bottom_mm,
+            };
+            cup.check_cap(&c)
+                .map_err(|e| TraceError::InvalidSetup(e.to_string()))?
+        }
+        CapGeometry::Slab { .. } | CapGeometry::Unbounded => {
+            return invalid("a reflector cup needs a cap of finite size".into())
+        }
+    };
+    Ok(Wall {
+        cup,
+        finish: r.finish,
+        refl: padded(&r.reflectance, np),
+        refl_uniform: uniform_value(&r.reflectance),
+        cap_on_wall,
+    })
 }
 
 /// One component flattened: its coefficients, what poly samples and
@@ -371,6 +425,7 @@ impl Transport {
             die,
             tally_layout: layout,
             max_events,
+            reflector,
         } = setup;
         let n = optics.grid.len();
         check_run_shape(&layout, max_events, &source_model, &cap, &die, n)?;
@@ -425,6 +480,10 @@ impl Transport {
         let dotp = |x: &[f64]| sp.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
         let source_sums = (sp.iter().sum::<f64>(), dotp(&t_k), dotp(&s_k), dotp(&f_k));
         let cap_on_floor = cap.sits_on_floor();
+        let wall = match reflector {
+            None => None,
+            Some(r) => Some(prepare_wall(r, &cap, n, np)?),
+        };
         let mono_phases = PhaseSamplers::new(optics.components.iter().flat_map(|c| &c.phase))
             .map_err(|e| TraceError::InvalidSetup(e.to_string()))?;
 
@@ -465,6 +524,7 @@ impl Transport {
             shared_phase,
             fixed_row,
             reweight: None,
+            wall,
             optics,
         })
     }

@@ -40,6 +40,13 @@ impl Transport {
     pub fn with_reweight(mut self, scales: Vec<f64>) -> Result<Self, TraceError> {
         tally::reweight::check_scales(&scales)
             .map_err(|e| TraceError::InvalidSetup(format!("reweighting: {e}")))?;
+        if self.wall.is_some() {
+            return Err(TraceError::InvalidSetup(
+                "reweighting does not yet carry the reflector's bucket (`absorbed.reflector`): \
+                 trace a scene with a [reflector] without --reweight"
+                    .into(),
+            ));
+        }
         let (component, comp) = self
             .optics
             .components

@@ -11,11 +11,12 @@
 //! Both modes draw their random numbers in the same places of the walk;
 //! a carrier draws its own only inside the methods below.
 
-use geometry::{DVec3, Hit, SurfaceTag};
+use geometry::{CupExit, DVec3, Hit, SurfaceTag};
 
 use crate::fresnel::{self, Interaction};
-use crate::kernels::cosine_hemisphere_up;
+use crate::kernels::{cosine_hemisphere_up, orthonormal_basis};
 use crate::rng::Rng;
+use crate::setup::WallFinish;
 use crate::tally::reweight::PhotonEnd;
 use crate::tally::{BatchTally, Bucket, Carried, EventKind, ExitFace};
 
@@ -30,11 +31,13 @@ pub(super) enum Region {
     Air,
 }
 
-/// A Lambertian reflector on the floor plane z = 0.
+/// A reflector: Lambertian on the floor plane z = 0 (die, substrate), or
+/// the reflector cup's wall (specular or Lambertian).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Reflector {
     Die,
     Substrate,
+    Wall,
 }
 
 impl Reflector {
@@ -44,6 +47,7 @@ impl Reflector {
         match self {
             Reflector::Die => Bucket::AbsorbedDie,
             Reflector::Substrate => Bucket::AbsorbedSubstrate,
+            Reflector::Wall => Bucket::AbsorbedReflector,
         }
     }
 }
@@ -148,6 +152,16 @@ impl Transport {
                             pos = self.cap.restart_origin(hit.point, hit.normal, dir);
                             continue;
                         }
+                        if self.on_wall(&hit) {
+                            // The binder fills the cup: it touches the wall.
+                            if !carrier.survives(self, Reflector::Wall, rng) {
+                                end(carrier, out, Bucket::AbsorbedReflector);
+                                return;
+                            }
+                            dir = self.wall_bounce(dir, hit.normal, rng);
+                            pos = self.cap.restart_origin(hit.point, hit.normal, dir);
+                            continue;
+                        }
                         let n1 = carrier.index(self, rng);
                         match fresnel::interact(dir, hit.normal, n1, 1.0, rng.uniform()) {
                             Interaction::Reflected(d) => dir = d,
@@ -188,7 +202,16 @@ impl Transport {
                     } else {
                         f64::INFINITY
                     };
-                    if let Some(hit) = self.cap.entry(pos, dir, t_plane) {
+                    // In a cup, the wall may come before the floor.
+                    let wall_hit = match &self.wall {
+                        Some(w) => match w.cup.exit(pos, dir) {
+                            CupExit::Wall(h) => Some(h),
+                            CupExit::Floor(_) | CupExit::Opening => None,
+                        },
+                        None => None,
+                    };
+                    let t_limit = wall_hit.map_or(t_plane, |h| h.t);
+                    if let Some(hit) = self.cap.entry(pos, dir, t_limit) {
                         if hit.normal.dot(dir) > 0.0 {
                             // Leaving without having entered: the photon is in
                             // fact inside (a safety net: a start inside a cap on
@@ -207,6 +230,18 @@ impl Transport {
                             }
                         }
                         pos = self.cap.restart_origin(hit.point, hit.normal, dir);
+                        continue;
+                    }
+                    if let Some(h) = wall_hit {
+                        let survived = carrier.survives(self, Reflector::Wall, rng);
+                        events += 1;
+                        out.count_event(EventKind::Interface);
+                        if !survived {
+                            end(carrier, out, Bucket::AbsorbedReflector);
+                            return;
+                        }
+                        dir = self.wall_bounce(dir, h.normal, rng);
+                        pos = h.point;
                         continue;
                     }
                     // Down to the floor plane z = 0, or away for good.
@@ -238,6 +273,42 @@ impl Transport {
                     pos = q;
                     dir = cosine_hemisphere_up(rng);
                 }
+            }
+        }
+    }
+
+    /// Whether a hit from inside the cap lies on the reflector wall (the
+    /// side of a cap that fills the cup).
+    #[inline]
+    fn on_wall(&self, hit: &Hit) -> bool {
+        match &self.wall {
+            Some(w) => {
+                w.cap_on_wall
+                    && match hit.tag {
+                        SurfaceTag::CapSide => true,
+                        SurfaceTag::Surface => hit.normal.z.abs() < 0.999,
+                        _ => false,
+                    }
+            }
+            None => false,
+        }
+    }
+
+    /// The direction after a bounce off the wall whose outward normal (out
+    /// of the cup) is `n`: the mirror image of `dir`, or a cosine lobe
+    /// about −n.
+    #[inline]
+    fn wall_bounce(&self, dir: DVec3, n: DVec3, rng: &mut Rng) -> DVec3 {
+        let finish = self.wall.as_ref().map_or(WallFinish::Diffuse, |w| w.finish);
+        match finish {
+            WallFinish::Specular => {
+                let d = dir - n * (2.0 * dir.dot(n));
+                d * (1.5 - 0.5 * d.length_squared())
+            }
+            WallFinish::Diffuse => {
+                let l = cosine_hemisphere_up(rng);
+                let (b1, b2) = orthonormal_basis(-n);
+                l.x * b1 + l.y * b2 - l.z * n
             }
         }
     }

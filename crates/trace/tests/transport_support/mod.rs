@@ -169,6 +169,7 @@ pub fn setup(
         source: src,
         cap,
         die,
+        reflector: None,
         tally_layout: layout(n, half_extent_mm),
         max_events: 100_000,
     }

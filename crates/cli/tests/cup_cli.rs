@@ -1,0 +1,302 @@
+//! The reflector cup end to end (`[reflector]`, `cap.shape = "frustum"`):
+//! the books balance with the new bucket `absorbed.reflector`; a cap that
+//! fills the cup lets light out through its top only; the analytic cone
+//! and its triangle mesh (`--geometry mesh`, the `.ply` of `stokes mesh`)
+//! agree on every bucket and on the far-field by polar angle; mono and poly
+//! agree on every bucket; bad cups are refused with the key and the fix.
+//!
+//! Thresholds: the difference of two independent binomial fractions over
+//! its standard error √(σ₁² + σ₂²) (each √(p(1 − p)/N), the metrics'
+//! `_stderr`), and of two far-field intensities over their batch-means
+//! errors, against the normal quantile of a family false-alarm rate of
+//! 1e-3 over every comparison of the test (Šidák): a seeded, deterministic
+//! test that a real bias of a few σ fails.
+
+mod common;
+
+use std::path::Path;
+
+use common::{refused, stokes, TINY};
+use testkit::{normal_threshold, sidak_alpha};
+
+const PHOTONS: u64 = 40_000;
+
+/// TINY's medium in a cup: a 1 × 1 mm die on a substrate of R = 0.9,
+/// inside a wall from radius 1.25 mm to 1.6 mm over 0.4 mm.
+fn cup_scene(cap: &str, finish: &str) -> String {
+    let start = TINY.find("[cap]").unwrap();
+    let end = TINY.find("index = 1.5").unwrap();
+    format!(
+        "{}[substrate]\nreflectance = 0.9\n[reflector]\nbottom_radius_mm = 1.25\ntop_radius_mm = 1.6\n\
+         height_mm = 0.4\nreflectance = 0.95\nfinish = \"{finish}\"\n[farfield]\ntheta_step_deg = 10\n\
+         phi_bins = 1\n[cap]\n{cap}\n{}",
+        &TINY[..start],
+        &TINY[end..]
+    )
+}
+
+const FILLING: &str = "shape = \"frustum\"\nbottom_radius_mm = 1.25\ntop_radius_mm = 1.6\nheight_mm = 0.4\ngap_mm = 0.0";
+const FREE: &str = "shape = \"cylinder\"\nradius_mm = 1.0\nheight_mm = 0.25\ngap_mm = 0.005";
+
+const BUCKETS: [&str; 8] = [
+    "exit.top",
+    "exit.side",
+    "exit.bottom",
+    "absorbed.die",
+    "absorbed.substrate",
+    "absorbed.medium",
+    "absorbed.reflector",
+    "truncated",
+];
+
+fn run(dir: &Path, name: &str, scene: &str, extra: &[&str], seed: u64) -> serde_json::Value {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.join(name);
+    let photons = PHOTONS.to_string();
+    let seed = testkit::seed(seed).to_string();
+    let mut args: Vec<&str> = vec![
+        "run",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--photons",
+        &photons,
+        "--seed",
+        &seed,
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    let o = stokes(&args);
+    assert!(
+        o.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(out.join("metrics.json")).unwrap();
+    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    m["_farfield"] = serde_json::Value::String(
+        std::fs::read_to_string(out.join("farfield.csv")).unwrap_or_default(),
+    );
+    m
+}
+
+fn bucket(m: &serde_json::Value, b: &str) -> (f64, f64) {
+    (
+        m["buckets"][b].as_f64().unwrap(),
+        m["buckets"][format!("{b}_stderr")].as_f64().unwrap(),
+    )
+}
+
+/// (θ_min, intensity, stderr) per row of a folded farfield.csv.
+fn intensities(m: &serde_json::Value) -> Vec<(f64, f64, f64)> {
+    let text = m["_farfield"].as_str().unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines
+        .next()
+        .expect("farfield.csv header")
+        .split(',')
+        .collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (t, i, e) = (
+        col("theta_min_deg"),
+        col("intensity_w_sr"),
+        col("intensity_w_sr_stderr"),
+    );
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| f[k].parse::<f64>().unwrap_or(0.0);
+            (num(t), num(i), num(e))
+        })
+        .collect()
+}
+
+/// Books: every bucket (the reflector's included) sums to 1.
+fn assert_books(name: &str, m: &serde_json::Value) {
+    let sum: f64 = BUCKETS.iter().map(|b| bucket(m, b).0).sum();
+    assert!((sum - 1.0).abs() < 1e-12, "{name}: buckets sum to {sum}");
+    let reported = m["buckets"]["sum"].as_f64().unwrap();
+    assert!(
+        (reported - 1.0).abs() < 1e-12,
+        "{name}: buckets.sum = {reported}"
+    );
+}
+
+/// z-scores of the buckets of `a` against `b`, as lines, failures marked.
+fn compare_buckets(
+    what: &str,
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    z_max: f64,
+    failures: &mut Vec<String>,
+) {
+    for name in BUCKETS {
+        let ((pa, sa), (pb, sb)) = (bucket(a, name), bucket(b, name));
+        // A bucket empty in both runs has no error; one photon is the resolution.
+        let sigma = (sa * sa + sb * sb).sqrt().max(1.0 / PHOTONS as f64);
+        let z = (pa - pb) / sigma;
+        let line = format!("{what} {name}: {pa:.5} vs {pb:.5} ({z:+.2}σ)");
+        eprintln!("{line}");
+        if z.abs() >= z_max {
+            failures.push(line);
+        }
+    }
+}
+
+#[test]
+fn a_filled_cup_lets_light_out_through_its_top_and_the_books_balance() {
+    let dir = tempfile::tempdir().unwrap();
+    for finish in ["specular", "diffuse"] {
+        let m = run(
+            dir.path(),
+            finish,
+            &cup_scene(FILLING, finish),
+            &["--geometry", "analytic"],
+            21,
+        );
+        assert_books(finish, &m);
+        // The binder meets the wall and the floor everywhere but the top:
+        // no side or bottom exit is possible, exactly.
+        assert_eq!(bucket(&m, "exit.side").0, 0.0, "{finish}");
+        assert_eq!(bucket(&m, "exit.bottom").0, 0.0, "{finish}");
+        // The wall absorbs: 5 % of each bounce, many bounces.
+        let (r, sr) = bucket(&m, "absorbed.reflector");
+        assert!(
+            r > 5.0 * sr && sr > 0.0,
+            "{finish}: absorbed.reflector {r} ± {sr}"
+        );
+    }
+}
+
+#[test]
+fn a_free_standing_cap_in_a_wider_cup_meets_the_wall_through_the_air() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = run(
+        dir.path(),
+        "free",
+        &cup_scene(FREE, "diffuse"),
+        &["--geometry", "analytic"],
+        22,
+    );
+    assert_books("free", &m);
+    let (r, sr) = bucket(&m, "absorbed.reflector");
+    assert!(r > 5.0 * sr && sr > 0.0, "absorbed.reflector {r} ± {sr}");
+    // Light leaving the cap's side or bottom into the air may escape
+    // (it is tallied by the face it left) after wall or floor bounces.
+    let (s, ss) = bucket(&m, "exit.side");
+    assert!(s > 5.0 * ss, "exit.side {s} ± {ss}");
+}
+
+#[test]
+fn analytic_cone_and_its_mesh_agree_on_buckets_and_far_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = cup_scene(FILLING, "specular");
+    let a = run(
+        dir.path(),
+        "analytic",
+        &scene,
+        &["--geometry", "analytic"],
+        23,
+    );
+    let m = run(
+        dir.path(),
+        "mesh",
+        &scene,
+        &["--geometry", "mesh", "--set", "cap.segments=256"],
+        24,
+    );
+    let ia = intensities(&a);
+    let im = intensities(&m);
+    assert_eq!(ia.len(), 18, "18 θ rings of 10°");
+    let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS.len() + ia.len()));
+    let mut failures = Vec::new();
+    compare_buckets("mesh vs analytic", &m, &a, z_max, &mut failures);
+    for ((t, xa, ea), (_, xm, em)) in ia.iter().zip(&im) {
+        let sigma = (ea * ea + em * em).sqrt();
+        if sigma == 0.0 {
+            assert_eq!(xa, xm, "θ {t}°: no light in one run only");
+            continue;
+        }
+        let z = (xm - xa) / sigma;
+        let line = format!("θ {t}°: mesh {xm:.5} vs analytic {xa:.5} W/sr ({z:+.2}σ)");
+        eprintln!("{line}");
+        if z.abs() >= z_max {
+            failures.push(line);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn mono_and_poly_agree_on_the_cup_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = cup_scene(FILLING, "specular");
+    let mono = run(
+        dir.path(),
+        "mono",
+        &scene,
+        &["--geometry", "analytic", "--mode", "mono"],
+        25,
+    );
+    let poly = run(
+        dir.path(),
+        "poly",
+        &scene,
+        &["--geometry", "analytic", "--mode", "poly"],
+        26,
+    );
+    let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS.len())).max(4.0);
+    let mut failures = Vec::new();
+    compare_buckets("poly vs mono", &poly, &mono, z_max, &mut failures);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn bad_cups_are_refused_with_the_key_and_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, String, &[&str]); 4] = [
+        (
+            "narrow",
+            cup_scene(FREE, "specular").replace(
+                "bottom_radius_mm = 1.25\ntop",
+                "bottom_radius_mm = 0.6\ntop",
+            ),
+            &["reflector.bottom_radius_mm = 0.6", "narrower than the die"],
+        ),
+        (
+            "top",
+            cup_scene(
+                &FILLING.replace("top_radius_mm = 1.6", "top_radius_mm = 1.5"),
+                "specular",
+            ),
+            &["cap.top_radius_mm = 1.5", "give cap.top_radius_mm = 1.6"],
+        ),
+        (
+            "reflectance",
+            cup_scene(FILLING, "specular").replace("reflectance = 0.95", "reflectance = 1.2"),
+            &["reflector.reflectance"],
+        ),
+        (
+            "crossing",
+            cup_scene(
+                &FREE.replace("radius_mm = 1.0", "radius_mm = 1.4"),
+                "specular",
+            ),
+            &["crosses the reflector wall", "make the cap narrower"],
+        ),
+    ];
+    for (name, scene, needles) in cases {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&path, scene).unwrap();
+        let out = dir.path().join(format!("{name}.spectra"));
+        let o = stokes([
+            "spectra",
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        refused(&o, needles);
+        assert!(!out.exists(), "{name}: an output was written");
+    }
+}
