@@ -96,6 +96,20 @@ pub(crate) fn cone_surface_point(
     )
 }
 
+impl Cap {
+    /// For a frustum: (r₀, z₀ = gap, slope k, z_top). None for other shapes.
+    pub fn frustum_cone(&self) -> Option<(f64, f64, f64, f64)> {
+        match self.shape {
+            CapShape::Frustum {
+                bottom_radius_mm: a,
+                top_radius_mm: b,
+                height_mm: h,
+            } => Some((a, self.gap_mm, (b - a) / h, self.gap_mm + h)),
+            _ => None,
+        }
+    }
+}
+
 /// The reflector cup: a conical wall about the z axis from radius
 /// `bottom_radius_mm` at z = 0 to `top_radius_mm` at z = `height_mm`,
 /// standing on the floor z = 0 (the die and the substrate), open at the top.

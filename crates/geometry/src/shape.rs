@@ -153,18 +153,6 @@ impl Cap {
         }
     }
 
-    /// For a frustum: (r₀, z₀ = gap, slope k, z_top). None for other shapes.
-    pub fn frustum_cone(&self) -> Option<(f64, f64, f64, f64)> {
-        match self.shape {
-            CapShape::Frustum {
-                bottom_radius_mm: a,
-                top_radius_mm: b,
-                height_mm: h,
-            } => Some((a, self.gap_mm, (b - a) / h, self.gap_mm + h)),
-            _ => None,
-        }
-    }
-
     /// Axis-aligned bounds (min, max), mm.
     pub fn bounds(&self) -> (DVec3, DVec3) {
         let g = self.gap_mm;
@@ -281,10 +269,7 @@ impl Cap {
         let g = self.gap_mm;
         let mut iv = Interval::all();
         match self.shape {
-            CapShape::Cylinder {
-                radius_mm: r,
-                height_mm: h,
-            } => {
+            CapShape::Cylinder { height_mm: h, .. } | CapShape::Frustum { height_mm: h, .. } => {
                 iv.slab(
                     o.z,
                     d.z,
@@ -295,8 +280,18 @@ impl Cap {
                     Face::ZLo,
                     Face::ZHi,
                 )?;
-                let (t0, t1) = circle_roots(o.x, o.y, d.x, d.y, r)?;
-                iv.clip(t0, t1, SurfaceTag::CapSide, Face::Radial)?;
+                let (t0, t1, face) = match (self.shape, self.frustum_cone()) {
+                    (CapShape::Cylinder { radius_mm: r, .. }, _) => {
+                        let (t0, t1) = circle_roots(o.x, o.y, d.x, d.y, r)?;
+                        (t0, t1, Face::Radial)
+                    }
+                    (_, Some((r0, z0, k, _))) => {
+                        let (t0, t1) = crate::cone::cone_interval(o, d, r0, z0, k)?;
+                        (t0, t1, Face::Cone)
+                    }
+                    _ => return None,
+                };
+                iv.clip(t0, t1, SurfaceTag::CapSide, face)?;
             }
             CapShape::Dome { .. } => {
                 let (r, zc) = self.dome_sphere()?;
@@ -336,21 +331,6 @@ impl Cap {
                     Face::ZLo,
                     Face::ZHi,
                 )?;
-            }
-            CapShape::Frustum { height_mm: h, .. } => {
-                iv.slab(
-                    o.z,
-                    d.z,
-                    g,
-                    g + h,
-                    SurfaceTag::CapBottom,
-                    SurfaceTag::CapTop,
-                    Face::ZLo,
-                    Face::ZHi,
-                )?;
-                let (r0, z0, k, _) = self.frustum_cone()?;
-                let (t0, t1) = crate::cone::cone_interval(o, d, r0, z0, k)?;
-                iv.clip(t0, t1, SurfaceTag::CapSide, Face::Cone)?;
             }
         }
         if iv.t_in > iv.t_out {
