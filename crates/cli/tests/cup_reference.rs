@@ -1043,7 +1043,6 @@ fn check_view_factor(what: &str, c: &Cup, seed: u64) {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector] and cap.shape = \"frustum\": branch pkg, not on this branch yet"]
 fn a_black_cup_passes_the_view_factor_of_its_opening_flat_die() {
     check_view_factor(
         "black cup, flat die",
@@ -1053,7 +1052,7 @@ fn a_black_cup_passes_the_view_factor_of_its_opening_flat_die() {
 }
 
 #[test]
-#[ignore = "needs issue 12's box die ([die] thickness_mm, source.faces) with [reflector] and the frustum cap: branch pkg, not on this branch yet"]
+#[ignore = "needs the box die of issue 12 ([die] thickness_mm as an opaque box, source.faces): not built yet"]
 fn a_black_cup_passes_the_view_factor_of_its_opening_box_die_with_side_emission() {
     check_view_factor(
         "black cup, box die",
@@ -1085,7 +1084,6 @@ fn check_nothing_lost(what: &str, c: &Cup, seed: u64) {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector] and cap.shape = \"frustum\": branch pkg, not on this branch yet"]
 fn a_white_cup_loses_nothing_but_through_the_top_flat_die_specular_wall() {
     check_nothing_lost(
         "white cup, flat die, specular",
@@ -1095,7 +1093,7 @@ fn a_white_cup_loses_nothing_but_through_the_top_flat_die_specular_wall() {
 }
 
 #[test]
-#[ignore = "needs issue 12's box die ([die] thickness_mm, source.faces) with [reflector] and the frustum cap: branch pkg, not on this branch yet"]
+#[ignore = "needs the box die of issue 12 ([die] thickness_mm as an opaque box, source.faces): not built yet"]
 fn a_white_cup_loses_nothing_but_through_the_top_box_die_diffuse_wall() {
     check_nothing_lost(
         "white cup, box die, diffuse",
@@ -1114,7 +1112,6 @@ fn check_against_reference(what: &str, c: &Cup, seed: u64) {
 }
 
 #[test]
-#[ignore = "needs issue 12's [reflector] and cap.shape = \"frustum\": branch pkg, not on this branch yet"]
 fn a_clear_filled_cup_matches_the_independent_ray_tracer_flat_die_specular_wall() {
     check_against_reference(
         "clear cup, flat die, specular",
@@ -1124,7 +1121,7 @@ fn a_clear_filled_cup_matches_the_independent_ray_tracer_flat_die_specular_wall(
 }
 
 #[test]
-#[ignore = "needs issue 12's box die ([die] thickness_mm, source.faces) with [reflector] and the frustum cap: branch pkg, not on this branch yet"]
+#[ignore = "needs the box die of issue 12 ([die] thickness_mm as an opaque box, source.faces): not built yet"]
 fn a_clear_filled_cup_matches_the_independent_ray_tracer_box_die_diffuse_wall() {
     check_against_reference(
         "clear cup, box die, diffuse",
