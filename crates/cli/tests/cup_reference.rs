@@ -103,7 +103,7 @@ fn with_box_die(mut c: Cup) -> Cup {
 }
 
 impl Cup {
-    /// The scene file (SPEC §7 keys); photons and seed go on the command
+    /// The scene file (the `[reflector]` and frustum keys of docs/reference.md); photons and seed go on the command
     /// line (a TOML integer cannot hold every 64-bit seed).
     fn scene(&self, name: &str) -> String {
         // A box die: its height and the emission shares of its faces; a
