@@ -341,6 +341,9 @@ pub fn run(args: Args) -> Result<()> {
     // One writer per tally, for the whole run; then a failed save shows now,
     // not at the first checkpoint.
     let _lock = tally::TallyLock::acquire(&out_path, &lock_holder("trace"))?;
+    // From here on an interrupt saves what is done and releases the lock
+    // (one during the setup below stops the run before its first batch).
+    install_ctrlc();
     tally::check_writable(&out_path).context("the tally could not be saved there")?;
 
     let prepared = trace_setup::prepare(&TraceInputs {
@@ -485,7 +488,6 @@ pub fn run(args: Args) -> Result<()> {
             }
         )
     })?;
-    install_ctrlc();
     let todo_photons = todo.len() as u64 * batch_photons;
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
         let bar = indicatif::ProgressBar::new(todo_photons);
