@@ -16,7 +16,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{refused, stokes, TINY};
+use common::{refused, stokes, BUCKETS_WITH_REFLECTOR, TINY};
 use testkit::{normal_threshold, sidak_alpha};
 
 const PHOTONS: u64 = 40_000;
@@ -37,17 +37,6 @@ fn cup_scene(cap: &str, finish: &str) -> String {
 
 const FILLING: &str = "shape = \"frustum\"\nbottom_radius_mm = 1.25\ntop_radius_mm = 1.6\nheight_mm = 0.4\ngap_mm = 0.0";
 const FREE: &str = "shape = \"cylinder\"\nradius_mm = 1.0\nheight_mm = 0.25\ngap_mm = 0.005";
-
-const BUCKETS: [&str; 8] = [
-    "exit.top",
-    "exit.side",
-    "exit.bottom",
-    "absorbed.die",
-    "absorbed.substrate",
-    "absorbed.medium",
-    "absorbed.reflector",
-    "truncated",
-];
 
 fn run(dir: &Path, name: &str, scene: &str, extra: &[&str], seed: u64) -> serde_json::Value {
     let path = dir.join(format!("{name}.toml"));
@@ -114,7 +103,7 @@ fn intensities(m: &serde_json::Value) -> Vec<(f64, f64, f64)> {
 
 /// Books: every bucket (the reflector's included) sums to 1.
 fn assert_books(name: &str, m: &serde_json::Value) {
-    let sum: f64 = BUCKETS.iter().map(|b| bucket(m, b).0).sum();
+    let sum: f64 = BUCKETS_WITH_REFLECTOR.iter().map(|b| bucket(m, b).0).sum();
     assert!((sum - 1.0).abs() < 1e-12, "{name}: buckets sum to {sum}");
     let reported = m["buckets"]["sum"].as_f64().unwrap();
     assert!(
@@ -131,7 +120,7 @@ fn compare_buckets(
     z_max: f64,
     failures: &mut Vec<String>,
 ) {
-    for name in BUCKETS {
+    for name in BUCKETS_WITH_REFLECTOR {
         let ((pa, sa), (pb, sb)) = (bucket(a, name), bucket(b, name));
         // A bucket empty in both runs has no error; one photon is the resolution.
         let sigma = (sa * sa + sb * sb).sqrt().max(1.0 / PHOTONS as f64);
@@ -209,7 +198,7 @@ fn analytic_cone_and_its_mesh_agree_on_buckets_and_far_field() {
     let ia = intensities(&a);
     let im = intensities(&m);
     assert_eq!(ia.len(), 18, "18 θ rings of 10°");
-    let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS.len() + ia.len()));
+    let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS_WITH_REFLECTOR.len() + ia.len()));
     let mut failures = Vec::new();
     compare_buckets("mesh vs analytic", &m, &a, z_max, &mut failures);
     for ((t, xa, ea), (_, xm, em)) in ia.iter().zip(&im) {
@@ -246,7 +235,7 @@ fn mono_and_poly_agree_on_the_cup_scene() {
         &["--geometry", "analytic", "--mode", "poly"],
         26,
     );
-    let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS.len())).max(4.0);
+    let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS_WITH_REFLECTOR.len())).max(4.0);
     let mut failures = Vec::new();
     compare_buckets("poly vs mono", &poly, &mono, z_max, &mut failures);
     assert!(failures.is_empty(), "{}", failures.join("\n"));

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 mod common;
 
-use common::stokes;
+use common::{stokes, BUCKETS};
 
 fn examples_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes/examples")
@@ -23,16 +23,6 @@ fn examples() -> Vec<PathBuf> {
     v.sort();
     v
 }
-
-const BUCKETS: [&str; 7] = [
-    "exit.top",
-    "exit.side",
-    "exit.bottom",
-    "absorbed.die",
-    "absorbed.substrate",
-    "absorbed.medium",
-    "truncated",
-];
 
 fn num(m: &serde_json::Value, group: &str, key: &str) -> f64 {
     m[group][key]

@@ -6,6 +6,29 @@
 
 use std::process::{Command, Output};
 
+/// The `buckets.*` keys of metrics.json that every tally has (docs/reference.md).
+pub const BUCKETS: [&str; 7] = [
+    "exit.top",
+    "exit.side",
+    "exit.bottom",
+    "absorbed.die",
+    "absorbed.substrate",
+    "absorbed.medium",
+    "truncated",
+];
+
+/// Every bucket of a scene with a `[reflector]`: [`BUCKETS`] and `absorbed.reflector`.
+pub const BUCKETS_WITH_REFLECTOR: [&str; 8] = [
+    "exit.top",
+    "exit.side",
+    "exit.bottom",
+    "absorbed.die",
+    "absorbed.substrate",
+    "absorbed.medium",
+    "absorbed.reflector",
+    "truncated",
+];
+
 /// The tiny bulk-phosphor scene.
 pub const TINY: &str = r#"
 name = "tiny"
