@@ -29,7 +29,9 @@ import trimesh
 
 TAGS = ["cap_top", "cap_side", "cap_bottom", "die_top", "die_side", "die_bottom", "substrate", "surface"]
 CAP_TOP, CAP_SIDE, CAP_BOTTOM, DIE_TOP, DIE_SIDE, DIE_BOTTOM = range(6)
-DEFAULT_SEGMENTS, DEFAULT_RINGS, DEFAULT_DOME_RINGS, DEFAULT_DIE_THICKNESS_MM = 256, 16, 64, 0.1
+DEFAULT_SEGMENTS, DEFAULT_RINGS, DEFAULT_DOME_RINGS, DEFAULT_DIE_THICKNESS_MM = 256, 16, 64, 0.0
+# How deep below the floor a flat die (thickness 0) is drawn (geometry::Die::FLAT_DIE_DRAWN_DEPTH_MM).
+FLAT_DIE_DRAWN_DEPTH_MM = 0.1
 
 
 class SceneError(Exception):
@@ -210,9 +212,14 @@ def mesh_die(die, scene_path):
         raise SceneError(f"{scene_path}: die.size_mm must be [w, d] in mm")
     w = positive(scene_path, "die.size_mm[0]", size[0])
     d = positive(scene_path, "die.size_mm[1]", size[1])
-    t = positive(scene_path, "die.thickness_mm", die.get("thickness_mm", DEFAULT_DIE_THICKNESS_MM))
+    t = die.get("thickness_mm", DEFAULT_DIE_THICKNESS_MM)
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+        raise SceneError(f"{scene_path}: die.thickness_mm must be a finite height in mm, 0 (the flat die top) "
+                         f"or more, got {t!r}")
+    # A box die stands on the floor (0 <= z <= t); a flat die is its top face at z = 0 over a drawn slab.
+    z0, z1 = (0.0, float(t)) if t > 0 else (-FLAT_DIE_DRAWN_DEPTH_MM, 0.0)
     b = Builder()
-    b.box((-w / 2, -d / 2, -t), (w / 2, d / 2, 0.0), DIE_TOP, DIE_BOTTOM, DIE_SIDE)
+    b.box((-w / 2, -d / 2, z0), (w / 2, d / 2, z1), DIE_TOP, DIE_BOTTOM, DIE_SIDE)
     return b
 
 

@@ -397,19 +397,18 @@ fn check_mesh_scene(
         (None, Some(_)) => bail!("{file} holds a die mesh but {scene} has no [die]. {fix}"),
         (Some(d), Some(m)) => {
             let [w, dd] = d.size_mm;
-            let t = d.thickness_mm;
             let (lo, hi) = m.bounds();
-            let want_lo = [-w / 2.0, -dd / 2.0, -t];
-            let want_hi = [w / 2.0, dd / 2.0, 0.0];
-            let tol = 1e-9 * w.max(dd).max(t);
+            let (want_lo, want_hi) = d.body_bounds_mm();
+            let tol = 1e-9 * w.max(dd).max(want_hi.z - want_lo.z);
             let off = (0..3)
                 .any(|i| (lo[i] - want_lo[i]).abs() > tol || (hi[i] - want_hi[i]).abs() > tol);
             if off {
                 bail!(
                     "{file}: its die mesh spans x {}..{}, y {}..{}, z {}..{} mm, but the die of {scene} \
-                     (die.size_mm = [{w}, {dd}], top at z = 0, centred) spans x {}..{}, y {}..{}, z {}..0 mm: \
+                     (die.size_mm = [{w}, {dd}], die.thickness_mm = {}, centred) spans x {}..{}, y {}..{}, z {}..{} mm: \
                      trace puts the die where the scene says. {fix}",
-                    lo.x, hi.x, lo.y, hi.y, lo.z, hi.z, want_lo[0], want_hi[0], want_lo[1], want_hi[1], -t
+                    lo.x, hi.x, lo.y, hi.y, lo.z, hi.z, d.thickness_mm, want_lo.x, want_hi.x, want_lo.y, want_hi.y,
+                    want_lo.z, want_hi.z
                 );
             }
         }

@@ -83,7 +83,7 @@ pub enum SurfaceTag {
     DieTop = 3,
     /// The die's four side faces.
     DieSide = 4,
-    /// The die's bottom face, z = −thickness.
+    /// The die body's bottom face (z = 0 for a box die; the drawn slab's bottom for a flat die).
     DieBottom = 5,
     /// The substrate plane z = 0 around the die (see [`floor_hit`]).
     Substrate = 6,

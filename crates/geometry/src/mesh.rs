@@ -455,12 +455,13 @@ pub fn mesh_cap(cap: &Cap, res: MeshResolution) -> Result<TaggedMesh, GeometryEr
     Ok(m)
 }
 
-/// Meshes the die: a box with its top face at z = 0.
+/// Meshes the die's body ([`Die::body_bounds_mm`]): the box die, or the
+/// flat die's top face at z = 0 over a drawn slab.
 pub fn mesh_die(die: &Die) -> TaggedMesh {
-    let [w, d] = die.size_mm;
+    let (lo, hi) = die.body_bounds_mm();
     box_mesh(
-        DVec3::new(-w / 2.0, -d / 2.0, -die.thickness_mm),
-        DVec3::new(w / 2.0, d / 2.0, 0.0),
+        lo,
+        hi,
         SurfaceTag::DieTop,
         SurfaceTag::DieBottom,
         SurfaceTag::DieSide,

@@ -727,29 +727,61 @@ fn sphere_roots(f: DVec3, d: DVec3, r: f64) -> Option<(f64, f64)> {
     roots(a, b, f.length_squared() - r * r, disc)
 }
 
-/// The die: a box |x| ≤ w/2, |y| ≤ d/2, −thickness ≤ z ≤ 0 (top face z = 0).
+/// The die on the floor z = 0: the flat die top |x| ≤ w/2, |y| ≤ d/2 at
+/// z = 0 (thickness 0, the paper's die), or an opaque box of that
+/// footprint standing on the floor, 0 ≤ z ≤ thickness.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Die {
     /// Footprint [w, d] in x and y, mm; both > 0.
     pub size_mm: [f64; 2],
-    /// Thickness, mm; > 0.
+    /// Height of the box above the floor, mm; 0 = the flat die top.
     pub thickness_mm: f64,
 }
 
 impl Die {
-    /// Die thickness when the scene does not give one, mm.
-    pub const DEFAULT_THICKNESS_MM: f64 = 0.1;
+    /// Die thickness when the scene does not give one, mm: the flat die.
+    pub const DEFAULT_THICKNESS_MM: f64 = 0.0;
 
     /// A validated die; `thickness_mm` absent = [`Die::DEFAULT_THICKNESS_MM`].
     pub fn new(size_mm: [f64; 2], thickness_mm: Option<f64>) -> Result<Die, GeometryError> {
         check_len("die.size_mm[0]", size_mm[0])?;
         check_len("die.size_mm[1]", size_mm[1])?;
         let t = thickness_mm.unwrap_or(Self::DEFAULT_THICKNESS_MM);
-        check_len("die.thickness_mm", t)?;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(GeometryError::InvalidShape(format!(
+                "die.thickness_mm must be a finite height in mm, 0 (the flat die top) or more, got {t}"
+            )));
+        }
         Ok(Die {
             size_mm,
             thickness_mm: t,
         })
+    }
+
+    /// Whether the die is an opaque box (thickness > 0) rather than the
+    /// flat die top.
+    pub fn is_box(&self) -> bool {
+        self.thickness_mm > 0.0
+    }
+
+    /// How deep below the floor the mesh draws a flat die's body, mm: the
+    /// transport sees only its top face at z = 0.
+    pub const FLAT_DIE_DRAWN_DEPTH_MM: f64 = 0.1;
+
+    /// The corners (low, high) of the die's body as the mesh draws it: the
+    /// box 0 ≤ z ≤ thickness, or for the flat die a slab of
+    /// [`Die::FLAT_DIE_DRAWN_DEPTH_MM`] under its top face at z = 0.
+    pub fn body_bounds_mm(&self) -> (DVec3, DVec3) {
+        let [w, d] = self.size_mm;
+        let (z0, z1) = if self.is_box() {
+            (0.0, self.thickness_mm)
+        } else {
+            (-Self::FLAT_DIE_DRAWN_DEPTH_MM, 0.0)
+        };
+        (
+            DVec3::new(-w / 2.0, -d / 2.0, z0),
+            DVec3::new(w / 2.0, d / 2.0, z1),
+        )
     }
 }
 

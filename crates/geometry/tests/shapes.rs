@@ -46,7 +46,15 @@ fn constructors_validate() {
         0.0
     )
     .is_ok());
-    assert!(Die::new([1.0, 1.0], Some(0.0)).is_err());
+    // Thickness 0 is the flat die top; a box die is > 0; negative or NaN is refused.
+    assert!(!Die::new([1.0, 1.0], Some(0.0)).unwrap().is_box());
+    assert!(Die::new([1.0, 1.0], Some(0.15)).unwrap().is_box());
+    assert!(!Die::new([1.0, 1.0], None).unwrap().is_box());
+    for bad in [-0.1, f64::NAN, f64::INFINITY] {
+        let e = Die::new([1.0, 1.0], Some(bad)).unwrap_err();
+        assert!(e.to_string().contains("die.thickness_mm"), "{e}");
+    }
+    assert!(Die::new([0.0, 1.0], None).is_err());
     let e = Cap::new(
         CapShape::Cylinder {
             radius_mm: 1.0,

@@ -5,7 +5,7 @@
 //!
 //! Scene keys used: `cap.shape`, `cap.radius_mm`, `cap.height_mm`,
 //! `cap.size_mm`, `cap.file`, `cap.gap_mm`, `cap.segments` (default 256),
-//! `cap.rings` (default 16; 64 for a dome), `die.size_mm`, `die.thickness_mm` (default 0.1).
+//! `cap.rings` (default 16; 64 for a dome), `die.size_mm`, `die.thickness_mm` (default 0, the flat die).
 //! `--segments` / `--rings` override the scene's resolution.
 //!
 //! Other stages load the file with [`load_scene_ply`].

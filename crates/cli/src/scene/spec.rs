@@ -165,7 +165,7 @@ pub struct DieSpec {
     pub size_mm: [f64; 2],
     /// Diffuse reflectance of the die top (spectrum allowed).
     pub reflectance: SpectrumSpec,
-    /// Die thickness below z = 0, mm (only drawn in the mesh).
+    /// Height of the opaque box die above the floor, mm (0: the flat die top).
     #[serde(default)]
     pub thickness_mm: Option<f64>,
 }
