@@ -163,3 +163,103 @@ def test_photon_columns_are_not_power(run):
     power = column(rows, "top") * np.diff(bin_edges(wl)) * (6.62607015e-34 * 299792458.0 / (wl * 1e-9))
     xy, cct = xy_cct(power @ cmfs_integrated_over_bins(wl))
     assert abs(xy[0] - top["x"]) < 1e-4 and cct == pytest.approx(top["cct_k"], rel=1e-4)
+
+
+def ansi_table_of_the_docs():
+    """docs/reference.md's ANSI C78.377-2017 Table 1 ("### bin"): nominal ->
+    (target CCT, tolerance, target Duv), read from the page a user reads."""
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / "docs" / "reference.md").read_text()
+    section = text.split("### bin", 1)[1].split("\n### ", 1)[0]
+    table = {}
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 4 and cells[0].endswith("K") and cells[0][:-1].isdigit():
+            table[cells[0]] = (float(cells[1]), float(cells[2]), float(cells[3]))
+    assert len(table) == 10, table
+    return table
+
+
+def test_the_ansi_bin_and_steps_follow_table_1_through_colour_science(run):
+    # metrics.json's bin.* against the standard's rule written here from the
+    # docs' table, on colour-science's CCT and Duv of the top spectrum: the
+    # quadrangle |CCT - T| <= dT, |Duv - Duv0(CCT)| <= 0.006 (in CCT-Duv
+    # coordinates, equal to the straight-edged (x, y) quadrangle but within
+    # ~1e-5 of its edges), and steps 7 * sqrt((dCCT/dT)^2 + (dDuv/0.006)^2)
+    # from the nearest centre.
+    out, m, rows = run
+    wl = column(rows, "wavelength_nm")
+    power = column(rows, "top_w_per_nm") * np.diff(bin_edges(wl))
+    xy = colour.XYZ_to_xy(power @ cmfs_integrated_over_bins(wl))
+    cct, duv = colour.uv_to_CCT(colour.xy_to_UCS_uv(xy), method="Ohno 2013")
+    table = ansi_table_of_the_docs()
+
+    def centre_line(t):
+        return 0.0 if t < 2780 else 57700 / t**2 - 44.6 / t + 0.00854
+
+    def steps(t0, dt, d0):
+        return 7 * np.hypot((cct - t0) / dt, (duv - d0) / 0.006)
+
+    inside = [n for n, (t0, dt, _) in table.items()
+              if abs(cct - t0) <= dt and abs(duv - centre_line(cct)) <= 0.006]
+    nearest = min(table, key=lambda n: steps(*table[n]))
+    b = m["bin"]
+    assert b["ansi"] == (inside[0] if inside else "outside"), (cct, duv, b)
+    assert b["nearest"] == nearest
+    assert b["sdcm"] == pytest.approx(steps(*table[nearest]), abs=0.02)
+    assert b["sdcm_stderr"] > 0
+    # `stokes color` names the same quadrangle
+    ours = stokes_json("color", out / "spectra.csv", "--column", "top_w_per_nm")
+    assert ours["ansi_quadrangle"] == (None if b["ansi"] == "outside" else b["ansi"])
+
+
+@pytest.mark.parametrize("duv_offset", [0.0, 0.0055, -0.0065])
+def test_ansi_bins_of_planckian_and_tinted_spectra_agree_with_table_1(tmp_path, duv_offset):
+    # Spectra of known chromaticity at every nominal target CCT, either side
+    # of each shared CCT edge, and off the centre line (inside and outside
+    # the ±0.006 Duv tolerance): `stokes color`'s quadrangle against the rule
+    # written here from the docs' table with colour-science's CCT and Duv. A
+    # tint is made by adding a little narrow-band green (Duv > 0) or red
+    # (Duv < 0) to a Planckian, then measured by colour-science.
+    table = ansi_table_of_the_docs()
+
+    def centre_line(t):
+        return 0.0 if t < 2780 else 57700 / t**2 - 44.6 / t + 0.00854
+
+    temps = [t0 for t0, _, _ in table.values()]
+    temps += [t0 + s * (dt + 15) for t0, dt, _ in table.values() for s in (-1, 1)]
+    wl = np.arange(360.0, 831.0, 1.0)
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    cmf = np.array([np.interp(wl, cmfs.wavelengths, cmfs.values[:, j]) for j in range(3)]).T
+    seen_inside = 0
+    for t in temps:
+        c2 = 1.438776877e-2
+        planck = (wl * 1e-9) ** -5 / np.expm1(c2 / (wl * 1e-9 * t))
+        planck /= planck.max()
+        band = np.exp(-0.5 * ((wl - (530.0 if duv_offset > 0 else 620.0)) / 8.0) ** 2)
+        # the amount of band that moves Duv by the offset, by bisection
+        lo, hi = 0.0, 1.0
+        spd = planck
+        for _ in range(30):
+            k = 0.5 * (lo + hi)
+            spd = planck + k * band
+            _, duv = colour.uv_to_CCT(colour.xy_to_UCS_uv(colour.XYZ_to_xy(spd @ cmf)), method="Ohno 2013")
+            _, duv0 = colour.uv_to_CCT(colour.xy_to_UCS_uv(colour.XYZ_to_xy(planck @ cmf)), method="Ohno 2013")
+            if abs(duv - duv0) < abs(duv_offset):
+                lo = k
+            else:
+                hi = k
+        if duv_offset == 0.0:
+            spd = planck
+        cct, duv = colour.uv_to_CCT(colour.xy_to_UCS_uv(colour.XYZ_to_xy(spd @ cmf)), method="Ohno 2013")
+        f = tmp_path / f"s{t:.0f}.csv"
+        f.write_text("wavelength_nm,power\n" + "".join(f"{a:.1f},{b:.12e}\n" for a, b in zip(wl, spd)))
+        got = stokes_json("color", f)["ansi_quadrangle"]
+        inside = [n for n, (t0, dt, _) in table.items()
+                  if abs(cct - t0) <= dt and abs(duv - centre_line(cct)) <= 0.006]
+        assert got == (inside[0] if inside else None), (t, cct, duv, got)
+        seen_inside += bool(inside)
+    if duv_offset == 0.0:
+        assert seen_inside == len(temps) - 2  # all but beyond the warmest and coolest edges
+    if duv_offset < -0.0062:
+        assert seen_inside == 0

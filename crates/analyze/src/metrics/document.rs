@@ -77,6 +77,10 @@ pub struct Metrics {
     /// Colour over angle, from the far-field (only for a tally with one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub angle: Option<Angle>,
+    /// The ANSI C78.377-2017 bin of the top face's light and the steps from
+    /// the nearest nominal centre (absent when the top light has no CCT).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bin: Option<Bin>,
     /// Trace wall time from the sidecar, s; `None` without it.
     pub elapsed_s: Option<f64>,
     /// The resolved scene, every leaf under its dotted `--set` key path
@@ -500,4 +504,23 @@ pub struct Angle {
     /// Standard error of `duv_max`.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub duv_max_stderr: f64,
+}
+
+/// The chromaticity bin of the top face's light
+/// ([`spectra::color::ansi`]: ANSI C78.377-2017 quadrangles, steps in the
+/// quadrangle's own metric).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Bin {
+    /// The nominal CCT ("2200K" … "6500K") of the quadrangle that holds the
+    /// top face's (x, y), or "outside".
+    pub ansi: String,
+    /// The nominal CCT whose centre is nearest in steps.
+    pub nearest: String,
+    /// Steps from that centre: 7 · √((ΔCCT/ΔT)² + (ΔDuv/0.006)²).
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub sdcm: f64,
+    /// Standard error of `sdcm` (jackknife over the batch groups, the
+    /// nearest centre held fixed).
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub sdcm_stderr: f64,
 }

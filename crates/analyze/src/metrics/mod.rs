@@ -35,7 +35,7 @@ pub(crate) use colour::{ColourScale, N_TOP};
 
 pub(crate) use document::{nan, nullable_f64};
 pub use document::{
-    Angle, AngularRow, Buckets, Center, Events, Metrics, Power, Top, Total, METRICS_FORMAT,
+    Angle, AngularRow, Bin, Buckets, Center, Events, Metrics, Power, Top, Total, METRICS_FORMAT,
 };
 
 use spectra::WavelengthGrid;
@@ -206,6 +206,23 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
     let mut qv = [0.0; 4];
     quality_vals(&full, &mut qv);
     let qe = groups.jackknife_stderrs(4, quality_vals);
+    // --- bin: ANSI C78.377-2017 quadrangle and steps of the top face ---
+    let bin = spectra::color::ansi_c78377_steps(tv[7], tv[8]).map(|(near, steps)| {
+        let steps_of = |s: &[f64], out: &mut [f64]| {
+            let mut v = [0.0; 11];
+            top_vals(s, &mut v);
+            out[0] = near.steps(v[7], v[8]);
+        };
+        let se = groups.jackknife_stderrs(1, steps_of);
+        Bin {
+            ansi: spectra::color::ansi_c78377_bin(tv[3], tv[4])
+                .map_or("outside", |q| q.name)
+                .to_string(),
+            nearest: near.name.to_string(),
+            sdcm: steps,
+            sdcm_stderr: se[0],
+        }
+    });
     let top = Top {
         X: tv[0],
         X_stderr: te[0],
@@ -347,6 +364,7 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
             duv_max: f.angle[1],
             duv_max_stderr: f.angle_stderr[1],
         }),
+        bin,
         elapsed_s,
         scene_params: None,
     };

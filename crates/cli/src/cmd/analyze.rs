@@ -253,6 +253,18 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
     } else {
         "  rendering Ra, R9, TM-30: undefined (the top light has no CCT)\n".into()
     };
+    if let Some(b) = &m.bin {
+        s += &format!(
+            "  bin       ANSI C78.377-2017 {}, {} steps from the {} centre\n",
+            if b.ansi == "outside" {
+                "outside every quadrangle"
+            } else {
+                &b.ansi
+            },
+            pm(b.sdcm, b.sdcm_stderr, 1),
+            b.nearest
+        );
+    }
     let p = &m.power;
     s += &format!(
         "  power     in {:.4} W  out {:.4} W  Stokes loss {:.4} W  efficiency {:.4} (out/in)\n",

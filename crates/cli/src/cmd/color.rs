@@ -33,7 +33,7 @@
 //! | `ler_lm_per_w` | luminous efficacy of radiation, 683.002 Σ P V / Σ P |
 //! | `ra, r9, r` | CIE 13.3 Ra, R9 and R1–R14 (null if the CCT is undefined) |
 //! | `r_labelled` | the same R1–R14 by name: `{"R1": …, …, "R14": …}` |
-//! | `ansi_quadrangle` | ANSI C78.377 nominal CCT ("3000K", …) or null |
+//! | `ansi_quadrangle` | the ANSI C78.377-2017 quadrangle holding (x, y): "2200K" … "6500K" (as `bin.ansi` of metrics.json), or null |
 //! | `tm30_rf, tm30_rg` | ANSI/IES TM-30-18 fidelity and gamut indices (null if the CCT is undefined) |
 //! | `tm30_rf_hue, tm30_rcs_hue` | TM-30 Rf and chroma shift Rcs (%) in the 16 hue bins |
 //! | `grid` | `{min_nm, max_nm, bins}` used |
@@ -269,7 +269,7 @@ pub fn color_json(
     let rgb = color::linear_srgb_from_xyz(xyz.scaled_to_y(1.0));
     let cri = color::color_rendering_index(&grid, &power).ok();
     let tm30 = color::tm30(&grid, &power).ok();
-    let quadrangle = ohno.and_then(|(t, d)| color::ansi_c78377_quadrangle(t, d));
+    let quadrangle = color::ansi_c78377_bin(x, y).map(|q| q.name);
     Ok(json!({
         "file": shown,
         "column": column,

@@ -56,9 +56,15 @@ impl Target {
                 )
             }
             (None, Some(name), None) if args.target_duv.is_none() => {
-                let (t, d) = spectra::color::ansi_c78377_centre(name).with_context(|| {
-                    format!("--target-ansi {name}: not an ANSI C78.377 nominal CCT; give one of 2700K, 3000K, 3500K, 4000K, 4500K, 5000K, 5700K, 6500K")
+                let q = spectra::color::ansi_c78377_quadrangle_named(name).with_context(|| {
+                    let names: Vec<&str> =
+                        spectra::color::ansi_c78377_quadrangles().iter().map(|q| q.name).collect();
+                    format!(
+                        "--target-ansi {name}: not an ANSI C78.377-2017 nominal CCT; give one of {}",
+                        names.join(", ")
+                    )
                 })?;
+                let (t, d) = (q.target_cct_k, q.target_duv);
                 (
                     format!("ANSI C78.377 {name} centre: CCT {t} K, Duv {d:.5}"),
                     spectra::color::uv_prime_of_cct_duv(t, d),

@@ -163,35 +163,6 @@ pub fn cct_robertson(u_prime: f64, v_prime: f64) -> Result<f64, SpectraError> {
     )))
 }
 
-/// ANSI C78.377-2017 nominal CCT categories: (name, target CCT, CCT tolerance).
-const ANSI: [(&str, f64, f64); 8] = [
-    ("2700K", 2725.0, 145.0),
-    ("3000K", 3045.0, 175.0),
-    ("3500K", 3465.0, 245.0),
-    ("4000K", 3985.0, 275.0),
-    ("4500K", 4503.0, 243.0),
-    ("5000K", 5028.0, 283.0),
-    ("5700K", 5665.0, 355.0),
-    ("6500K", 6530.0, 510.0),
-];
-
-/// The nominal CCT name ("2700K", …, "6500K") of the ANSI C78.377 quadrangle
-/// containing (CCT, Duv), else None. The quadrangles are taken in CCT–Duv
-/// coordinates: |CCT − T_target| ≤ ΔT and |Duv − Duv_T(CCT)| ≤ 0.006 with the
-/// standard's centre line Duv_T = 57700/T² − 44.6/T + 0.0085.
-pub fn ansi_c78377_quadrangle(cct_k: f64, duv: f64) -> Option<&'static str> {
-    if !(cct_k.is_finite() && duv.is_finite()) {
-        return None;
-    }
-    let centre = 57_700.0 / (cct_k * cct_k) - 44.6 / cct_k + 0.0085;
-    if (duv - centre).abs() > 0.006 {
-        return None;
-    }
-    ANSI.iter()
-        .find(|(_, t, dt)| (cct_k - t).abs() <= *dt)
-        .map(|(n, _, _)| *n)
-}
-
 /// The CIE 1976 (u′, v′) at `cct_k` and `duv`: the Planckian locus point
 /// moved by `duv` along the locus normal in CIE 1960 (u, v), toward larger
 /// v for a positive Duv (the sign of [`cct_duv_ohno`]). The inverse of
@@ -209,17 +180,6 @@ pub fn uv_prime_of_cct_duv(cct_k: f64, duv: f64) -> (f64, f64) {
         (nu, nv) = (-nu, -nv);
     }
     (u + duv * nu, 1.5 * (v + duv * nv))
-}
-
-/// The centre (target CCT, Duv) of an ANSI C78.377-2017 nominal CCT
-/// quadrangle by name ("2700K" … "6500K", the `K` optional), with the
-/// standard's centre-line Duv = 57700/T² − 44.6/T + 0.0085; None for
-/// another name.
-pub fn ansi_c78377_centre(name: &str) -> Option<(f64, f64)> {
-    let n = name.trim().trim_end_matches(['K', 'k']);
-    ANSI.iter()
-        .find(|(m, _, _)| m.trim_end_matches('K') == n)
-        .map(|&(_, t, _)| (t, 57_700.0 / (t * t) - 44.6 / t + 0.0085))
 }
 
 #[cfg(test)]
@@ -271,7 +231,7 @@ mod tests {
     }
 
     #[test]
-    fn cct_duv_points_round_trip_and_ansi_centres() {
+    fn cct_duv_points_round_trip() {
         for (t, duv) in [
             (2700.0, 0.0),
             (3000.0, 0.002),
@@ -285,22 +245,5 @@ mod tests {
                 "{t} {duv}: {t2} {d2}"
             );
         }
-        let (t, d) = ansi_c78377_centre("3000K").unwrap();
-        assert_eq!(t, 3045.0);
-        assert!((d - (57_700.0 / (t * t) - 44.6 / t + 0.0085)).abs() < 1e-15);
-        assert_eq!(ansi_c78377_centre("2700"), ansi_c78377_centre("2700K"));
-        assert!(ansi_c78377_centre("3100K").is_none());
-        assert_eq!(ansi_c78377_quadrangle(t, d), Some("3000K"));
-    }
-
-    #[test]
-    fn ansi_quadrangles() {
-        assert_eq!(ansi_c78377_quadrangle(2700.0, 0.0), Some("2700K"));
-        assert_eq!(ansi_c78377_quadrangle(6500.0, 0.003), Some("6500K"));
-        assert_eq!(ansi_c78377_quadrangle(6500.0, 0.012), None);
-        assert_eq!(ansi_c78377_quadrangle(3250.0, 0.0), Some("3500K")); // bins abut at 3220 K
-        assert_eq!(ansi_c78377_quadrangle(2500.0, 0.0), None);
-        assert_eq!(ansi_c78377_quadrangle(7100.0, 0.003), None);
-        assert_eq!(ansi_c78377_quadrangle(10_000.0, 0.0), None);
     }
 }

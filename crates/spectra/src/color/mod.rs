@@ -12,15 +12,17 @@
 //! CMF range, whatever the spectrum's grid: the locus is a property of the
 //! observer, not of the spectrum (a 380–780 nm locus moves CCT by up to ~6 K).
 
+pub mod ansi;
 pub mod cct;
 pub mod cri;
 pub mod data;
 pub mod tm30;
 
-pub use cct::{
-    ansi_c78377_centre, ansi_c78377_quadrangle, cct_duv_ohno, cct_robertson, duv_planck,
-    planck_uv_prime, uv_prime_of_cct_duv,
+pub use ansi::{
+    ansi_c78377_bin, ansi_c78377_quadrangle_named, ansi_c78377_quadrangles, ansi_c78377_steps,
+    AnsiQuadrangle,
 };
+pub use cct::{cct_duv_ohno, cct_robertson, duv_planck, planck_uv_prime, uv_prime_of_cct_duv};
 pub use cri::{color_rendering_index, Cri};
 pub use tm30::{tm30, Tm30};
 
