@@ -59,6 +59,10 @@ TRACE_FLAGS    ?=
 # The far-field of every run (farfield.csv, .ies, .ldt, colour over angle;
 # docs/reference.md `[farfield]`); empty = none.
 FARFIELD       ?= --set farfield.theta_step_deg=5 --set farfield.phi_bins=24
+# Blocks of batches for the spot figures' and angular.csv's standard errors
+# (`--spot-blocks`, docs/reference.md `tally.spot_blocks`); empty = none.
+SPOT_BLOCKS    ?= 16
+SWEEP_SPOT_FLAGS = $(if $(strip $(SPOT_BLOCKS)),--spot-blocks $(SPOT_BLOCKS))
 # A design study over several parameters (see above); empty = the concentration sweep.
 PARAMS         ?=
 
@@ -111,7 +115,7 @@ $(OUT)/runs.txt: $(SWEEP_VALUES_FORCE)
 	@echo '$(SWEEP_RUNS_TEXT)' | cmp -s - $@ || echo '$(SWEEP_RUNS_TEXT)' > $@
 $(OUT)/config.txt: $(SWEEP_VALUES_FORCE)
 	@mkdir -p $(@D)
-	@echo 'mode=$(MODE) mesher=$(MESHER) flags=$(FARFIELD) $(TRACE_FLAGS)' | cmp -s - $@ || echo 'mode=$(MODE) mesher=$(MESHER) flags=$(FARFIELD) $(TRACE_FLAGS)' > $@
+	@echo 'mode=$(MODE) mesher=$(MESHER) flags=$(FARFIELD) $(SWEEP_SPOT_FLAGS) $(TRACE_FLAGS)' | cmp -s - $@ || echo 'mode=$(MODE) mesher=$(MESHER) flags=$(FARFIELD) $(SWEEP_SPOT_FLAGS) $(TRACE_FLAGS)' > $@
 
 $(OUT)/scene.spectra: $(SCENE_INPUTS)
 	@mkdir -p $(@D)
@@ -130,7 +134,7 @@ $(OUT)/scene.ply: $(SCENE_INPUTS) $(OUT)/config.txt
 # The trace with run flags $(1) into tally $(2), from $(3)/scene.spectra and $(3)/scene.ply.
 sweep_trace_with = $(STOKES) trace $(SCENE) $(1) \
   --spectra $(3)/scene.spectra --mesh $(3)/scene.ply -o $(2) \
-  --photons $(PHOTONS) --threads $(SWEEP_THREADS) $(if $(MODE),--mode $(MODE)) $(FARFIELD) $(TRACE_FLAGS)
+  --photons $(PHOTONS) --threads $(SWEEP_THREADS) $(if $(MODE),--mode $(MODE)) $(FARFIELD) $(SWEEP_SPOT_FLAGS) $(TRACE_FLAGS)
 # The trace of run c$(1) (percent → volume fraction with awk) into tally $(2).
 sweep_trace = $(call sweep_trace_with,--concentration $$(awk 'BEGIN { print $(1) / 100 }'),$(2),$(OUT))
 

@@ -6,7 +6,7 @@
 #   pipelines/slurm/sweep.sh SHARDS=4 PARAMS="concentration=0.08,0.10,0.12 cap.height_mm=0.2,0.25,0.3"
 #
 # Variables (arguments or environment), those of `make sweep`:
-#   SCENE CONCENTRATIONS PARAMS PHOTONS MODE MESHER OUT FARFIELD TRACE_FLAGS STOKES PY
+#   SCENE CONCENTRATIONS PARAMS PHOTONS MODE MESHER OUT FARFIELD SPOT_BLOCKS TRACE_FLAGS STOKES PY
 # (PARAMS: a design study, one run per grid point, as in pipelines/sweep.mk)
 # and for Slurm:
 #   SHARDS=N         shards per concentration (default 4): one array task each
@@ -39,7 +39,7 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 die() { echo "sweep.sh: $*" >&2; exit 2; }
 
-sweep_vars=(SCENE CONCENTRATIONS PARAMS PHOTONS MODE MESHER OUT THREADS FARFIELD TRACE_FLAGS STOKES PY)
+sweep_vars=(SCENE CONCENTRATIONS PARAMS PHOTONS MODE MESHER OUT THREADS FARFIELD SPOT_BLOCKS TRACE_FLAGS STOKES PY)
 for arg in "$@"; do
     case $arg in
         *=*) declare "${arg%%=*}=${arg#*=}"; export "${arg%%=*}" ;;

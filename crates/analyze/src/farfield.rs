@@ -155,13 +155,15 @@ pub struct FarFieldAnalysis {
     pub luminous_lm: f64,
 }
 
-fn chroma(x: f64, y: f64, z: f64) -> [f64; 4] {
+/// [x, y, u′, v′] of a tristimulus triple.
+pub(crate) fn chroma(x: f64, y: f64, z: f64) -> [f64; 4] {
     let s = x + y + z;
     let d = x + 15.0 * y + 3.0 * z;
     [x / s, y / s, 4.0 * x / d, 9.0 * y / d]
 }
 
-fn cct_duv(u: f64, v: f64) -> (f64, f64) {
+/// (CCT, Duv) by Ohno 2013, NaN both where undefined.
+pub(crate) fn cct_duv(u: f64, v: f64) -> (f64, f64) {
     cie::cct_duv_ohno(u, v).unwrap_or((f64::NAN, f64::NAN))
 }
 

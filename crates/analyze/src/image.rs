@@ -120,6 +120,38 @@ pub struct SpotShape {
         deserialize_with = "crate::metrics::nullable_f64"
     )]
     pub peak_to_mean: f64,
+    /// Standard error of `centroid_x_mm` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centroid_x_mm_stderr: Option<f64>,
+    /// Standard error of `centroid_y_mm` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centroid_y_mm_stderr: Option<f64>,
+    /// Standard error of `rms_radius_mm` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_radius_mm_stderr: Option<f64>,
+    /// Standard error of `kurtosis_ratio` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kurtosis_ratio_stderr: Option<f64>,
+    /// Standard error of `half_max_kurtosis_ratio` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_max_kurtosis_ratio_stderr: Option<f64>,
+    /// Standard error of `half_max_area_mm2` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_max_area_mm2_stderr: Option<f64>,
+    /// Standard error of `squareness` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub squareness_stderr: Option<f64>,
+    /// Standard error of `peak_to_mean` (jackknife over the spot blocks); absent
+    /// when the tally has no `SPOTBLKS` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_to_mean_stderr: Option<f64>,
 }
 
 /// κ of a weighted set of points (see [`SpotShape`]).
@@ -153,8 +185,54 @@ fn kurtosis_ratio(points: &[(f64, f64, f64)]) -> (f64, f64, f64, f64) {
 
 /// Measures the spot of a luminance image (row-major, `pixels` × `pixels`).
 pub fn spot_shape(img: &TopImage) -> SpotShape {
+    spot_shape_of_luminance(img, &img.luminance())
+}
+
+/// The numeric spot figures, in [`SpotShape::values`] order (the
+/// `metrics.json` keys `spot.<name>`).
+pub const SPOT_VALUES: [&str; 8] = [
+    "centroid_x_mm",
+    "centroid_y_mm",
+    "rms_radius_mm",
+    "kurtosis_ratio",
+    "half_max_kurtosis_ratio",
+    "half_max_area_mm2",
+    "squareness",
+    "peak_to_mean",
+];
+
+impl SpotShape {
+    /// The figures of [`SPOT_VALUES`], in order.
+    pub fn values(&self) -> [f64; 8] {
+        [
+            self.centroid_x_mm,
+            self.centroid_y_mm,
+            self.rms_radius_mm,
+            self.kurtosis_ratio,
+            self.half_max_kurtosis_ratio,
+            self.half_max_area_mm2,
+            self.squareness,
+            self.peak_to_mean,
+        ]
+    }
+
+    /// Sets the standard errors of the figures of [`SPOT_VALUES`], in order.
+    pub fn set_stderrs(&mut self, e: [f64; 8]) {
+        self.centroid_x_mm_stderr = Some(e[0]);
+        self.centroid_y_mm_stderr = Some(e[1]);
+        self.rms_radius_mm_stderr = Some(e[2]);
+        self.kurtosis_ratio_stderr = Some(e[3]);
+        self.half_max_kurtosis_ratio_stderr = Some(e[4]);
+        self.half_max_area_mm2_stderr = Some(e[5]);
+        self.squareness_stderr = Some(e[6]);
+        self.peak_to_mean_stderr = Some(e[7]);
+    }
+}
+
+/// [`spot_shape`] of the luminance `lum` (any scale: every figure is
+/// scale-free) on the pixel grid of `img`.
+pub fn spot_shape_of_luminance(img: &TopImage, lum: &[f64]) -> SpotShape {
     let p = img.pixels;
-    let lum = img.luminance();
     let mut weighted = Vec::with_capacity(p * p);
     for iy in 0..p {
         for ix in 0..p {
@@ -213,6 +291,14 @@ pub fn spot_shape(img: &TopImage) -> SpotShape {
         squareness,
         shape: if squareness > 0.5 { "square" } else { "round" }.into(),
         peak_to_mean: max / mean_region,
+        centroid_x_mm_stderr: None,
+        centroid_y_mm_stderr: None,
+        rms_radius_mm_stderr: None,
+        kurtosis_ratio_stderr: None,
+        half_max_kurtosis_ratio_stderr: None,
+        half_max_area_mm2_stderr: None,
+        squareness_stderr: None,
+        peak_to_mean_stderr: None,
     }
 }
 

@@ -10,6 +10,8 @@
 //!   `metrics::Metrics` is the document, written and read back typed;
 //! - [`farfield`]: the far-field section → intensity and colour per (θ, φ)
 //!   bin, colour over angle, `angle.*`;
+//! - [`spot_errors`]: the spot blocks section → standard errors of the
+//!   spot figures and of the polar-angle table (delete-one-block jackknife);
 //! - [`stats`]: batch means, the delta method, binomial errors;
 //! - [`image`]: the top-face images and the spot-shape measures (finding 2);
 //! - [`fit`]: the optimum of d from weighted quadratic fits of the smooth
@@ -40,6 +42,7 @@ pub mod numfmt;
 pub mod output;
 pub mod root2;
 pub mod search;
+pub mod spot_errors;
 pub mod stats;
 pub mod synthetic;
 

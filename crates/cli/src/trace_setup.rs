@@ -56,6 +56,10 @@ pub fn canonical_scene_json(spec: &SceneSpec) -> Vec<u8> {
     let mut v = serde_json::to_value(spec).expect("a SceneSpec serialises to JSON");
     if let Some(obj) = v.as_object_mut() {
         obj.remove("run");
+        // How many blocks the standard errors keep is not the scene.
+        if let Some(t) = obj.get_mut("tally").and_then(|t| t.as_object_mut()) {
+            t.remove("spot_blocks");
+        }
     }
     let mut out = String::new();
     write_canonical(&v, &mut out);

@@ -369,6 +369,9 @@ fn every_metrics_key_and_csv_column_is_documented_and_no_other() {
         "farfield.theta_step_deg=5".as_ref(),
         "--set".as_ref(),
         "farfield.phi_bins=24".as_ref(),
+        // With spot blocks, so the spot and angular standard errors are too.
+        "--spot-blocks".as_ref(),
+        "4".as_ref(),
         "-q".as_ref(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

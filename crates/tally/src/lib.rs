@@ -29,6 +29,9 @@
 //!   reflector cup's wall (`absorbed.reflector`, [`ReflectorAbsorbed`]);
 //! - [`reweight`]: the `REWEIGHT` section, per-scale-factor tallies of a
 //!   curve from one run ([`reweight::Reweight`]);
+//! - [`spot_blocks`]: the `SPOTBLKS` section, the image channel and the
+//!   polar-angle projections per block of batches, for the standard errors
+//!   of the spot figures and the angular table ([`SpotBlocks`]);
 //! - [`lock`]: one writer per tally ([`TallyLock`]);
 //! - [`error`]: [`TallyFileError`], the error of every file operation here.
 //!
@@ -50,6 +53,7 @@ pub mod reflector;
 pub mod reweight;
 pub mod section;
 pub mod sidecar;
+pub mod spot_blocks;
 pub mod total;
 
 pub use atomic::{
@@ -72,6 +76,7 @@ pub use mode::Mode;
 pub use reflector::ReflectorAbsorbed;
 pub use section::{BatchSections, Sections, TallySection, Words};
 pub use sidecar::{read_run_sidecar, sidecar_path, write_run_sidecar, RunInfo};
+pub use spot_blocks::{SpotBlocks, MAX_SPOT_BLOCKS};
 pub use total::{
     from_fixed, n_batches, to_fixed, BatchSummary, Tally, TallyError, TallyHeader, TallyTotals,
     FIXED_SCALE, MAX_BATCHES, MAX_PHOTONS,

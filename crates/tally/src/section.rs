@@ -28,11 +28,12 @@
 
 use std::fmt::Debug;
 
-use crate::batch::Carried;
+use crate::batch::{BatchTally, Carried};
 use crate::error::TallyFileError;
 use crate::farfield::{BatchFarField, FarField};
 use crate::reflector::ReflectorAbsorbed;
 use crate::reweight::{Reweight, ReweightBatch};
+use crate::spot_blocks::SpotBlocks;
 use crate::total::{TallyError, TallyHeader};
 use glam::DVec3;
 
@@ -142,6 +143,11 @@ pub struct Sections {
     /// `REFLECTR`: photons absorbed by a reflector cup's wall
     /// ([`crate::reflector`]); present exactly when the scene has one.
     pub reflector: Option<ReflectorAbsorbed>,
+    /// `SPOTBLKS`: the image channel and angular projections per block of
+    /// batches, for the spot's and the angular table's standard errors
+    /// ([`crate::spot_blocks`]); filled from the batch's own image and
+    /// angular rows, so it has no per-batch part.
+    pub spot_blocks: Option<SpotBlocks>,
 }
 
 /// What one batch accumulates for the optional parts of its tally.
@@ -161,7 +167,10 @@ impl Sections {
     /// Whether the tally has no optional part (it is then written as
     /// version 2, byte for byte as before sections existed).
     pub fn is_empty(&self) -> bool {
-        self.farfield.is_none() && self.reweight.is_none() && self.reflector.is_none()
+        self.farfield.is_none()
+            && self.reweight.is_none()
+            && self.reflector.is_none()
+            && self.spot_blocks.is_none()
     }
 
     /// Photons of batch `index` that ended outside the seven fixed buckets
@@ -199,6 +208,10 @@ impl Sections {
             put_section(r, out);
             count += 1;
         }
+        if let Some(s) = &self.spot_blocks {
+            put_section(s, out);
+            count += 1;
+        }
         count
     }
 
@@ -219,6 +232,10 @@ impl Sections {
         }
         if tag == ReflectorAbsorbed::TAG {
             self.reflector = Some(decode_section(words, header)?);
+            return Ok(());
+        }
+        if tag == SpotBlocks::TAG {
+            self.spot_blocks = Some(decode_section(words, header)?);
             return Ok(());
         }
         Err(TallyFileError::Corrupt(format!(
@@ -250,11 +267,22 @@ impl Sections {
                 ))
             }
         }
+        match (&mut self.spot_blocks, &other.spot_blocks) {
+            (Some(a), Some(b)) => a.merge(b)?,
+            (None, None) => {}
+            _ => {
+                return Err(TallyError::HeaderMismatch(
+                    "spot blocks (one tally has `--spot-blocks`, the other not)".into(),
+                ))
+            }
+        }
         Ok(())
     }
 
-    /// Adds a batch's part (checked like the rest of the batch).
-    pub(crate) fn add_batch(&mut self, index: u64, b: &BatchSections) -> Result<(), TallyError> {
+    /// Adds a batch's part (checked like the rest of the batch): its
+    /// section parts, and what a section takes from the batch's own arrays.
+    pub(crate) fn add_batch(&mut self, index: u64, batch: &BatchTally) -> Result<(), TallyError> {
+        let b = &batch.sections;
         match (&mut self.farfield, &b.farfield) {
             (Some(f), Some(bf)) => f.add_batch(index, bf)?,
             (None, None) => {}
@@ -288,6 +316,9 @@ impl Sections {
                     ),
                 })
             }
+        }
+        if let Some(s) = &mut self.spot_blocks {
+            s.add_batch(index, batch)?;
         }
         Ok(())
     }

@@ -370,7 +370,7 @@ impl Tally {
             check_values_at(index, "image", p * n, row)?;
         }
         check_values(index, "angular", &b.angular)?;
-        self.sections.add_batch(index, &b.sections)?;
+        self.sections.add_batch(index, b)?;
         self.totals.add_batch(b);
         self.batches.insert(pos, BatchSummary::of(index, b));
         Ok(())

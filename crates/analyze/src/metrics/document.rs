@@ -392,6 +392,11 @@ pub struct AngularRow {
     /// Δu′v′ from the chromaticity of all light leaving into θ < 90°.
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub delta_uv_prime: f64,
+    /// Standard errors of the values above from `power_w` on
+    /// ([`crate::spot_errors::ANGULAR_VALUES`] order), when the tally has
+    /// spot blocks.
+    #[serde(skip)]
+    pub stderr: Option<[f64; 8]>,
 }
 
 #[cfg(test)]

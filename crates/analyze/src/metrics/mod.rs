@@ -26,7 +26,8 @@
 //! ([`crate::stats::Groups::jackknife_stderrs`]): CIE 13.3 rounds its
 //! daylight coefficients, so the delta method's fine steps would see steps
 //! (measured: SEs 30–40 % too large against replicates). Spot-shape measures and the
-//! angular table have no error (the tally keeps no per-batch image).
+//! angular table have errors only when the tally has spot blocks
+//! (`--spot-blocks`): the delete-one-block jackknife of [`crate::spot_errors`].
 
 mod colour;
 mod document;
@@ -306,13 +307,22 @@ pub fn analyze(tally: &Tally, elapsed_s: Option<f64>) -> Result<Analysis, Analyz
                 cct_k: cct,
                 duv,
                 delta_uv_prime: ((u - fu).powi(2) + (v - fv).powi(2)).sqrt(),
+                stderr: None,
             }
         })
-        .collect();
+        .collect::<Vec<_>>();
 
     // --- image ---
     let image = top_image(tally, &grid, &widths, &col, &scale.w_per_photon_fraction);
-    let spot = spot_shape(&image);
+    let mut spot = spot_shape(&image);
+    let mut angular = angular;
+    let block_errors = crate::spot_errors::spot_angular_errors(tally, &image)?;
+    if let Some(e) = &block_errors {
+        spot.set_stderrs(e.spot);
+        for (row, se) in angular.iter_mut().zip(&e.angular) {
+            row.stderr = Some(*se);
+        }
+    }
 
     let per_nm = |s: &[f64]| -> Vec<f64> { s.iter().zip(&widths).map(|(v, w)| v / w).collect() };
     let face_spectra_per_nm = [

@@ -16,7 +16,8 @@
 //!   `duv` is the signed distance to the Planckian locus (CIE 1960 uv),
 //!   `delta_uv_prime` the Δu′v′ from the chromaticity of all light into
 //!   θ < 90° (the LM-79 colour-over-angle spread). Empty fields where a bin
-//!   has no light.
+//!   has no light. A tally with spot blocks adds the columns
+//!   `power_w_stderr … delta_uv_prime_stderr` after them ([`angular_csv`]).
 //! - `image.exr`: see [`exr`]. `image.png`: see [`png`].
 //! - With a far-field: `farfield.csv`, `color_over_angle.csv`,
 //!   `farfield.ies`, `farfield.ldt` ([`FARFIELD_FILES`]): see [`photometry`].
@@ -81,16 +82,26 @@ pub fn spectra_csv(a: &Analysis) -> String {
     s
 }
 
-/// `angular.csv` text.
+/// `angular.csv` text. With spot blocks in the tally, every value column
+/// from `power_w` on gets a `<name>_stderr` column, after the values (in
+/// [`crate::spot_errors::ANGULAR_VALUES`] order); without, the file is
+/// exactly what it was before those columns existed.
 pub fn angular_csv(a: &Analysis) -> String {
+    let with_errors = a.angular.iter().any(|r| r.stderr.is_some());
     let mut s = String::from(
-        "theta_min_deg,theta_max_deg,power_w,x,y,u_prime,v_prime,cct_k,duv,delta_uv_prime\n",
+        "theta_min_deg,theta_max_deg,power_w,x,y,u_prime,v_prime,cct_k,duv,delta_uv_prime",
     );
+    if with_errors {
+        for name in crate::spot_errors::ANGULAR_VALUES {
+            s += &format!(",{name}_stderr");
+        }
+    }
+    s.push('\n');
     for r in &a.angular {
         let lit = r.power_w > 0.0;
         let c = |v: f64| if lit { csv_f(v) } else { String::new() };
         s += &format!(
-            "{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{}",
             r.theta_min_deg,
             r.theta_max_deg,
             csv_f(r.power_w),
@@ -102,6 +113,14 @@ pub fn angular_csv(a: &Analysis) -> String {
             c(r.duv),
             c(r.delta_uv_prime)
         );
+        if with_errors {
+            let e = r.stderr.unwrap_or([f64::NAN; 8]);
+            s += &format!(",{}", csv_f(e[0]));
+            for v in &e[1..] {
+                s += &format!(",{}", c(*v));
+            }
+        }
+        s.push('\n');
     }
     s
 }

@@ -14,6 +14,8 @@ first replaces an older one; metrics.json last):
   spectra.csv   wavelength_nm,top,side,bottom: photons per nm per launched photon;
                 top_w_per_nm,side_w_per_nm,bottom_w_per_nm: W/nm per W of source
   angular.csv   colour over polar angle: power_w, x, y, u', v', CCT, Duv, delta u'v'
+                (and a _stderr column for each when traced with --spot-blocks,
+                which also gives the spot.* figures their _stderr)
   image.exr     the top face: OpenEXR spectral layout (S0.<lambda>nm channels,
                 per-nm spectral radiance W.m^-2.sr^-1.nm^-1) + linear sRGB R,G,B + X,Y,Z
   image.png     sRGB rendering, normalised to its own maximum
@@ -258,10 +260,25 @@ pub fn summary_table(m: &analyze::metrics::Metrics) -> String {
         "  power     in {:.4} W  out {:.4} W  Stokes loss {:.4} W  efficiency {:.4} (out/in)\n",
         p.in_w, p.out_w, p.stokes_loss_w, p.efficiency
     );
-    s += &format!(
-        "  spot      {} (squareness {:.2}, half-max area {:.3} mm², rms radius {:.3} mm)\n",
-        m.spot.shape, m.spot.squareness, m.spot.half_max_area_mm2, m.spot.rms_radius_mm
-    );
+    let sp = &m.spot;
+    s += &match (
+        sp.squareness_stderr,
+        sp.half_max_area_mm2_stderr,
+        sp.rms_radius_mm_stderr,
+    ) {
+        (Some(qe), Some(ae), Some(re)) => format!(
+            "  spot      {} (squareness {}, half-max area {} mm², rms radius {} mm)\n",
+            sp.shape,
+            pm(sp.squareness, qe, 2),
+            pm(sp.half_max_area_mm2, ae, 3),
+            pm(sp.rms_radius_mm, re, 3)
+        ),
+        _ => format!(
+            "  spot      {} (squareness {:.2}, half-max area {:.3} mm², rms radius {:.3} mm; \
+             no standard errors: trace with --spot-blocks 16)\n",
+            sp.shape, sp.squareness, sp.half_max_area_mm2, sp.rms_radius_mm
+        ),
+    };
     s += &format!(
         "  events    {} per photon",
         format_args!("{:.2}", m.events.per_photon)

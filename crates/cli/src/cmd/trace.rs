@@ -67,6 +67,12 @@ pub struct TraceFlags {
     /// `stokes analyze` writes curve.csv) [default: run.reweight of the scene, else none].
     #[arg(long, value_name = "A..B:N", value_parser = parse_reweight)]
     pub reweight: Option<ScaleGrid>,
+    /// Also keep the image channel and the polar-angle sums per block of
+    /// batches (batch b in block b mod N, 2 … 256; 16 is a good choice) so
+    /// `stokes analyze` gives the spot figures and angular.csv standard
+    /// errors; 0 = none [default: tally.spot_blocks of the scene, else 0].
+    #[arg(long, value_name = "N")]
+    pub spot_blocks: Option<usize>,
 }
 
 /// A `--reweight` grid: its text and its factors.
@@ -112,6 +118,8 @@ pub struct Resolved {
     pub mode: Mode,
     /// The reweighting factors, if any (mono only: checked here).
     pub reweight: Option<Vec<f64>>,
+    /// Blocks of the spot-and-angle section (`SPOTBLKS`), 0 = none.
+    pub spot_blocks: usize,
 }
 
 impl TraceFlags {
@@ -132,6 +140,7 @@ impl TraceFlags {
         let geometry = clap::ValueEnum::to_possible_value(&self.geometry).expect("not skipped");
         push("--geometry", Some(geometry.get_name().to_string()));
         push("--reweight", self.reweight.as_ref().map(|g| g.text.clone()));
+        push("--spot-blocks", self.spot_blocks.map(|n| n.to_string()));
         a
     }
 
@@ -181,11 +190,21 @@ impl TraceFlags {
                 loaded.path.display()
             );
         }
+        let spot_blocks = self.spot_blocks.unwrap_or(spec.tally.spot_blocks as usize);
+        if spot_blocks != 0 && !(2..=tally::MAX_SPOT_BLOCKS).contains(&spot_blocks) {
+            bail!(
+                "--spot-blocks {spot_blocks} (or tally.spot_blocks of {}): give 0 (none) or \
+                 2 … {} blocks of batches (16 is a good choice)",
+                loaded.path.display(),
+                tally::MAX_SPOT_BLOCKS
+            );
+        }
         Ok(Resolved {
             photons,
             seed,
             mode,
             reweight,
+            spot_blocks,
         })
     }
 }
@@ -326,6 +345,7 @@ pub fn run(args: Args) -> Result<()> {
         seed,
         mode,
         reweight,
+        spot_blocks,
     } = args.flags.resolve(&loaded)?;
     let shard = args.shard.unwrap_or(Shard::ALL);
     if !(args.checkpoint_s.is_finite() && args.checkpoint_s >= 0.0) {
@@ -421,11 +441,20 @@ pub fn run(args: Args) -> Result<()> {
                         ))
                 );
             }
+            let had = t.sections.spot_blocks.as_ref().map_or(0, |s| s.blocks);
+            if had != spot_blocks {
+                bail!(
+                    "{} was traced with --spot-blocks {had}, this run asks {spot_blocks}: \
+                     continue it with the same --spot-blocks (or tally.spot_blocks), or \
+                     choose another -o",
+                    out_path.display()
+                );
+            }
             t
         }
         None => {
             let n_bins = header.layout.n_bins;
-            let mut t = new_tally(header, spec)?;
+            let mut t = new_tally(header, spec, spot_blocks)?;
             t.sections.reweight = reweight
                 .clone()
                 .map(|s| tally::reweight::Reweight::new(s, n_bins));
@@ -583,9 +612,21 @@ pub fn run_record(tally_path: &Path) -> Option<RunInfo> {
 }
 
 /// A new, empty tally of `header` with the optional sections `spec` asks
-/// for (`[farfield]`: the far-field with stokes' projections).
-fn new_tally(header: TallyHeader, spec: &crate::scene::SceneSpec) -> Result<Tally> {
+/// for (`[farfield]`: the far-field with stokes' projections; `spot_blocks`
+/// > 0: the spot-and-angle blocks with stokes' projections).
+fn new_tally(
+    header: TallyHeader,
+    spec: &crate::scene::SceneSpec,
+    spot_blocks: usize,
+) -> Result<Tally> {
     let mut tally = Tally::new(header);
+    if spot_blocks > 0 {
+        let (weights, image) = analyze::spot_errors::projection_weights(&tally.header)?;
+        tally.sections.spot_blocks = Some(
+            tally::SpotBlocks::new(spot_blocks, &tally.header, &weights, image)
+                .map_err(|e| anyhow::anyhow!("--spot-blocks: {e}"))?,
+        );
+    }
     if spec.reflector.is_some() {
         tally.sections.reflector = Some(tally::ReflectorAbsorbed::default());
     }

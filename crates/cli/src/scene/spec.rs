@@ -664,6 +664,14 @@ pub struct TallySpec {
     pub central_zone_mm: [f64; 2],
     #[serde(default = "default_angle_bins")]
     pub angle_bins: u32,
+    /// Blocks of the spot-and-angle standard errors (`SPOTBLKS`), 0 = none;
+    /// a recording choice, not part of the scene's hash.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub spot_blocks: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 impl Default for TallySpec {
@@ -672,6 +680,7 @@ impl Default for TallySpec {
             pixels: default_pixels(),
             central_zone_mm: default_central_zone(),
             angle_bins: default_angle_bins(),
+            spot_blocks: 0,
         }
     }
 }

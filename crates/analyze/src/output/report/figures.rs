@@ -89,7 +89,7 @@ pub(super) fn sweep_plots(
         r.angular
             .iter()
             .filter(|a| a.0 < 90.0 && a.2 > 0.0)
-            .map(|&(t, c, _)| (t, c, None))
+            .map(|&(t, c, _, e)| (t, c, (e.is_finite() && e > 0.0).then_some(e)))
             .collect()
     });
     angular.x_range = Some((0.0, 90.0));

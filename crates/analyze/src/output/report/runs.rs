@@ -25,8 +25,9 @@ pub struct RunData {
     pub xs: Vec<f64>,
     /// (wavelength_nm, top photons per nm per launched photon).
     pub spectrum: Vec<(f64, f64)>,
-    /// (θ centre in degrees, cct_k, power_w).
-    pub angular: Vec<(f64, f64, f64)>,
+    /// (θ centre in degrees, cct_k, power_w, cct_k_stderr or NaN when
+    /// angular.csv has no standard errors).
+    pub angular: Vec<(f64, f64, f64, f64)>,
     /// Top image (pixels, linear sRGB, tally row order) if readable.
     pub image: Option<(usize, Vec<[f64; 3]>)>,
 }
@@ -269,10 +270,19 @@ pub fn read_run(path: &Path, param: &str) -> Result<RunData, AnalyzeError> {
     )
     .map(|rows| {
         rows.into_iter()
-            .map(|[a, b, cct, p]| (0.5 * (a + b), cct, p))
-            .collect()
+            .map(|[a, b, cct, p]| (0.5 * (a + b), cct, p, f64::NAN))
+            .collect::<Vec<_>>()
     })
     .unwrap_or_default();
+    // The CCT's standard error, when the tally had spot blocks.
+    let mut angular = angular;
+    if let Ok(errors) = read_csv_columns(&dir.join("angular.csv"), ["cct_k_stderr"]) {
+        if errors.len() == angular.len() {
+            for (row, [e]) in angular.iter_mut().zip(errors) {
+                row.3 = e;
+            }
+        }
+    }
     let image = super::super::exr::read_rgb(&dir.join("image.exr")).ok();
     let name = dir
         .file_name()
