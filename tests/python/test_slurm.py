@@ -180,10 +180,12 @@ def test_sweep_on_slurm_is_make_sweep_byte_for_byte(tmp_path, slurm_env):
 def test_killed_trace_task_is_requeued_and_resumes_byte_identical(tmp_path, slurm_env):
     out = tmp_path / "k"
     # Shards of 10⁶ photons (several seconds each), checkpointed every second.
-    # A far-field of its own (not make's default), so the reference below is self-contained.
+    # A far-field and spot blocks of its own (not make's defaults), so the
+    # reference below is self-contained.
     farfield = ("--set", "farfield.theta_step_deg=10", "--set", "farfield.phi_bins=6")
+    spot = ("--spot-blocks", "4")
     args = ("CONCENTRATIONS=20", "PHOTONS=3000000", "SHARDS=3", "FARFIELD=" + " ".join(farfield),
-            "TRACE_FLAGS=--checkpoint-s 1")
+            "SPOT_BLOCKS=4", "TRACE_FLAGS=--checkpoint-s 1")
     p = sweep(slurm_env, out, *args, wait=False)
     assert p.returncode == 0, p.stdout + p.stderr
     arr, tasks = array_id(p.stdout), trace_tasks(p.stdout)
@@ -220,7 +222,8 @@ def test_killed_trace_task_is_requeued_and_resumes_byte_identical(tmp_path, slur
 
     ref = tmp_path / "ref.tally"
     run_stokes("trace", SCENE, "--concentration", "0.2", "--spectra", out / "scene.spectra",
-               "--mesh", out / "scene.ply", "--photons", "3000000", "--threads", "0", *farfield, "-q", "-o", ref)
+               "--mesh", out / "scene.ply", "--photons", "3000000", "--threads", "0", *farfield, *spot,
+               "-q", "-o", ref)
     assert (out / "c20" / "scene.tally").read_bytes() == ref.read_bytes()
 
 
