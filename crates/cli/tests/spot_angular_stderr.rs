@@ -78,6 +78,10 @@ fn assert_calibrated(name: &str, values: &[(f64, f64)]) {
     );
     let s: f64 = values.iter().map(|(v, e)| ((v - mean) / e).powi(2)).sum();
     let sf = testkit::chi2_sf(s, n - 1);
+    eprintln!(
+        "{name}: Σ z² = {s:.2} over {n} seeds, P(χ²_{} > Σ z²) = {sf:.3}",
+        n - 1
+    );
     assert!(
         (5e-4..=1.0 - 5e-4).contains(&sf),
         "{name}: Σ z² = {s:.2} over {n} seeds (P(χ²_{} > it) = {sf:.2e}): the standard \
@@ -261,12 +265,13 @@ fn the_section_decode_refuses_a_truncated_or_foreign_payload() {
     assert!(err(&one_block).contains("1 blocks"), "{}", err(&one_block));
     let e = err(&[7u64; 40]);
     assert!(e.contains("SPOTBLKS"), "{e}");
-    // The file as a whole: a payload cut short is refused by the reader.
+    // The file as a whole: cut short, it is refused by the reader, naming the file.
     let bytes = std::fs::read(d.join("t.tally")).unwrap();
-    let e = tally::read_tally(&bytes[..bytes.len() - 40])
-        .unwrap_err()
-        .to_string();
-    assert!(!e.is_empty());
+    std::fs::write(d.join("cut.tally"), &bytes[..bytes.len() - 40]).unwrap();
+    let o = stokes_in(&["analyze", "cut.tally", "-o", "cut"], d);
+    assert!(!o.status.success());
+    let e = common::stderr(&o);
+    assert!(e.contains("cut.tally") && !e.contains("panicked"), "{e}");
 }
 
 #[test]
