@@ -5,10 +5,7 @@
 
 mod common;
 
-use std::collections::HashMap;
-use std::path::Path;
-
-use common::{ok, stokes_in};
+use common::{csv_rows, ok, stokes_in};
 
 /// A bare die: a Lambertian square emitter under a cap of index 1 with no
 /// particles, so every photon leaves in its emission direction. One grid
@@ -44,26 +41,6 @@ phi_bins = 24
 photons = 320000
 seed = 11
 "#;
-
-/// Rows of a CSV file as maps column → value (NaN for an empty field).
-fn csv_rows(path: &Path) -> Vec<HashMap<String, f64>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    lines
-        .map(|l| {
-            head.iter()
-                .cloned()
-                .zip(l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)))
-                .collect()
-        })
-        .collect()
-}
 
 /// Mean of cos θ over the solid angle of [θ1, θ2] (degrees).
 fn mean_cos(t1: f64, t2: f64) -> f64 {

@@ -12,10 +12,9 @@
 
 mod common;
 
-use std::collections::HashMap;
 use std::path::Path;
 
-use common::{ok, stokes_in};
+use common::{csv_rows, ok, stokes_in};
 use tally::section::decode_section;
 use tally::{SpotBlocks, TallySection};
 
@@ -40,26 +39,6 @@ fn trace(d: &Path, out: &str, extra: &[&str]) {
 fn analyze(d: &Path, tally: &str, out: &str) -> String {
     let o = ok(stokes_in(&["analyze", tally, "-o", out], d));
     String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// The rows of a CSV as maps column → text.
-fn csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    lines
-        .map(|l| {
-            head.iter()
-                .cloned()
-                .zip(l.split(',').map(str::to_string))
-                .collect()
-        })
-        .collect()
 }
 
 fn metrics(path: &Path) -> serde_json::Value {
@@ -137,8 +116,8 @@ fn spot_and_angular_errors_match_the_spread_over_seeds() {
             spot[i].push((v, e));
         }
         // Bin 2 of 9 (40°–60°): well lit.
-        let rows = csv(&d.join(&out).join("angular.csv"));
-        let f = |k: &str| rows[2][k].parse::<f64>().unwrap();
+        let rows = csv_rows(&d.join(&out).join("angular.csv"));
+        let f = |k: &str| rows[2][k];
         bin_x.push((f("x"), f("x_stderr")));
         bin_y.push((f("y"), f("y_stderr")));
     }

@@ -119,3 +119,23 @@ pub fn tiny_dir_with_spectra() -> tempfile::TempDir {
     ));
     dir
 }
+
+/// Rows of a CSV file as maps column → value (NaN for an empty field).
+pub fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)))
+                .collect()
+        })
+        .collect()
+}
