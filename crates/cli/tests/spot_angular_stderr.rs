@@ -12,10 +12,9 @@
 
 mod common;
 
-use std::collections::HashMap;
 use std::path::Path;
 
-use common::{ok, stokes_in};
+use common::{csv_rows, ok, stokes_in};
 use tally::section::decode_section;
 use tally::{SpotBlocks, TallySection};
 
@@ -42,26 +41,6 @@ fn analyze(d: &Path, tally: &str, out: &str) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-/// The rows of a CSV as maps column → text.
-fn csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    lines
-        .map(|l| {
-            head.iter()
-                .cloned()
-                .zip(l.split(',').map(str::to_string))
-                .collect()
-        })
-        .collect()
-}
-
 fn metrics(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -78,6 +57,10 @@ fn assert_calibrated(name: &str, values: &[(f64, f64)]) {
     );
     let s: f64 = values.iter().map(|(v, e)| ((v - mean) / e).powi(2)).sum();
     let sf = testkit::chi2_sf(s, n - 1);
+    eprintln!(
+        "{name}: Σ z² = {s:.2} over {n} seeds, P(χ²_{} > Σ z²) = {sf:.3}",
+        n - 1
+    );
     assert!(
         (5e-4..=1.0 - 5e-4).contains(&sf),
         "{name}: Σ z² = {s:.2} over {n} seeds (P(χ²_{} > it) = {sf:.2e}): the standard \
@@ -133,8 +116,8 @@ fn spot_and_angular_errors_match_the_spread_over_seeds() {
             spot[i].push((v, e));
         }
         // Bin 2 of 9 (40°–60°): well lit.
-        let rows = csv(&d.join(&out).join("angular.csv"));
-        let f = |k: &str| rows[2][k].parse::<f64>().unwrap();
+        let rows = csv_rows(&d.join(&out).join("angular.csv"));
+        let f = |k: &str| rows[2][k];
         bin_x.push((f("x"), f("x_stderr")));
         bin_y.push((f("y"), f("y_stderr")));
     }
@@ -261,12 +244,13 @@ fn the_section_decode_refuses_a_truncated_or_foreign_payload() {
     assert!(err(&one_block).contains("1 blocks"), "{}", err(&one_block));
     let e = err(&[7u64; 40]);
     assert!(e.contains("SPOTBLKS"), "{e}");
-    // The file as a whole: a payload cut short is refused by the reader.
+    // The file as a whole: cut short, it is refused by the reader, naming the file.
     let bytes = std::fs::read(d.join("t.tally")).unwrap();
-    let e = tally::read_tally(&bytes[..bytes.len() - 40])
-        .unwrap_err()
-        .to_string();
-    assert!(!e.is_empty());
+    std::fs::write(d.join("cut.tally"), &bytes[..bytes.len() - 40]).unwrap();
+    let o = stokes_in(&["analyze", "cut.tally", "-o", "cut"], d);
+    assert!(!o.status.success());
+    let e = common::stderr(&o);
+    assert!(e.contains("cut.tally") && !e.contains("panicked"), "{e}");
 }
 
 #[test]
