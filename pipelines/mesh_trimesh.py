@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The mesh stage, swapped: build the cap and die meshes of a scene with trimesh.
+"""The mesh stage, swapped: build the cap, die and cup meshes of a scene with trimesh.
 
     mesh_trimesh.py SCENE -o FILE.ply [--set K=V ...] [--concentration F]
                     [--segments N] [--rings N] [--ascii]
@@ -8,14 +8,16 @@ A drop-in replacement for `stokes mesh` (docs/reference.md): it reads the scene
 TOML with tomllib, applies `--set` the way stokes does (dotted key, the value
 parsed as TOML, else a bare string; array elements by index), generates the
 same rings and segments analytically (the triangulation documented in
-crates/geometry/src/mesh.rs), lets trimesh hold and validate the meshes
-(watertight, consistent winding, positive volume) and writes the PLY contract
-of crates/geometry/src/ply.rs (binary little-endian doubles, per-face `tag`
-and `body`). With the same resolution the volume and per-tag areas agree with
-`stokes mesh` to rounding.
+crates/geometry/src/mesh.rs and, for the reflector cup, mesh/cup.rs), lets
+trimesh hold and validate the meshes (cap and die watertight, consistent
+winding, positive volume; the cup's open surface, closed by its opening and
+the die's footprint, likewise) and writes the PLY contract of
+crates/geometry/src/ply.rs (binary little-endian doubles, per-face `tag` and
+`body`: 0 cap, 1 die, 2 cup). With the same resolution the volume and per-tag
+areas agree with `stokes mesh` to rounding.
 
-Only `cap.shape` cylinder | dome | box are meshed here; for `mesh` use
-`stokes mesh` (which validates the user's file). Exit status 2 on bad input.
+Only `cap.shape` cylinder | dome | box | frustum are meshed here; for `mesh`
+use `stokes mesh` (which validates the user's file). Exit status 2 on bad input.
 """
 import argparse
 import math
@@ -27,8 +29,9 @@ import tomllib
 import numpy as np
 import trimesh
 
-TAGS = ["cap_top", "cap_side", "cap_bottom", "die_top", "die_side", "die_bottom", "substrate", "surface"]
-CAP_TOP, CAP_SIDE, CAP_BOTTOM, DIE_TOP, DIE_SIDE, DIE_BOTTOM = range(6)
+TAGS = ["cap_top", "cap_side", "cap_bottom", "die_top", "die_side", "die_bottom", "substrate", "surface",
+        "reflector_wall"]
+CAP_TOP, CAP_SIDE, CAP_BOTTOM, DIE_TOP, DIE_SIDE, DIE_BOTTOM, SUBSTRATE, SURFACE, REFLECTOR_WALL = range(9)
 DEFAULT_SEGMENTS, DEFAULT_RINGS, DEFAULT_DOME_RINGS, DEFAULT_DIE_THICKNESS_MM = 256, 16, 64, 0.0
 # How deep below the floor a flat die (thickness 0) is drawn (geometry::Die::FLAT_DIE_DRAWN_DEPTH_MM).
 FLAT_DIE_DRAWN_DEPTH_MM = 0.1
@@ -165,13 +168,17 @@ def mesh_cap(cap, scene_path, segments, rings):
         raise SceneError(f"{scene_path}: cap.gap_mm must be a finite length >= 0 mm, got {g!r}")
     g = float(g)
     b = Builder()
-    if shape == "cylinder":
-        r = positive(scene_path, "cap.radius_mm", cap.get("radius_mm"))
+    if shape in ("cylinder", "frustum"):
+        if shape == "cylinder":
+            r = rt = positive(scene_path, "cap.radius_mm", cap.get("radius_mm"))
+        else:
+            r = positive(scene_path, "cap.bottom_radius_mm", cap.get("bottom_radius_mm"))
+            rt = positive(scene_path, "cap.top_radius_mm", cap.get("top_radius_mm"))
         h = positive(scene_path, "cap.height_mm", cap.get("height_mm"))
         bottom = b.ring(segments, r, g)
-        top = b.ring(segments, r, g + h)
+        top = b.ring(segments, rt, g + h)
         b.side(bottom, top, CAP_SIDE)
-        b.disk(top, r, g + h, rings, True, CAP_TOP)
+        b.disk(top, rt, g + h, rings, True, CAP_TOP)
         b.disk(bottom, r, g, rings, False, CAP_BOTTOM)
     elif shape == "dome":
         a = positive(scene_path, "cap.radius_mm", cap.get("radius_mm"))
@@ -202,7 +209,7 @@ def mesh_cap(cap, scene_path, segments, rings):
     elif shape == "mesh":
         raise SceneError(f"{scene_path}: cap.shape = \"mesh\": use `stokes mesh`, which validates cap.file")
     else:
-        raise SceneError(f"{scene_path}: unknown cap.shape {shape!r} (cylinder | dome | box | mesh)")
+        raise SceneError(f"{scene_path}: unknown cap.shape {shape!r} (cylinder | dome | box | frustum | mesh)")
     return b
 
 
@@ -223,12 +230,97 @@ def mesh_die(die, scene_path):
     return b
 
 
+def mesh_cup(reflector, die, scene_path, segments):
+    """The reflector cup's open surface, faces into the cup (mirrors crates/geometry/src/mesh/cup.rs):
+    the wall band between the foot and rim rings, the floor around the die's footprint."""
+    r0 = positive(scene_path, "reflector.bottom_radius_mm", reflector.get("bottom_radius_mm"))
+    r1 = positive(scene_path, "reflector.top_radius_mm", reflector.get("top_radius_mm"))
+    h = positive(scene_path, "reflector.height_mm", reflector.get("height_mm"))
+    b = Builder()
+    n = segments
+    foot = b.ring(n, r0, 0.0)
+    rim = b.ring(n, r1, h)
+    for j in range(n):
+        k = (j + 1) % n
+        b.tri(foot[j], rim[k], foot[k], REFLECTOR_WALL)
+        b.tri(foot[j], rim[j], rim[k], REFLECTOR_WALL)
+    if not isinstance(die, dict):
+        b.disk(foot, r0, 0.0, 1, True, SUBSTRATE)
+        return b
+    hx, hy = 0.5 * float(die["size_mm"][0]), 0.5 * float(die["size_mm"][1])
+    outer = [b.v[i] for i in foot]
+    corners = [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]
+    cross = lambda a, c: a[0] * c[1] - a[1] * c[0]
+    for c in corners:
+        for j in range(n):
+            a, e = outer[j], outer[(j + 1) % n]
+            if cross((e[0] - a[0], e[1] - a[1]), (c[0] - a[0], c[1] - a[1])) <= 1e-9 * r0 * r0:
+                raise SceneError(f"{scene_path}: the die (die.size_mm = {die['size_mm']}) reaches outside the cup's "
+                                 f"floor as meshed with cap.segments = {n}: give more cap.segments or a wider cup")
+    same = lambda p, q: math.hypot(p[0] - q[0], p[1] - q[1]) <= 1e-12 * r0
+    inner = []
+    for o in outer:
+        ux, uy = o[0] / r0, o[1] / r0
+        s = min(hx / abs(ux) if ux != 0.0 else math.inf, hy / abs(uy) if uy != 0.0 else math.inf)
+        p = (ux * s, uy * s)
+        inner.append(next((c for c in corners if same(c, p)), p))
+    inner_ids = []
+    for p in inner:
+        b.v.append((p[0], p[1], 0.0))
+        inner_ids.append(len(b.v) - 1)
+    corner_ids = {}
+    for j in range(n):
+        k = (j + 1) % n
+        dj, dk = outer[j], outer[k]
+        between = sorted(
+            ((math.atan2(c[1], c[0]) - math.atan2(dj[1], dj[0])) % (2.0 * math.pi), ci)
+            for ci, c in enumerate(corners)
+            if cross(dj, c) > 0.0 and cross(c, dk) > 0.0 and not same(c, inner[j]) and not same(c, inner[k]))
+        chain = [inner_ids[j]]
+        for _, ci in between:
+            if ci not in corner_ids:
+                b.v.append((corners[ci][0], corners[ci][1], 0.0))
+                corner_ids[ci] = len(b.v) - 1
+            chain.append(corner_ids[ci])
+        chain.append(inner_ids[k])
+        s = 1 if between else 0
+        b.tri(foot[j], foot[k], chain[s], SUBSTRATE)
+        for i in range(len(chain) - 1):
+            b.tri(foot[j] if i < s else foot[k], chain[i + 1], chain[i], SUBSTRATE)
+    return b
+
+
+def close_cup(m):
+    """The cup turned outward and closed by a fan over each boundary loop (the opening, the die's
+    footprint): a trimesh that must be a watertight volume."""
+    faces = np.asarray(m.faces)[:, ::-1]
+    edges = {(int(a), int(b)) for f in np.asarray(m.faces) for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0]))}
+    nxt = {a: b for a, b in edges if (b, a) not in edges}
+    verts = [tuple(v) for v in np.asarray(m.vertices)]
+    lids, seen = [], set()
+    for start in sorted(nxt):
+        if start in seen:
+            continue
+        loop, v = [], start
+        while v not in seen:
+            seen.add(v)
+            loop.append(v)
+            v = nxt[v]
+        c = len(verts)
+        verts.append(tuple(np.mean([verts[i] for i in loop], axis=0)))
+        lids += [(loop[i], loop[(i + 1) % len(loop)], c) for i in range(len(loop))]
+    return trimesh.Trimesh(vertices=np.array(verts), faces=np.vstack([faces, np.array(lids)]), process=False,
+                           validate=False)
+
+
 def to_trimesh(b, what):
     m = trimesh.Trimesh(vertices=np.array(b.v, dtype=np.float64), faces=np.array(b.f, dtype=np.int64),
                         process=False, validate=False)
-    if not (m.is_watertight and m.is_winding_consistent and m.volume > 0):
+    closed = close_cup(m) if what == "cup" else m
+    if not (closed.is_watertight and closed.is_winding_consistent and closed.volume > 0):
         raise SceneError(f"internal error: the {what} mesh is not closed and outward "
-                         f"(watertight {m.is_watertight}, winding {m.is_winding_consistent}, volume {m.volume})")
+                         f"(watertight {closed.is_watertight}, winding {closed.is_winding_consistent}, "
+                         f"volume {closed.volume})")
     return m
 
 
@@ -237,6 +329,9 @@ def analytic_words(cap):
     g = repr(float(cap.get("gap_mm", 0.0)))
     if cap["shape"] in ("cylinder", "dome"):
         return f"{cap['shape']} radius_mm={float(cap['radius_mm'])!r} height_mm={float(cap['height_mm'])!r} gap_mm={g}"
+    if cap["shape"] == "frustum":
+        return (f"frustum bottom_radius_mm={float(cap['bottom_radius_mm'])!r} "
+                f"top_radius_mm={float(cap['top_radius_mm'])!r} height_mm={float(cap['height_mm'])!r} gap_mm={g}")
     x, y, z = (repr(float(v)) for v in cap["size_mm"])
     return f"box size_mm={x},{y},{z} gap_mm={g}"
 
@@ -250,6 +345,9 @@ def scene_geometry_words(scene, segments, rings):
     words = [f"cap.shape={cap['shape']}"]
     if cap["shape"] in ("cylinder", "dome"):
         words += [f"cap.radius_mm={num(cap['radius_mm'])}", f"cap.height_mm={num(cap['height_mm'])}"]
+    elif cap["shape"] == "frustum":
+        words += [f"cap.bottom_radius_mm={num(cap['bottom_radius_mm'])}",
+                  f"cap.top_radius_mm={num(cap['top_radius_mm'])}", f"cap.height_mm={num(cap['height_mm'])}"]
     else:
         words.append("cap.size_mm=" + ",".join(num(v) for v in cap["size_mm"]))
     words.append(f"cap.gap_mm={num(cap.get('gap_mm', 0.0))}")
@@ -259,6 +357,9 @@ def scene_geometry_words(scene, segments, rings):
         words.append(f"die.thickness_mm={num(die.get('thickness_mm', DEFAULT_DIE_THICKNESS_MM))}")
     else:
         words.append("die=none")
+    reflector = scene.get("reflector")
+    if isinstance(reflector, dict):
+        words += [f"reflector.{k}={num(reflector[k])}" for k in ("bottom_radius_mm", "top_radius_mm", "height_mm")]
     words += [f"cap.segments={segments}", f"cap.rings={rings}"]
     return " ".join(words)
 
@@ -270,7 +371,7 @@ def ply_bytes(meshes, ascii_out, generator, analytic=None, scene_geometry=None):
     head = ["ply", f"format {'ascii' if ascii_out else 'binary_little_endian'} 1.0", "comment stokes-mesh 1",
             f"comment generator {generator}", "comment units mm"]
     head += [f"comment tag {i} {n}" for i, n in enumerate(TAGS)]
-    head += ["comment body 0 cap", "comment body 1 die"]
+    head += ["comment body 0 cap", "comment body 1 die", "comment body 2 cup"]
     if analytic:
         head.append(f"comment analytic_cap {analytic}")
     if scene_geometry:
@@ -333,6 +434,9 @@ def main(argv=None):
         if isinstance(scene.get("die"), dict):
             die_b = mesh_die(scene["die"], a.scene)
             meshes.append((to_trimesh(die_b, "die"), die_b.t, 1))
+        if isinstance(scene.get("reflector"), dict):
+            cup_b = mesh_cup(scene["reflector"], scene.get("die"), a.scene, segments)
+            meshes.append((to_trimesh(cup_b, "cup"), cup_b.t, 2))
         data = ply_bytes(meshes, a.ascii, f"mesh_trimesh.py (trimesh {trimesh.__version__}) {a.scene}",
                          analytic_words(cap), scene_geometry_words(scene, segments, rings))
         out_dir = os.path.dirname(os.path.abspath(a.output))

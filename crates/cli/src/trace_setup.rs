@@ -12,7 +12,7 @@ use geometry::{Body, CapShape};
 use medium::{Extinction, OpticalData};
 use tally::TallyLayout;
 use trace::scene_hash::{scene_hash, GeometrySource};
-use trace::setup::{DieModel, TraceScene};
+use trace::setup::{DieModel, ReflectorModel, TraceScene};
 
 use crate::scene::{check_central_zone, CapShapeSpec, ComponentSpec, LoadedScene, SceneSpec};
 
@@ -306,6 +306,18 @@ pub fn geometry_entries(loaded: &LoadedScene) -> Result<Vec<(String, String)>> {
             e.push(("die.thickness_mm".into(), d.thickness_mm.to_string()));
         }
     }
+    // The cup (body 2), only for a scene with one: other scenes' lines are as before.
+    if let Some(r) = &spec.reflector {
+        e.push((
+            "reflector.bottom_radius_mm".into(),
+            r.bottom_radius_mm.to_string(),
+        ));
+        e.push((
+            "reflector.top_radius_mm".into(),
+            r.top_radius_mm.to_string(),
+        ));
+        e.push(("reflector.height_mm".into(), r.height_mm.to_string()));
+    }
     Ok(e)
 }
 
@@ -414,6 +426,30 @@ fn check_mesh_scene(
         }
     }
 
+    // The cup trace puts around the die is the scene's: the file's cup must be that one.
+    match (&loaded.model.reflector, &meshes.cup) {
+        (None, None) => {}
+        (Some(_), None) => bail!(
+            "{file} holds no cup mesh (body 2: the reflector wall and floor) but {scene} has a \
+             [reflector] (written before `stokes mesh` meshed the cup, or by another program). {fix}"
+        ),
+        (None, Some(_)) => bail!(
+            "{file} holds a cup mesh (body 2) but {scene} has no [reflector]. {fix}"
+        ),
+        (Some(r), Some(m)) => {
+            let c = &r.cup;
+            geometry::check_mesh_fits_cup(m, c).map_err(|why| {
+                anyhow::anyhow!(
+                    "{file}: its cup mesh is not the reflector of {scene} (reflector.bottom_radius_mm = {}, \
+                     reflector.top_radius_mm = {}, reflector.height_mm = {}): {why}. {fix}",
+                    c.bottom_radius_mm,
+                    c.top_radius_mm,
+                    c.height_mm
+                )
+            })?;
+        }
+    }
+
     // The cap: the scene's exact shape, when it has one.
     if let Some(cap) = loaded.model.cap {
         if let Some(a) = &meshes.analytic_cap {
@@ -495,6 +531,7 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
     let volume_fraction = apply_volume_fractions(spec, &mut optics, inputs.spectra_path)?;
     clamp_rounding_of_quantum_yields(&mut optics);
 
+    let mut wall_mesh = None;
     let (cap, hash) = match inputs.geometry {
         GeometryChoice::Mesh | GeometryChoice::Auto => {
             let ply = read(
@@ -502,12 +539,16 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
                 ".ply mesh",
                 "write it with `stokes mesh SCENE -o FILE.ply`, pass --mesh, or use --geometry analytic",
             )?;
-            let (body, exact) = mesh_body(
+            let (body, exact, cup) = mesh_body(
                 inputs.loaded,
                 &ply,
                 inputs.mesh_path,
                 inputs.geometry == GeometryChoice::Auto,
             )?;
+            // `--geometry mesh` traces the wall from the file's triangles too.
+            if inputs.geometry == GeometryChoice::Mesh {
+                wall_mesh = cup;
+            }
             let source = if exact {
                 GeometrySource::MeshExact(&ply)
             } else {
@@ -544,12 +585,21 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
         central_zone_mm: t.central_zone_mm,
         image_half_extent_mm: cap.top_half_extent_mm(),
     };
+    let reflector = inputs
+        .loaded
+        .model
+        .reflector
+        .clone()
+        .map(|r| ReflectorModel {
+            wall_mesh: wall_mesh.take(),
+            ..r
+        });
     let scene = TraceScene {
         optics,
         source,
         cap,
         die,
-        reflector: inputs.loaded.model.reflector.clone(),
+        reflector,
         tally_layout,
         max_events: MAX_EVENTS,
     };
@@ -577,15 +627,16 @@ fn clamp_rounding_of_quantum_yields(optics: &mut OpticalData) {
 }
 
 /// Reads the cap out of a `.ply` scene mesh (warnings go to stderr).
-/// The cap body of a `.ply` file and whether it is the exact shape the file
-/// declares (`prefer_exact`) rather than its triangles.
+/// The cap body of a `.ply` file, whether it is the exact shape the file
+/// declares (`prefer_exact`) rather than its triangles, and the file's cup
+/// surface (body 2), if any.
 /// The meshes are checked against the scene first ([`check_mesh_scene`]).
 fn mesh_body(
     loaded: &LoadedScene,
     bytes: &[u8],
     path: &Path,
     prefer_exact: bool,
-) -> Result<(Body, bool)> {
+) -> Result<(Body, bool, Option<geometry::TaggedMesh>)> {
     let name = path.display().to_string();
     // The reader may quote words of the file: escaped and cut at the boundary.
     let meshes = geometry::read_scene_meshes(bytes, &name)
@@ -603,6 +654,7 @@ fn mesh_body(
     Ok((
         body.map_err(|e| anyhow::anyhow!("{name}: the cap mesh: {e}"))?,
         exact,
+        meshes.cup,
     ))
 }
 

@@ -16,7 +16,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{refused, stokes, BUCKETS_WITH_REFLECTOR, TINY};
+use common::{bucket, farfield_intensities, refused, stokes, BUCKETS_WITH_REFLECTOR, TINY};
 use testkit::{normal_threshold, sidak_alpha};
 
 const PHOTONS: u64 = 40_000;
@@ -70,35 +70,9 @@ fn run(dir: &Path, name: &str, scene: &str, extra: &[&str], seed: u64) -> serde_
     m
 }
 
-fn bucket(m: &serde_json::Value, b: &str) -> (f64, f64) {
-    (
-        m["buckets"][b].as_f64().unwrap(),
-        m["buckets"][format!("{b}_stderr")].as_f64().unwrap(),
-    )
-}
-
 /// (θ_min, intensity, stderr) per row of a folded farfield.csv.
 fn intensities(m: &serde_json::Value) -> Vec<(f64, f64, f64)> {
-    let text = m["_farfield"].as_str().unwrap();
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines
-        .next()
-        .expect("farfield.csv header")
-        .split(',')
-        .collect();
-    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
-    let (t, i, e) = (
-        col("theta_min_deg"),
-        col("intensity_w_sr"),
-        col("intensity_w_sr_stderr"),
-    );
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let num = |k: usize| f[k].parse::<f64>().unwrap_or(0.0);
-            (num(t), num(i), num(e))
-        })
-        .collect()
+    farfield_intensities(m["_farfield"].as_str().unwrap())
 }
 
 /// Books: every bucket (the reflector's included) sums to 1.

@@ -16,10 +16,14 @@
 //! Recipes* §5.6). The wrong nappe lies beyond the apex, outside every
 //! slab in which r > 0, so clipping by the slab leaves the frustum.
 
+use std::sync::Arc;
+
 use glam::DVec3;
 
+use crate::bvh::Bvh;
+use crate::mesh::TaggedMesh;
 use crate::shape::{Cap, CapShape};
-use crate::{GeometryError, SurfaceTag};
+use crate::{exit_tolerance, offset_ray_origin, GeometryError, SurfaceTag};
 
 /// The parameter interval in which the line `o + t d` lies in the solid
 /// cone ρ ≤ r₀ + k (z − z₀) (±∞ where it is unbounded), or None.
@@ -288,5 +292,170 @@ impl Cup {
             SurfaceTag::CapBottom => CupExit::Floor(t),
             _ => CupExit::Opening,
         }
+    }
+}
+
+/// The reflector wall as the transport traces it: the exact cone of a
+/// [`Cup`], or the triangles of its mesh (the `reflector_wall` faces of a
+/// scene PLY's body 2, see [`crate::mesh_cup`]) in a [`Bvh`]. Both answer
+/// [`CupWall::exit`] as [`Cup::exit`] does; the floor is the plane z = 0
+/// in both (the mesh's floor lies on it exactly).
+#[derive(Debug, Clone)]
+pub enum CupWall {
+    /// The exact cone.
+    Cone(Cup),
+    /// The wall's triangles, for the cup they render.
+    Mesh(Arc<MeshWall>),
+}
+
+/// The triangles of a cup's wall in a BVH, wound with their normals out of
+/// the cup (see [`CupWall`]).
+#[derive(Debug)]
+pub struct MeshWall {
+    cup: Cup,
+    bvh: Bvh,
+}
+
+impl CupWall {
+    /// The wall of `cup` traced from the `reflector_wall` faces of
+    /// `cup_mesh` (faces pointing into the cup, as a scene PLY holds them;
+    /// other faces, the floor, are left out). The caller checks that the
+    /// mesh renders `cup` (`geometry::ply::check_mesh_fits_cup`).
+    pub fn from_mesh(cup: Cup, cup_mesh: &TaggedMesh) -> Result<CupWall, GeometryError> {
+        let mut wall = cup_mesh.filter_tags(|t| t == SurfaceTag::ReflectorWall);
+        if wall.triangles.is_empty() {
+            return Err(GeometryError::InvalidMesh(
+                "the cup mesh has no `reflector_wall` faces".into(),
+            ));
+        }
+        // Normals out of the cup, as `Cup::exit` gives them.
+        for t in &mut wall.triangles {
+            t.swap(1, 2);
+        }
+        let bvh = Bvh::build(&wall.vertices, &wall.triangles, &wall.tags);
+        Ok(CupWall::Mesh(Arc::new(MeshWall { cup, bvh })))
+    }
+
+    /// The cup this wall is (or renders).
+    pub fn cup(&self) -> &Cup {
+        match self {
+            CupWall::Cone(c) => c,
+            CupWall::Mesh(m) => &m.cup,
+        }
+    }
+
+    /// Number of wall triangles (0 for the exact cone).
+    pub fn triangle_count(&self) -> usize {
+        match self {
+            CupWall::Cone(_) => 0,
+            CupWall::Mesh(m) => m.bvh.triangle_count(),
+        }
+    }
+
+    /// Where a ray from a point inside the cup (in its air) leaves it:
+    /// through the wall, the floor or the opening (as [`Cup::exit`]).
+    ///
+    /// A mesh wall's hit point is moved off the facet into the cup
+    /// ([`offset_ray_origin`]): the walk restarts the bounced ray from it,
+    /// and every bounced direction points into the cup, so the ray never
+    /// meets the facet it left. Its tag is `ReflectorWall` (the cone's is
+    /// the interior frustum's `CapSide`).
+    #[inline]
+    pub fn exit(&self, origin: DVec3, dir: DVec3) -> CupExit {
+        match self {
+            CupWall::Cone(c) => c.exit(origin, dir),
+            CupWall::Mesh(m) => {
+                let t_floor = if dir.z < 0.0 {
+                    -origin.z / dir.z
+                } else {
+                    f64::INFINITY
+                };
+                match m
+                    .bvh
+                    .intersect(origin, dir, t_floor, exit_tolerance(origin))
+                {
+                    Some(h) => CupExit::Wall(crate::Hit {
+                        t: h.t,
+                        point: offset_ray_origin(h.point, h.normal, -h.normal),
+                        normal: h.normal,
+                        tag: h.tag,
+                    }),
+                    None if dir.z < 0.0 => CupExit::Floor(t_floor.max(0.0)),
+                    None => CupExit::Opening,
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh_cup;
+
+    /// Rays from inside the cup: the mesh wall of many segments answers as
+    /// the cone (same kind of exit, the distance and normal within the
+    /// faceting), and a bounced ray restarted from its hit point leaves the
+    /// facet behind.
+    #[test]
+    fn the_mesh_wall_exits_as_the_cone() {
+        let cup = Cup::new(1.25, 1.6, 0.4).unwrap();
+        let n = 4096;
+        let wall = CupWall::from_mesh(cup, &mesh_cup(&cup, Some([1.0, 1.0]), n).unwrap()).unwrap();
+        assert_eq!(wall.triangle_count(), 2 * n as usize);
+        let sag = 1.6 * (1.0 - (std::f64::consts::PI / n as f64).cos());
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut u = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut walls, mut floors, mut openings, mut grazing) = (0, 0, 0, 0);
+        for _ in 0..4000 {
+            let o = DVec3::new(1.6 * u() - 0.8, 1.6 * u() - 0.8, 0.39 * u() + 0.005);
+            let ct = 2.0 * u() - 1.0;
+            let ph = std::f64::consts::TAU * u();
+            let st = (1.0 - ct * ct).sqrt();
+            let d = DVec3::new(st * ph.cos(), st * ph.sin(), ct);
+            match (cup.exit(o, d), wall.exit(o, d)) {
+                (CupExit::Wall(a), CupExit::Wall(b)) => {
+                    walls += 1;
+                    assert!((a.t - b.t).abs() < 100.0 * sag / d.dot(a.normal).max(1e-3));
+                    assert!(a.normal.dot(b.normal) > (2.0 * std::f64::consts::PI / n as f64).cos());
+                    assert!(b.normal.dot(d) > 0.0);
+                    let r = d - b.normal * (2.0 * d.dot(b.normal));
+                    match wall.exit(b.point, r) {
+                        CupExit::Wall(h) => assert!(h.t > 1e-6, "re-hit at {}", h.t),
+                        CupExit::Floor(t) => assert!(t > 0.0),
+                        CupExit::Opening => {}
+                    }
+                }
+                (CupExit::Floor(a), CupExit::Floor(b)) => {
+                    floors += 1;
+                    assert_eq!(a, b);
+                }
+                (CupExit::Opening, CupExit::Opening) => openings += 1,
+                // A ray through the sliver between the facets and the
+                // cone: it crosses the floor or the rim plane between the
+                // polygon's inradius and the circle.
+                (a, b) => {
+                    let down = matches!((a, b), (CupExit::Floor(_), _) | (_, CupExit::Floor(_)));
+                    let (z, r) = if down { (0.0, 1.25) } else { (0.4, 1.6) };
+                    let p = o + d * ((z - o.z) / d.z);
+                    let rho = (p.x * p.x + p.y * p.y).sqrt();
+                    let inradius = r * (std::f64::consts::PI / n as f64).cos();
+                    assert!(
+                        rho > inradius - 1e-9 && rho < r + 1e-9,
+                        "{a:?} vs {b:?}: ρ {rho}"
+                    );
+                    grazing += 1;
+                }
+            }
+        }
+        assert!(
+            walls > 500 && floors > 1000 && openings > 1000 && grazing < 20,
+            "{walls} {floors} {openings} {grazing}"
+        );
     }
 }

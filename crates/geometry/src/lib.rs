@@ -15,13 +15,16 @@
 //!   inside, entry from outside, a flight ending inside answered without a
 //!   surface test).
 //! - [`cone`]: the cone of the `frustum` cap and of the reflector
-//!   [`Cup`] (whose inside is that frustum; [`Cup::exit`], [`Cup::check_cap`]).
-//! - [`mesh`]: [`TaggedMesh`], [`mesh_cap`] / [`mesh_die`] at a
-//!   [`MeshResolution`], [`TaggedMesh::check_closed_oriented`].
+//!   [`Cup`] (whose inside is that frustum; [`Cup::exit`], [`Cup::check_cap`]);
+//!   [`CupWall`], the wall as the transport traces it: the exact cone or
+//!   the BVH of its triangles, with the same `exit` answer.
+//! - [`mesh`]: [`TaggedMesh`], [`mesh_cap`] / [`mesh_die`] / [`mesh_cup`] at a
+//!   [`MeshResolution`], [`TaggedMesh::check_closed_oriented`],
+//!   [`TaggedMesh::check_cup_surface`] (the cup: open, closing into a volume).
 //! - [`bvh`]: binned-SAH BVH + watertight ray–triangle test.
 //! - [`ply`]: the PLY contract of the mesh stage (bytes in/out, `# Format`),
-//!   [`read_scene_meshes`] → [`SceneMeshes`] (cap, die, declared exact shape,
-//!   warnings).
+//!   [`read_scene_meshes`] → [`SceneMeshes`] (cap, die, cup, declared exact
+//!   shape, warnings).
 //! - [`Body`] (this file): the closed cap the transport moves photons in,
 //!   analytic or mesh, with [`offset_ray_origin`] for restarting rays.
 //!
@@ -60,11 +63,11 @@ pub mod shape;
 
 use std::sync::Arc;
 
-pub use cone::{Cup, CupExit, CUP_FIT_TOLERANCE};
-pub use mesh::{mesh_cap, mesh_die, MeshResolution, TaggedMesh};
+pub use cone::{Cup, CupExit, CupWall, CUP_FIT_TOLERANCE};
+pub use mesh::{mesh_cap, mesh_cup, mesh_die, MeshResolution, TaggedMesh};
 pub use ply::{
-    check_mesh_fits_cap, read_scene_meshes, write_scene_meshes, write_scene_meshes_stamped,
-    write_scene_meshes_with, PlyEncoding, SceneMeshes,
+    check_mesh_fits_cap, check_mesh_fits_cup, read_scene_meshes, write_scene_meshes,
+    write_scene_meshes_stamped, write_scene_meshes_with, write_scene_ply, PlyEncoding, SceneMeshes,
 };
 pub use shape::{floor_hit, Cap, CapShape, Cylinder, Die};
 
@@ -85,15 +88,19 @@ pub enum SurfaceTag {
     DieSide = 4,
     /// The die body's bottom face (z = 0 for a box die; the drawn slab's bottom for a flat die).
     DieBottom = 5,
-    /// The substrate plane z = 0 around the die (see [`floor_hit`]).
+    /// The substrate plane z = 0 around the die (see [`floor_hit`]); in a
+    /// scene PLY, the reflector cup's floor (body 2; its faces point up, into the cup).
     Substrate = 6,
     /// A user mesh without tags: one surface.
     Surface = 7,
+    /// The reflector cup's conical wall (body 2 of a scene PLY; its faces
+    /// point into the cup).
+    ReflectorWall = 8,
 }
 
 impl SurfaceTag {
     /// Every tag, in numeric order.
-    pub const ALL: [SurfaceTag; 8] = [
+    pub const ALL: [SurfaceTag; 9] = [
         SurfaceTag::CapTop,
         SurfaceTag::CapSide,
         SurfaceTag::CapBottom,
@@ -102,6 +109,7 @@ impl SurfaceTag {
         SurfaceTag::DieBottom,
         SurfaceTag::Substrate,
         SurfaceTag::Surface,
+        SurfaceTag::ReflectorWall,
     ];
 
     /// The numeric value (the PLY `tag` property).
@@ -125,6 +133,7 @@ impl SurfaceTag {
             SurfaceTag::DieBottom => "die_bottom",
             SurfaceTag::Substrate => "substrate",
             SurfaceTag::Surface => "surface",
+            SurfaceTag::ReflectorWall => "reflector_wall",
         }
     }
 
@@ -140,6 +149,12 @@ impl SurfaceTag {
             self,
             SurfaceTag::CapTop | SurfaceTag::CapSide | SurfaceTag::CapBottom | SurfaceTag::Surface
         )
+    }
+
+    /// Whether the tag belongs to the reflector cup's open surface (the
+    /// wall and the floor around the die).
+    pub fn is_cup(self) -> bool {
+        matches!(self, SurfaceTag::ReflectorWall | SurfaceTag::Substrate)
     }
 
     /// Whether the tag belongs to the die body.

@@ -30,6 +30,9 @@ use glam::DVec3;
 use crate::shape::{Cap, CapShape, Die};
 use crate::{GeometryError, SurfaceTag};
 
+mod cup;
+pub use cup::mesh_cup;
+
 /// Mesh resolution of curved shapes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MeshResolution {
@@ -112,8 +115,8 @@ impl TaggedMesh {
 
     /// Total area of the faces of each tag present, in tag order, mm².
     pub fn area_by_tag(&self) -> Vec<(SurfaceTag, f64)> {
-        let mut sums = [0.0f64; 8];
-        let mut seen = [false; 8];
+        let mut sums = [0.0f64; SurfaceTag::ALL.len()];
+        let mut seen = [false; SurfaceTag::ALL.len()];
         for (i, tag) in self.tags.iter().enumerate() {
             sums[*tag as usize] += self.triangle_area(i);
             seen[*tag as usize] = true;
@@ -269,7 +272,7 @@ impl TaggedMesh {
     }
 }
 
-fn ring(verts: &mut Vec<DVec3>, n: u32, rho: f64, z: f64) -> Vec<u32> {
+pub(crate) fn ring(verts: &mut Vec<DVec3>, n: u32, rho: f64, z: f64) -> Vec<u32> {
     let base = verts.len() as u32;
     for j in 0..n {
         let phi = std::f64::consts::TAU * j as f64 / n as f64;

@@ -75,6 +75,10 @@ pub struct ReflectorModel {
     pub reflectance: Vec<f64>,
     /// Mirror or Lambertian.
     pub finish: WallFinish,
+    /// The cup's surface mesh (body 2 of the scene PLY: `reflector_wall`
+    /// and `substrate` faces, pointing into the cup) when the wall is
+    /// traced from its triangles (`--geometry mesh`); `None`: the exact cone.
+    pub wall_mesh: Option<geometry::TaggedMesh>,
 }
 
 /// A resolved, validated scene as the CLI builds it; see the module doc.

@@ -234,7 +234,8 @@ pub struct Transport {
 /// The reflector wall as the walk reads it.
 #[derive(Debug, Clone)]
 struct Wall {
-    cup: geometry::Cup,
+    /// The wall as traced: the exact cone, or the BVH of its triangles.
+    cup: geometry::CupWall,
     finish: crate::setup::WallFinish,
     /// R_wall(k), padded to `np` bins.
     refl: Vec<f64>,

@@ -1,11 +1,14 @@
 //! `stokes mesh SCENE -o FILE.ply` — the mesh stage (docs/reference.md): meshes the cap
-//! (`cap.shape` cylinder | dome | box, or validates and copies the user's
-//! `cap.file` for `mesh`) and the die into one PLY file (format: the
-//! `geometry::ply` module doc), written atomically, and prints a summary.
+//! (`cap.shape` cylinder | dome | box | frustum, or validates and copies the user's
+//! `cap.file` for `mesh`), the die and, with a `[reflector]`, the cup's
+//! open surface (wall and floor, `geometry::mesh_cup`) into one PLY file
+//! (format: the `geometry::ply` module doc), written atomically, and prints a summary.
 //!
 //! Scene keys used: `cap.shape`, `cap.radius_mm`, `cap.height_mm`,
-//! `cap.size_mm`, `cap.file`, `cap.gap_mm`, `cap.segments` (default 256),
-//! `cap.rings` (default 16; 64 for a dome), `die.size_mm`, `die.thickness_mm` (default 0, the flat die).
+//! `cap.size_mm`, `cap.bottom_radius_mm`, `cap.top_radius_mm`, `cap.file`, `cap.gap_mm`,
+//! `cap.segments` (default 256; also the cup's wall), `cap.rings` (default 16; 64 for a
+//! dome), `die.size_mm`, `die.thickness_mm` (default 0, the flat die),
+//! `reflector.bottom_radius_mm`, `reflector.top_radius_mm`, `reflector.height_mm`.
 //! `--segments` / `--rings` override the scene's resolution.
 //!
 //! Other stages load the file with [`load_scene_ply`].
@@ -14,7 +17,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use geometry::{mesh_cap, mesh_die, Cap, MeshResolution, PlyEncoding, SceneMeshes, TaggedMesh};
+use geometry::{
+    mesh_cap, mesh_cup, mesh_die, Cap, MeshResolution, PlyEncoding, SceneMeshes, TaggedMesh,
+};
 
 use crate::scene::{load_scene, CapShapeSpec, LoadedScene, SceneArgs};
 
@@ -22,7 +27,7 @@ use crate::scene::{load_scene, CapShapeSpec, LoadedScene, SceneArgs};
 pub struct Args {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Output PLY file (cap + die, tagged faces).
+    /// Output PLY file (cap + die + cup, tagged faces).
     #[arg(short = 'o', long = "output", value_name = "FILE.ply")]
     pub output: PathBuf,
     /// Write ASCII PLY instead of binary little-endian.
@@ -92,6 +97,12 @@ pub fn build_meshes(
                     file_path.display()
                 ));
             }
+            if user.cup.is_some() {
+                warnings.push(format!(
+                    "{}: the cup faces (body 2) in this file are ignored; the cup comes from [reflector] in the scene",
+                    file_path.display()
+                ));
+            }
             let (lo, _) = user.cap.bounds();
             if spec.die.is_some() && lo.z < 0.0 {
                 warnings.push(format!(
@@ -105,6 +116,18 @@ pub fn build_meshes(
         }
     };
     let die_mesh = scene.model.die.as_ref().map(mesh_die);
+    // The cup's wall has the cap's segments round (a filling frustum shares its vertices).
+    let cup_mesh = match &scene.model.reflector {
+        None => None,
+        Some(r) => Some(
+            mesh_cup(
+                &r.cup,
+                scene.model.die.as_ref().map(|d| d.size_mm),
+                res.segments,
+            )
+            .map_err(|e| anyhow::anyhow!("{}: {e} (or the --segments flag)", path.display()))?,
+        ),
+    };
     // What the file records of the scene (`comment scene_geometry`): the
     // geometry keys and the resolution used.
     let mut stamp = crate::trace_setup::geometry_entries(scene)?;
@@ -115,6 +138,7 @@ pub fn build_meshes(
         SceneMeshes {
             cap: cap_mesh,
             die: die_mesh,
+            cup: cup_mesh,
             analytic_cap: analytic.or(declared),
             scene_geometry: Some(stamp.join(" ")),
             warnings,
@@ -142,6 +166,21 @@ fn summary(name: &str, m: &TaggedMesh, exact_volume: Option<f64>) -> String {
     s
 }
 
+/// The cup: an open surface; the volume it encloses closed by its opening
+/// and the die's footprint.
+fn cup_summary(m: &TaggedMesh, enclosed_mm3: f64) -> String {
+    let mut s = format!(
+        "cup: {} triangles, {} vertices, open surface (not a volume); closed by its opening \
+         and the die's footprint it encloses {enclosed_mm3:.9} mm³",
+        m.triangles.len(),
+        m.vertices.len()
+    );
+    for (tag, a) in m.area_by_tag() {
+        s += &format!("\n  {:<14} {a:.9} mm²", tag.name());
+    }
+    s
+}
+
 pub fn run(args: Args) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     crate::files::guard_scene_output(&args.output, crate::files::Kind::Ply, &scene, &[])?;
@@ -153,6 +192,10 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(d) = &meshes.die {
         d.check_closed_oriented().context("the die mesh")?;
     }
+    let cup_volume = match &meshes.cup {
+        Some(c) => Some(c.check_cup_surface().context("the cup mesh")?),
+        None => None,
+    };
     if args.output.extension().and_then(|e| e.to_str()) != Some("ply") {
         bail!(
             "{}: the output of `stokes mesh` is a PLY file; name it *.ply",
@@ -169,14 +212,7 @@ pub fn run(args: Args) -> Result<()> {
         env!("CARGO_PKG_VERSION"),
         scene.path.display()
     );
-    let bytes = geometry::write_scene_meshes_stamped(
-        &meshes.cap,
-        meshes.die.as_ref(),
-        meshes.analytic_cap.as_ref(),
-        meshes.scene_geometry.as_deref(),
-        enc,
-        &generator,
-    );
+    let bytes = geometry::write_scene_ply(&meshes, enc, &generator);
     // Read back what we wrote: the file must pass the same checks as a user's.
     geometry::read_scene_meshes(&bytes, &args.output.display().to_string())
         .context("internal error: the written mesh does not read back")?;
@@ -186,6 +222,10 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(d) = &meshes.die {
         text += "\n";
         text += &summary("die", d, None);
+    }
+    if let (Some(c), Some(v)) = (&meshes.cup, cup_volume) {
+        text += "\n";
+        text += &cup_summary(c, v);
     }
     // A closed pipe (`| head`) is not an error of the mesh stage.
     let _ = writeln!(std::io::stdout().lock(), "{text}");

@@ -371,6 +371,8 @@ impl Resolver {
                 FinishSpec::Specular => WallFinish::Specular,
                 FinishSpec::Diffuse => WallFinish::Diffuse,
             },
+            // The exact cone; `stokes trace --geometry mesh` sets the PLY's cup.
+            wall_mesh: None,
         })
     }
 

@@ -119,3 +119,35 @@ pub fn tiny_dir_with_spectra() -> tempfile::TempDir {
     ));
     dir
 }
+
+/// (fraction, standard error) of bucket `b` in a metrics.json document.
+pub fn bucket(m: &serde_json::Value, b: &str) -> (f64, f64) {
+    (
+        m["buckets"][b].as_f64().unwrap(),
+        m["buckets"][format!("{b}_stderr")].as_f64().unwrap(),
+    )
+}
+
+/// (θ_min, intensity, stderr) per row of a folded farfield.csv
+/// (`theta_min_deg`, `intensity_w_sr`, `intensity_w_sr_stderr`).
+pub fn farfield_intensities(csv: &str) -> Vec<(f64, f64, f64)> {
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines
+        .next()
+        .expect("farfield.csv header")
+        .split(',')
+        .collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (t, i, e) = (
+        col("theta_min_deg"),
+        col("intensity_w_sr"),
+        col("intensity_w_sr_stderr"),
+    );
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| f[k].parse::<f64>().unwrap_or(0.0);
+            (num(t), num(i), num(e))
+        })
+        .collect()
+}

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use glam::DVec3;
 
 use super::analytic::{analytic_words, parse_analytic};
-use super::{check_mesh_fits_cap, SceneMeshes, BODY_CAP, BODY_DIE};
+use super::{check_mesh_fits_cap, SceneMeshes, BODY_CAP, BODY_CUP, BODY_DIE};
 use crate::mesh::TaggedMesh;
 use crate::{GeometryError, SurfaceTag};
 
@@ -411,21 +411,26 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
                         })?
                     }
                 };
+                // The body a tag belongs to (`surface`: the cap's, or any).
+                let body_of_tag = if tag.is_die() {
+                    BODY_DIE
+                } else if tag.is_cup() {
+                    BODY_CUP
+                } else {
+                    BODY_CAP
+                };
                 let body = match body_v {
-                    None => {
-                        if tag.is_die() {
-                            BODY_DIE
-                        } else {
-                            BODY_CAP
-                        }
-                    }
+                    None => body_of_tag,
                     Some(v) if v == BODY_CAP as f64 => BODY_CAP,
                     Some(v) if v == BODY_DIE as f64 => BODY_DIE,
+                    Some(v) if v == BODY_CUP as f64 => BODY_CUP,
                     Some(v) => {
-                        return Err(format!("face {rec} has body {v}; use 0 (cap) or 1 (die)"))
+                        return Err(format!(
+                            "face {rec} has body {v}; use 0 (cap), 1 (die) or 2 (cup)"
+                        ))
                     }
                 };
-                if (body == BODY_DIE) != tag.is_die() && tag != SurfaceTag::Surface {
+                if body != body_of_tag && tag != SurfaceTag::Surface {
                     return Err(format!(
                         "face {rec} is tagged `{}` but belongs to body {body}",
                         tag.name()
@@ -517,6 +522,7 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
     let split = |b: u8| all.select_faces(|i, _| bodies[i] == b);
     let cap = split(BODY_CAP);
     let die = split(BODY_DIE);
+    let cup = split(BODY_CUP);
     if cap.triangles.is_empty() {
         return Err("the file has no cap faces (body 0)".into());
     }
@@ -529,6 +535,19 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
             .map_err(|e| format!("die mesh: {}", strip(&e)))?;
         Some(die)
     };
+    let cup = if cup.triangles.is_empty() {
+        None
+    } else {
+        if let Some(t) = cup.tags.iter().find(|t| !t.is_cup()) {
+            return Err(format!(
+                "cup mesh (body 2): a face is tagged `{}`; the cup holds `reflector_wall` and `substrate` faces",
+                t.name()
+            ));
+        }
+        cup.check_cup_surface()
+            .map_err(|e| format!("cup mesh (body 2): {}", strip(&e)))?;
+        Some(cup)
+    };
     if let Some(a) = &analytic_cap {
         check_mesh_fits_cap(&cap, a).map_err(|m| {
             format!(
@@ -540,6 +559,7 @@ fn read_inner(bytes: &[u8]) -> Result<SceneMeshes, String> {
     Ok(SceneMeshes {
         cap,
         die,
+        cup,
         analytic_cap,
         scene_geometry,
         warnings,

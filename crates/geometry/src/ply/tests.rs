@@ -162,3 +162,86 @@ fn bad_files_are_refused_with_file_and_defect() {
     let e = err(&write_scene_meshes(&empty, None, PlyEncoding::Ascii, "t"));
     assert!(e.contains("empty"), "{e}");
 }
+
+#[test]
+fn the_cup_round_trips_as_body_2_and_is_checked() {
+    let (cap, die) = scene();
+    let c = crate::Cup::new(1.25, 1.6, 0.4).unwrap();
+    let cup = crate::mesh_cup(&c, Some([1.0, 1.0]), 16).unwrap();
+    let meshes = SceneMeshes {
+        cap: cap.clone(),
+        die: Some(die.clone()),
+        cup: Some(cup.clone()),
+        analytic_cap: None,
+        scene_geometry: None,
+        warnings: Vec::new(),
+    };
+    for enc in [PlyEncoding::BinaryLittleEndian, PlyEncoding::Ascii] {
+        let bytes = write_scene_ply(&meshes, enc, "t");
+        let head = String::from_utf8_lossy(&bytes[..600]).into_owned();
+        assert!(
+            head.contains("comment body 2 cup") && head.contains("comment tag 8 reflector_wall")
+        );
+        let back = read_scene_meshes(&bytes, "x.ply").unwrap();
+        assert!(
+            back.cup.as_ref() == Some(&cup) && back.cap == cap && back.die == Some(die.clone())
+        );
+        assert!(check_mesh_fits_cup(back.cup.as_ref().unwrap(), &c).is_ok());
+    }
+    // Another cup is told apart, naming what differs.
+    let wider = crate::Cup::new(1.3, 1.6, 0.4).unwrap();
+    assert!(check_mesh_fits_cup(&cup, &wider)
+        .unwrap_err()
+        .contains("not on the reflector's cone"));
+    let taller = crate::Cup::new(1.25, 1.6, 0.5).unwrap();
+    assert!(check_mesh_fits_cup(&cup, &taller).is_err());
+    // A cup with a hole in its wall, or turned outward, is refused.
+    let mut holed = cup.clone();
+    holed.triangles.remove(0);
+    holed.tags.remove(0);
+    let bytes = write_scene_ply(
+        &SceneMeshes {
+            cup: Some(holed),
+            ..meshes.clone()
+        },
+        PlyEncoding::Ascii,
+        "t",
+    );
+    let e = read_scene_meshes(&bytes, "x.ply").unwrap_err().to_string();
+    assert!(
+        e.contains("x.ply") && e.contains("cup mesh (body 2)"),
+        "{e}"
+    );
+    let mut outward = cup.clone();
+    outward.triangles.iter_mut().for_each(|t| t.swap(0, 1));
+    let bytes = write_scene_ply(
+        &SceneMeshes {
+            cup: Some(outward),
+            ..meshes.clone()
+        },
+        PlyEncoding::Ascii,
+        "t",
+    );
+    let e = read_scene_meshes(&bytes, "x.ply").unwrap_err().to_string();
+    assert!(
+        e.contains("cup mesh (body 2)") && e.contains("inward"),
+        "{e}"
+    );
+    // Without a `body` property, cup tags go to the cup.
+    let text = String::from_utf8(write_scene_ply(&meshes, PlyEncoding::Ascii, "t")).unwrap();
+    let text = text.replace("property uchar body\n", "");
+    // Face records are `3 a b c tag body`: drop the body.
+    let lines: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let w: Vec<&str> = l.split(' ').collect();
+            if w.len() == 6 && w[0] == "3" {
+                w[..5].join(" ")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    let back = read_scene_meshes((lines.join("\n") + "\n").as_bytes(), "x.ply").unwrap();
+    assert!(back.cup == Some(cup));
+}

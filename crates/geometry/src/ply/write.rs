@@ -2,7 +2,7 @@
 //! `# Format`), binary little-endian or ASCII.
 
 use super::analytic::analytic_words;
-use super::{PlyEncoding, BODY_CAP, BODY_DIE, FORMAT_VERSION};
+use super::{PlyEncoding, SceneMeshes, BODY_CAP, BODY_CUP, BODY_DIE, FORMAT_VERSION};
 use crate::mesh::TaggedMesh;
 use crate::shape::Cap;
 use crate::SurfaceTag;
@@ -39,8 +39,45 @@ pub fn write_scene_meshes_stamped(
     encoding: PlyEncoding,
     generator: &str,
 ) -> Vec<u8> {
+    write_bodies(
+        cap,
+        die,
+        None,
+        analytic_cap,
+        scene_geometry,
+        encoding,
+        generator,
+    )
+}
+
+/// Writes every mesh of a scene: the cap (body 0), the die (body 1) and
+/// the reflector cup (body 2), with the `comment analytic_cap` and `comment
+/// scene_geometry` lines the [`SceneMeshes`] hold (its warnings are not
+/// written).
+pub fn write_scene_ply(meshes: &SceneMeshes, encoding: PlyEncoding, generator: &str) -> Vec<u8> {
+    write_bodies(
+        &meshes.cap,
+        meshes.die.as_ref(),
+        meshes.cup.as_ref(),
+        meshes.analytic_cap.as_ref(),
+        meshes.scene_geometry.as_deref(),
+        encoding,
+        generator,
+    )
+}
+
+fn write_bodies(
+    cap: &TaggedMesh,
+    die: Option<&TaggedMesh>,
+    cup: Option<&TaggedMesh>,
+    analytic_cap: Option<&Cap>,
+    scene_geometry: Option<&str>,
+    encoding: PlyEncoding,
+    generator: &str,
+) -> Vec<u8> {
     let bodies: Vec<(&TaggedMesh, u8)> = std::iter::once((cap, BODY_CAP))
         .chain(die.map(|d| (d, BODY_DIE)))
+        .chain(cup.map(|c| (c, BODY_CUP)))
         .collect();
     let nv: usize = bodies.iter().map(|(m, _)| m.vertices.len()).sum();
     let nf: usize = bodies.iter().map(|(m, _)| m.triangles.len()).sum();
@@ -56,7 +93,9 @@ pub fn write_scene_meshes_stamped(
     for t in SurfaceTag::ALL {
         h += &format!("comment tag {} {}\n", t.value(), t.name());
     }
-    h += &format!("comment body {BODY_CAP} cap\ncomment body {BODY_DIE} die\n");
+    h += &format!(
+        "comment body {BODY_CAP} cap\ncomment body {BODY_DIE} die\ncomment body {BODY_CUP} cup\n"
+    );
     if let Some(c) = analytic_cap {
         h += &format!("comment analytic_cap {}\n", analytic_words(c));
     }

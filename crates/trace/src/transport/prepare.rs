@@ -123,8 +123,10 @@ fn check_surfaces(optics: &OpticalData, n: usize) -> Result<(), TraceError> {
     )
 }
 
-/// The reflector wall: its reflectance on the grid, and whether the cap's
-/// side lies on it (the cap must stand inside the cup).
+/// The reflector wall: the exact cone, or the BVH of its mesh's
+/// `reflector_wall` triangles when the model carries one; its reflectance
+/// on the grid; and whether the cap's side lies on it (the cap must stand
+/// inside the cup).
 fn prepare_wall(
     r: crate::setup::ReflectorModel,
     cap: &CapGeometry,
@@ -167,6 +169,11 @@ fn prepare_wall(
         CapGeometry::Slab { .. } | CapGeometry::Unbounded => {
             return invalid("a reflector cup needs a cap of finite size".into())
         }
+    };
+    let cup = match &r.wall_mesh {
+        None => geometry::CupWall::Cone(cup),
+        Some(m) => geometry::CupWall::from_mesh(cup, m)
+            .map_err(|e| TraceError::InvalidSetup(format!("the reflector wall: {e}")))?,
     };
     Ok(Wall {
         cup,
