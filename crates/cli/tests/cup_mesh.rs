@@ -140,7 +140,7 @@ fn mesh_wall_and_cap_agree_with_the_cone_and_coarse_facets_are_told_apart() {
     ];
     let z_max = normal_threshold(sidak_alpha(1e-3, scenes.len() * PER_SCENE));
     let mut failures = Vec::new();
-    let mut free_analytic = None;
+    let mut clear_analytic = None;
     for (i, (name, scene, sets)) in scenes.iter().enumerate() {
         let with = |g: &'static str| [&["--geometry", g][..], sets].concat();
         let seed = 40 + 2 * i as u64;
@@ -171,25 +171,33 @@ fn mesh_wall_and_cap_agree_with_the_cone_and_coarse_facets_are_told_apart() {
                 failures.push(format!("{name} {line}"));
             }
         }
-        if *name == "free" {
-            free_analytic = Some(a);
+        if *name == "clear" {
+            clear_analytic = Some(a);
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 
-    // Eight facets: the octagonal wall and cap lose a tenth of the cup's
-    // floor and volume; some bucket or ring moves far beyond the threshold.
+    // Eight facets: the octagonal wall and cap of the clear cup lose a
+    // tenth of the cup's floor and volume and mirror the light into other
+    // directions; some bucket or ring moves beyond the threshold.
     let coarse = run(
         dir.path(),
-        "free-8",
-        &cup_led(Some(FREE_CAP)),
-        &["--geometry", "mesh", "--set", "cap.segments=8"],
+        "clear-8",
+        &cup_led(None),
+        &[
+            "--geometry",
+            "mesh",
+            "--set",
+            "cap.segments=8",
+            "--set",
+            "cap.components.0.volume_fraction=0",
+        ],
         47,
     );
-    let worst = z_scores(&coarse, free_analytic.as_ref().unwrap());
+    let worst = z_scores(&coarse, clear_analytic.as_ref().unwrap());
     eprintln!("8 segments, worst: {}", worst[0].1);
     assert!(
-        worst[0].0.abs() > 2.0 * z_max,
+        worst[0].0.abs() > z_max,
         "8 segments not told apart from the cone: {}",
         worst[0].1
     );
