@@ -122,7 +122,11 @@ pub fn tiny_dir_with_spectra() -> tempfile::TempDir {
 
 /// Rows of a CSV file as maps column → value (NaN for an empty field).
 pub fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, f64>> {
-    let text = std::fs::read_to_string(path).unwrap();
+    csv_text_rows(&std::fs::read_to_string(path).unwrap())
+}
+
+/// Rows of CSV text as maps column → value (NaN for an empty field).
+pub fn csv_text_rows(text: &str) -> Vec<std::collections::HashMap<String, f64>> {
     let mut lines = text.lines();
     let head: Vec<String> = lines
         .next()
@@ -136,6 +140,31 @@ pub fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String,
                 .cloned()
                 .zip(l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)))
                 .collect()
+        })
+        .collect()
+}
+
+/// (fraction, standard error) of bucket `b` in a metrics.json document.
+pub fn bucket(m: &serde_json::Value, b: &str) -> (f64, f64) {
+    (
+        m["buckets"][b].as_f64().unwrap(),
+        m["buckets"][format!("{b}_stderr")].as_f64().unwrap(),
+    )
+}
+
+/// (θ_min, intensity, stderr) per row of a folded farfield.csv
+/// (`theta_min_deg`, `intensity_w_sr`, `intensity_w_sr_stderr`; an empty
+/// field is 0).
+pub fn farfield_intensities(csv: &str) -> Vec<(f64, f64, f64)> {
+    let z = |v: f64| if v.is_nan() { 0.0 } else { v };
+    csv_text_rows(csv)
+        .iter()
+        .map(|r| {
+            (
+                r["theta_min_deg"],
+                z(r["intensity_w_sr"]),
+                z(r["intensity_w_sr_stderr"]),
+            )
         })
         .collect()
 }
