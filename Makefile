@@ -150,3 +150,43 @@ warm-white: build
 	$(STOKES) optimize data/phosphors/yag.toml \
 	  --param concentration --range 0.02..0.30 --target-duv 0 \
 	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/garnet-only
+
+# The README figure "the whole 0–20 % from four runs beside the direct sweep"
+# (README, "A whole curve from one run"): four reweighted traces of the
+# reference scene (mono, the sweep's mesh and far-field, one seed each: runs
+# must be independent to be combined) at the anchors of CS_ANCHORS
+# (c0:A..B:N words), then `stokes curve` of them with the direct sweep of
+# CS_SWEEP (`make sweep`'s report: its sweep.csv and optimum.json) drawn
+# beside it → $(CS_SWEEP)/curve.csv, curve_optimum.json, curve.svg,
+# curve.png. Prints the four traces' wall time. CS_TIME_SWEEP=1 then also
+# runs `make sweep MODE=mono` into $(CS_OUT)/sweep (the same CS_PHOTONS per
+# run) and prints both wall times and their ratio (the sweep itself is not
+# redrawn: the figure uses CS_SWEEP).
+CS_PHOTONS    ?= 1000000
+CS_OUT        ?= out/curve-study
+CS_SWEEP      ?= docs/study
+CS_ANCHORS    ?= 0.01:0..3:7 0.04:0.25..2:15 \
+                 0.09:0.5555555555555556..1.5555555555555556:19 0.16:0.6875..1.25:19
+CS_TIME_SWEEP ?=
+.PHONY: curve-study
+curve-study: build
+	@rm -rf $(CS_OUT); mkdir -p $(CS_OUT); \
+	$(STOKES) spectra $(SCENE) -o $(CS_OUT)/scene.spectra > /dev/null || exit 1; \
+	$(STOKES) mesh $(SCENE) -o $(CS_OUT)/scene.ply > /dev/null || exit 1; \
+	t0=$$(date +%s.%N); seed=101; tallies=; \
+	for a in $(CS_ANCHORS); do \
+	  c=$${a%%:*}; grid=$${a#*:}; t=$(CS_OUT)/c$$c.tally; \
+	  $(STOKES) trace $(SCENE) --mode mono --spectra $(CS_OUT)/scene.spectra --mesh $(CS_OUT)/scene.ply \
+	    --concentration $$c --reweight $$grid --seed $$seed --photons $(CS_PHOTONS) $(FARFIELD) -q -o $$t || exit 1; \
+	  tallies="$$tallies $$t"; seed=$$((seed + 1)); \
+	done; \
+	t1=$$(date +%s.%N); \
+	$(STOKES) curve $$tallies --sweep $(CS_SWEEP) -o $(CS_SWEEP) || exit 1; \
+	awk -v a=$$t0 -v b=$$t1 'BEGIN { printf "four reweighted traces: %.1f s\n", b - a }'; \
+	if [ -n "$(CS_TIME_SWEEP)" ]; then \
+	  t2=$$(date +%s.%N); \
+	  $(MAKE) --no-print-directory sweep OUT=$(CS_OUT)/sweep MODE=mono PHOTONS=$(CS_PHOTONS) > $(CS_OUT)/sweep.log || exit 1; \
+	  t3=$$(date +%s.%N); \
+	  awk -v a=$$t0 -v b=$$t1 -v c=$$t2 -v d=$$t3 'BEGIN { printf "make sweep (11 traces): %.1f s\nratio: %.3f\n", d - c, (b - a) / (d - c) }'; \
+	fi; \
+	uptime

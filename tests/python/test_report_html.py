@@ -82,8 +82,12 @@ def report(tmp_path_factory):
                    "--threads", "1", "-q")
         write_far_field(d)
         runs.append(d)
+    # A reweighted run (mono, one trace for 9 … 15 %): its curve goes into the report.
+    curve = tmp / "curve"
+    run_stokes("run", SCENE, "-o", curve, "--photons", "20000", "--concentration", "0.12",
+               "--mode", "mono", "--reweight", "0.75..1.25:13", "--threads", "1", "-q")
     out = tmp / "report"
-    run_stokes("report", *runs, "-o", out, "-q")
+    run_stokes("report", *runs, "--curve", curve, "-o", out, "-q")
     return out, [d.name for d in runs]
 
 
@@ -95,7 +99,7 @@ def test_report_html_is_one_self_contained_page(report):
     assert "http://" not in html and "https://" not in html
     srcs = [s.split('"', 1)[0] for s in html.split(' src="')[1:]]
     assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
-    for name in ("rgbd", "spectra", "angular", "chromaticity", "polar", "color_over_angle"):
+    for name in ("rgbd", "curve", "spectra", "angular", "chromaticity", "polar", "color_over_angle"):
         assert f'id="fig-{name}"' in html, name
         assert (out / f"{name}.png").exists() and (out / f"{name}.svg").exists()
     assert 'id="fig-montage"' in html
@@ -145,7 +149,7 @@ def test_chromium_shows_the_table_and_every_image(report, tmp_path):
     assert [r[0] for r in probe["rows"]] == runs
     assert all(len(r) == 1 + 1 + 7 and all(c.strip() for c in r) for r in probe["rows"]), probe["rows"]
     images = {i["id"]: i for i in probe["images"]}
-    expected = ["fig-rgbd", "fig-spectra", "fig-angular", "fig-chromaticity", "fig-polar",
+    expected = ["fig-rgbd", "fig-curve", "fig-spectra", "fig-angular", "fig-chromaticity", "fig-polar",
                 "fig-color_over_angle", "fig-montage"]
     assert sorted(images) == sorted(expected)
     for i in images.values():

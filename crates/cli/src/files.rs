@@ -30,6 +30,8 @@ pub enum Kind {
     Csv(&'static str),
     /// PNG signature.
     Png,
+    /// An SVG document (of stokes' plots): `<svg` first.
+    Svg,
     /// OpenEXR magic.
     Exr,
     /// An IES LM-63 file: first line `IES:LM-63-…` (`farfield.ies`).
@@ -47,6 +49,7 @@ impl Kind {
             Kind::Json => "a JSON file".into(),
             Kind::Csv(h) => format!("a CSV with the header `{h}…`"),
             Kind::Png => "a PNG image".into(),
+            Kind::Svg => "an SVG image".into(),
             Kind::Exr => "an OpenEXR image".into(),
             Kind::Ies => "an IES LM-63 file (first line `IES:LM-63-…`)".into(),
             Kind::Ldt => "a stokes EULUMDAT file (company line `stokes`)".into(),
@@ -65,6 +68,7 @@ impl Kind {
             Kind::Json => head.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{'),
             Kind::Csv(h) => head.starts_with(h.as_bytes()),
             Kind::Png => head.starts_with(b"\x89PNG\r\n\x1a\n"),
+            Kind::Svg => head.starts_with(b"<svg"),
             Kind::Exr => head.starts_with(&[0x76, 0x2f, 0x31, 0x01]),
             Kind::Ies => head.starts_with(b"IES:LM-63-"),
             Kind::Ldt => head.starts_with(b"stokes\r\n"),

@@ -2,7 +2,8 @@
 //! the curve of one reweighted run agrees with direct traces at the other
 //! concentrations within 3σ (σ from the batch-means errors of both), the
 //! shards of a reweighted run merge into the unsharded tally byte for byte,
-//! and what reweighting cannot do is refused by name.
+//! what reweighting cannot do is refused by name, and the curve is drawn
+//! (curve.svg/png, beside a direct sweep, in report.html).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -468,4 +469,216 @@ fn optimize_one_run_answers_from_the_curve_of_one_reweighted_run() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--one-run minimises d only"));
     assert!(!d.join("opt1").exists() && !d.join("opt2").exists());
+}
+
+// ---------------------------------------------------------------------------
+// The concentration-curve plot end to end: `stokes curve … -o DIR` and
+// `stokes analyze` of a reweighted tally write `curve.svg` and `curve.png`
+// (the PNG the SVG rendered), the SVG has its axis titles as text and one
+// dot per row of curve.csv, placed at the rows' volume fractions; `--sweep`
+// and `stokes report --curve` draw the direct runs on the same axes (one
+// hollow circle per run), and report.html embeds the curve image.
+
+/// The volume fractions of a curve.csv (or sweep.csv), in file order.
+fn volume_fractions(csv: &Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = head.iter().position(|h| *h == "volume_fraction").unwrap();
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
+        .collect()
+}
+
+/// What the tests read from a curve SVG.
+struct CurveSvg {
+    /// Every `<text>`'s content.
+    texts: Vec<String>,
+    /// The circles' centres (x) of the series group named `name`.
+    circles: std::collections::HashMap<String, Vec<f64>>,
+    /// The x axis's tick labels and their x positions.
+    x_ticks: Vec<(f64, f64)>,
+    width: f64,
+    height: f64,
+}
+
+fn parse_svg(path: &Path) -> CurveSvg {
+    let text = std::fs::read_to_string(path).unwrap();
+    let doc = roxmltree::Document::parse(&text).expect("curve.svg is well-formed XML");
+    let root = doc.root_element();
+    let num = |n: roxmltree::Node, a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
+    let mut svg = CurveSvg {
+        texts: Vec::new(),
+        circles: Default::default(),
+        x_ticks: Vec::new(),
+        width: num(root, "width"),
+        height: num(root, "height"),
+    };
+    for n in root.descendants() {
+        match n.tag_name().name() {
+            "text" => {
+                let t = n.text().unwrap_or("").to_string();
+                if n.attribute("text-anchor") == Some("middle")
+                    && n.attribute("transform").is_none()
+                {
+                    if let Ok(v) = t.replace('\u{2212}', "-").parse::<f64>() {
+                        svg.x_ticks.push((v, num(n, "x")));
+                    }
+                }
+                svg.texts.push(t);
+            }
+            "circle" => {
+                if let Some(name) = n
+                    .ancestors()
+                    .find_map(|a| a.attribute("data-series"))
+                    .filter(|s| !s.is_empty())
+                {
+                    svg.circles
+                        .entry(name.to_string())
+                        .or_default()
+                        .push(num(n, "cx"));
+                }
+            }
+            _ => {}
+        }
+    }
+    svg
+}
+
+/// The pixel x of a volume fraction (in %) from two of the x axis's ticks.
+fn px_of(svg: &CurveSvg, percent: f64) -> f64 {
+    let (a, b) = (svg.x_ticks[0], svg.x_ticks[svg.x_ticks.len() - 1]);
+    a.1 + (percent - a.0) / (b.0 - a.0) * (b.1 - a.1)
+}
+
+/// Checks `dir`'s curve.svg and curve.png against the curve.csv `csv`
+/// (and the volume fractions `sweep` of the direct runs drawn beside it).
+fn check_curve_svg(dir: &Path, csv: &Path, sweep: &[f64]) {
+    let svg = parse_svg(&dir.join("curve.svg"));
+    for label in [
+        "volume fraction of the phosphor (%)",
+        "R, G, B relative to the largest W;  d (dimensionless)",
+        "effective sample size of the curve (photons)",
+    ] {
+        assert!(svg.texts.iter().any(|t| t == label), "axis title {label}");
+    }
+    let cs = volume_fractions(csv);
+    for k in ["R", "G", "B", "d"] {
+        let xs = &svg.circles[&format!("{k} (curve)")];
+        assert_eq!(xs.len(), cs.len(), "one {k} dot per curve point");
+        for (x, c) in xs.iter().zip(&cs) {
+            assert!(
+                (x - px_of(&svg, 100.0 * c)).abs() < 0.6,
+                "{k} dot at {x} px for {c}"
+            );
+        }
+        let direct = svg.circles.get(&format!("{k} (direct runs)"));
+        assert_eq!(direct.map_or(0, Vec::len), sweep.len(), "{k} direct runs");
+        for (x, c) in direct.into_iter().flatten().zip(sweep) {
+            assert!((x - px_of(&svg, 100.0 * c)).abs() < 0.6);
+        }
+    }
+    assert!(
+        svg.texts
+            .iter()
+            .any(|t| t.starts_with("optimum of the curve ")),
+        "the curve's optimum in the legend"
+    );
+    // The PNG is that SVG rendered at twice its size.
+    let png = std::fs::read(dir.join("curve.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"));
+    let be = |i: usize| u32::from_be_bytes([png[i], png[i + 1], png[i + 2], png[i + 3]]) as f64;
+    assert_eq!((be(16), be(20)), (2.0 * svg.width, 2.0 * svg.height));
+}
+
+/// One reweighted run and three direct runs (small: the test checks the
+/// drawing, not the numbers), through `analyze`, `curve`, `curve --sweep`
+/// and `report --curve`.
+#[test]
+fn the_curve_plot_shows_every_point_and_the_direct_runs_beside_it() {
+    let dir = reference_dir();
+    let d = dir.path();
+    ok(trace(
+        d,
+        "rw.tally",
+        &[
+            "--concentration",
+            "0.12",
+            "--photons",
+            "6000",
+            "--reweight",
+            "0.75..1.25:11",
+        ],
+    ));
+    // analyze of a reweighted tally writes the plot beside curve.csv
+    ok(stokes(&["analyze", "rw.tally", "-o", "an", "-q"], d));
+    check_curve_svg(&d.join("an"), &d.join("an/curve.csv"), &[]);
+    // stokes curve: the same
+    ok(stokes(&["curve", "rw.tally", "-o", "cu", "-q"], d));
+    check_curve_svg(&d.join("cu"), &d.join("cu/curve.csv"), &[]);
+
+    // three direct runs and their report
+    let mut runs = Vec::new();
+    for c in ["0.1", "0.12", "0.14"] {
+        let t = format!("c{c}.tally");
+        ok(trace(d, &t, &["--concentration", c, "--photons", "3000"]));
+        let run = format!("run{c}");
+        ok(stokes(&["analyze", &t, "-o", &run, "-q"], d));
+        runs.push(run);
+    }
+    let mut args = vec!["report"];
+    args.extend(runs.iter().map(String::as_str));
+    args.extend(["-o", "rep", "-q"]);
+    ok(stokes(&args, d));
+    assert!(!d.join("rep/curve.svg").exists(), "no curve unless given");
+
+    // stokes curve --sweep: the report's runs on the curve's axes
+    ok(stokes(
+        &["curve", "rw.tally", "--sweep", "rep", "-o", "cs", "-q"],
+        d,
+    ));
+    let sweep = volume_fractions(&d.join("rep/sweep.csv"));
+    assert_eq!(sweep, [0.1, 0.12, 0.14]);
+    check_curve_svg(&d.join("cs"), &d.join("cs/curve.csv"), &sweep);
+
+    // stokes report --curve: curve.svg/png in the report, and in report.html
+    let mut args = vec!["report"];
+    args.extend(runs.iter().map(String::as_str));
+    args.extend(["--curve", "cu", "-o", "rep2", "-q"]);
+    ok(stokes(&args, d));
+    check_curve_svg(&d.join("rep2"), &d.join("cu/curve.csv"), &sweep);
+    let html = std::fs::read_to_string(d.join("rep2/report.html")).unwrap();
+    let png = std::fs::read(d.join("rep2/curve.png")).unwrap();
+    use base64::Engine;
+    let uri = format!(
+        "id=\"fig-curve\" alt=\"{}",
+        "concentration curve from reweighted runs"
+    );
+    assert!(html.contains(&uri), "report.html has the curve figure");
+    assert!(
+        html.contains(&base64::engine::general_purpose::STANDARD.encode(&png)),
+        "report.html embeds curve.png itself"
+    );
+
+    // Refused by name: a file that is not a curve, and a study of another parameter.
+    let mut args = vec!["report"];
+    args.extend(runs.iter().map(String::as_str));
+    args.extend(["--curve", "rep/sweep.csv", "-o", "rep3", "-q"]);
+    refused(&stokes(&args, d), &["rep/sweep.csv", "`ess`"]);
+    assert!(!d.join("rep3/report.html").exists());
+    let mut args = vec!["report"];
+    args.extend(runs.iter().map(String::as_str));
+    args.extend(["--param", "photons", "--curve", "cu", "-o", "rep4", "-q"]);
+    refused(&stokes(&args, d), &["--curve", "volume fraction"]);
+    assert!(!d.join("rep4/report.html").exists());
+}
+
+/// Exit 2, no panic, and every needle in the message.
+fn refused(o: &Output, needles: &[&str]) {
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    for n in needles {
+        assert!(e.contains(n), "`{n}` not in: {e}");
+    }
 }

@@ -1,6 +1,8 @@
-//! `curve.csv` and `curve_optimum.json` of a reweighted tally
-//! (docs/reference.md): the curve's points ([`crate::curve`]) and its
-//! optimum, laid out like `report`'s `optimum.json`.
+//! `curve.csv`, `curve_optimum.json` and the plot `curve.svg` /
+//! `curve.png` of a reweighted tally (docs/reference.md): the curve's
+//! points ([`crate::curve`]), its optimum, laid out like `report`'s
+//! `optimum.json`, and R, G, B, d against the volume fraction
+//! ([`super::plot::curve`]), with a direct sweep's points when given.
 
 use std::path::{Path, PathBuf};
 
@@ -10,10 +12,59 @@ use crate::curve::{Curve, CURVE_COLUMNS};
 use crate::fit::Optimum;
 use crate::AnalyzeError;
 
+use super::plot::curve::{curve_plot, CurveFigure, OptimumMark, RgbdPoint};
 use super::{csv_f, io_err};
 
-/// The files [`write_curve`] writes.
-pub const CURVE_FILES: [&str; 2] = ["curve.csv", "curve_optimum.json"];
+/// The files [`write_curve`] writes: the data, then the plot.
+pub const CURVE_FILES: [&str; 4] = ["curve.csv", "curve_optimum.json", "curve.svg", "curve.png"];
+
+/// The curve plot's PNG: device pixels per SVG pixel (as the report's plots).
+pub const CURVE_PNG_SCALE: f64 = 2.0;
+
+/// A direct sweep to draw beside the curve: its runs and its optimum.
+#[derive(Debug, Clone, Default)]
+pub struct SweepOverlay {
+    /// The runs' R, G, B, d.
+    pub points: Vec<RgbdPoint>,
+    /// The sweep's optimum of d.
+    pub optimum: Option<OptimumMark>,
+}
+
+/// The curve's points as plotted: R, G, B, d with their errors, the ESS.
+pub fn plot_points(c: &Curve) -> Vec<RgbdPoint> {
+    c.points
+        .iter()
+        .map(|p| RgbdPoint {
+            volume_fraction: p.volume_fraction,
+            rgbd: std::array::from_fn(|i| (p.values[i], p.stderrs[i])),
+            ess: p.ess,
+        })
+        .collect()
+}
+
+/// The optimum's volume fraction and d with their errors.
+pub fn optimum_mark(o: &Optimum) -> OptimumMark {
+    OptimumMark {
+        volume_fraction: o.x_opt,
+        volume_fraction_stderr: o.x_opt_stderr,
+        d: o.y_opt,
+        d_stderr: o.y_opt_stderr,
+    }
+}
+
+/// The curve plot of `c`'s points and optimum beside `sweep`.
+pub fn curve_figure(
+    c: &Curve,
+    optimum: &Result<Optimum, AnalyzeError>,
+    sweep: &SweepOverlay,
+) -> CurveFigure {
+    CurveFigure {
+        curve: plot_points(c),
+        curve_optimum: optimum.as_ref().ok().map(optimum_mark),
+        sweep: sweep.points.clone(),
+        sweep_optimum: sweep.optimum,
+    }
+}
 
 /// `curve.csv`: one row per scale factor, every column of
 /// [`CURVE_COLUMNS`] followed by its `_stderr` (0 for the exactly known
@@ -101,15 +152,24 @@ pub fn curve_optimum_json(c: &Curve, optimum: &Result<Optimum, AnalyzeError>) ->
     serde_json::to_string_pretty(&doc).expect("serialise") + "\n"
 }
 
-/// Writes [`CURVE_FILES`] into `dir` (all or nothing).
-pub fn write_curve(c: &Curve, dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
+/// Writes [`CURVE_FILES`] into `dir` (all or nothing); the plot shows
+/// `sweep`'s points beside the curve (none when it is empty).
+pub fn write_curve(
+    c: &Curve,
+    dir: &Path,
+    sweep: &SweepOverlay,
+) -> Result<Vec<PathBuf>, AnalyzeError> {
     let optimum = c.optimum();
+    let svg = curve_plot(&curve_figure(c, &optimum, sweep)).to_svg();
+    let png = super::plot::font::svg_to_png(&svg, CURVE_PNG_SCALE)?;
     let files = vec![
         (dir.join(CURVE_FILES[0]), curve_csv(c).into_bytes()),
         (
             dir.join(CURVE_FILES[1]),
             curve_optimum_json(c, &optimum).into_bytes(),
         ),
+        (dir.join(CURVE_FILES[2]), svg.into_bytes()),
+        (dir.join(CURVE_FILES[3]), png),
     ];
     tally::write_atomic_set(&files).map_err(|e| io_err(dir, format!("cannot write: {e}")))?;
     Ok(files.into_iter().map(|(p, _)| p).collect())

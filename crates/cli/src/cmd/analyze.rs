@@ -114,7 +114,7 @@ pub fn run(args: Args) -> Result<()> {
                 ""
             },
             if curve.is_some() {
-                ", curve.csv, curve_optimum.json"
+                ", curve.csv, curve_optimum.json, curve.svg, curve.png"
             } else {
                 ""
             }
@@ -124,7 +124,8 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 /// When the tally at `tally` is reweighted (`--reweight`), writes its
-/// curve.csv and curve_optimum.json into `out` and returns a summary line.
+/// curve.csv, curve_optimum.json and its plot curve.svg/png into `out`
+/// and returns a summary line.
 pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
     let t = tally::read_tally_file(tally)
         .with_context(|| format!("cannot analyze {}", tally.display()))?;
@@ -134,27 +135,33 @@ pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
     guard_curve_outputs(out, &[tally.to_path_buf()])?;
     let curve = analyze::curve::curve(&t)
         .with_context(|| format!("cannot analyze the curve of {}", tally.display()))?;
-    write_curve_into(&curve, out).map(Some)
+    write_curve_into(&curve, out, &Default::default()).map(Some)
 }
 
-/// Refuses to write curve.csv and curve_optimum.json into `out` unless safe
-/// ([`crate::files::guard_output`]).
+/// Refuses to write the curve's files (curve.csv, curve_optimum.json,
+/// curve.svg, curve.png) into `out` unless safe ([`crate::files::guard_output`]).
 pub fn guard_curve_outputs(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     for name in analyze::output::curve::CURVE_FILES {
-        let kind = if name.ends_with(".csv") {
-            crate::files::Kind::Csv("volume_fraction,")
-        } else {
-            crate::files::Kind::Json
+        let kind = match name.rsplit('.').next() {
+            Some("csv") => crate::files::Kind::Csv("volume_fraction,"),
+            Some("svg") => crate::files::Kind::Svg,
+            Some("png") => crate::files::Kind::Png,
+            _ => crate::files::Kind::Json,
         };
         crate::files::guard_output(&out.join(name), kind, inputs)?;
     }
     Ok(())
 }
 
-/// Writes curve.csv and curve_optimum.json of `curve` into `out` (guarded
-/// by [`guard_curve_outputs`]) and returns a summary line.
-pub fn write_curve_into(curve: &analyze::curve::Curve, out: &Path) -> Result<String> {
-    analyze::output::curve::write_curve(curve, out)
+/// Writes curve.csv, curve_optimum.json and the plot of `curve` (with
+/// `sweep`'s points beside it) into `out` (guarded by
+/// [`guard_curve_outputs`]) and returns a summary line.
+pub fn write_curve_into(
+    curve: &analyze::curve::Curve,
+    out: &Path,
+    sweep: &analyze::output::curve::SweepOverlay,
+) -> Result<String> {
+    analyze::output::curve::write_curve(curve, out, sweep)
         .with_context(|| format!("cannot write the curve into {}", out.display()))?;
     let o = curve.optimum();
     let (first, last) = (&curve.points[0], &curve.points[curve.points.len() - 1]);

@@ -1,8 +1,10 @@
 //! `stokes curve RUN.tally… -o DIR`: one concentration curve from several
 //! reweighted runs of one scene at different volume fractions
 //! (`analyze::curve::combined_curve`: each point mixes the runs that have
-//! it, weighted by their effective sample sizes) → `curve.csv` and
-//! `curve_optimum.json` (docs/reference.md).
+//! it, weighted by their effective sample sizes) → `curve.csv`,
+//! `curve_optimum.json` and the plot `curve.svg`/`curve.png`, with a direct
+//! sweep's runs beside the curve when `--sweep` names its report
+//! (docs/reference.md).
 
 use std::path::PathBuf;
 
@@ -28,8 +30,15 @@ the weights' spread exp(tau (s-1)^2) is about even):
 (write a factor that is not a short binary fraction to 16 digits, so that
 s*c0 meets the other runs' points within 1e-9).
 
-Outputs (all or nothing): curve.csv, curve_optimum.json, as `stokes analyze`
-writes for one reweighted tally (curve_optimum.json also lists the runs).";
+Outputs (all or nothing): curve.csv, curve_optimum.json, curve.svg and
+curve.png, as `stokes analyze` writes for one reweighted tally
+(curve_optimum.json also lists the runs). The plot: R, G, B (relative to the
+largest W) and d against the volume fraction in %, each a line with its
++-1 SE band, the effective sample size on the right-hand axis and the
+curve's optimum of d with its error bars. --sweep DIR_OR_CSV adds a direct
+sweep's runs (sweep.csv of `stokes report` over the volume fraction, or the
+report directory holding it) as hollow circles with +-1 SE, and its optimum
+(optimum.json beside sweep.csv, when there is one), on the same axes.";
 
 /// One curve from several reweighted runs (see LONG_HELP).
 #[derive(Debug, clap::Args)]
@@ -41,12 +50,21 @@ pub struct Args {
     /// Output directory (made if missing).
     #[arg(short = 'o', long = "output", value_name = "DIR")]
     pub output: PathBuf,
+    /// A direct sweep to draw beside the curve: `stokes report`'s sweep.csv
+    /// (over the volume fraction) or the directory holding it (with its optimum.json).
+    #[arg(long, value_name = "DIR_OR_CSV")]
+    pub sweep: Option<PathBuf>,
     /// No summary line.
     #[arg(short, long)]
     pub quiet: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let sweep = match &args.sweep {
+        Some(p) => analyze::output::report::read_sweep_overlay(p)
+            .with_context(|| format!("cannot read the sweep {}", p.display()))?,
+        None => Default::default(),
+    };
     let tallies = args
         .tallies
         .iter()
@@ -65,12 +83,17 @@ pub fn run(args: Args) -> Result<()> {
     })?;
     crate::files::output_dir(&args.output)?;
     crate::cmd::analyze::guard_curve_outputs(&args.output, &args.tallies)?;
-    let summary = crate::cmd::analyze::write_curve_into(&curve, &args.output)?;
+    let summary = crate::cmd::analyze::write_curve_into(&curve, &args.output, &sweep)?;
     if !args.quiet {
         crate::files::print(&format!(
-            "{summary}wrote {}/{{curve.csv, curve_optimum.json}} from {} runs\n",
+            "{summary}wrote {}/{{curve.csv, curve_optimum.json, curve.svg, curve.png}} from {} runs{}\n",
             args.output.display(),
-            curve.runs.len()
+            curve.runs.len(),
+            if sweep.points.is_empty() {
+                String::new()
+            } else {
+                format!(", beside the {} runs of the sweep", sweep.points.len())
+            }
         ))?;
     }
     Ok(())

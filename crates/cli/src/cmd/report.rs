@@ -25,6 +25,11 @@ in all the parameters (needs at least 3 values of each), with standard errors.
   chromaticity                  with the built-in DejaVu Sans font)
   polar, color_over_angle       far-field plots of the run nearest the optimum, when its
                                 directory has farfield.csv / color_over_angle.csv
+  curve                         with --curve: a concentration curve of reweighted runs
+                                (curve.csv of `stokes curve` or `stokes analyze`) with its
+                                +-1 SE bands, ESS and optimum, the sweep's runs and optimum
+                                on the same axes (.svg and .png; a sweep over the volume
+                                fraction only)
   montage.png                   top-face images: normalised per image, and on one scale
   report.html                   one self-contained page: optimum, table, plots, montage";
 
@@ -48,6 +53,11 @@ pub struct Args {
     /// separate keys by commas) for a design study over several parameters.
     #[arg(long, value_name = "KEY", default_value = "volume_fraction", value_delimiter = ',', action = clap::ArgAction::Append)]
     pub param: Vec<String>,
+    /// A concentration curve to draw beside the runs (curve.svg/png, in
+    /// report.html): a curve.csv or the directory holding it (with its
+    /// curve_optimum.json).
+    #[arg(long, value_name = "DIR_OR_CSV")]
+    pub curve: Option<PathBuf>,
     /// No table on stdout.
     #[arg(short, long)]
     pub quiet: bool,
@@ -62,6 +72,18 @@ pub fn run(args: Args) -> Result<()> {
     {
         bail!("--param {} is given twice", p.1);
     }
+    let curve = match &args.curve {
+        Some(p) if params != ["volume_fraction"] => bail!(
+            "--curve {}: a concentration curve can be drawn only beside a sweep over the volume fraction; this report is over --param {}",
+            p.display(),
+            params.join(",")
+        ),
+        Some(p) => Some(
+            analyze::output::report::read_curve_input(p)
+                .with_context(|| format!("cannot read the curve {}", p.display()))?,
+        ),
+        None => None,
+    };
     let mut runs = Vec::new();
     for d in &args.runs {
         runs.push(
@@ -79,13 +101,21 @@ pub fn run(args: Args) -> Result<()> {
     }
     analyze::output::report::check_one_study(&runs, &params)
         .context("cannot report these runs together")?;
+
     let (label, scale) = if params[0] == "volume_fraction" {
         ("volume fraction (%)", 100.0)
     } else {
         (params[0], 1.0)
     };
-    let rep = analyze::output::report::write_report(&mut runs, &params, &args.output, label, scale)
-        .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
+    let rep = analyze::output::report::write_report(
+        &mut runs,
+        &params,
+        &args.output,
+        label,
+        scale,
+        curve.as_ref(),
+    )
+    .with_context(|| format!("cannot write the report into {}", args.output.display()))?;
     if !args.quiet {
         out!("{}", rep.table)?;
         outln!(

@@ -1,10 +1,12 @@
 //! Plots for `stokes report`: line/marker plots with error bars ([`Plot`])
-//! and polar intensity plots ([`polar::PolarPlot`]), each drawn once, as an
+//! (among them the concentration curve, [`curve::curve_plot`]) and polar
+//! intensity plots ([`polar::PolarPlot`]), each drawn once, as an
 //! SVG document with its text as text; the PNG is that SVG rendered by
 //! resvg with the embedded font ([`font`]). The margins are computed from
 //! the text's advance widths, so tick labels, axis titles and legends are
 //! never cut off.
 
+pub mod curve;
 pub mod font;
 pub mod polar;
 #[cfg(test)]
@@ -23,6 +25,12 @@ pub enum Style {
     LineMarkers,
     /// A dashed line (fits, reference curves).
     Dashed,
+    /// A solid line with small dots at the points (a dense curve).
+    LineDots,
+    /// Hollow markers with error bars, no line (points to compare with a line).
+    OpenMarkers,
+    /// The band y ± error, filled faintly; no line, no markers.
+    Band,
 }
 
 /// One data series: points (x, y, optional ±error in y).
@@ -436,7 +444,9 @@ impl Plot {
         );
         s += "<g clip-path=\"url(#frame)\">\n";
         for se in &self.series {
+            s += &format!("<g data-series=\"{}\">\n", escape(&se.name));
             s += &series_svg(se, |x| f.px(x), |y| f.py(y, se.right_axis));
+            s += "</g>\n";
         }
         s += "</g>\n";
         for (i, se) in self
@@ -476,7 +486,10 @@ pub(crate) fn series_svg(se: &Series, px: impl Fn(f64) -> f64, py: impl Fn(f64) 
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
     let mut s = String::new();
-    if !matches!(se.style, Style::Markers) && pts.len() > 1 {
+    if se.style == Style::Band {
+        return band_svg(se, &pts, px, py);
+    }
+    if !matches!(se.style, Style::Markers | Style::OpenMarkers) && pts.len() > 1 {
         let d: Vec<String> = pts
             .iter()
             .map(|p| format!("{:.2},{:.2}", px(p.0), py(p.1)))
@@ -497,29 +510,84 @@ pub(crate) fn series_svg(se: &Series, px: impl Fn(f64) -> f64, py: impl Fn(f64) 
                 x - 4.0
             );
         }
-        if matches!(se.style, Style::Markers | Style::LineMarkers) {
-            s += &format!("<circle cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"3.5\" fill=\"{col}\"/>\n");
+        match se.style {
+            Style::Markers | Style::LineMarkers => {
+                s += &format!("<circle cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"3.5\" fill=\"{col}\"/>\n")
+            }
+            Style::LineDots => {
+                s += &format!("<circle cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"2\" fill=\"{col}\"/>\n")
+            }
+            Style::OpenMarkers => {
+                s += &format!("<circle cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"4\" fill=\"white\" stroke=\"{col}\" stroke-width=\"1.6\"/>\n")
+            }
+            _ => {}
         }
     }
     s
 }
 
+/// The faint polygon between y − e and y + e of the points (those without
+/// an error count as e = 0).
+fn band_svg(
+    se: &Series,
+    pts: &[&(f64, f64, Option<f64>)],
+    px: impl Fn(f64) -> f64,
+    py: impl Fn(f64) -> f64,
+) -> String {
+    if pts.len() < 2 {
+        return String::new();
+    }
+    let e = |p: &(f64, f64, Option<f64>)| p.2.filter(|e| e.is_finite()).unwrap_or(0.0);
+    let upper = pts.iter().map(|p| (px(p.0), py(p.1 + e(p))));
+    let lower = pts.iter().rev().map(|p| (px(p.0), py(p.1 - e(p))));
+    let d: Vec<String> = upper
+        .chain(lower)
+        .map(|(x, y)| format!("{x:.2},{y:.2}"))
+        .collect();
+    format!(
+        "<polygon fill=\"{}\" fill-opacity=\"0.22\" stroke=\"none\" points=\"{}\"/>\n",
+        hex(se.color),
+        d.join(" ")
+    )
+}
+
 /// A legend row at (x, y): the series' swatch and name.
 pub(crate) fn legend_entry(se: &Series, x: f64, y: f64) -> String {
     let mut s = String::new();
-    if se.style != Style::Markers {
+    if se.style == Style::Band {
+        s += &format!(
+            "<rect x=\"{x:.1}\" y=\"{:.1}\" width=\"{LEGEND_SWATCH}\" height=\"10\" fill=\"{}\" fill-opacity=\"0.22\"/>\n",
+            y - 5.0,
+            hex(se.color)
+        );
+    } else if !matches!(se.style, Style::Markers | Style::OpenMarkers) {
         s += &format!(
             "<line x1=\"{x:.1}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" {}/>\n",
             x + LEGEND_SWATCH,
             stroke_of(se)
         );
     }
-    if matches!(se.style, Style::Markers | Style::LineMarkers) {
-        s += &format!(
-            "<circle cx=\"{:.1}\" cy=\"{y:.1}\" r=\"3.5\" fill=\"{}\"/>\n",
-            x + 0.5 * LEGEND_SWATCH,
-            hex(se.color)
-        );
+    let cx = x + 0.5 * LEGEND_SWATCH;
+    match se.style {
+        Style::Markers | Style::LineMarkers => {
+            s += &format!(
+                "<circle cx=\"{cx:.1}\" cy=\"{y:.1}\" r=\"3.5\" fill=\"{}\"/>\n",
+                hex(se.color)
+            )
+        }
+        Style::LineDots => {
+            s += &format!(
+                "<circle cx=\"{cx:.1}\" cy=\"{y:.1}\" r=\"2\" fill=\"{}\"/>\n",
+                hex(se.color)
+            )
+        }
+        Style::OpenMarkers => {
+            s += &format!(
+                "<circle cx=\"{cx:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"white\" stroke=\"{}\" stroke-width=\"1.6\"/>\n",
+                hex(se.color)
+            )
+        }
+        _ => {}
     }
     s += &svg_text(
         x + LEGEND_SWATCH + 6.0,

@@ -50,6 +50,11 @@
 //!   φ-width weighted mean of the half's φ bins with its standard error
 //!   (bins taken as independent); and Δu′v′ against θ with ±1 SE, with the
 //!   CCT on a right-hand axis when the file has `cct_k`, `cct_k_stderr`.
+//! - `curve` (`.svg` and `.png`), when a concentration curve of reweighted
+//!   runs is given (`stokes report --curve`, [`read_curve_input`]): the
+//!   curve's R, G, B, d with ±1 SE bands, its ESS and optimum, and the
+//!   sweep's runs and optimum on the same axes ([`super::plot::curve`]);
+//!   only for a sweep over the volume fraction.
 //! - `report.html`: one self-contained page (no scripts, no network: CSS
 //!   inline, the PNGs as `data:` URIs) with the sweep table (every value
 //!   rounded to its standard error, units in the header), the optimum, every
@@ -60,14 +65,18 @@
 
 mod figures;
 mod html;
+mod overlay;
 mod runs;
 
+pub use overlay::*;
 pub use runs::*;
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::curve::optimum_mark;
+use super::plot::curve::{curve_plot, CurveFigure, OptimumMark, RgbdPoint};
 use super::{atomic_write, io_err};
 use crate::cie;
 use crate::fit::{
@@ -169,13 +178,23 @@ struct StudyOptimumDoc<'a> {
 /// Builds every report output into `out` for a sweep over `params[0]` or a
 /// design study over all of `params` (runs' `xs`). `x_scale` multiplies the
 /// first parameter for the plots' axis (100 for a volume fraction shown in %).
+/// `curve`: a concentration curve (its points and optimum, as
+/// [`read_curve_input`] gives them) to plot beside the runs (`curve.svg`),
+/// refused unless the sweep is over the volume fraction alone.
 pub fn write_report(
     runs: &mut [RunData],
     params: &[&str],
     out: &Path,
     x_label: &str,
     x_scale: f64,
+    curve: Option<&(Vec<RgbdPoint>, Option<OptimumMark>)>,
 ) -> Result<Report, AnalyzeError> {
+    if curve.is_some() && params != ["volume_fraction"] {
+        return Err(AnalyzeError::Insufficient(format!(
+            "a concentration curve can be drawn only beside a sweep over the volume fraction alone, not over {}",
+            params.join(", ")
+        )));
+    }
     std::fs::create_dir_all(out)
         .map_err(|e| io_err(out, format!("cannot create the output directory: {e}")))?;
     let param = params.first().copied().unwrap_or("volume_fraction");
@@ -318,6 +337,23 @@ pub fn write_report(
     };
     if let Some((r, f)) = &far_field {
         plots.extend(figures::far_field_figures(r, f));
+    }
+    if let Some((points, curve_optimum)) = curve {
+        let fig = CurveFigure {
+            curve: points.clone(),
+            curve_optimum: *curve_optimum,
+            sweep: runs
+                .iter()
+                .map(|r| RgbdPoint {
+                    volume_fraction: r.x,
+                    rgbd: [CENTER_R, CENTER_G, CENTER_B, CENTER_D].map(|m| m(&r.metrics)),
+                    ess: f64::NAN,
+                })
+                .collect(),
+            sweep_optimum: optimum.as_ref().ok().map(optimum_mark),
+        };
+        // beside the sweep's own R, G, B, d plot
+        plots.insert(1, ("curve", figures::Figure::Plot(curve_plot(&fig))));
     }
     let mut figures_out = Vec::new();
     for (name, fig) in &plots {

@@ -190,7 +190,7 @@ pub fn check_one_study(runs: &[RunData], swept: &[&str]) -> Result<(), AnalyzeEr
 
 /// The columns `names` of a CSV file with a header, by name (rows that do
 /// not parse give NaN); an error names the file and the missing column.
-fn read_csv_columns<const N: usize>(
+pub(super) fn read_csv_columns<const N: usize>(
     path: &Path,
     names: [&str; N],
 ) -> Result<Vec<[f64; N]>, AnalyzeError> {
