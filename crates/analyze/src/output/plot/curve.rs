@@ -167,19 +167,21 @@ pub fn curve_plot(f: &CurveFigure) -> Plot {
         p.series.push(s);
         p.y2_label = Some(CURVE_ESS_LABEL.into());
     }
-    if let Some(m) = &f.curve_optimum {
-        p.series.extend(optimum_series(
-            format!("optimum of the curve {}", percent_pm(m)),
-            [230, 120, 0],
-            Style::Markers,
-            m,
-        ));
-    }
+    // The sweep's hollow optimum first, so the curve's filled one stays
+    // visible where the two coincide.
     if let Some(m) = &f.sweep_optimum {
         p.series.extend(optimum_series(
             format!("optimum of the sweep {}", percent_pm(m)),
             [150, 60, 170],
             Style::OpenMarkers,
+            m,
+        ));
+    }
+    if let Some(m) = &f.curve_optimum {
+        p.series.extend(optimum_series(
+            format!("optimum of the curve {}", percent_pm(m)),
+            [230, 120, 0],
+            Style::Markers,
             m,
         ));
     }
