@@ -87,7 +87,8 @@ def polygon_frustum_volume(r0, r1, h, n):
     return h / 3 * (a0 + a1 + math.sqrt(a0 * a1))
 
 
-@pytest.mark.parametrize("sets,segments", [([], 256), (["--set", "die.size_mm=[1.2, 0.4]"], 100),
+@pytest.mark.parametrize("sets,segments", [([], 256), (["--set", "die.size_mm=[1.2, 0.4]", "--set", "source.size_mm=[1.2, 0.4]",
+                                            "--set", "cap.segments=100"], 100),
                                            (["--set", "cap.segments=8"], 8)])
 def test_cup_body_is_open_and_closes_watertight_in_trimesh_like_stokes_mesh(tmp_path, sets, segments):
     ours, theirs = tmp_path / "ours.ply", tmp_path / "theirs.ply"
