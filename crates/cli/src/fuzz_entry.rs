@@ -251,10 +251,12 @@ fn trace_a_few_photons(optics: medium::OpticalData) -> Result<()> {
             },
             emission: Emission::Lambertian,
             power_w: 1.0,
+            faces: trace::setup::EmissionFaces::TOP,
         },
         cap,
         die: Some(DieModel {
             size_mm: [0.5, 0.5],
+            thickness_mm: 0.0,
         }),
         reflector: None,
         tally_layout: tally_layout.clone(),

@@ -532,7 +532,7 @@ pub fn prepare(inputs: &TraceInputs<'_>) -> Result<PreparedScene> {
     };
 
     let source = inputs.loaded.model.source.clone();
-    let die = spec.die.as_ref().map(|d| DieModel { size_mm: d.size_mm });
+    let die = inputs.loaded.model.die.map(DieModel::from);
     let t = &spec.tally;
     // A mesh cap's top is known only now (an exact cap's was checked with the scene).
     check_central_zone(t.central_zone_mm, cap.top_half_extent_mm())

@@ -4,6 +4,10 @@
 //! and its triangle mesh (`--geometry mesh`, the `.ply` of `stokes mesh`)
 //! agree on every bucket and on the far-field by polar angle; mono and poly
 //! agree on every bucket; bad cups are refused with the key and the fix.
+//! The same with the box die of `[die] thickness_mm` emitting from its
+//! sides (`source.faces`): in the binder of a filled cup and under the air
+//! gap of a free cap, mono against poly, analytic against mesh, and its
+//! refusals.
 //!
 //! Thresholds: the difference of two independent binomial fractions over
 //! its standard error √(σ₁² + σ₂²) (each √(p(1 − p)/N), the metrics'
@@ -37,6 +41,22 @@ fn cup_scene(cap: &str, finish: &str) -> String {
 
 const FILLING: &str = "shape = \"frustum\"\nbottom_radius_mm = 1.25\ntop_radius_mm = 1.6\nheight_mm = 0.4\ngap_mm = 0.0";
 const FREE: &str = "shape = \"cylinder\"\nradius_mm = 1.0\nheight_mm = 0.25\ngap_mm = 0.005";
+
+/// The scene with the box die: 0.15 mm tall, 25 % of its photons
+/// from its sides.
+fn box_die(scene: &str) -> String {
+    let flat = "power_w = 1.0\n[die]\nsize_mm = [1.0, 1.0]\n";
+    assert!(scene.contains(flat), "the scene has TINY's die");
+    scene.replacen(
+        flat,
+        "power_w = 1.0\nfaces = { top = 0.75, sides = 0.25 }\n[die]\nsize_mm = [1.0, 1.0]\nthickness_mm = 0.15\n",
+        1,
+    )
+}
+
+/// A free cylinder over the box die, its base 0.05 mm above the die's top
+/// (its top 0.05 mm under the rim).
+const FREE_OVER_BOX: &str = "shape = \"cylinder\"\nradius_mm = 1.0\nheight_mm = 0.15\ngap_mm = 0.2";
 
 fn run(dir: &Path, name: &str, scene: &str, extra: &[&str], seed: u64) -> serde_json::Value {
     let path = dir.join(format!("{name}.toml"));
@@ -177,38 +197,47 @@ fn a_free_standing_cap_in_a_wider_cup_meets_the_wall_through_the_air() {
     assert!(s > 5.0 * ss, "exit.side {s} ± {ss}");
 }
 
-#[test]
-fn analytic_cone_and_its_mesh_agree_on_buckets_and_far_field() {
+/// The analytic cone and its 256-segment mesh on `scene`: every bucket and
+/// every far-field θ ring within the family threshold (at least 3σ).
+fn assert_mesh_agrees(what: &str, scene: &str, seeds: (u64, u64)) {
     let dir = tempfile::tempdir().unwrap();
-    let scene = cup_scene(FILLING, "specular");
     let a = run(
         dir.path(),
         "analytic",
-        &scene,
+        scene,
         &["--geometry", "analytic"],
-        23,
+        seeds.0,
     );
     let m = run(
         dir.path(),
         "mesh",
-        &scene,
+        scene,
         &["--geometry", "mesh", "--set", "cap.segments=256"],
-        24,
+        seeds.1,
     );
+    assert_books("analytic", &a);
+    assert_books("mesh", &m);
     let ia = intensities(&a);
     let im = intensities(&m);
     assert_eq!(ia.len(), 18, "18 θ rings of 10°");
-    let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS_WITH_REFLECTOR.len() + ia.len()));
+    let z_max =
+        normal_threshold(sidak_alpha(1e-3, BUCKETS_WITH_REFLECTOR.len() + ia.len())).max(3.0);
     let mut failures = Vec::new();
-    compare_buckets("mesh vs analytic", &m, &a, z_max, &mut failures);
+    compare_buckets(
+        &format!("{what}: mesh vs analytic"),
+        &m,
+        &a,
+        z_max,
+        &mut failures,
+    );
     for ((t, xa, ea), (_, xm, em)) in ia.iter().zip(&im) {
         let sigma = (ea * ea + em * em).sqrt();
         if sigma == 0.0 {
-            assert_eq!(xa, xm, "θ {t}°: no light in one run only");
+            assert_eq!(xa, xm, "{what}: θ {t}°: no light in one run only");
             continue;
         }
         let z = (xm - xa) / sigma;
-        let line = format!("θ {t}°: mesh {xm:.5} vs analytic {xa:.5} W/sr ({z:+.2}σ)");
+        let line = format!("{what}: θ {t}°: mesh {xm:.5} vs analytic {xa:.5} W/sr ({z:+.2}σ)");
         eprintln!("{line}");
         if z.abs() >= z_max {
             failures.push(line);
@@ -217,33 +246,69 @@ fn analytic_cone_and_its_mesh_agree_on_buckets_and_far_field() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-#[test]
-fn mono_and_poly_agree_on_the_cup_scene() {
+/// Mono and poly on `scene`: every bucket within the family threshold (at
+/// least 4σ); the books of both balance.
+fn assert_modes_agree(what: &str, scene: &str, seeds: (u64, u64)) {
     let dir = tempfile::tempdir().unwrap();
-    let scene = cup_scene(FILLING, "specular");
     let mono = run(
         dir.path(),
         "mono",
-        &scene,
+        scene,
         &["--geometry", "analytic", "--mode", "mono"],
-        25,
+        seeds.0,
     );
     let poly = run(
         dir.path(),
         "poly",
-        &scene,
+        scene,
         &["--geometry", "analytic", "--mode", "poly"],
-        26,
+        seeds.1,
     );
+    assert_books("mono", &mono);
+    assert_books("poly", &poly);
     let z_max = normal_threshold(sidak_alpha(1e-3, BUCKETS_WITH_REFLECTOR.len())).max(4.0);
     let mut failures = Vec::new();
-    compare_buckets("poly vs mono", &poly, &mono, z_max, &mut failures);
+    compare_buckets(
+        &format!("{what}: poly vs mono"),
+        &poly,
+        &mono,
+        z_max,
+        &mut failures,
+    );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// `stokes spectra` on each scene is refused (exit 2) with every needle in
+/// its message, and writes nothing.
+fn assert_refused(cases: &[(&str, String, &[&str])]) {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, scene, needles) in cases {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&path, scene).unwrap();
+        let out = dir.path().join(format!("{name}.spectra"));
+        let o = stokes([
+            "spectra",
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        refused(&o, needles);
+        assert!(!out.exists(), "{name}: an output was written");
+    }
+}
+
+#[test]
+fn analytic_cone_and_its_mesh_agree_on_buckets_and_far_field() {
+    assert_mesh_agrees("flat die", &cup_scene(FILLING, "specular"), (23, 24));
+}
+
+#[test]
+fn mono_and_poly_agree_on_the_cup_scene() {
+    assert_modes_agree("flat die", &cup_scene(FILLING, "specular"), (25, 26));
 }
 
 #[test]
 fn bad_cups_are_refused_with_the_key_and_the_fix() {
-    let dir = tempfile::tempdir().unwrap();
     let cases: [(&str, String, &[&str]); 4] = [
         (
             "narrow",
@@ -275,17 +340,107 @@ fn bad_cups_are_refused_with_the_key_and_the_fix() {
             &["crosses the reflector wall", "make the cap narrower"],
         ),
     ];
-    for (name, scene, needles) in cases {
-        let path = dir.path().join(format!("{name}.toml"));
-        std::fs::write(&path, scene).unwrap();
-        let out = dir.path().join(format!("{name}.spectra"));
-        let o = stokes([
-            "spectra",
-            path.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ]);
-        refused(&o, needles);
-        assert!(!out.exists(), "{name}: an output was written");
+    assert_refused(&cases);
+}
+
+#[test]
+fn a_box_die_in_the_binder_and_under_the_gap_balances_and_returns_light() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, cap) in [("embedded", FILLING), ("gap", FREE_OVER_BOX)] {
+        let m = run(
+            dir.path(),
+            name,
+            &box_die(&cup_scene(cap, "diffuse")),
+            &["--geometry", "analytic"],
+            31,
+        );
+        assert_books(name, &m);
+        // The die's faces absorb 40 % of what meets them: light returned
+        // by the binder, the wall and the floor meets them often.
+        let (a, sa) = bucket(&m, "absorbed.die");
+        assert!(a > 5.0 * sa && sa > 0.0, "{name}: absorbed.die {a} ± {sa}");
+        let (t, st) = bucket(&m, "exit.top");
+        assert!(t > 5.0 * st, "{name}: exit.top {t} ± {st}");
     }
+}
+
+#[test]
+fn mono_and_poly_agree_on_the_box_die_cup_scene() {
+    assert_modes_agree(
+        "box die",
+        &box_die(&cup_scene(FILLING, "specular")),
+        (32, 33),
+    );
+}
+
+#[test]
+fn analytic_cone_and_its_mesh_agree_with_a_box_die() {
+    assert_mesh_agrees(
+        "box die",
+        &box_die(&cup_scene(FILLING, "specular")),
+        (34, 35),
+    );
+}
+
+#[test]
+fn bad_box_dies_and_face_shares_are_refused_with_the_key_and_the_fix() {
+    let filled = box_die(&cup_scene(FILLING, "specular"));
+    let no_cup = box_die(TINY);
+    let cases: Vec<(&str, String, &[&str])> =
+        vec![
+        (
+            "sum",
+            filled.replace("sides = 0.25", "sides = 0.2"),
+            &["source.faces", "sum to 1"],
+        ),
+        (
+            "negative",
+            filled.replace("top = 0.75, sides = 0.25", "top = 1.25, sides = -0.25"),
+            &["source.faces.sides = -0.25", "≥ 0"],
+        ),
+        (
+            "flat",
+            filled.replace("thickness_mm = 0.15\n", ""),
+            &["source.faces.sides = 0.25", "needs a box die", "thickness_mm > 0"],
+        ),
+        (
+            "above-rim",
+            filled.replace("thickness_mm = 0.15", "thickness_mm = 0.4"),
+            &["die.thickness_mm = 0.4", "reflector.height_mm = 0.4", "thinner die"],
+        ),
+        (
+            "taller-than-cap",
+            no_cup
+                .replace("gap_mm = 0.005", "gap_mm = 0.0")
+                .replace("thickness_mm = 0.15", "thickness_mm = 0.3"),
+            &["die.thickness_mm = 0.3", "taller than the cap", "die.thickness_mm < 0.25"],
+        ),
+        (
+            "reaches-cap",
+            no_cup.clone(),
+            &[
+                "die.thickness_mm = 0.15",
+                "cap.gap_mm = 0.005",
+                "set cap.gap_mm = 0 to embed the die in the binder or raise the gap above the die",
+            ],
+        ),
+        (
+            "corners",
+            no_cup
+                .replace("gap_mm = 0.005", "gap_mm = 0.0")
+                .replace("radius_mm = 1.25", "radius_mm = 0.6"),
+            &["die.size_mm = [1, 1]", "outside the cap's bottom face", "smaller die.size_mm"],
+        ),
+        (
+            "corners-under-gap",
+            no_cup
+                .replace("gap_mm = 0.005", "gap_mm = 0.2")
+                .replace("radius_mm = 1.25", "radius_mm = 0.6"),
+            &["die.size_mm = [1, 1]", "cap's bottom face", "wider cap"],
+        ),
+    ];
+    for (name, scene, _) in &cases {
+        assert_ne!(scene, &filled, "{name}: the case changes the scene");
+    }
+    assert_refused(&cases);
 }

@@ -1052,7 +1052,6 @@ fn a_black_cup_passes_the_view_factor_of_its_opening_flat_die() {
 }
 
 #[test]
-#[ignore = "needs the box die of issue 12 ([die] thickness_mm as an opaque box, source.faces): not built yet"]
 fn a_black_cup_passes_the_view_factor_of_its_opening_box_die_with_side_emission() {
     check_view_factor(
         "black cup, box die",
@@ -1093,7 +1092,6 @@ fn a_white_cup_loses_nothing_but_through_the_top_flat_die_specular_wall() {
 }
 
 #[test]
-#[ignore = "needs the box die of issue 12 ([die] thickness_mm as an opaque box, source.faces): not built yet"]
 fn a_white_cup_loses_nothing_but_through_the_top_box_die_diffuse_wall() {
     check_nothing_lost(
         "white cup, box die, diffuse",
@@ -1121,7 +1119,6 @@ fn a_clear_filled_cup_matches_the_independent_ray_tracer_flat_die_specular_wall(
 }
 
 #[test]
-#[ignore = "needs the box die of issue 12 ([die] thickness_mm as an opaque box, source.faces): not built yet"]
 fn a_clear_filled_cup_matches_the_independent_ray_tracer_box_die_diffuse_wall() {
     check_against_reference(
         "clear cup, box die, diffuse",

@@ -54,6 +54,7 @@ pub use glam::DVec3;
 
 pub mod bvh;
 pub mod cone;
+pub mod die;
 pub mod mesh;
 pub mod ply;
 pub mod shape;

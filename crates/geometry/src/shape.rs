@@ -24,6 +24,9 @@ use glam::DVec3;
 
 use crate::{GeometryError, SurfaceTag};
 
+// The die lives in its own module; these names stay where they were.
+pub use crate::die::{floor_hit, Die};
+
 /// The cap's shape, centred on the z axis (docs/reference.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CapShape {
@@ -67,7 +70,7 @@ pub struct Cap {
     pub gap_mm: f64,
 }
 
-fn check_len(name: &str, v: f64) -> Result<(), GeometryError> {
+pub(crate) fn check_len(name: &str, v: f64) -> Result<(), GeometryError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -725,100 +728,4 @@ fn sphere_roots(f: DVec3, d: DVec3, r: f64) -> Option<(f64, f64)> {
     let l = f - d * (b / a);
     let disc = r * r - l.length_squared();
     roots(a, b, f.length_squared() - r * r, disc)
-}
-
-/// The die on the floor z = 0: the flat die top |x| ≤ w/2, |y| ≤ d/2 at
-/// z = 0 (thickness 0, the paper's die), or an opaque box of that
-/// footprint standing on the floor, 0 ≤ z ≤ thickness.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Die {
-    /// Footprint [w, d] in x and y, mm; both > 0.
-    pub size_mm: [f64; 2],
-    /// Height of the box above the floor, mm; 0 = the flat die top.
-    pub thickness_mm: f64,
-}
-
-impl Die {
-    /// Die thickness when the scene does not give one, mm: the flat die.
-    pub const DEFAULT_THICKNESS_MM: f64 = 0.0;
-
-    /// A validated die; `thickness_mm` absent = [`Die::DEFAULT_THICKNESS_MM`].
-    pub fn new(size_mm: [f64; 2], thickness_mm: Option<f64>) -> Result<Die, GeometryError> {
-        check_len("die.size_mm[0]", size_mm[0])?;
-        check_len("die.size_mm[1]", size_mm[1])?;
-        let t = thickness_mm.unwrap_or(Self::DEFAULT_THICKNESS_MM);
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(GeometryError::InvalidShape(format!(
-                "die.thickness_mm must be a finite height in mm, 0 (the flat die top) or more, got {t}"
-            )));
-        }
-        Ok(Die {
-            size_mm,
-            thickness_mm: t,
-        })
-    }
-
-    /// Whether the die is an opaque box (thickness > 0) rather than the
-    /// flat die top.
-    pub fn is_box(&self) -> bool {
-        self.thickness_mm > 0.0
-    }
-
-    /// How deep below the floor the mesh draws a flat die's body, mm: the
-    /// transport sees only its top face at z = 0.
-    pub const FLAT_DIE_DRAWN_DEPTH_MM: f64 = 0.1;
-
-    /// The corners (low, high) of the die's body as the mesh draws it: the
-    /// box 0 ≤ z ≤ thickness, or for the flat die a slab of
-    /// [`Die::FLAT_DIE_DRAWN_DEPTH_MM`] under its top face at z = 0.
-    pub fn body_bounds_mm(&self) -> (DVec3, DVec3) {
-        let [w, d] = self.size_mm;
-        let (z0, z1) = if self.is_box() {
-            (0.0, self.thickness_mm)
-        } else {
-            (-Self::FLAT_DIE_DRAWN_DEPTH_MM, 0.0)
-        };
-        (
-            DVec3::new(-w / 2.0, -d / 2.0, z0),
-            DVec3::new(w / 2.0, d / 2.0, z1),
-        )
-    }
-}
-
-/// The floor z = 0 seen from above: the die top inside the die's footprint
-/// (|x| ≤ w/2, |y| ≤ d/2, tag `DieTop`), the optional substrate plane around
-/// it (tag `Substrate`). Returns the crossing of a downward ray started at
-/// z > 0 with t in (0, t_max], normal +z; None for rays going up or level,
-/// or when the point is off the die and there is no substrate.
-pub fn floor_hit(
-    ray: &crate::Ray,
-    t_max: f64,
-    die: Option<&Die>,
-    substrate: bool,
-) -> Option<crate::Hit> {
-    if !(ray.dir.z < 0.0 && ray.origin.z > 0.0) {
-        return None;
-    }
-    let t = -ray.origin.z / ray.dir.z;
-    if !(t > 0.0 && t <= t_max) {
-        return None;
-    }
-    let mut point = ray.origin + ray.dir * t;
-    point.z = 0.0;
-    let on_die = die.is_some_and(|d| {
-        point.x.abs() <= d.size_mm[0] / 2.0 && point.y.abs() <= d.size_mm[1] / 2.0
-    });
-    let tag = if on_die {
-        SurfaceTag::DieTop
-    } else if substrate {
-        SurfaceTag::Substrate
-    } else {
-        return None;
-    };
-    Some(crate::Hit {
-        t,
-        point,
-        normal: DVec3::Z,
-        tag,
-    })
 }

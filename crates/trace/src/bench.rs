@@ -172,6 +172,7 @@ pub fn reference_like_setup(f: f64) -> TransportSetup {
             },
             emission: Emission::Lambertian,
             power_w: 1.0,
+            faces: crate::setup::EmissionFaces::TOP,
         },
         cap: CapGeometry::Cylinder {
             radius_mm: 1.25,
@@ -180,6 +181,7 @@ pub fn reference_like_setup(f: f64) -> TransportSetup {
         },
         die: Some(DieModel {
             size_mm: [1.0, 1.0],
+            thickness_mm: 0.0,
         }),
         reflector: None,
         tally_layout: layout(n),

@@ -144,6 +144,38 @@ impl CapGeometry {
         }
     }
 
+    /// The exact analytic cap behind this geometry, placed: an analytic
+    /// body's cap, or the cylinder as a [`geometry::Cap`]; None for a mesh,
+    /// the slab and unbounded space.
+    pub fn exact_cap(&self) -> Option<geometry::Cap> {
+        match self {
+            CapGeometry::Body(b) => b.as_analytic().copied(),
+            CapGeometry::Cylinder {
+                radius_mm,
+                z_bottom_mm,
+                z_top_mm,
+            } => Some(geometry::Cap {
+                shape: geometry::CapShape::Cylinder {
+                    radius_mm: *radius_mm,
+                    height_mm: z_top_mm - z_bottom_mm,
+                },
+                gap_mm: *z_bottom_mm,
+            }),
+            CapGeometry::Slab { .. } | CapGeometry::Unbounded => None,
+        }
+    }
+
+    /// The lowest z of the cap, mm (−∞ for unbounded space).
+    pub fn bottom_z_mm(&self) -> f64 {
+        match self {
+            CapGeometry::Body(b) => b.bounds().0.z,
+            CapGeometry::Slab { z_bottom_mm, .. } | CapGeometry::Cylinder { z_bottom_mm, .. } => {
+                *z_bottom_mm
+            }
+            CapGeometry::Unbounded => f64::NEG_INFINITY,
+        }
+    }
+
     /// The transport's view of a geometry body: an analytic cylinder becomes
     /// the exact [`CapGeometry::Cylinder`] (the same surface and tags, with the
     /// fast inside test); every other body is used as it is.

@@ -29,7 +29,8 @@ mod phase_samplers;
 
 pub use alias::{alias_slots, discrete_alias, draw_alias, AliasSlot, DiscreteAlias};
 pub use directions::{
-    cosine_hemisphere_up, deflect, isotropic_direction, orthonormal_basis, uniform_azimuth,
+    cosine_hemisphere_about, cosine_hemisphere_up, deflect, isotropic_direction, orthonormal_basis,
+    uniform_azimuth,
 };
 pub use guided::{FastPhase, Guide, GuidedTable, KeyMap};
 pub use phase_bank::PhaseBank;

@@ -36,23 +36,104 @@ pub enum Emission {
     Collimated,
 }
 
-/// The primary source: where on the die top photons start, in which directions, and its power.
+/// The primary source: where on the die photons start, in which directions, and its power.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SourceModel {
-    /// The emitting area.
+    /// The emitting area on the die's top face.
     pub shape: SourceShape,
-    /// The angular distribution.
+    /// The angular distribution of the top face's emission.
     pub emission: Emission,
     /// Optical power of the source, W (finite, ≥ 0).
     pub power_w: f64,
+    /// How the emission is shared between the die's top face and its four
+    /// sides (`source.faces`; [`EmissionFaces::TOP`] for the flat die).
+    pub faces: EmissionFaces,
 }
 
-/// The die top: a diffuse reflector of `optics.die_reflectance`, the rectangle
-/// |x| ≤ w/2, |y| ≤ d/2 at z = 0.
+/// `source.faces`: the share of the photons a box die emits from its top
+/// face (with the source's shape and emission) and from its four side
+/// faces (uniform over their area, Lambertian about each face's normal).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EmissionFaces {
+    /// Share emitted by the top face, in [0, 1].
+    pub top: f64,
+    /// Share emitted by the four side faces together, in [0, 1].
+    pub sides: f64,
+}
+
+impl EmissionFaces {
+    /// Everything from the top face (the default; the only choice for a
+    /// flat die).
+    pub const TOP: EmissionFaces = EmissionFaces {
+        top: 1.0,
+        sides: 0.0,
+    };
+
+    /// How far from 1 the shares may sum (rounding of decimal shares).
+    pub const SUM_TOLERANCE: f64 = 1e-9;
+
+    /// Validated shares: each finite and ≥ 0, summing to 1 within
+    /// [`EmissionFaces::SUM_TOLERANCE`]. The message names `source.faces`
+    /// and the fix.
+    pub fn new(top: f64, sides: f64) -> Result<EmissionFaces, String> {
+        for (k, v) in [("top", top), ("sides", sides)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "source.faces.{k} = {v} must be a share in [0, 1]: give shares that are ≥ 0 and sum to 1"
+                ));
+            }
+        }
+        if (top + sides - 1.0).abs() > Self::SUM_TOLERANCE {
+            return Err(format!(
+                "source.faces = {{ top = {top}, sides = {sides} }} sums to {}: the shares must sum to 1 \
+                 (e.g. {{ top = {}, sides = {sides} }})",
+                top + sides,
+                1.0 - sides
+            ));
+        }
+        Ok(EmissionFaces { top, sides })
+    }
+
+    /// Checks the shares against the die: side emission needs a box die
+    /// (`die.thickness_mm > 0`).
+    pub fn check_die(&self, die: Option<&DieModel>) -> Result<(), String> {
+        let is_box = die.is_some_and(|d| d.thickness_mm > 0.0);
+        if self.sides > 0.0 && !is_box {
+            return Err(format!(
+                "source.faces.sides = {} needs a box die: a flat die (die.thickness_mm = 0) emits from \
+                 its top only; give [die] thickness_mm > 0 or source.faces = {{ top = 1.0 }}",
+                self.sides
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The die: a diffuse reflector of `optics.die_reflectance`, the rectangle
+/// |x| ≤ w/2, |y| ≤ d/2 at z = 0 (thickness 0), or the opaque box of that
+/// footprint 0 ≤ z ≤ thickness (every face that diffuse reflector).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DieModel {
     /// Footprint [w, d] in x and y, mm.
     pub size_mm: [f64; 2],
+    /// Height of the box die, mm; 0 = the flat die top.
+    pub thickness_mm: f64,
+}
+
+impl From<geometry::Die> for DieModel {
+    fn from(d: geometry::Die) -> Self {
+        DieModel {
+            size_mm: d.size_mm,
+            thickness_mm: d.thickness_mm,
+        }
+    }
+}
+
+impl DieModel {
+    /// The geometry crate's die (its box intersection), validated.
+    pub fn die(&self) -> Result<geometry::Die, String> {
+        geometry::Die::new(self.size_mm, Some(self.thickness_mm)).map_err(|e| e.to_string())
+    }
 }
 
 /// How the reflector wall returns light.

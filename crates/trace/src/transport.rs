@@ -15,6 +15,15 @@
 //! as `exit.bottom`). Every cap boundary is a smooth dielectric interface
 //! ([`crate::fresnel`]), reflect-or-refract chosen with probability R.
 //!
+//! A **box die** (`die.thickness_mm` t > 0) is the opaque box
+//! |x| ≤ w/2, |y| ≤ d/2, 0 ≤ z ≤ t; every face is that Lambertian reflector
+//! (cosine lobe about the face's outward normal). It stands in the binder
+//! when the cap sits on the floor (a flight in the cap meets it first, with
+//! no interface) and under the air gap otherwise (a flight in the air meets
+//! it before the wall and the floor); a flat die's scenes never test it. The
+//! source then emits from its top face at z = t and, by `source.faces`,
+//! from its sides ([`crate::source`]).
+//!
 //! A cap whose bottom lies on z = 0 (gap 0) **touches** the die and the
 //! substrate: the source emits straight into the binder, and where the
 //! bottom face lies over the die (or the substrate) the binder meets it
@@ -229,6 +238,12 @@ pub struct Transport {
     reweight: Option<reweight::ReweightSetup>,
     /// The reflector cup's wall, when the scene has one.
     wall: Option<Wall>,
+    /// A box die standing in the binder (the cap's base on the floor): a
+    /// flight in the cap meets it before the cap's surface.
+    die_box_in_binder: Option<geometry::Die>,
+    /// A box die under the air gap: a flight in the air meets it before the
+    /// floor.
+    die_box_in_air: Option<geometry::Die>,
 }
 
 /// The reflector wall as the walk reads it.

@@ -7,7 +7,8 @@
 //! them) on real Mie tables and on an HG slot, poly's alias bank
 //! (`PhaseBank::sample_cos_theta`) on resampled per-bin Mie tables, the
 //! alias tables of EEM rows and of the source spectrum (`DiscreteAlias`),
-//! source positions on a square and a disk, the Fresnel choice at 24
+//! source positions on a square and a disk, a box die's emission (face
+//! shares, positions, Lambertian about each side's normal), the Fresnel choice at 24
 //! angles each way, the mono collision outcome with its QY branch (an
 //! unbounded medium: the joint law of scatterings and re-emissions per
 //! photon) and the free path (a matched absorbing slab: the angular law of
@@ -40,7 +41,7 @@ use trace::kernels::{
     cosine_hemisphere_up, deflect, isotropic_direction, DiscreteAlias, PhaseBank, PhaseSamplers,
 };
 use trace::rng::Rng;
-use trace::setup::{Emission, SourceShape};
+use trace::setup::{DieModel, Emission, EmissionFaces, SourceShape};
 use trace::source::SourceSampler;
 use trace::tally::{BatchTally, Bucket};
 use trace::transport::Transport;
@@ -49,7 +50,7 @@ use transport_support::*;
 
 /// The chi-square tests of this file (a test with several parts splits its
 /// share again by Šidák).
-const N_TESTS: usize = 11;
+const N_TESTS: usize = 12;
 
 fn alpha() -> f64 {
     sidak_alpha(0.01, N_TESTS)
@@ -206,7 +207,7 @@ fn source_bin_position_and_direction() {
     let pdf = gaussian_pdf(&g, 450.0, 20.0);
     let a = sidak_alpha(alpha(), 4);
     // Bins.
-    let sq = SourceSampler::new(&lambertian_square(), &pdf);
+    let sq = SourceSampler::new(&lambertian_square(), None, &pdf);
     let mut r = rng(110);
     chi2_discrete(|| sq.sample_bin(&mut r), &pdf, 1_000_000).assert_passes("source bins", a);
     // Square 1 × 1 mm: 12 × 12 equal cells.
@@ -228,6 +229,7 @@ fn source_bin_position_and_direction() {
     // Disk of radius 0.7 mm: 10 equal-area rings × 12 sectors.
     let disk = SourceSampler::new(
         &source(SourceShape::Disk { radius_mm: 0.7 }, Emission::Lambertian),
+        None,
         &pdf,
     );
     let mut r = rng(112);
@@ -260,6 +262,99 @@ fn source_bin_position_and_direction() {
         1_000_000,
     )
     .assert_passes("source directions", a);
+}
+
+/// A box die's emission (`source.faces`): the face shares (top, then each
+/// side ∝ its area), positions uniform over each face (4 cells along, 3
+/// up), and the Lambertian cosine about each side face's outward normal,
+/// measured in the face's own frame (tangents +z and n × z, normal n).
+#[test]
+fn box_die_face_shares_positions_and_side_directions() {
+    let a = sidak_alpha(alpha(), 2);
+    let (w, d, t) = (1.0, 0.6, 0.15);
+    let die = DieModel {
+        size_mm: [w, d],
+        thickness_mm: t,
+    };
+    let mut model = source(
+        SourceShape::Square {
+            width_mm: w,
+            depth_mm: d,
+        },
+        Emission::Lambertian,
+    );
+    model.faces = EmissionFaces::new(0.75, 0.25).unwrap();
+    let s = SourceSampler::new(&model, Some(&die), &[1.0]);
+    // Cells: the top (1), then per side face (+x, −x, +y, −y) 4 × 3 cells.
+    let (along, up) = (4usize, 3usize);
+    let per_face = along * up;
+    let lengths = [d, d, w, w];
+    let perimeter = 2.0 * (w + d);
+    let mut p = vec![0.75];
+    for len in lengths {
+        p.extend(std::iter::repeat_n(
+            0.25 * len / perimeter / per_face as f64,
+            per_face,
+        ));
+    }
+    let mut r = rng(114);
+    let eps = 1e-12;
+    chi2_discrete(
+        || {
+            let (q, dir) = s.sample_start(&mut r);
+            if q.z == t {
+                assert!(
+                    q.x.abs() <= w / 2.0 && q.y.abs() <= d / 2.0 && dir.z >= 0.0,
+                    "{q}"
+                );
+                return 0;
+            }
+            assert!(q.z >= 0.0 && q.z <= t, "{q}");
+            let (face, s_along, len) = if q.x == w / 2.0 {
+                (0, q.y + d / 2.0, d)
+            } else if q.x == -w / 2.0 {
+                (1, q.y + d / 2.0, d)
+            } else if q.y == d / 2.0 {
+                (2, q.x + w / 2.0, w)
+            } else {
+                assert_eq!(q.y, -d / 2.0, "{q} on no face");
+                (3, q.x + w / 2.0, w)
+            };
+            let n = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y][face];
+            assert!(dir.dot(n) >= -eps, "{dir} leaves face {face} inward");
+            let ia = ((s_along / len * along as f64) as usize).min(along - 1);
+            let iu = ((q.z / t * up as f64) as usize).min(up - 1);
+            1 + face * per_face + iu * along + ia
+        },
+        &p,
+        1_000_000,
+    )
+    .assert_passes("box die face shares and positions", a);
+    // Directions of the side photons about their face's normal.
+    let mut r = rng(115);
+    let mut edges = equal_solid_angle_edges(30, 0.5 * PI);
+    edges.push(PI);
+    chi2_direction_test(
+        || loop {
+            let (q, dir) = s.sample_start(&mut r);
+            if q.z == t {
+                continue;
+            }
+            let n = if q.x.abs() == w / 2.0 {
+                DVec3::new(q.x.signum(), 0.0, 0.0)
+            } else {
+                DVec3::new(0.0, q.y.signum(), 0.0)
+            };
+            let e2 = n.cross(DVec3::Z);
+            break [dir.z, dir.dot(e2), dir.dot(n)];
+        },
+        [0.0, 0.0, 1.0],
+        |mu| mu.max(0.0) / PI,
+        &edges,
+        12,
+        1_000_000,
+    )
+    .assert_passes("box die side directions", a);
 }
 
 /// Fresnel reflectance in the angle form (Born & Wolf §1.5.2), written

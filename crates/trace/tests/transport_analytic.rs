@@ -241,6 +241,7 @@ fn truncation_is_counted_and_batches_replay() {
         },
         Some(trace::setup::DieModel {
             size_mm: [1.0, 1.0],
+            thickness_mm: 0.0,
         }),
         1.25,
     );
@@ -361,6 +362,7 @@ fn cap_on_the_die_has_no_bottom_interface() {
     };
     let die = trace::setup::DieModel {
         size_mm: [1.0e4, 1.0e4],
+        thickness_mm: 0.0,
     };
     let t = Transport::from_setup(setup(
         grey_optics(1.5, 0.0, 0.0, 0.0, r_die),
@@ -396,6 +398,7 @@ fn cap_on_the_die_has_no_bottom_interface() {
         slab(),
         Some(trace::setup::DieModel {
             size_mm: [1.0e4, 1.0e4],
+            thickness_mm: 0.0,
         }),
         1.0,
     ))

@@ -37,6 +37,7 @@ fn transport(cap: CapGeometry) -> Transport {
         cap,
         Some(DieModel {
             size_mm: [1.0, 1.0],
+            thickness_mm: 0.0,
         }),
         1.25,
     ))

@@ -132,6 +132,7 @@ fn led_transport(f: f64, phases: Phases) -> Transport {
         },
         Some(DieModel {
             size_mm: [1.0, 1.0],
+            thickness_mm: 0.0,
         }),
         1.25,
     ))

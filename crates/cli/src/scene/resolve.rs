@@ -23,7 +23,9 @@ use geometry::{Cap, CapShape, Die, MeshResolution};
 use medium::component::{check_anisotropy, check_volume_fraction};
 use medium::size::SizeDistribution;
 use spectra::{SpectrumSpec, ValueRules, WavelengthGrid};
-use trace::setup::{Emission, ReflectorModel, SourceModel, SourceShape, WallFinish};
+use trace::setup::{
+    DieModel, Emission, EmissionFaces, ReflectorModel, SourceModel, SourceShape, WallFinish,
+};
 
 use super::spec::{
     CapShapeSpec, ComponentSpec, EmissionSpec, FinishSpec, FluorescenceSpec, ParticleSizeSpec,
@@ -106,10 +108,12 @@ impl ComponentSpectra {
     }
 }
 
-/// The scene's primary source as the transport takes it.
-fn source_model(spec: &SceneSpec) -> SourceModel {
+/// The scene's primary source as the transport takes it (its face shares
+/// given, checked by the caller).
+fn source_model(spec: &SceneSpec, faces: EmissionFaces) -> SourceModel {
     let s = &spec.source;
     SourceModel {
+        faces,
         shape: match s.shape {
             SourceShapeSpec::Square { size_mm: [w, d] } => SourceShape::Square {
                 width_mm: w,
@@ -314,6 +318,7 @@ impl Resolver {
             }
         }
         let cap = self.cap(spec);
+        self.die_in_package(source.as_ref(), cap.as_ref(), die.as_ref());
         let reflector = self.reflector(spec, cap.as_ref(), die.as_ref());
         self.components(spec);
         self.tally_and_run(spec);
@@ -339,8 +344,26 @@ impl Resolver {
         })
     }
 
+    /// A box die and its emission: `source.faces.sides` only with a box die
+    /// (`EmissionFaces::check_die`), a box die in the binder or under the gap
+    /// of an exact cap (`Die::check_in_cap`; a mesh cap is checked by trace).
+    fn die_in_package(
+        &mut self,
+        source: Option<&SourceModel>,
+        cap: Option<&Cap>,
+        die: Option<&Die>,
+    ) {
+        if let Some(s) = source {
+            let model = die.copied().map(DieModel::from);
+            self.ok(s.faces.check_die(model.as_ref()), |e| e);
+        }
+        if let (Some(d), Some(c)) = (die, cap) {
+            self.ok(d.check_in_cap(c), |e| format!("[die] and [cap]: {e}"));
+        }
+    }
+
     /// `[reflector]`: the cup (`geometry::Cup::new`), its reflectance, the
-    /// die on its floor (`Cup::check_die`) and the cap inside it
+    /// die on its floor and under its rim (`Die::check_in_cup`) and the cap inside it
     /// (`Cup::check_cap`, for an exact cap; a mesh cap is checked by trace).
     fn reflector(
         &mut self,
@@ -359,7 +382,7 @@ impl Resolver {
             |e| e.to_string(),
         )?;
         if let Some(d) = die {
-            self.ok(cup.check_die(d.size_mm), |e| e.to_string());
+            self.ok(d.check_in_cup(&cup), |e| e.to_string());
         }
         if let Some(c) = cap {
             self.ok(cup.check_cap(c), |e| format!("[reflector] and [cap]: {e}"));
@@ -377,7 +400,11 @@ impl Resolver {
     fn source(&mut self, spec: &SceneSpec) -> Option<SourceModel> {
         let s = &spec.source;
         self.spectra.source = self.spectrum("source.spectrum", &s.spectrum, ValueRules::emission());
-        let model = source_model(spec);
+        let faces = match s.faces {
+            None => EmissionFaces::TOP,
+            Some(f) => self.ok(EmissionFaces::new(f.top, f.sides), |e| e)?,
+        };
+        let model = source_model(spec, faces);
         // The scene's source emits: a power of 0 W is refused here (the
         // transport accepts ≥ 0).
         if !(s.power_w.is_finite() && s.power_w > 0.0) {

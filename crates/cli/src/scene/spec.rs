@@ -91,6 +91,21 @@ pub struct SourceSpec {
     pub emission: EmissionSpec,
     pub spectrum: SpectrumSpec,
     pub power_w: f64,
+    /// `source.faces`: the emission shares of a box die's faces; absent =
+    /// everything from the top.
+    pub faces: Option<FacesSpec>,
+}
+
+/// `source.faces = { top = a, sides = b }`: the share of the photons from the
+/// die's top face and from its four side faces together; a share left out
+/// is 0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FacesSpec {
+    #[serde(default)]
+    pub top: f64,
+    #[serde(default)]
+    pub sides: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -113,6 +128,8 @@ struct SourceKeys {
     emission: EmissionSpec,
     spectrum: SpectrumSpec,
     power_w: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    faces: Option<FacesSpec>,
 }
 
 impl TryFrom<SourceKeys> for SourceSpec {
@@ -137,6 +154,7 @@ impl TryFrom<SourceKeys> for SourceSpec {
             emission: k.emission,
             spectrum: k.spectrum,
             power_w: k.power_w,
+            faces: k.faces,
         })
     }
 }
@@ -155,6 +173,7 @@ impl From<SourceSpec> for SourceKeys {
             emission: s.emission,
             spectrum: s.spectrum,
             power_w: s.power_w,
+            faces: s.faces,
         }
     }
 }

@@ -42,6 +42,17 @@ pub fn cosine_hemisphere_up(rng: &mut Rng) -> DVec3 {
     DVec3::new(s * c, s * sn, z)
 }
 
+/// A cosine-weighted direction in the hemisphere around the unit vector `n`
+/// (pdf cos θ/π about n): [`cosine_hemisphere_up`] turned onto n's basis.
+/// The Lambertian lobe of every tilted diffuse surface (the reflector's
+/// wall, a box die's faces).
+#[inline]
+pub fn cosine_hemisphere_about(n: DVec3, rng: &mut Rng) -> DVec3 {
+    let l = cosine_hemisphere_up(rng);
+    let (b1, b2) = orthonormal_basis(n);
+    l.x * b1 + l.y * b2 + l.z * n
+}
+
 /// An orthonormal basis (b1, b2) completing the unit vector n
 /// (Duff et al. 2017, "Building an orthonormal basis, revisited", JCGT 6(1)).
 #[inline]

@@ -177,8 +177,7 @@ impl Transport {
         out: &mut BatchTally,
     ) {
         for _ in 0..photons {
-            let pos = self.source.sample_position(rng);
-            let dir = self.source.sample_direction(rng);
+            let (pos, dir) = self.source.sample_start(rng);
             let bin = self.source.sample_bin(rng);
             let mut photon = MonoPhoton::<REWEIGHT> {
                 bin,

@@ -104,8 +104,7 @@ impl Transport {
     pub(super) fn trace_poly_batch(&self, rng: &mut Rng, photons: u64, out: &mut BatchTally) {
         let mut p = Packet::new(self.np);
         for _ in 0..photons {
-            let pos = self.source.sample_position(rng);
-            let dir = self.source.sample_direction(rng);
+            let (pos, dir) = self.source.sample_start(rng);
             self.start_packet(&mut p);
             self.walk(&mut p, pos, dir, rng, out);
         }

@@ -3,6 +3,7 @@
 //! at a time (the shape of the run, the surfaces, each component, the mono
 //! event table, the poly majorant tables, the Kasha shortcut).
 
+use geometry::DVec3;
 use medium::table::resample_to_common_nodes;
 use medium::{ComponentOptics, Fluorescence, OpticalData, PhaseFunction};
 
@@ -134,39 +135,19 @@ fn prepare_wall(
     check_bins("reflector reflectance", &r.reflectance, n, Some(1.0))?;
     let cup = geometry::Cup::new(r.cup.bottom_radius_mm, r.cup.top_radius_mm, r.cup.height_mm)
         .map_err(|e| TraceError::InvalidSetup(e.to_string()))?;
-    let cap_on_wall = match cap {
-        CapGeometry::Body(b) => match b.as_analytic() {
-            Some(c) => cup
-                .check_cap(c)
-                .map_err(|e| TraceError::InvalidSetup(e.to_string()))?,
-            // A mesh cap: its side lies on the wall when its bounds are
-            // the filling frustum's (the same check on the exact shape
-            // the mesh renders was made by the caller).
-            None => {
-                let (lo, hi) = b.bounds();
-                let tol = 1e-6 * cup.top_radius_mm.max(cup.bottom_radius_mm);
-                lo.z.abs() <= tol
-                    && (hi.x - cup.radius_at(hi.z).max(cup.bottom_radius_mm)).abs() <= tol
-            }
-        },
-        CapGeometry::Cylinder {
-            radius_mm,
-            z_bottom_mm,
-            z_top_mm,
-        } => {
-            let c = geometry::Cap {
-                shape: geometry::CapShape::Cylinder {
-                    radius_mm: *radius_mm,
-                    height_mm: z_top_mm - z_bottom_mm,
-                },
-                gap_mm: *z_bottom_mm,
-            };
-            cup.check_cap(&c)
-                .map_err(|e| TraceError::InvalidSetup(e.to_string()))?
+    let cap_on_wall = match (cap.exact_cap(), cap) {
+        (Some(c), _) => cup
+            .check_cap(&c)
+            .map_err(|e| TraceError::InvalidSetup(e.to_string()))?,
+        // A mesh cap: its side lies on the wall when its bounds are
+        // the filling frustum's (the same check on the exact shape
+        // the mesh renders was made by the caller).
+        (None, CapGeometry::Body(b)) => {
+            let (lo, hi) = b.bounds();
+            let tol = 1e-6 * cup.top_radius_mm.max(cup.bottom_radius_mm);
+            lo.z.abs() <= tol && (hi.x - cup.radius_at(hi.z).max(cup.bottom_radius_mm)).abs() <= tol
         }
-        CapGeometry::Slab { .. } | CapGeometry::Unbounded => {
-            return invalid("a reflector cup needs a cap of finite size".into())
-        }
+        (None, _) => return invalid("a reflector cup needs a cap of finite size".into()),
     };
     Ok(Wall {
         cup,
@@ -174,6 +155,69 @@ fn prepare_wall(
         refl: padded(&r.reflectance, np),
         refl_uniform: uniform_value(&r.reflectance),
         cap_on_wall,
+    })
+}
+
+/// The box die the walk meets, (in the binder, under the air), checked
+/// against the cap, the cup and the source's face shares: a box die sits in
+/// the binder when the cap's base is on the floor (gap 0), else under the
+/// air gap; a flat die (or none) gives neither, so the walk of today's
+/// scenes never asks.
+fn prepare_die_box(
+    die: &Option<DieModel>,
+    cap: &CapGeometry,
+    source: &SourceModel,
+    reflector: Option<&crate::setup::ReflectorModel>,
+) -> Result<(Option<geometry::Die>, Option<geometry::Die>), TraceError> {
+    source
+        .faces
+        .check_die(die.as_ref())
+        .map_err(TraceError::InvalidSetup)?;
+    let Some(model) = die else {
+        return Ok((None, None));
+    };
+    let d = model.die().map_err(TraceError::InvalidSetup)?;
+    if let Some(r) = reflector {
+        d.check_in_cup(&r.cup)
+            .map_err(|e| TraceError::InvalidSetup(e.to_string()))?;
+    }
+    if !d.is_box() {
+        return Ok((None, None));
+    }
+    match (cap.exact_cap(), cap) {
+        (_, CapGeometry::Unbounded) => {
+            return invalid("a box die needs a cap of finite size".into());
+        }
+        (Some(c), _) => d
+            .check_in_cap(&c)
+            .map_err(|e| TraceError::InvalidSetup(e.to_string()))?,
+        // A mesh or the slab: the die's corners inside it (in the binder),
+        // or its top under the cap's bottom (under the gap).
+        (None, _) => {
+            let (lo, hi) = d.body_bounds_mm();
+            let inset = 1e-9 * hi.x.max(hi.y).max(hi.z);
+            let fits = if cap.sits_on_floor() {
+                [lo.z + inset, hi.z].iter().all(|&z| {
+                    [(lo.x, lo.y), (lo.x, hi.y), (hi.x, lo.y), (hi.x, hi.y)]
+                        .iter()
+                        .all(|&(x, y)| cap.contains(DVec3::new(x, y, z)))
+                })
+            } else {
+                hi.z < cap.bottom_z_mm()
+            };
+            if !fits {
+                return invalid(format!(
+                    "the box die (die.size_mm = {:?}, die.thickness_mm = {}) does not fit in the \
+                     binder of the cap or under its gap: give a smaller die or a larger cap",
+                    d.size_mm, d.thickness_mm
+                ));
+            }
+        }
+    }
+    Ok(if cap.sits_on_floor() {
+        (Some(d), None)
+    } else {
+        (None, Some(d))
     })
 }
 
@@ -474,7 +518,9 @@ impl Transport {
             .substrate_reflectance
             .as_deref()
             .and_then(uniform_value);
-        let source = SourceSampler::new(&source_model, &optics.source_photon_pdf);
+        let (die_box_in_binder, die_box_in_air) =
+            prepare_die_box(&die, &cap, &source_model, reflector.as_ref())?;
+        let source = SourceSampler::new(&source_model, die.as_ref(), &optics.source_photon_pdf);
         let one_minus_t = padded(&t_k[..n].iter().map(|t| 1.0 - t).collect::<Vec<_>>(), np);
         let sp = source.photon_pdf();
         let dotp = |x: &[f64]| sp.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
@@ -525,6 +571,8 @@ impl Transport {
             fixed_row,
             reweight: None,
             wall,
+            die_box_in_binder,
+            die_box_in_air,
             optics,
         })
     }

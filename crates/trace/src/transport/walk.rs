@@ -1,6 +1,7 @@
 //! The one walk over the geometry (physics §2.2, §2.4, §2.6), shared by both
 //! modes: flight in the cap → cap exit (floor contact, or a Fresnel
-//! interface) → air → cap entry → die, substrate or escape. What travels is
+//! interface) → air → cap entry → die, substrate or escape; a box die is met
+//! from the binder (gap 0) or from the air (under a gap). What travels is
 //! a [`Carrier`] — a mono photon ([`super::mono`]) or a poly packet
 //! ([`super::poly`]) — which answers the questions whose answer depends on
 //! its spectrum: its flight coefficient, the index it sees at an interface,
@@ -14,7 +15,7 @@
 use geometry::{CupExit, DVec3, Hit, SurfaceTag};
 
 use crate::fresnel::{self, Interaction};
-use crate::kernels::{cosine_hemisphere_up, orthonormal_basis};
+use crate::kernels::{cosine_hemisphere_about, cosine_hemisphere_up};
 use crate::rng::Rng;
 use crate::setup::WallFinish;
 use crate::tally::reweight::PhotonEnd;
@@ -138,6 +139,21 @@ impl Transport {
                     } else {
                         f64::INFINITY
                     };
+                    if let Some(die) = &self.die_box_in_binder {
+                        if let Some(hit) = die.box_entry(pos, dir, dist) {
+                            // The binder fills around the box die: no interface.
+                            carrier.flew(self, hit.t);
+                            events += 1;
+                            out.count_event(EventKind::Interface);
+                            if !carrier.survives(self, Reflector::Die, rng) {
+                                end(carrier, out, Bucket::AbsorbedDie);
+                                return;
+                            }
+                            dir = cosine_hemisphere_about(hit.normal, rng);
+                            pos = hit.point;
+                            continue;
+                        }
+                    }
                     if let Some(hit) = self.cap.exit(pos, dir, dist) {
                         carrier.flew(self, hit.t);
                         events += 1;
@@ -211,6 +227,12 @@ impl Transport {
                         None => None,
                     };
                     let t_limit = wall_hit.map_or(t_plane, |h| h.t);
+                    // A box die under the gap comes before the wall and the floor.
+                    let die_hit = match &self.die_box_in_air {
+                        Some(die) => die.box_entry(pos, dir, t_limit),
+                        None => None,
+                    };
+                    let t_limit = die_hit.map_or(t_limit, |h| h.t);
                     if let Some(hit) = self.cap.entry(pos, dir, t_limit) {
                         if hit.normal.dot(dir) > 0.0 {
                             // Leaving without having entered: the photon is in
@@ -232,15 +254,24 @@ impl Transport {
                         pos = self.cap.restart_origin(hit.point, hit.normal, dir);
                         continue;
                     }
-                    if let Some(h) = wall_hit {
-                        let survived = carrier.survives(self, Reflector::Wall, rng);
+                    // The die (nearer when both are met) or the wall.
+                    let bounce = match (die_hit, wall_hit) {
+                        (Some(h), _) => Some((Reflector::Die, h)),
+                        (None, Some(h)) => Some((Reflector::Wall, h)),
+                        (None, None) => None,
+                    };
+                    if let Some((reflector, h)) = bounce {
+                        let survived = carrier.survives(self, reflector, rng);
                         events += 1;
                         out.count_event(EventKind::Interface);
                         if !survived {
-                            end(carrier, out, Bucket::AbsorbedReflector);
+                            end(carrier, out, reflector.absorbed());
                             return;
                         }
-                        dir = self.wall_bounce(dir, h.normal, rng);
+                        dir = match reflector {
+                            Reflector::Wall => self.wall_bounce(dir, h.normal, rng),
+                            _ => cosine_hemisphere_about(h.normal, rng),
+                        };
                         pos = h.point;
                         continue;
                     }
@@ -305,11 +336,7 @@ impl Transport {
                 let d = dir - n * (2.0 * dir.dot(n));
                 d * (1.5 - 0.5 * d.length_squared())
             }
-            WallFinish::Diffuse => {
-                let l = cosine_hemisphere_up(rng);
-                let (b1, b2) = orthonormal_basis(-n);
-                l.x * b1 + l.y * b2 - l.z * n
-            }
+            WallFinish::Diffuse => cosine_hemisphere_about(-n, rng),
         }
     }
 

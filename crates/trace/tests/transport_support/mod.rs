@@ -142,6 +142,7 @@ pub fn source(shape: SourceShape, emission: Emission) -> SourceModel {
         shape,
         emission,
         power_w: 1.0,
+        faces: trace::setup::EmissionFaces::TOP,
     }
 }
 
