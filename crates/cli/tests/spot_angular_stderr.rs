@@ -273,4 +273,20 @@ fn without_the_section_there_are_no_errors_and_the_summary_says_so() {
     let out = analyze(d, "s.tally", "b");
     let line = out.lines().find(|l| l.contains("spot")).unwrap();
     assert_eq!(line.matches('±').count(), 3, "{line}");
+    // The report's angular plot has an error bar (a path) per lit bin below
+    // 90° only with the standard errors.
+    let bars = |analysis: &str, report: &str| {
+        ok(stokes_in(
+            &["report", analysis, "-o", report, "--param", "photons"],
+            d,
+        ));
+        let svg = std::fs::read_to_string(d.join(report).join("angular.svg")).unwrap();
+        svg.matches("<path").count()
+    };
+    let (without, with) = (bars("a", "ra"), bars("b", "rb"));
+    let lit_forward = csv_rows(&d.join("b/angular.csv"))
+        .iter()
+        .filter(|r| r["theta_max_deg"] <= 90.0 && r["power_w"] > 0.0 && r["cct_k"].is_finite())
+        .count();
+    assert_eq!(with - without, lit_forward, "{with} vs {without} paths");
 }
