@@ -59,35 +59,7 @@ fn box_die(scene: &str) -> String {
 const FREE_OVER_BOX: &str = "shape = \"cylinder\"\nradius_mm = 1.0\nheight_mm = 0.15\ngap_mm = 0.2";
 
 fn run(dir: &Path, name: &str, scene: &str, extra: &[&str], seed: u64) -> serde_json::Value {
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, scene).unwrap();
-    let out = dir.join(name);
-    let photons = PHOTONS.to_string();
-    let seed = testkit::seed(seed).to_string();
-    let mut args: Vec<&str> = vec![
-        "run",
-        path.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--photons",
-        &photons,
-        "--seed",
-        &seed,
-        "-q",
-    ];
-    args.extend_from_slice(extra);
-    let o = stokes(&args);
-    assert!(
-        o.status.success(),
-        "{name}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let text = std::fs::read_to_string(out.join("metrics.json")).unwrap();
-    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
-    m["_farfield"] = serde_json::Value::String(
-        std::fs::read_to_string(out.join("farfield.csv")).unwrap_or_default(),
-    );
-    m
+    common::run_metrics(dir, name, scene, PHOTONS, extra, seed)
 }
 
 /// (θ_min, intensity, stderr) per row of a folded farfield.csv.

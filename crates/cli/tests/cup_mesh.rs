@@ -54,40 +54,16 @@ fn cup_led(cap: Option<&str>) -> String {
     text + "\n[farfield]\ntheta_step_deg = 10\nphi_bins = 1\n"
 }
 
-/// A cylinder standing free in the cup on a 5 µm air gap: light leaves its
-/// side and top into the cup's air and meets the wall there.
-const FREE_CAP: &str = "shape = \"cylinder\"\nradius_mm = 1.0\nheight_mm = 0.25\ngap_mm = 0.005";
+/// A cylinder standing free in the cup on an air gap over cup-led's
+/// 0.15 mm box die (its base 0.05 mm above the die, its top 0.05 mm under
+/// the rim): light leaves its side and top into the cup's air and meets the
+/// wall there.
+const FREE_CAP: &str = "shape = \"cylinder\"\nradius_mm = 1.0\nheight_mm = 0.15\ngap_mm = 0.2";
 
 /// `stokes run` of `scene` into `dir/name`: its metrics.json, with the
 /// far-field rings under `_farfield`.
 fn run(dir: &Path, name: &str, scene: &str, extra: &[&str], seed: u64) -> serde_json::Value {
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, scene).unwrap();
-    let out = dir.join(name);
-    let (photons, seed) = (PHOTONS.to_string(), testkit::seed(seed).to_string());
-    let mut args: Vec<&str> = vec![
-        "run",
-        path.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--photons",
-        &photons,
-        "--seed",
-        &seed,
-        "-q",
-    ];
-    args.extend_from_slice(extra);
-    let o = stokes(&args);
-    assert!(
-        o.status.success(),
-        "{name}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let text = std::fs::read_to_string(out.join("metrics.json")).unwrap();
-    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
-    m["_farfield"] =
-        serde_json::Value::String(std::fs::read_to_string(out.join("farfield.csv")).unwrap());
-    m
+    common::run_metrics(dir, name, scene, PHOTONS, extra, seed)
 }
 
 /// z-scores of mesh against analytic on every bucket and far-field ring,

@@ -168,3 +168,45 @@ pub fn farfield_intensities(csv: &str) -> Vec<(f64, f64, f64)> {
         })
         .collect()
 }
+
+/// `stokes run` of the scene text `scene` (written to `dir/name.toml`) into
+/// `dir/name` with `photons` and the test seed `seed` (and `extra` flags):
+/// its metrics.json, with the far-field rings' CSV text under `_farfield`
+/// (empty without a far-field).
+pub fn run_metrics(
+    dir: &std::path::Path,
+    name: &str,
+    scene: &str,
+    photons: u64,
+    extra: &[&str],
+    seed: u64,
+) -> serde_json::Value {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.join(name);
+    let (photons, seed) = (photons.to_string(), testkit::seed(seed).to_string());
+    let mut args: Vec<&str> = vec![
+        "run",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--photons",
+        &photons,
+        "--seed",
+        &seed,
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    let o = stokes(&args);
+    assert!(
+        o.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(out.join("metrics.json")).unwrap();
+    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    m["_farfield"] = serde_json::Value::String(
+        std::fs::read_to_string(out.join("farfield.csv")).unwrap_or_default(),
+    );
+    m
+}
