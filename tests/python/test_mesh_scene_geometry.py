@@ -24,7 +24,7 @@ def test_trace_accepts_the_trimesh_ply_of_its_scene_and_refuses_another(tmp_path
     for geometry in ("auto", "mesh"):
         run_stokes(*base, "--geometry", geometry, "-o", tmp_path / f"{geometry}.tally")
     for key, value in [("cap.gap_mm", "0.01"), ("cap.radius_mm", "1.0"), ("cap.segments", "64"),
-                       ("die.thickness_mm", "0.2")]:
+                       ("die.thickness_mm", "0.002")]:  # a box die under the 5 µm gap: the PLY's die is flat
         out = tmp_path / "refused.tally"
         p = run_stokes(*base, "--set", f"{key}={value}", "-o", out, check=False)
         assert p.returncode == 2, p.stderr
