@@ -152,37 +152,44 @@ warm-white: build
 	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/garnet-only
 
 # The README figure "the whole 0–20 % from four runs beside the direct sweep"
-# (README, "A whole curve from one run"): four reweighted traces of the
-# reference scene (mono, the sweep's mesh and far-field, one seed each: runs
-# must be independent to be combined) at the anchors of CS_ANCHORS
-# (c0:A..B:N words), then `stokes curve` of them with the direct sweep of
+# (README, "A whole curve from one run"): one reweighted trace of the
+# reference scene per anchor of CS_ANCHORS (volume fractions; mono, the
+# sweep's mesh and far-field, one seed each: runs must be independent to be
+# combined), each `--reweight-anchors` of all of them and reweighted to the
+# same CS_POINTS volume fractions 0 … CS_MAX, then `stokes curve` of them
+# (summed per photon, the balance heuristic) with the direct sweep of
 # CS_SWEEP (`make sweep`'s report: its sweep.csv and optimum.json) drawn
 # beside it → $(CS_SWEEP)/curve.csv, curve_optimum.json, curve.svg,
-# curve.png. Prints the four traces' wall time. CS_TIME_SWEEP=1 then also
-# runs `make sweep MODE=mono` into $(CS_OUT)/sweep (the same CS_PHOTONS per
-# run) and prints both wall times and their ratio (the sweep itself is not
-# redrawn: the figure uses CS_SWEEP).
+# curve.png, and the table of the curve against the sweep's runs (z of R,
+# G, B, d). Prints the traces' wall time. CS_TIME_SWEEP=1 then also runs
+# `make sweep MODE=mono` into $(CS_OUT)/sweep (the same CS_PHOTONS per run)
+# and prints both wall times and their ratio (the sweep itself is not
+# redrawn: the figure uses CS_SWEEP). CS_SEED is the first run's seed.
 CS_PHOTONS    ?= 1000000
 CS_OUT        ?= out/curve-study
 CS_SWEEP      ?= docs/study
-CS_ANCHORS    ?= 0.01:0..3:7 0.04:0.25..2:15 \
-                 0.09:0.5555555555555556..1.5555555555555556:19 0.16:0.6875..1.25:19
+CS_ANCHORS    ?= 0.01 0.05 0.11 0.19
+CS_MAX        ?= 0.2
+CS_POINTS     ?= 41
+CS_SEED       ?= 101
 CS_TIME_SWEEP ?=
 .PHONY: curve-study
 curve-study: build
 	@rm -rf $(CS_OUT); mkdir -p $(CS_OUT); \
 	$(STOKES) spectra $(SCENE) -o $(CS_OUT)/scene.spectra > /dev/null || exit 1; \
 	$(STOKES) mesh $(SCENE) -o $(CS_OUT)/scene.ply > /dev/null || exit 1; \
-	t0=$$(date +%s.%N); seed=101; tallies=; \
-	for a in $(CS_ANCHORS); do \
-	  c=$${a%%:*}; grid=$${a#*:}; t=$(CS_OUT)/c$$c.tally; \
+	anchors=$$(echo $(CS_ANCHORS) | tr ' ' ','); \
+	t0=$$(date +%s.%N); seed=$(CS_SEED); tallies=; \
+	for c in $(CS_ANCHORS); do \
+	  hi=$$(awk -v m=$(CS_MAX) -v c=$$c 'BEGIN { printf "%.17g", m / c }'); t=$(CS_OUT)/c$$c.tally; \
 	  $(STOKES) trace $(SCENE) --mode mono --spectra $(CS_OUT)/scene.spectra --mesh $(CS_OUT)/scene.ply \
-	    --concentration $$c --reweight $$grid --seed $$seed --photons $(CS_PHOTONS) $(FARFIELD) -q -o $$t || exit 1; \
+	    --concentration $$c --reweight 0..$$hi:$(CS_POINTS) --reweight-anchors $$anchors \
+	    --seed $$seed --photons $(CS_PHOTONS) $(FARFIELD) -q -o $$t || exit 1; \
 	  tallies="$$tallies $$t"; seed=$$((seed + 1)); \
 	done; \
 	t1=$$(date +%s.%N); \
 	$(STOKES) curve $$tallies --sweep $(CS_SWEEP) -o $(CS_SWEEP) || exit 1; \
-	awk -v a=$$t0 -v b=$$t1 'BEGIN { printf "four reweighted traces: %.1f s\n", b - a }'; \
+	awk -v a=$$t0 -v b=$$t1 -v n="$(CS_ANCHORS)" 'BEGIN { printf "%d reweighted traces: %.1f s\n", split(n, x, " "), b - a }'; \
 	if [ -n "$(CS_TIME_SWEEP)" ]; then \
 	  t2=$$(date +%s.%N); \
 	  $(MAKE) --no-print-directory sweep OUT=$(CS_OUT)/sweep MODE=mono PHOTONS=$(CS_PHOTONS) > $(CS_OUT)/sweep.log || exit 1; \

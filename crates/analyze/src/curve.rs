@@ -46,7 +46,7 @@
 //! ([`Groups::jackknife_stderrs`]), summed over the runs.
 
 use spectra::WavelengthGrid;
-use tally::reweight::{reweight_from_fixed, Reweight};
+use tally::reweight::{reweight_from_fixed, Reweight, ReweightParts};
 use tally::{Tally, N_BUCKETS};
 
 use crate::fit::{fit_channels_minimum, ChannelSample, Optimum};
@@ -98,8 +98,15 @@ pub struct CurvePoint {
     /// Kish effective sample size (Σ w)² / Σ w² (summed over the runs).
     pub ess: f64,
     /// The runs (indices into [`Curve::runs`]) this point mixes, with
-    /// their weights αₖ (summing to 1).
+    /// their weights αₖ (summing to 1; all 1 for the parts of a mixture).
     pub mix: Vec<(usize, f64)>,
+    /// The values the scene's extra parts give ([`Curve::extra_names`]):
+    /// `absorbed.reflector` with a reflector cup, then, with a far-field,
+    /// [`crate::farfield::RING_VALUES`] per θ ring and the largest Δu′v′
+    /// and Duv spread over the included rings.
+    pub extra: Vec<f64>,
+    /// Standard errors of `extra`.
+    pub extra_stderr: Vec<f64>,
 }
 
 /// One reweighted run of a curve.
@@ -117,6 +124,27 @@ pub struct CurveRun {
     groups: Groups,
     /// Kish ESS per factor.
     ess: Vec<f64>,
+    /// Σ w and Σ w² per factor (over all its photons and buckets).
+    sum_w: Vec<f64>,
+    sum_w2: Vec<f64>,
+    /// When the run is one anchor of a per-photon mixture: the anchors'
+    /// volume fractions cₖ, their photon shares and this run's index.
+    pub anchors: Option<RunAnchors>,
+    /// What its reweighted tallies keep beyond buckets and spectra.
+    parts: ReweightParts,
+    /// The far-field's azimuth bins (for its rings' solid angles), 1 without.
+    phi_bins: usize,
+}
+
+/// The anchors of a run that is one of a per-photon mixture ([`tally::reweight::Mixture`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunAnchors {
+    /// The anchors' volume fractions cₖ = aₖ c₀, increasing.
+    pub volume_fractions: Vec<f64>,
+    /// Their photon shares πₖ.
+    pub shares: Vec<f64>,
+    /// This run's anchor.
+    pub own: usize,
 }
 
 /// The curve of one or more reweighted tallies, and what its optimum needs.
@@ -134,10 +162,18 @@ pub struct Curve {
     terms: Vec<Vec<(usize, usize, f64)>>,
     n_bins: usize,
     scale: std::sync::Arc<ColourScale>,
+    /// The reflector's bucket in the runs' entries.
+    reflector: bool,
+    /// The far-field's θ bins and the rings' solid angles (sr), when the runs have them.
+    rings: Option<(usize, Vec<f64>)>,
+    /// Per point, which rings count for its colour over angle (from its
+    /// own estimate, held fixed for the errors).
+    included: Vec<Vec<bool>>,
 }
 
 /// Values of one point from its mixed entry vector `v` ([top | center | buckets]).
 fn values_of(scale: &ColourScale, n: usize, v: &[f64], o: &mut [f64]) {
+    let v = &v[..2 * n + N_BUCKETS];
     let mut c = [0.0; 5];
     let mut t = [0.0; N_TOP];
     scale.center_values(&v[n..2 * n], &mut c);
@@ -188,6 +224,22 @@ fn curve_run(tally: &Tally) -> Result<CurveRun, AnalyzeError> {
         return Err(bad("its reweighted records do not match its batches".into()));
     }
     let s = r.scales.len();
+    let e = r.parts.extra_per_factor();
+    let phi_bins = match (&r.parts.rings, &tally.sections.farfield) {
+        (None, _) => 1,
+        (Some(rings), Some(ff))
+            if rings.theta_bins == ff.theta_bins
+                && rings.weights == ff.weights
+                && rings.weights.len() == crate::farfield::PROJECTIONS.len() =>
+        {
+            ff.phi_bins
+        }
+        (Some(_), _) => {
+            return Err(bad(
+                "its reweighted far-field rings do not match its far-field section".into(),
+            ))
+        }
+    };
     let records: Vec<(u64, &tally::reweight::ReweightRecord)> =
         photons_of.into_iter().zip(&r.records).collect();
     let fx = |v: &[u64], out: &mut Vec<f64>| out.extend(v.iter().map(|&x| reweight_from_fixed(x)));
@@ -200,6 +252,7 @@ fn curve_run(tally: &Tally) -> Result<CurveRun, AnalyzeError> {
                 fx(&rec.top_spectrum[j * n..(j + 1) * n], out);
                 fx(&rec.center_spectrum[j * n..(j + 1) * n], out);
                 fx(&rec.buckets[j * N_BUCKETS..(j + 1) * N_BUCKETS], out);
+                fx(&rec.extra[j * e..(j + 1) * e], out);
             }
         },
     );
@@ -210,17 +263,23 @@ fn curve_run(tally: &Tally) -> Result<CurveRun, AnalyzeError> {
             .map(|&x| reweight_from_fixed(x) / np)
             .collect::<Vec<_>>()
     };
-    let mut mean = Vec::with_capacity(s * (2 * n + N_BUCKETS));
+    let mut mean = Vec::with_capacity(s * (2 * n + N_BUCKETS + e));
     let mut ess = Vec::with_capacity(s);
+    let (mut sums_w, mut sums_w2) = (Vec::with_capacity(s), Vec::with_capacity(s));
     for j in 0..s {
         mean.extend(f(&r.face_spectra[j * 3 * n..j * 3 * n + n]));
         mean.extend(f(&r.center_spectrum[j * n..(j + 1) * n]));
         mean.extend(f(&r.buckets[j * N_BUCKETS..(j + 1) * N_BUCKETS]));
+        mean.extend(f(&r.extra[j * e..(j + 1) * e]));
+        // Every photon ends in one bucket: the seven, or the reflector's.
         let sum_w: f64 = r.buckets[j * N_BUCKETS..(j + 1) * N_BUCKETS]
             .iter()
+            .chain(r.parts.reflector.then(|| &r.extra[j * e]))
             .map(|&x| reweight_from_fixed(x))
             .sum();
         let sum_w2 = reweight_from_fixed(r.sum_w2[j]);
+        sums_w.push(sum_w);
+        sums_w2.push(sum_w2);
         ess.push(if sum_w2 > 0.0 {
             sum_w * sum_w / sum_w2
         } else {
@@ -234,6 +293,15 @@ fn curve_run(tally: &Tally) -> Result<CurveRun, AnalyzeError> {
         mean,
         groups,
         ess,
+        sum_w: sums_w,
+        sum_w2: sums_w2,
+        anchors: r.parts.mixture.as_ref().map(|m| RunAnchors {
+            volume_fractions: m.anchors.iter().map(|a| a * c0).collect(),
+            shares: m.shares.clone(),
+            own: m.own(),
+        }),
+        parts: r.parts.clone(),
+        phi_bins,
     })
 }
 
@@ -289,6 +357,18 @@ pub fn combined_curve(tallies: &[&Tally]) -> Result<Curve, AnalyzeError> {
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
+    let mixture = check_mixture(&runs)?;
+    if let Some(i) = runs.iter().position(|r| {
+        r.parts.reflector != runs[0].parts.reflector
+            || r.parts.rings != runs[0].parts.rings
+            || r.phi_bins != runs[0].phi_bins
+    }) {
+        return Err(bad(format!(
+            "run {} and run 1 differ in what their reweighted tallies keep (the reflector's \
+             bucket, the far-field rings): trace the runs of one curve with one scene and one stokes",
+            i + 1
+        )));
+    }
     let h = &first.header;
     let n = h.layout.n_bins;
     let grid = WavelengthGrid::from_centers(h.grid_nm.clone()).map_err(|e| bad(e.to_string()))?;
@@ -318,7 +398,15 @@ pub fn combined_curve(tallies: &[&Tally]) -> Result<Curve, AnalyzeError> {
             }
         }
     }
+    if mixture {
+        check_mixture_points(&runs, &terms, &at)?;
+    }
     for t in &mut terms {
+        if mixture {
+            // Every run holds its part of the point: the parts add up.
+            t.iter_mut().for_each(|e| e.2 = 1.0);
+            continue;
+        }
         let total: f64 = t.iter().map(|&(k, j, _)| runs[k].ess[j]).sum();
         let m = t.len() as f64;
         for e in t.iter_mut() {
@@ -329,17 +417,31 @@ pub fn combined_curve(tallies: &[&Tally]) -> Result<Curve, AnalyzeError> {
             };
         }
     }
+    let rings = runs[0].parts.rings.as_ref().map(|r| {
+        (
+            r.theta_bins,
+            crate::farfield::ring_solid_angles(r.theta_bins, runs[0].phi_bins),
+        )
+    });
     let mut c = Curve {
         base_volume_fraction: runs[0].base_volume_fraction,
         photons: runs.iter().map(|r| r.photons).sum(),
         points: Vec::new(),
+        reflector: runs[0].parts.reflector,
+        rings,
         runs,
         terms,
         n_bins: n,
         scale,
+        included: Vec::new(),
     };
-    let per = N_VALUES + N_BUCKETS;
+    let per = c.per();
     let means: Vec<&[f64]> = c.runs.iter().map(|r| r.mean.as_slice()).collect();
+    if let Some((t, omega)) = &c.rings {
+        c.included = (0..c.terms.len())
+            .map(|p| crate::farfield::rings_included(&c.ring_sums(&c.mixed(&means, p), *t), omega))
+            .collect();
+    }
     let vals = c.values(&means);
     let errs = c.summed_over_runs(|g, k| {
         g.delta_stderrs(c.terms.len() * per, |x, out| {
@@ -369,14 +471,139 @@ pub fn combined_curve(tallies: &[&Tally]) -> Result<Curve, AnalyzeError> {
                 },
                 values: v[..N_VALUES].try_into().expect("N_VALUES"),
                 stderrs: e[..N_VALUES].try_into().expect("N_VALUES"),
-                buckets: v[N_VALUES..].try_into().expect("N_BUCKETS"),
-                buckets_stderr: e[N_VALUES..].try_into().expect("N_BUCKETS"),
-                ess: t.iter().map(|&(k, j, _)| c.runs[k].ess[j]).sum(),
+                buckets: v[N_VALUES..N_VALUES + N_BUCKETS]
+                    .try_into()
+                    .expect("N_BUCKETS"),
+                buckets_stderr: e[N_VALUES..N_VALUES + N_BUCKETS]
+                    .try_into()
+                    .expect("N_BUCKETS"),
+                ess: if mixture {
+                    mixture_ess(&c.runs, t)
+                } else {
+                    t.iter().map(|&(k, j, _)| c.runs[k].ess[j]).sum()
+                },
                 mix: t.iter().map(|&(k, _, a)| (k, a)).collect(),
+                extra: v[N_VALUES + N_BUCKETS..].to_vec(),
+                extra_stderr: e[N_VALUES + N_BUCKETS..].to_vec(),
             }
         })
         .collect();
     Ok(c)
+}
+
+/// Whether the runs are the anchors of one per-photon mixture (true), or
+/// each alone (false); refused when they are neither: some anchors of a
+/// mixture and some not, anchors that differ, an anchor without its run
+/// or with two.
+fn check_mixture(runs: &[CurveRun]) -> Result<bool, AnalyzeError> {
+    let Some(first) = runs.iter().position(|r| r.anchors.is_some()) else {
+        return Ok(false);
+    };
+    let a0 = runs[first].anchors.as_ref().expect("some");
+    let list = |a: &RunAnchors| {
+        a.volume_fractions
+            .iter()
+            .map(|c| format!("{:.6}", c).trim_end_matches('0').to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let same = |x: f64, y: f64| (x - y).abs() <= SAME_POINT_RTOL * x.abs().max(y.abs());
+    let mut run_of = vec![None; a0.volume_fractions.len()];
+    for (i, r) in runs.iter().enumerate() {
+        let Some(a) = &r.anchors else {
+            return Err(bad(format!(
+                "run {} is one anchor of a curve combined per photon (--reweight-anchors {}) and \
+                 run {} is not: combine the anchors' runs of one mixture, or runs without \
+                 --reweight-anchors, not both",
+                first + 1,
+                list(a0),
+                i + 1
+            )));
+        };
+        if a.volume_fractions.len() != a0.volume_fractions.len()
+            || !a
+                .volume_fractions
+                .iter()
+                .zip(&a0.volume_fractions)
+                .all(|(x, y)| same(*x, *y))
+            || !a.shares.iter().zip(&a0.shares).all(|(x, y)| same(*x, *y))
+        {
+            return Err(bad(format!(
+                "run {} was traced with --reweight-anchors {} and run {} with {}: the runs \
+                 of one curve must share their anchors",
+                first + 1,
+                list(a0),
+                i + 1,
+                list(a)
+            )));
+        }
+        if let Some(j) = run_of[a.own] {
+            return Err(bad(format!(
+                "runs {} and {} both trace the anchor {}: give one run per anchor (a longer \
+                 run, or shards merged with `stokes merge`, for more photons)",
+                j + 1,
+                i + 1,
+                a0.volume_fractions[a.own]
+            )));
+        }
+        run_of[a.own] = Some(i);
+    }
+    if let Some(k) = run_of.iter().position(Option::is_none) {
+        return Err(bad(format!(
+            "the anchor {} (of --reweight-anchors {}) has no run: every anchor's run holds \
+             a part of every point, so the curve needs all {} (trace it with --concentration {} \
+             and the same --reweight-anchors)",
+            a0.volume_fractions[k],
+            list(a0),
+            a0.volume_fractions.len(),
+            a0.volume_fractions[k]
+        )));
+    }
+    Ok(true)
+}
+
+/// With a mixture every point must be in every run (each run holds a part of it).
+fn check_mixture_points(
+    runs: &[CurveRun],
+    terms: &[Vec<(usize, usize, f64)>],
+    at: &[f64],
+) -> Result<(), AnalyzeError> {
+    for (t, c) in terms.iter().zip(at) {
+        let mut seen = vec![0usize; runs.len()];
+        t.iter().for_each(|&(k, _, _)| seen[k] += 1);
+        if let Some(k) = seen.iter().position(|&m| m != 1) {
+            return Err(bad(format!(
+                "the point {:.4} % is {} of run {} (at {}): the anchors' runs of one mixture \
+                 must reweight to the same volume fractions (give run k --reweight \
+                 A/cₖ..B/cₖ:N for the curve A … B, with factors written to 16 digits)",
+                100.0 * c,
+                if seen[k] == 0 {
+                    "not a point"
+                } else {
+                    "twice a point"
+                },
+                k + 1,
+                runs[k].base_volume_fraction
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Kish ESS of a mixture's point (the sum of its runs' parts, each run's
+/// photons weighted 1/Nₖ): (Σₖ Σw/Nₖ)² / Σₖ Σw²/Nₖ².
+fn mixture_ess(runs: &[CurveRun], t: &[(usize, usize, f64)]) -> f64 {
+    let (mut s1, mut s2) = (0.0, 0.0);
+    for &(k, j, _) in t {
+        let n = runs[k].photons as f64;
+        s1 += runs[k].sum_w[j] / n;
+        s2 += runs[k].sum_w2[j] / (n * n);
+    }
+    if s2 > 0.0 {
+        s1 * s1 / s2
+    } else {
+        0.0
+    }
 }
 
 /// d of linear-sRGB channels (the objective of the optimum).
@@ -385,21 +612,96 @@ pub fn d_of_rgb(v: &[f64]) -> f64 {
 }
 
 impl Curve {
-    /// Values and buckets of every point (N_VALUES + 7 each) from the runs' entry means.
-    fn values(&self, means: &[&[f64]]) -> Vec<f64> {
-        let n = self.n_bins;
-        let stride = 2 * n + N_BUCKETS;
-        let per = N_VALUES + N_BUCKETS;
-        let mut out = vec![0.0; self.terms.len() * per];
-        let mut v = vec![0.0; stride];
-        for (p, t) in self.terms.iter().enumerate() {
-            v.fill(0.0);
-            for &(k, j, a) in t {
-                for (x, y) in v.iter_mut().zip(&means[k][j * stride..(j + 1) * stride]) {
-                    *x += a * y;
+    /// The names of [`CurvePoint::extra`] (curve.csv's columns for the
+    /// reflector's bucket and the angle summary; the rings go to
+    /// curve_angle.csv): `bucket.absorbed.reflector`, then per θ ring t
+    /// `ring<t>.<value>`, then `angle.delta_uv_max`, `angle.duv_max`.
+    pub fn extra_names(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if self.reflector {
+            v.push("bucket.absorbed.reflector".to_string());
+        }
+        if let Some((t, _)) = &self.rings {
+            for it in 0..*t {
+                for name in crate::farfield::RING_VALUES {
+                    v.push(format!("ring{it}.{name}"));
                 }
             }
-            values_of(&self.scale, n, &v, &mut out[p * per..(p + 1) * per]);
+            v.push("angle.delta_uv_max".into());
+            v.push("angle.duv_max".into());
+        }
+        v
+    }
+
+    /// The far-field's θ bins of [`CurvePoint::extra`]'s rings, if any.
+    pub fn ring_count(&self) -> Option<usize> {
+        self.rings.as_ref().map(|r| r.0)
+    }
+
+    /// Whether θ ring `it` counts in point `p`'s colour over angle.
+    pub fn ring_included(&self, p: usize, it: usize) -> bool {
+        self.included
+            .get(p)
+            .and_then(|v| v.get(it))
+            .copied()
+            .unwrap_or(false)
+    }
+
+    /// Values per point: N_VALUES, the 7 buckets, then the extras.
+    fn per(&self) -> usize {
+        N_VALUES
+            + N_BUCKETS
+            + usize::from(self.reflector)
+            + self.rings.as_ref().map_or(0, |(t, _)| t * 7 + 2)
+    }
+
+    /// The runs' entries of point `p` mixed with its α ([top | center | buckets | extra]).
+    fn mixed(&self, means: &[&[f64]], p: usize) -> Vec<f64> {
+        let stride = means[0].len() / self.runs[0].scales.len();
+        let mut v = vec![0.0; stride];
+        for &(k, j, a) in &self.terms[p] {
+            for (x, y) in v.iter_mut().zip(&means[k][j * stride..(j + 1) * stride]) {
+                *x += a * y;
+            }
+        }
+        v
+    }
+
+    /// The rings' projection sums in a mixed entry vector.
+    fn ring_sums(&self, v: &[f64], t: usize) -> Vec<[f64; 5]> {
+        let o = 2 * self.n_bins + N_BUCKETS + usize::from(self.reflector);
+        (0..t)
+            .map(|it| {
+                v[o + it * 5..o + (it + 1) * 5]
+                    .try_into()
+                    .expect("five projections")
+            })
+            .collect()
+    }
+
+    /// Values, buckets and extras of every point ([`Self::per`] each) from the runs' entry means.
+    fn values(&self, means: &[&[f64]]) -> Vec<f64> {
+        let n = self.n_bins;
+        let per = self.per();
+        let mut out = vec![0.0; self.terms.len() * per];
+        for p in 0..self.terms.len() {
+            let v = self.mixed(means, p);
+            let o = &mut out[p * per..(p + 1) * per];
+            values_of(&self.scale, n, &v, o);
+            let mut k = N_VALUES + N_BUCKETS;
+            if self.reflector {
+                o[k] = v[2 * n + N_BUCKETS];
+                k += 1;
+            }
+            if let Some((t, omega)) = &self.rings {
+                let r = self.ring_sums(&v, *t);
+                crate::farfield::ring_values(
+                    &r,
+                    omega,
+                    &self.included[p],
+                    &mut o[k..k + t * 7 + 2],
+                );
+            }
         }
         out
     }
@@ -433,7 +735,7 @@ impl Curve {
     }
 
     fn samples_of(&self, vals: &[f64]) -> Vec<ChannelSample> {
-        let per = N_VALUES + N_BUCKETS;
+        let per = self.per();
         self.points
             .iter()
             .enumerate()
@@ -453,7 +755,7 @@ impl Curve {
         let vals: Vec<f64> = self
             .points
             .iter()
-            .flat_map(|p| p.values.iter().chain(&p.buckets).copied())
+            .flat_map(|p| p.values.iter().chain(&p.buckets).chain(&p.extra).copied())
             .collect();
         let mut o = Self::optimum_of(&self.samples_of(&vals))?;
         let means: Vec<&[f64]> = self.runs.iter().map(|r| r.mean.as_slice()).collect();

@@ -259,45 +259,10 @@ pub fn analyze_farfield(tally: &Tally) -> Result<Option<FarFieldAnalysis>, Analy
             .collect()
     };
     let rs = ring_sums(&mean);
-    let ring_omega: Vec<f64> = omega.iter().map(|o| o * p as f64).collect();
-    let peak = (0..t)
-        .map(|it| rs[it][1] / ring_omega[it])
-        .fold(0.0, f64::max);
-    let included: Vec<bool> = (0..t)
-        .map(|it| peak > 0.0 && rs[it][1] / ring_omega[it] >= 0.1 * peak)
-        .collect();
+    let ring_omega = ring_solid_angles(t, p);
+    let included = rings_included(&rs, &ring_omega);
     let ring_vals = |s: &[f64], out: &mut [f64]| {
-        let r = ring_sums(s);
-        let mut sum = [0.0; 3];
-        for it in (0..t).filter(|&it| included[it]) {
-            for c in 0..3 {
-                sum[c] += r[it][2 + c];
-            }
-        }
-        let c0 = chroma(sum[0], sum[1], sum[2]);
-        let (_, duv0) = cct_duv(c0[2], c0[3]);
-        let (mut du_max, mut duv_max) = (0.0f64, 0.0f64);
-        for it in 0..t {
-            let o = &r[it];
-            let c = chroma(o[2], o[3], o[4]);
-            let (cct, duv) = cct_duv(c[2], c[3]);
-            let du = ((c[2] - c0[2]).powi(2) + (c[3] - c0[3]).powi(2)).sqrt();
-            if included[it] {
-                du_max = du_max.max(du);
-                duv_max = duv_max.max((duv - duv0).abs());
-            }
-            out[it * 7..(it + 1) * 7].copy_from_slice(&[
-                du,
-                o[1] / ring_omega[it],
-                KM_LM_PER_W * o[3] / ring_omega[it],
-                c[2],
-                c[3],
-                cct,
-                duv,
-            ]);
-        }
-        out[t * 7] = du_max;
-        out[t * 7 + 1] = duv_max;
+        ring_values(&ring_sums(s), &ring_omega, &included, out);
     };
     let mut rv = vec![0.0; t * 7 + 2];
     ring_vals(&mean, &mut rv);
@@ -323,6 +288,69 @@ pub fn analyze_farfield(tally: &Tally) -> Result<Option<FarFieldAnalysis>, Analy
         radiant_w,
         luminous_lm,
     }))
+}
+
+/// The solid angles (sr) of the T θ rings over [0°, 180°] (each all φ),
+/// as the sum of `p` azimuth bins (the same floating-point sum for every
+/// caller with the same p).
+pub(crate) fn ring_solid_angles(t: usize, p: usize) -> Vec<f64> {
+    let dphi = 2.0 * std::f64::consts::PI / p as f64;
+    let edge = |i: usize| (i as f64 * 180.0 / t as f64).to_radians().cos();
+    (0..t)
+        .map(|it| dphi * (edge(it) - edge(it + 1)) * p as f64)
+        .collect()
+}
+
+/// Which rings count for the colour over angle: intensity ≥ 10 % of the
+/// peak ring's (from the rings' projection sums `r`, [`PROJECTIONS`] order).
+pub(crate) fn rings_included(r: &[[f64; Q]], ring_omega: &[f64]) -> Vec<bool> {
+    let peak = r
+        .iter()
+        .zip(ring_omega)
+        .map(|(o, om)| o[1] / om)
+        .fold(0.0, f64::max);
+    r.iter()
+        .zip(ring_omega)
+        .map(|(o, om)| peak > 0.0 && o[1] / om >= 0.1 * peak)
+        .collect()
+}
+
+/// The colour-over-angle values of the rings from their projection sums
+/// `r` ([`PROJECTIONS`] order, per launched photon): [`RING_VALUES`] per
+/// ring into `out[t·7 …]`, then the largest Δu′v′ and Duv spread over the
+/// `included` rings at `out[T·7]` and `out[T·7 + 1]` (T·7 + 2 values).
+pub(crate) fn ring_values(r: &[[f64; Q]], ring_omega: &[f64], included: &[bool], out: &mut [f64]) {
+    let t = r.len();
+    let mut sum = [0.0; 3];
+    for it in (0..t).filter(|&it| included[it]) {
+        for c in 0..3 {
+            sum[c] += r[it][2 + c];
+        }
+    }
+    let c0 = chroma(sum[0], sum[1], sum[2]);
+    let (_, duv0) = cct_duv(c0[2], c0[3]);
+    let (mut du_max, mut duv_max) = (0.0f64, 0.0f64);
+    for it in 0..t {
+        let o = &r[it];
+        let c = chroma(o[2], o[3], o[4]);
+        let (cct, duv) = cct_duv(c[2], c[3]);
+        let du = ((c[2] - c0[2]).powi(2) + (c[3] - c0[3]).powi(2)).sqrt();
+        if included[it] {
+            du_max = du_max.max(du);
+            duv_max = duv_max.max((duv - duv0).abs());
+        }
+        out[it * 7..(it + 1) * 7].copy_from_slice(&[
+            du,
+            o[1] / ring_omega[it],
+            KM_LM_PER_W * o[3] / ring_omega[it],
+            c[2],
+            c[3],
+            cct,
+            duv,
+        ]);
+    }
+    out[t * 7] = du_max;
+    out[t * 7 + 1] = duv_max;
 }
 
 /// The projections of the far-field's fixed-point totals per launched

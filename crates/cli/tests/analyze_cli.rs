@@ -2,6 +2,8 @@
 //! LED of `analyze::synthetic`, written by the hidden
 //! `--write-synthetic-tally`), so these run without transport.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -88,15 +90,7 @@ fn writes_every_output_with_every_spec_key() {
         serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap())
             .unwrap();
     assert!(m["elapsed_s"].is_null(), "{}", m["elapsed_s"]);
-    for b in [
-        "exit.top",
-        "exit.side",
-        "exit.bottom",
-        "absorbed.die",
-        "absorbed.substrate",
-        "absorbed.medium",
-        "truncated",
-    ] {
+    for b in common::BUCKETS {
         assert!(
             m["buckets"][b].is_number() && m["buckets"][format!("{b}_stderr")].is_number(),
             "buckets.{b}"

@@ -292,6 +292,83 @@ fn what_reweighting_cannot_do_is_refused_by_name() {
     assert!(e.contains("Percus–Yevick") && e.contains("directly"), "{e}");
 }
 
+/// One reweighted trace per (c₀, grid) of `runs` (10⁵ photons, seeds
+/// `seed0`, `seed0 + 1`, …, `extra` flags) named `{prefix}{c₀}.tally`, then
+/// `stokes curve` of them all into `out`: the tallies' names and the rows of
+/// `out/curve.csv` (41 points 0 … 20 %).
+fn trace_and_combine(
+    d: &Path,
+    runs: &[(&str, &str)],
+    prefix: &str,
+    seed0: usize,
+    extra: &[&str],
+    out: &str,
+) -> (Vec<String>, Vec<std::collections::HashMap<String, f64>>) {
+    let mut names = Vec::new();
+    for (i, (c, grid)) in runs.iter().enumerate() {
+        let name = format!("{prefix}{c}.tally");
+        let seed = (seed0 + i).to_string();
+        let mut flags = vec![
+            "--concentration",
+            c,
+            "--photons",
+            "100000",
+            "--seed",
+            &seed,
+            "--reweight",
+            grid,
+        ];
+        flags.extend_from_slice(extra);
+        ok(trace(d, &name, &flags));
+        names.push(name);
+    }
+    let mut args: Vec<&str> = vec!["curve"];
+    args.extend(names.iter().map(String::as_str));
+    args.extend(["-o", out, "-q"]);
+    ok(stokes(&args, d));
+    let curve = csv_rows(&std::fs::read_to_string(d.join(out).join("curve.csv")).unwrap());
+    assert_eq!(curve.len(), 41, "0 … 20 % in 0.5 % steps");
+    for (i, p) in curve.iter().enumerate() {
+        assert!((p["volume_fraction"] - 0.005 * i as f64).abs() < 1e-12);
+    }
+    (names, curve)
+}
+
+/// R, G, B and d of `curve`'s rows against direct traces (10⁵ photons) at
+/// (row, c, seed) of `points`: each |z| ≤ `z_max`, z the difference over
+/// √(sum of both batch-means variances). Returns the direct runs as a
+/// sweep.csv and the count of |z| ≤ 3.
+fn against_direct_traces(
+    d: &Path,
+    curve: &[std::collections::HashMap<String, f64>],
+    points: &[(usize, &str, &str)],
+    z_max: f64,
+) -> (String, usize) {
+    let mut sweep =
+        String::from("run,volume_fraction,R,R_stderr,G,G_stderr,B,B_stderr,d,d_stderr\n");
+    let mut within = 0;
+    for &(row, c, seed) in points {
+        let m = direct_metrics(d, c, "100000", seed);
+        let p = &curve[row];
+        assert!((p["volume_fraction"] - c.parse::<f64>().unwrap()).abs() < 1e-12);
+        sweep += &format!("c{c},{c}");
+        for k in ["R", "G", "B", "d"] {
+            let (a, sa) = (p[k], p[&format!("{k}_stderr")]);
+            let b = m["center"][k].as_f64().unwrap();
+            let sb = m["center"][&format!("{k}_stderr")].as_f64().unwrap();
+            sweep += &format!(",{b},{sb}");
+            let z = z_of(a, sa, b, sb);
+            assert!(
+                z.abs() <= z_max,
+                "at {c}: {k} curve {a} ± {sa}, direct {b} ± {sb} ({z:.1}σ, threshold {z_max:.2})"
+            );
+            within += usize::from(z.abs() <= 3.0);
+        }
+        sweep += "\n";
+    }
+    (sweep, within)
+}
+
 /// The anchors of the 0 … 20 % curve from four runs (`stokes curve` help):
 /// c₀ and the `--reweight` grid, all on one 0.5 % grid of concentrations.
 const ANCHORS: [(&str, &str); 4] = [
@@ -314,35 +391,7 @@ const ANCHORS: [(&str, &str); 4] = [
 fn four_reweighted_runs_give_the_whole_curve_and_agree_with_direct_traces() {
     let dir = reference_dir();
     let d = dir.path();
-    let mut names = Vec::new();
-    for (i, (c, grid)) in ANCHORS.iter().enumerate() {
-        let name = format!("rw{c}.tally");
-        let seed = (101 + i).to_string();
-        ok(trace(
-            d,
-            &name,
-            &[
-                "--concentration",
-                c,
-                "--photons",
-                "100000",
-                "--seed",
-                &seed,
-                "--reweight",
-                grid,
-            ],
-        ));
-        names.push(name);
-    }
-    let mut args: Vec<&str> = vec!["curve"];
-    args.extend(names.iter().map(String::as_str));
-    args.extend(["-o", "combined", "-q"]);
-    ok(stokes(&args, d));
-    let curve = csv_rows(&std::fs::read_to_string(d.join("combined/curve.csv")).unwrap());
-    assert_eq!(curve.len(), 41, "0 … 20 % in 0.5 % steps");
-    for (i, p) in curve.iter().enumerate() {
-        assert!((p["volume_fraction"] - 0.005 * i as f64).abs() < 1e-12);
-    }
+    let (names, curve) = trace_and_combine(d, &ANCHORS, "rw", 101, &[], "combined");
     let opt: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(d.join("combined/curve_optimum.json")).unwrap(),
     )
@@ -366,27 +415,17 @@ fn four_reweighted_runs_give_the_whole_curve_and_agree_with_direct_traces() {
         "a mixture lies between its runs"
     );
 
-    for (row, c, seed) in [
-        (4, "0.02", "201"),
-        (12, "0.06", "202"),
-        (24, "0.12", "203"),
-        (38, "0.19", "204"),
-    ] {
-        let m = direct_metrics(d, c, "100000", seed);
-        let p = &curve[row];
-        for k in ["R", "G", "B", "d"] {
-            let (a, sa) = (p[k], p[&format!("{k}_stderr")]);
-            let b = m["center"][k].as_f64().unwrap();
-            let sb = m["center"][&format!("{k}_stderr")].as_f64().unwrap();
-            let sigma = (sa * sa + sb * sb).sqrt();
-            assert!(sigma > 0.0 && sigma.is_finite(), "{c} {k}: σ {sigma}");
-            assert!(
-                (a - b).abs() <= 3.0 * sigma,
-                "at {c}: {k} combined {a} ± {sa}, direct {b} ± {sb} ({:.1}σ)",
-                (a - b).abs() / sigma
-            );
-        }
-    }
+    against_direct_traces(
+        d,
+        &curve,
+        &[
+            (4, "0.02", "201"),
+            (12, "0.06", "202"),
+            (24, "0.12", "203"),
+            (38, "0.19", "204"),
+        ],
+        3.0,
+    );
 
     // A run without reweighted tallies is refused by name, nothing written.
     let o = stokes(
@@ -397,6 +436,374 @@ fn four_reweighted_runs_give_the_whole_curve_and_agree_with_direct_traces() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("run 2") && e.contains("--reweight"), "{e}");
     assert!(!d.join("bad/curve.csv").exists());
+}
+
+/// The anchors of the per-photon mixture (`--reweight-anchors`): c₀ and
+/// its grid, every run on the same 41 points 0 … 20 %.
+const MIXTURE: [(&str, &str); 4] = [
+    ("0.01", "0..20:41"),
+    ("0.05", "0..4:41"),
+    ("0.11", "0..1.8181818181818183:41"),
+    ("0.19", "0..1.0526315789473684:41"),
+];
+const MIXTURE_ANCHORS: &str = "0.01,0.05,0.11,0.19";
+
+/// Four anchor runs of one mixture (`--reweight-anchors`, 10⁵ photons
+/// each, every photon weighted by the balance heuristic over the anchors)
+/// summed by `stokes curve`: at 3 %, 7 %, 15 % and 20 % (between
+/// anchors, where the ESS mixture was weakest, and past the last) R, G, B
+/// and d agree with direct traces (10⁵ photons) within the Šidák threshold
+/// for 16 comparisons at a family false-alarm rate of 1e-3 (|z| ≤ 4.0),
+/// z the difference over √(sum of both batch-means variances), fixed
+/// seeds; the printed comparison with a sweep counts the |z| ≤ 3 the same
+/// way. (Over 10 seed sets at these photon counts the mixture's z against
+/// a direct sweep had mean z² 1.00 over 440 comparisons, README.) An anchor run alone writes no
+/// curve (its tallies are its part of each point) and says why; a missing
+/// anchor, a run that is not one of the anchors, runs of different grids
+/// and `--reweight-anchors` without `--reweight` are refused by name with
+/// nothing written.
+#[test]
+fn anchor_runs_combined_per_photon_agree_with_direct_traces() {
+    let dir = reference_dir();
+    let d = dir.path();
+    let anchors = ["--reweight-anchors", MIXTURE_ANCHORS];
+    let (names, _) = trace_and_combine(d, &MIXTURE, "mix", 301, &anchors, "mixed");
+    // One anchor alone: analysed, but no curve.csv, and the reason.
+    let o = ok(stokes(&["analyze", &names[1], "-o", "alone"], d));
+    let e = String::from_utf8_lossy(&o.stderr).to_string() + &String::from_utf8_lossy(&o.stdout);
+    assert!(e.contains("stokes curve") && e.contains("anchor"), "{e}");
+    assert!(d.join("alone/metrics.json").exists());
+    assert!(!d.join("alone/curve.csv").exists());
+    refused(
+        &stokes(
+            &[
+                "curve", &names[0], &names[1], &names[2], "-o", "three", "-q",
+            ],
+            d,
+        ),
+        &["0.19", "has no run", "--concentration 0.19"],
+    );
+    assert!(!d.join("three/curve.csv").exists());
+
+    let curve = csv_rows(&std::fs::read_to_string(d.join("mixed/curve.csv")).unwrap());
+    let z_max = testkit::normal_threshold(testkit::sidak_alpha(1e-3, 16));
+    let (sweep, within) = against_direct_traces(
+        d,
+        &curve,
+        &[
+            (6, "0.03", "401"),
+            (14, "0.07", "402"),
+            (30, "0.15", "403"),
+            (40, "0.2", "404"),
+        ],
+        z_max,
+    );
+    // The same comparison as `stokes curve --sweep` prints it.
+    std::fs::write(d.join("sweep.csv"), sweep).unwrap();
+    let mut args: Vec<&str> = vec!["curve"];
+    args.extend(names.iter().map(String::as_str));
+    args.extend(["--sweep", "sweep.csv", "-o", "mixed2"]);
+    let out = String::from_utf8_lossy(&ok(stokes(&args, d)).stdout).to_string();
+    assert!(out.contains(&format!("{within} of 16 within 3σ")), "{out}");
+
+    // A run that is not one of its anchors, and anchors without --reweight.
+    refused(
+        &trace(
+            d,
+            "not.tally",
+            &[
+                "--concentration",
+                "0.04",
+                "--photons",
+                "1000",
+                "--reweight",
+                "0..5:41",
+                "--reweight-anchors",
+                MIXTURE_ANCHORS,
+            ],
+        ),
+        &["0.04", "not one of --reweight-anchors"],
+    );
+    assert!(!d.join("not.tally").exists());
+    refused(
+        &trace(
+            d,
+            "none.tally",
+            &[
+                "--concentration",
+                "0.05",
+                "--photons",
+                "1000",
+                "--reweight-anchors",
+                MIXTURE_ANCHORS,
+            ],
+        ),
+        &["--reweight-anchors", "add --reweight"],
+    );
+    assert!(!d.join("none.tally").exists());
+    // An anchor run on another grid than the others.
+    ok(trace(
+        d,
+        "coarse.tally",
+        &[
+            "--concentration",
+            "0.19",
+            "--photons",
+            "1000",
+            "--seed",
+            "9",
+            "--reweight",
+            "0..1.0526315789473684:21",
+            "--reweight-anchors",
+            MIXTURE_ANCHORS,
+        ],
+    ));
+    refused(
+        &stokes(
+            &[
+                "curve",
+                &names[0],
+                &names[1],
+                &names[2],
+                "coarse.tally",
+                "-o",
+                "grids",
+                "-q",
+            ],
+            d,
+        ),
+        &["same volume fractions", "run 4"],
+    );
+    assert!(!d.join("grids/curve.csv").exists());
+}
+
+/// The rows of a CSV file as maps.
+fn csv_file(path: &Path) -> Vec<std::collections::HashMap<String, f64>> {
+    csv_rows(&std::fs::read_to_string(path).unwrap())
+}
+
+/// z of a reweighted value against a direct one, σ² the sum of both variances.
+fn z_of(a: f64, sa: f64, b: f64, sb: f64) -> f64 {
+    let sigma = (sa * sa + sb * sb).sqrt();
+    assert!(sigma > 0.0 && sigma.is_finite(), "σ {sigma}");
+    (a - b) / sigma
+}
+
+/// The far-field and the reflector cup are reweighted too. With a
+/// far-field: the s = 1 rows of curve_angle.csv equal the run's own
+/// color_over_angle.csv (and curve.csv's `angle.*` its metrics.json) to
+/// 1e-6 relative (the same photons; only the fixed-point rounding
+/// differs), and at 10 % (s = 5/6 of a 12 % run, 10⁵ photons) every
+/// included ring's intensity and the largest Δu′v′ agree with a direct 10 %
+/// run within the Šidák threshold of a family false-alarm rate of 1e-3
+/// over those comparisons. With the reflector cup (cup-led at 9.6 %): the
+/// s = 1 buckets, `absorbed.reflector` among them, equal the plain tally's
+/// exactly, and at 8 % the buckets and d agree with a direct 8 % run in
+/// the same way.
+#[test]
+fn reweighted_far_field_and_reflector_cup_agree_with_direct_traces() {
+    let dir = reference_dir();
+    let d = dir.path();
+    let ff = [
+        "--set",
+        "farfield.theta_step_deg=5",
+        "--set",
+        "farfield.phi_bins=24",
+    ];
+    let run = |out: &str, scene: &Path, c: &str, photons: &str, seed: &str, rw: Option<&str>| {
+        let mut a: Vec<String> = [
+            "run",
+            scene.to_str().unwrap(),
+            "-o",
+            out,
+            "--mode",
+            "mono",
+            "--geometry",
+            "analytic",
+            "--concentration",
+            c,
+            "--photons",
+            photons,
+            "--seed",
+            seed,
+            "-q",
+        ]
+        .map(String::from)
+        .to_vec();
+        if let Some(g) = rw {
+            a.extend(["--reweight".to_string(), g.to_string()]);
+        }
+        a
+    };
+    let go = |a: Vec<String>| ok(stokes(&a.iter().map(String::as_str).collect::<Vec<_>>(), d));
+    let scene = reference_scene();
+    let mut a = run("rw", &scene, "0.12", "100000", "31", Some("0.75..1.25:13"));
+    a.extend(ff.map(String::from));
+    go(a);
+    let mut a = run("direct", &scene, "0.1", "100000", "32", None);
+    a.extend(ff.map(String::from));
+    go(a);
+
+    let angle = csv_file(&d.join("rw/curve_angle.csv"));
+    let own = csv_file(&d.join("rw/color_over_angle.csv"));
+    let at = |c: f64| -> Vec<_> {
+        angle
+            .iter()
+            .filter(|r| (r["volume_fraction"] - c).abs() < 1e-9)
+            .cloned()
+            .collect()
+    };
+    let rel = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1e-12);
+    let s1 = at(0.12);
+    assert_eq!(s1.len(), 36);
+    for (a, b) in s1.iter().zip(&own) {
+        assert_eq!(a["included"], b["included"]);
+        for k in [
+            "intensity_w_sr",
+            "intensity_cd",
+            "u_prime",
+            "v_prime",
+            "delta_uv",
+        ] {
+            assert!(
+                rel(a[k], b[k]),
+                "s = 1, θ {}: {k} {} vs {}",
+                a["theta_min_deg"],
+                a[k],
+                b[k]
+            );
+            let e = format!("{k}_stderr");
+            assert!(
+                (a[&e] - b[&e]).abs() <= 1e-3 * b[&e],
+                "s = 1: {e} {} vs {}",
+                a[&e],
+                b[&e]
+            );
+        }
+    }
+    let curve = csv_file(&d.join("rw/curve.csv"));
+    let m = metrics(&d.join("rw"));
+    let row1 = curve
+        .iter()
+        .find(|r| (r["scale"] - 1.0).abs() < 1e-12)
+        .unwrap();
+    for k in ["delta_uv_max", "duv_max"] {
+        let b = m["angle"][k].as_f64().unwrap();
+        assert!(rel(row1[&format!("angle.{k}")], b), "angle.{k}");
+    }
+
+    let direct = csv_file(&d.join("direct/color_over_angle.csv"));
+    let dm = metrics(&d.join("direct"));
+    let rw10 = at(0.1);
+    let row10 = curve
+        .iter()
+        .find(|r| (r["volume_fraction"] - 0.1).abs() < 1e-9)
+        .unwrap();
+    let mut zs: Vec<(String, f64)> = rw10
+        .iter()
+        .zip(&direct)
+        .filter(|(_, b)| b["included"] == 1.0)
+        .map(|(a, b)| {
+            (
+                format!("θ {} intensity_cd", b["theta_min_deg"]),
+                z_of(
+                    a["intensity_cd"],
+                    a["intensity_cd_stderr"],
+                    b["intensity_cd"],
+                    b["intensity_cd_stderr"],
+                ),
+            )
+        })
+        .collect();
+    zs.push((
+        "angle.delta_uv_max".into(),
+        z_of(
+            row10["angle.delta_uv_max"],
+            row10["angle.delta_uv_max_stderr"],
+            dm["angle"]["delta_uv_max"].as_f64().unwrap(),
+            dm["angle"]["delta_uv_max_stderr"].as_f64().unwrap(),
+        ),
+    ));
+    assert!(zs.len() >= 10, "{} included rings", zs.len() - 1);
+    let z_max = testkit::normal_threshold(testkit::sidak_alpha(1e-3, zs.len()));
+    for (what, z) in &zs {
+        assert!(
+            z.abs() <= z_max,
+            "at 10 %: {what} {z:.2}σ (threshold {z_max:.2})"
+        );
+    }
+
+    // The cup: its reflector bucket reweighted.
+    let cup = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes/cup-led.toml");
+    go(run(
+        "cup",
+        &cup,
+        "0.096",
+        "50000",
+        "41",
+        Some("0.75..1.25:13"),
+    ));
+    go(run("cupdirect", &cup, "0.08", "50000", "42", None));
+    let curve = csv_file(&d.join("cup/curve.csv"));
+    let m = metrics(&d.join("cup"));
+    let row1 = curve
+        .iter()
+        .find(|r| (r["scale"] - 1.0).abs() < 1e-12)
+        .unwrap();
+    for b in [
+        "exit.top",
+        "absorbed.die",
+        "absorbed.substrate",
+        "absorbed.reflector",
+    ] {
+        let plain = m["buckets"][b].as_f64().unwrap();
+        assert!(plain > 0.0, "{b}");
+        assert!(
+            (row1[&format!("bucket.{b}")] - plain).abs() < 1e-6,
+            "s = 1: {b}"
+        );
+    }
+    let dm = metrics(&d.join("cupdirect"));
+    let row8 = curve
+        .iter()
+        .find(|r| (r["volume_fraction"] - 0.08).abs() < 1e-9)
+        .unwrap();
+    let mut zs: Vec<(String, f64)> = [
+        "exit.top",
+        "absorbed.die",
+        "absorbed.substrate",
+        "absorbed.reflector",
+    ]
+    .iter()
+    .map(|b| {
+        let k = format!("bucket.{b}");
+        (
+            k.clone(),
+            z_of(
+                row8[&k],
+                row8[&format!("{k}_stderr")],
+                dm["buckets"][*b].as_f64().unwrap(),
+                dm["buckets"][&format!("{b}_stderr")].as_f64().unwrap(),
+            ),
+        )
+    })
+    .collect();
+    zs.push((
+        "d".into(),
+        z_of(
+            row8["d"],
+            row8["d_stderr"],
+            dm["center"]["d"].as_f64().unwrap(),
+            dm["center"]["d_stderr"].as_f64().unwrap(),
+        ),
+    ));
+    let z_max = testkit::normal_threshold(testkit::sidak_alpha(1e-3, zs.len()));
+    for (what, z) in &zs {
+        assert!(
+            z.abs() <= z_max,
+            "cup at 8 %: {what} {z:.2}σ (threshold {z_max:.2})"
+        );
+    }
 }
 
 /// `stokes optimize --one-run`: one reweighted run at the middle of

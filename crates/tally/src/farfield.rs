@@ -234,6 +234,14 @@ impl TallySection for FarField {
     }
 }
 
+/// The θ bin ⌊acos(z)/π · T⌋ (clamped to T − 1) of a unit direction with
+/// z component `z`, for `theta_bins` = T bins over [0°, 180°].
+#[inline]
+pub fn theta_bin(z: f64, theta_bins: usize) -> usize {
+    ((z.clamp(-1.0, 1.0).acos() / std::f64::consts::PI * theta_bins as f64) as usize)
+        .min(theta_bins - 1)
+}
+
 impl BatchFarField {
     /// Zero everything, keeping the allocation.
     pub fn clear(&mut self) {
@@ -244,8 +252,7 @@ impl BatchFarField {
     #[inline]
     pub fn angle_bin(&self, d: DVec3) -> usize {
         use std::f64::consts::PI;
-        let t = self.theta_bins;
-        let it = ((d.z.clamp(-1.0, 1.0).acos() / PI * t as f64) as usize).min(t - 1);
+        let it = theta_bin(d.z, self.theta_bins);
         if self.phi_bins == 1 {
             return it;
         }

@@ -158,7 +158,7 @@ fn reweight_records_are_blocks_independent_of_order_and_sharding() {
     let header = header(5, 250);
     let n = header.layout.n_bins;
     let batch = |i: u64| {
-        let mut b = ReweightBatch::new(&scales, n);
+        let mut b = ReweightBatch::new(&scales, n, &Default::default());
         for p in 0..(3 + i % 7) {
             let end = if p % 3 == 0 {
                 PhotonEnd::Ended(Bucket::AbsorbedDie)
@@ -167,6 +167,7 @@ fn reweight_records_are_blocks_independent_of_order_and_sharding() {
                     face: ExitFace::Top,
                     in_center: p % 2 == 0,
                     bin: ((i + p) % n as u64) as usize,
+                    direction_z: 1.0,
                 }
             };
             b.record((i % 5 + p) as u32, 0.1 * (i + p) as f64, end);
@@ -198,4 +199,139 @@ fn reweight_records_are_blocks_independent_of_order_and_sharding() {
     in_order.encode(&mut words);
     let back = Reweight::decode(&mut Words::new(*b"REWEIGHT", &words), &header);
     assert_eq!(back.unwrap(), in_order);
+}
+
+/// The balance heuristic of a mixture of anchor runs is a partition of
+/// unity: for any path (n_p particle events, optical depth τ̃ per unit
+/// volume fraction) and any target c, the anchors' weights W_k(c) (each
+/// run at cₖ seeing τ_p = cₖ τ̃) satisfy Σₖ (p_{cₖ}/p_c) W_k(c) = 1 whatever
+/// the shares πₖ, which is what makes the sum of the runs' parts
+/// (each over its own photon count) unbiased; this run's own
+/// weight never exceeds the plain w(s); a section with a mixture is
+/// version 3 and survives its encoding, one without stays version 2.
+#[test]
+fn mixture_weights_are_a_partition_of_unity_and_round_trip() {
+    use tally::reweight::{
+        Mixture, Reweight, ReweightBatch, ReweightParts, RingProjections, VERSION_2, VERSION_3,
+    };
+    let anchors = [0.01, 0.04, 0.09, 0.16];
+    let shares = [0.1, 0.2, 0.3, 0.4];
+    let targets = [0.0, 0.005, 0.02, 0.06, 0.12, 0.2];
+    let n = 3;
+    let batches: Vec<ReweightBatch> = anchors
+        .iter()
+        .map(|&c0| {
+            let m = Mixture::new(
+                anchors
+                    .iter()
+                    .map(|&c| if c == c0 { 1.0 } else { c / c0 })
+                    .collect(),
+                shares.to_vec(),
+            )
+            .unwrap();
+            let scales: Vec<f64> = targets.iter().map(|c| c / c0).collect();
+            let parts = ReweightParts {
+                mixture: Some(m),
+                ..Default::default()
+            };
+            ReweightBatch::new(&scales, n, &parts)
+        })
+        .collect();
+    let plain: Vec<ReweightBatch> = anchors
+        .iter()
+        .map(|&c0| ReweightBatch::new(&targets.map(|c| c / c0), n, &Default::default()))
+        .collect();
+    // ln p_c(path) up to a constant: n ln c − c τ̃.
+    let ln_p = |c: f64, n_p: u32, tau1: f64| {
+        if n_p == 0 {
+            -c * tau1
+        } else {
+            n_p as f64 * c.ln() - c * tau1
+        }
+    };
+    for n_p in [0u32, 1, 5, 37, 80] {
+        for tau1 in [0.0, 50.0, 308.0, 900.0] {
+            for (j, &c) in targets.iter().enumerate() {
+                if c == 0.0 && n_p > 0 {
+                    continue; // p_0 = 0 for a path with a particle event
+                }
+                let mut sum = 0.0;
+                for (k, &ck) in anchors.iter().enumerate() {
+                    let w = batches[k].weight(j, n_p, ck * tau1);
+                    let w_plain = plain[k].weight(j, n_p, ck * tau1);
+                    assert!(
+                        w <= w_plain * (1.0 + 1e-12),
+                        "n {n_p} τ̃ {tau1} c {c} anchor {ck}"
+                    );
+                    sum += (ln_p(ck, n_p, tau1) - ln_p(c, n_p, tau1)).exp() * w;
+                }
+                assert!(
+                    (sum - 1.0).abs() < 1e-9,
+                    "n {n_p} τ̃ {tau1} c {c}: Σ = {sum}"
+                );
+            }
+        }
+    }
+    let header = header(5, 250);
+    let nb = header.layout.n_bins;
+    let m = Mixture::new(vec![0.25, 1.0, 2.25, 4.0], vec![0.25; 4]).unwrap();
+    // With the mixture, the reflector's bucket and two far-field rings of
+    // two projections: a reflector absorption and an escape down (ring 1).
+    let parts = ReweightParts {
+        mixture: Some(m.clone()),
+        reflector: true,
+        rings: Some(RingProjections {
+            theta_bins: 2,
+            weights: vec![vec![1.0; nb], (0..nb).map(|k| k as f64).collect()],
+        }),
+    };
+    let scales = [0.5, 1.0, 1.5];
+    let mut r = Reweight::new(scales.to_vec(), nb).with_parts(parts.clone());
+    let mut b = ReweightBatch::new(&scales, nb, &parts);
+    b.record(
+        3,
+        2.5,
+        tally::reweight::PhotonEnd::Ended(tally::Bucket::AbsorbedDie),
+    );
+    b.record(
+        0,
+        0.0,
+        tally::reweight::PhotonEnd::Ended(tally::Bucket::AbsorbedReflector),
+    );
+    b.record(
+        0,
+        0.0,
+        tally::reweight::PhotonEnd::Escaped {
+            face: tally::ExitFace::Bottom,
+            in_center: false,
+            bin: 2,
+            direction_z: -0.5,
+        },
+    );
+    // E = 1 + 2·2 per factor: [reflector, ring0 (q0, q1), ring1 (q0, q1)].
+    assert_eq!(b.extra.len(), 3 * 5);
+    let w0 = b.weight(1, 0, 0.0);
+    assert_eq!(b.extra[5..10], [w0, 0.0, 0.0, w0, 2.0 * w0]);
+    assert_eq!(b.buckets[7 + tally::Bucket::ExitBottom as usize], w0);
+    r.add_batch(0, &b).unwrap();
+    let mut words = Vec::new();
+    r.encode(&mut words);
+    assert_eq!(words[0], VERSION_3);
+    let back = Reweight::decode(&mut Words::new(*b"REWEIGHT", &words), &header).unwrap();
+    assert_eq!(back, r);
+    // A batch of other parts is refused; a section without any is version 2.
+    let other = ReweightBatch::new(&scales, nb, &Default::default());
+    assert!(r.add_batch(1, &other).is_err());
+    let mut words = Vec::new();
+    Reweight::new(scales.to_vec(), nb).encode(&mut words);
+    assert_eq!(words[0], VERSION_2);
+    // Mixtures that cannot be: no anchor at 1, unordered, bad shares.
+    for (a, s) in [
+        (vec![0.5, 2.0], vec![0.5, 0.5]),
+        (vec![2.0, 1.0], vec![0.5, 0.5]),
+        (vec![1.0, 2.0], vec![0.5, 0.6]),
+        (vec![1.0], vec![1.0]),
+    ] {
+        assert!(Mixture::new(a.clone(), s).is_err(), "{a:?}");
+    }
 }

@@ -17,6 +17,9 @@ use super::{csv_f, io_err};
 
 /// The files [`write_curve`] writes: the data, then the plot.
 pub const CURVE_FILES: [&str; 4] = ["curve.csv", "curve_optimum.json", "curve.svg", "curve.png"];
+/// The colour over angle per point, which [`write_curve`] also writes when
+/// the runs have a far-field.
+pub const CURVE_ANGLE_FILE: &str = "curve_angle.csv";
 
 /// The curve plot's PNG: device pixels per SVG pixel (as the report's plots).
 pub const CURVE_PNG_SCALE: f64 = 2.0;
@@ -70,7 +73,9 @@ pub fn curve_figure(
 /// [`CURVE_COLUMNS`] followed by its `_stderr` (0 for the exactly known
 /// volume fraction; NaN, written empty, for the ESS), then the scale factor
 /// (empty for a point mixed from several runs) and the weighted buckets
-/// with their errors.
+/// with their errors; with a reflector cup `bucket.absorbed.reflector`, with
+/// a far-field `angle.delta_uv_max` and `angle.duv_max` (each with its
+/// error; the rings themselves are in [`curve_angle_csv`]).
 pub fn curve_csv(c: &Curve) -> String {
     let mut head: Vec<String> = CURVE_COLUMNS
         .iter()
@@ -80,6 +85,15 @@ pub fn curve_csv(c: &Curve) -> String {
     for b in tally::Bucket::ALL {
         head.push(format!("bucket.{}", b.key()));
         head.push(format!("bucket.{}_stderr", b.key()));
+    }
+    // The extras in curve.csv: all but the rings' own values.
+    let names = c.extra_names();
+    let shown: Vec<usize> = (0..names.len())
+        .filter(|&i| !names[i].starts_with("ring"))
+        .collect();
+    for &i in &shown {
+        head.push(names[i].clone());
+        head.push(format!("{}_stderr", names[i]));
     }
     let mut s = head.join(",") + "\n";
     for p in &c.points {
@@ -95,9 +109,55 @@ pub fn curve_csv(c: &Curve) -> String {
             row.push(csv_f(*v));
             row.push(csv_f(*e));
         }
+        for &i in &shown {
+            row.push(csv_f(p.extra[i]));
+            row.push(csv_f(p.extra_stderr[i]));
+        }
         s += &(row.join(",") + "\n");
     }
     s
+}
+
+/// `curve_angle.csv` (a curve of runs with a far-field): one row per point
+/// and θ ring, point-major: `volume_fraction`, `theta_min_deg`,
+/// `theta_max_deg`, `included`, then [`crate::farfield::RING_VALUES`] each
+/// with its `_stderr`, as `color_over_angle.csv` of a run at that volume
+/// fraction. None without a far-field.
+pub fn curve_angle_csv(c: &Curve) -> Option<String> {
+    let t = c.ring_count()?;
+    let first = usize::from(
+        c.extra_names()
+            .first()
+            .is_some_and(|n| !n.starts_with("ring")),
+    );
+    let mut head = vec![
+        "volume_fraction".to_string(),
+        "theta_min_deg".into(),
+        "theta_max_deg".into(),
+        "included".into(),
+    ];
+    for k in crate::farfield::RING_VALUES {
+        head.push(k.to_string());
+        head.push(format!("{k}_stderr"));
+    }
+    let mut s = head.join(",") + "\n";
+    for (ip, p) in c.points.iter().enumerate() {
+        for it in 0..t {
+            let mut row = vec![
+                csv_f(p.volume_fraction),
+                csv_f(it as f64 * 180.0 / t as f64),
+                csv_f((it + 1) as f64 * 180.0 / t as f64),
+                u8::from(c.ring_included(ip, it)).to_string(),
+            ];
+            for q in 0..7 {
+                let i = first + it * 7 + q;
+                row.push(csv_f(p.extra[i]));
+                row.push(csv_f(p.extra_stderr[i]));
+            }
+            s += &(row.join(",") + "\n");
+        }
+    }
+    Some(s)
 }
 
 /// `curve_optimum.json`: as `optimum.json` of a sweep (`fit` holds the
@@ -171,6 +231,47 @@ pub fn write_curve(
         (dir.join(CURVE_FILES[2]), svg.into_bytes()),
         (dir.join(CURVE_FILES[3]), png),
     ];
+    let mut files = files;
+    if let Some(text) = curve_angle_csv(c) {
+        files.push((dir.join(CURVE_ANGLE_FILE), text.into_bytes()));
+    }
     tally::write_atomic_set(&files).map_err(|e| io_err(dir, format!("cannot write: {e}")))?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
+}
+
+/// One of the sweep's runs beside the curve's point at its volume fraction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepComparison {
+    /// The volume fraction (a fraction, not %).
+    pub volume_fraction: f64,
+    /// (curve − sweep) / √(σ_curve² + σ_sweep²) of R, G, B and d.
+    pub z: [f64; 4],
+}
+
+/// The names of [`SweepComparison::z`]'s entries.
+pub const COMPARED: [&str; 4] = ["R", "G", "B", "d"];
+
+/// The sweep's runs that the curve has a point for (same volume fraction
+/// within [`crate::curve::SAME_POINT_RTOL`], or both 0), each with the
+/// differences of R, G, B and d in units of their combined standard error.
+pub fn compare_with_sweep(c: &Curve, sweep: &SweepOverlay) -> Vec<SweepComparison> {
+    let tol = crate::curve::SAME_POINT_RTOL;
+    sweep
+        .points
+        .iter()
+        .filter_map(|s| {
+            let p = c.points.iter().find(|p| {
+                (p.volume_fraction - s.volume_fraction).abs()
+                    <= tol * p.volume_fraction.abs().max(s.volume_fraction.abs())
+            })?;
+            let z = std::array::from_fn(|i| {
+                let (v, e) = s.rgbd[i];
+                (p.values[i] - v) / (p.stderrs[i].powi(2) + e.powi(2)).sqrt()
+            });
+            Some(SweepComparison {
+                volume_fraction: s.volume_fraction,
+                z,
+            })
+        })
+        .collect()
 }

@@ -131,8 +131,21 @@ pub fn run(args: Args) -> Result<()> {
 pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
     let t = tally::read_tally_file(tally)
         .with_context(|| format!("cannot analyze {}", tally.display()))?;
-    if t.sections.reweight.is_none() {
+    let Some(r) = &t.sections.reweight else {
         return Ok(None);
+    };
+    if let (Some(m), Some(c0)) = (&r.parts.mixture, t.header.volume_fraction) {
+        // Its tallies are its part of each point, not a curve by themselves.
+        let anchors: Vec<String> = m.anchors.iter().map(|a| format!("{}", a * c0)).collect();
+        return Ok(Some(format!(
+            "  curve     not written: this run is the anchor {} of {} (--reweight-anchors {}); \
+             its reweighted tallies are its part of each point: `stokes curve` of all {} runs \
+             gives the curve\n",
+            c0,
+            anchors.len(),
+            anchors.join(","),
+            anchors.len()
+        )));
     }
     guard_curve_outputs(out, &[tally.to_path_buf()])?;
     let curve = analyze::curve::curve(&t)
@@ -143,7 +156,10 @@ pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
 /// Refuses to write the curve's files (curve.csv, curve_optimum.json,
 /// curve.svg, curve.png) into `out` unless safe ([`crate::files::guard_output`]).
 pub fn guard_curve_outputs(out: &Path, inputs: &[PathBuf]) -> Result<()> {
-    for name in analyze::output::curve::CURVE_FILES {
+    for name in analyze::output::curve::CURVE_FILES
+        .into_iter()
+        .chain([analyze::output::curve::CURVE_ANGLE_FILE])
+    {
         let kind = match name.rsplit('.').next() {
             Some("csv") => crate::files::Kind::Csv("volume_fraction,"),
             Some("svg") => crate::files::Kind::Svg,

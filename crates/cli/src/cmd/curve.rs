@@ -84,6 +84,11 @@ pub fn run(args: Args) -> Result<()> {
     crate::files::output_dir(&args.output)?;
     crate::cmd::analyze::guard_curve_outputs(&args.output, &args.tallies)?;
     let summary = crate::cmd::analyze::write_curve_into(&curve, &args.output, &sweep)?;
+    if !args.quiet && !sweep.points.is_empty() {
+        crate::files::print(&comparison_table(
+            &analyze::output::curve::compare_with_sweep(&curve, &sweep),
+        ))?;
+    }
     if !args.quiet {
         crate::files::print(&format!(
             "{summary}wrote {}/{{curve.csv, curve_optimum.json, curve.svg, curve.png}} from {} runs{}\n",
@@ -97,4 +102,42 @@ pub fn run(args: Args) -> Result<()> {
         ))?;
     }
     Ok(())
+}
+
+/// The table of the curve against the sweep's runs: per run, z of R, G, B
+/// and d (the difference over the combined standard error), and a count.
+fn comparison_table(rows: &[analyze::output::curve::SweepComparison]) -> String {
+    use analyze::output::curve::COMPARED;
+    if rows.is_empty() {
+        return "  beside the sweep: none of its runs is at a point of the curve\n".into();
+    }
+    let mut t = format!(
+        "  curve − sweep, in combined standard errors:\n  {:>8} {}\n",
+        "c %",
+        COMPARED.map(|n| format!("{n:>7}")).join(" ")
+    );
+    let (mut within, mut worst) = (0usize, (0.0f64, 0usize, 0usize));
+    for (r, row) in rows.iter().enumerate() {
+        t += &format!(
+            "  {:>8.3} {}\n",
+            100.0 * row.volume_fraction,
+            row.z.map(|z| format!("{z:>+7.2}")).join(" ")
+        );
+        for (i, z) in row.z.iter().enumerate() {
+            if z.abs() <= 3.0 {
+                within += 1;
+            }
+            if !(z.abs() <= worst.0) {
+                worst = (z.abs(), r, i);
+            }
+        }
+    }
+    let (z, r, i) = worst;
+    t += &format!(
+        "  {within} of {} within 3σ; largest |z| {z:.2} ({} at {:.3} %)\n",
+        4 * rows.len(),
+        COMPARED[i],
+        100.0 * rows[r].volume_fraction
+    );
+    t
 }

@@ -50,6 +50,9 @@ pub fn run(args: &Args, param: &str, (lo, hi): (f64, f64), mut trace: TraceFlags
     if !(lo > 0.0) {
         bail!("--one-run needs --range A..B with A > 0 (the run is at the middle; a factor reaches 0)");
     }
+    if trace.reweight_anchors.is_some() {
+        bail!("--one-run traces one run at the middle of --range, not the anchors of a mixture: drop --reweight-anchors (trace the anchors with `stokes trace` and combine them with `stokes curve`)");
+    }
     let c0 = 0.5 * (lo + hi);
     if trace.reweight.is_none() {
         let text = format!("{}..{}:{DEFAULT_POINTS}", lo / c0, hi / c0);

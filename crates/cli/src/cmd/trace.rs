@@ -67,6 +67,13 @@ pub struct TraceFlags {
     /// `stokes analyze` writes curve.csv) [default: run.reweight of the scene, else none].
     #[arg(long, value_name = "A..B:N", value_parser = parse_reweight)]
     pub reweight: Option<ScaleGrid>,
+    /// With --reweight: this run is one anchor of a curve combined per
+    /// photon by the balance heuristic (multiple importance sampling) from
+    /// one run at each of these volume fractions, its --concentration among
+    /// them, e.g. 0.01,0.04,0.09,0.16; `stokes curve` sums the anchors'
+    /// runs [default: run.reweight_anchors of the scene, else none].
+    #[arg(long, value_name = "C1,C2,…", value_delimiter = ',', num_args = 1)]
+    pub reweight_anchors: Option<Vec<f64>>,
     /// Also keep the image channel and the polar-angle sums per block of
     /// batches (batch b in block b mod N, 2 … 256; 16 is a good choice) so
     /// `stokes analyze` gives the spot figures and angular.csv standard
@@ -118,6 +125,9 @@ pub struct Resolved {
     pub mode: Mode,
     /// The reweighting factors, if any (mono only: checked here).
     pub reweight: Option<Vec<f64>>,
+    /// The volume fractions of the anchor runs this run is one of
+    /// (`--reweight-anchors`; only with `reweight`, checked here).
+    pub reweight_anchors: Option<Vec<f64>>,
     /// Blocks of the spot-and-angle section (`SPOTBLKS`), 0 = none.
     pub spot_blocks: usize,
 }
@@ -140,6 +150,15 @@ impl TraceFlags {
         let geometry = clap::ValueEnum::to_possible_value(&self.geometry).expect("not skipped");
         push("--geometry", Some(geometry.get_name().to_string()));
         push("--reweight", self.reweight.as_ref().map(|g| g.text.clone()));
+        push(
+            "--reweight-anchors",
+            self.reweight_anchors.as_ref().map(|a| {
+                a.iter()
+                    .map(|c| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            }),
+        );
         push("--spot-blocks", self.spot_blocks.map(|n| n.to_string()));
         a
     }
@@ -190,6 +209,24 @@ impl TraceFlags {
                 loaded.path.display()
             );
         }
+        let reweight_anchors = self
+            .reweight_anchors
+            .clone()
+            .or_else(|| spec.run.reweight_anchors.clone());
+        if let Some(a) = &reweight_anchors {
+            let from = if self.reweight_anchors.is_some() {
+                "--reweight-anchors".to_string()
+            } else {
+                format!("run.reweight_anchors of {}", loaded.path.display())
+            };
+            if reweight.is_none() {
+                bail!(
+                    "{from} makes this run one anchor of a reweighted curve, and it has no                      --reweight (or run.reweight): add --reweight A..B:N, the factors of                      every point of the curve"
+                );
+            }
+            tally::reweight::check_anchor_fractions(a)
+                .map_err(|e| anyhow::anyhow!("{from}: {e}"))?;
+        }
         let spot_blocks = self.spot_blocks.unwrap_or(spec.tally.spot_blocks as usize);
         if spot_blocks != 0 && !(2..=tally::MAX_SPOT_BLOCKS).contains(&spot_blocks) {
             bail!(
@@ -204,9 +241,44 @@ impl TraceFlags {
             seed,
             mode,
             reweight,
+            reweight_anchors,
             spot_blocks,
         })
     }
+}
+
+/// The mixture of a run at volume fraction `c0` that is one anchor of
+/// `anchors` (volume fractions, checked): factors cₖ/c₀ (exactly 1 for its
+/// own) and equal photon shares.
+fn mixture_of(anchors: &[f64], c0: Option<f64>, scene: &Path) -> Result<tally::reweight::Mixture> {
+    let list = anchors
+        .iter()
+        .map(|c| c.to_string())
+        .collect::<Vec<_>>()
+        .join(",");
+    let c0 = c0.ok_or_else(|| {
+        anyhow::anyhow!(
+            "--reweight-anchors {list}: {} has no particle component",
+            scene.display()
+        )
+    })?;
+    let own = anchors
+        .iter()
+        .position(|&c| (c - c0).abs() <= tally::reweight::SAME_ANCHOR_RTOL * c0)
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "this run's volume fraction {c0} is not one of --reweight-anchors {list}: \
+                 trace each anchor as one run with its --concentration, or add {c0} to the anchors"
+            )
+        })?;
+    let factors = anchors
+        .iter()
+        .enumerate()
+        .map(|(k, c)| if k == own { 1.0 } else { c / c0 })
+        .collect();
+    let shares = vec![1.0 / anchors.len() as f64; anchors.len()];
+    tally::reweight::Mixture::new(factors, shares)
+        .map_err(|e| anyhow::anyhow!("--reweight-anchors {list}: {e}"))
 }
 
 /// Trace photons through a scene into a tally (see LONG_HELP).
@@ -345,6 +417,7 @@ pub fn run(args: Args) -> Result<()> {
         seed,
         mode,
         reweight,
+        reweight_anchors,
         spot_blocks,
     } = args.flags.resolve(&loaded)?;
     let shard = args.shard.unwrap_or(Shard::ALL);
@@ -394,6 +467,10 @@ pub fn run(args: Args) -> Result<()> {
             out_path.display()
         )
     })?;
+    let mixture = reweight_anchors
+        .as_deref()
+        .map(|a| mixture_of(a, prepared.volume_fraction, &loaded.path))
+        .transpose()?;
     let optics = &prepared.scene.optics;
     let header = TallyHeader {
         scene_hash: prepared.scene_hash,
@@ -407,6 +484,22 @@ pub fn run(args: Args) -> Result<()> {
         source_photon_pdf: optics.source_photon_pdf.clone(),
         volume_fraction: prepared.volume_fraction,
         producer: producer(),
+    };
+    // What the reweighted tallies keep beyond buckets and spectra: the
+    // mixture, the reflector's bucket, the far-field's θ rings (with the
+    // far-field section's own projections).
+    let parts = tally::reweight::ReweightParts {
+        mixture,
+        reflector: spec.reflector.is_some(),
+        rings: match &spec.farfield {
+            Some(f) => Some(tally::reweight::RingProjections {
+                theta_bins: f
+                    .theta_bins()
+                    .ok_or_else(|| anyhow::anyhow!("farfield.theta_step_deg must divide 180°"))?,
+                weights: analyze::farfield::projection_weights(&header)?,
+            }),
+            None => None,
+        },
     };
     let resumed = existing.is_some();
     let tally = match existing {
@@ -441,6 +534,48 @@ pub fn run(args: Args) -> Result<()> {
                         ))
                 );
             }
+            let had = t
+                .sections
+                .reweight
+                .as_ref()
+                .and_then(|r| r.parts.mixture.clone());
+            let mixture = &parts.mixture;
+            if had.as_ref().map(|m| &m.anchors) != mixture.as_ref().map(|m| &m.anchors) {
+                bail!(
+                    "{} was traced {}, this run asks {}: continue it with the same \
+                     --reweight-anchors (or run.reweight_anchors), or choose another -o",
+                    out_path.display(),
+                    had.map_or("as no anchor of a curve".to_string(), |m| format!(
+                        "as one of {} anchors (factors {:?} of its volume fraction)",
+                        m.anchors.len(),
+                        m.anchors
+                    )),
+                    mixture.as_ref().map_or("for none".to_string(), |m| format!(
+                        "for {} anchors (factors {:?})",
+                        m.anchors.len(),
+                        m.anchors
+                    ))
+                );
+            }
+            if let Some(r) = &t.sections.reweight {
+                if r.parts != parts {
+                    let keeps = |p: &tally::reweight::ReweightParts| {
+                        format!(
+                            "{} reflector bucket and {} far-field rings",
+                            if p.reflector { "a" } else { "no" },
+                            p.rings.as_ref().map_or(0, |r| r.theta_bins)
+                        )
+                    };
+                    bail!(
+                        "{}'s reweighted tallies keep {}, this scene's would keep {} (a tally \
+                         of an earlier stokes, or another [reflector] or [farfield]): delete it \
+                         to start over, or choose another -o",
+                        out_path.display(),
+                        keeps(&r.parts),
+                        keeps(&parts)
+                    );
+                }
+            }
             let had = t.sections.spot_blocks.as_ref().map_or(0, |s| s.blocks);
             if had != spot_blocks {
                 bail!(
@@ -457,7 +592,7 @@ pub fn run(args: Args) -> Result<()> {
             let mut t = new_tally(header, spec, spot_blocks)?;
             t.sections.reweight = reweight
                 .clone()
-                .map(|s| tally::reweight::Reweight::new(s, n_bins));
+                .map(|s| tally::reweight::Reweight::new(s, n_bins).with_parts(parts.clone()));
             t
         }
     };
@@ -502,7 +637,7 @@ pub fn run(args: Args) -> Result<()> {
     }
 
     let transport = Transport::new(prepared.scene).and_then(|t| match &reweight {
-        Some(s) => t.with_reweight(s.clone()),
+        Some(s) => t.with_reweight(s.clone(), parts.clone()),
         None => Ok(t),
     });
     let transport = transport.with_context(|| {

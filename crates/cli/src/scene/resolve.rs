@@ -695,6 +695,11 @@ impl Resolver {
                 self.problem(format!("run.reweight = \"{g}\": {e}"));
             }
         }
+        if let Some(a) = &r.reweight_anchors {
+            if let Err(e) = tally::reweight::check_anchor_fractions(a) {
+                self.problem(format!("run.reweight_anchors = {a:?}: {e}"));
+            }
+        }
     }
 
     /// Scenes that cannot exist: particles packed beyond random close

@@ -760,6 +760,11 @@ pub struct RunSpec {
     /// absent = no reweighting.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reweight: Option<String>,
+    /// Volume fractions of the anchor runs of a curve combined per photon,
+    /// this run's among them (`--reweight-anchors`; docs/physics.md §2.7;
+    /// checked in [`super::resolve`]); absent = this run alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reweight_anchors: Option<Vec<f64>>,
 }
 
 impl Default for RunSpec {
@@ -769,6 +774,7 @@ impl Default for RunSpec {
             seed: default_seed(),
             mode: None,
             reweight: None,
+            reweight_anchors: None,
         }
     }
 }

@@ -130,12 +130,13 @@ impl<const REWEIGHT: bool> Carrier for MonoPhoton<REWEIGHT> {
     }
 
     #[inline(always)]
-    fn escaped(&self, out: &mut BatchTally, face: ExitFace, top_exit: DVec3) {
+    fn escaped(&self, out: &mut BatchTally, face: ExitFace, top_exit: DVec3, direction: DVec3) {
         if REWEIGHT {
             let end = PhotonEnd::Escaped {
                 face,
                 in_center: out.in_center(face, top_exit),
                 bin: self.bin,
+                direction_z: direction.z,
             };
             self.ended(out, end);
         }
@@ -161,7 +162,7 @@ impl Transport {
                 let part = out
                     .sections
                     .reweight
-                    .get_or_insert_with(|| ReweightBatch::new(&r.scales, n));
+                    .get_or_insert_with(|| ReweightBatch::new(&r.scales, n, &r.parts));
                 debug_assert!(part.scales == r.scales);
                 self.trace_mono_photons::<true>(rng, photons, out)
             }

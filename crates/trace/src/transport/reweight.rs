@@ -28,6 +28,9 @@ pub(super) struct ReweightSetup {
     /// μ_s + μ_a of that component per bin, 1/mm.
     pub mu_t_particle: Vec<f64>,
     pub scales: Vec<f64>,
+    /// What the tallies keep beyond buckets and spectra (the mixture this
+    /// run is an anchor of, the reflector's bucket, the far-field rings).
+    pub parts: tally::reweight::ReweightParts,
 }
 
 impl Transport {
@@ -36,16 +39,33 @@ impl Transport {
     /// component's volume fraction). Refused when there is no particle
     /// component, when its cross-sections hold a Percus–Yevick structure
     /// factor (not linear in the fraction), or for bad factors. Poly
-    /// batches ignore it (the CLI refuses poly with reweighting).
-    pub fn with_reweight(mut self, scales: Vec<f64>) -> Result<Self, TraceError> {
+    /// batches ignore it (the CLI refuses poly with reweighting). With
+    /// `parts.mixture` the run is one of its anchors: each photon's
+    /// weights are divided by the mixture's balance-heuristic denominator
+    /// ([`tally::reweight`], module docs); `parts.reflector` must say
+    /// whether the scene has a reflector cup (its bucket
+    /// `absorbed.reflector` is then reweighted too), and `parts.rings`
+    /// (the far-field's θ rings) must match the tally's far-field.
+    pub fn with_reweight(
+        mut self,
+        scales: Vec<f64>,
+        parts: tally::reweight::ReweightParts,
+    ) -> Result<Self, TraceError> {
         tally::reweight::check_scales(&scales)
             .map_err(|e| TraceError::InvalidSetup(format!("reweighting: {e}")))?;
-        if self.wall.is_some() {
-            return Err(TraceError::InvalidSetup(
-                "reweighting does not yet carry the reflector's bucket (`absorbed.reflector`): \
-                 trace a scene with a [reflector] without --reweight"
-                    .into(),
-            ));
+        parts
+            .check(self.n)
+            .map_err(|e| TraceError::InvalidSetup(format!("reweighting: {e}")))?;
+        if parts.reflector != self.wall.is_some() {
+            return Err(TraceError::InvalidSetup(format!(
+                "reweighting {} the reflector's bucket and the scene {} a reflector cup",
+                if parts.reflector {
+                    "keeps"
+                } else {
+                    "does not keep"
+                },
+                if self.wall.is_some() { "has" } else { "has no" }
+            )));
         }
         let (component, comp) = self
             .optics
@@ -78,6 +98,7 @@ impl Transport {
             component,
             mu_t_particle,
             scales,
+            parts,
         });
         Ok(self)
     }
@@ -85,5 +106,10 @@ impl Transport {
     /// The scale factors this transport reweights to, if any.
     pub fn reweight_scales(&self) -> Option<&[f64]> {
         self.reweight.as_ref().map(|r| r.scales.as_slice())
+    }
+
+    /// What this transport's reweighted tallies keep beyond buckets and spectra.
+    pub fn reweight_parts(&self) -> Option<&tally::reweight::ReweightParts> {
+        self.reweight.as_ref().map(|r| &r.parts)
     }
 }

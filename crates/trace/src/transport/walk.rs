@@ -100,7 +100,8 @@ pub(super) trait Carrier {
     /// The carrier escaped through `face` (leaving the top face at
     /// `top_exit`), after the tally recorded it: as [`Carrier::ended`].
     #[inline(always)]
-    fn escaped(&self, _out: &mut BatchTally, _face: ExitFace, _top_exit: DVec3) {}
+    fn escaped(&self, _out: &mut BatchTally, _face: ExitFace, _top_exit: DVec3, _direction: DVec3) {
+    }
 }
 
 /// Records the end of a carrier's story in `bucket` (absorbed, truncated).
@@ -291,7 +292,7 @@ impl Transport {
                     };
                     let Some((reflector, q)) = floor else {
                         out.record_escape(last_face, top_exit, dir, carrier.carried(self));
-                        carrier.escaped(out, last_face, top_exit);
+                        carrier.escaped(out, last_face, top_exit, dir);
                         return;
                     };
                     let survived = carrier.survives(self, reflector, rng);
