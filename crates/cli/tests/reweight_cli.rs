@@ -692,6 +692,14 @@ fn reweighted_far_field_and_reflector_cup_agree_with_direct_traces() {
         assert!(rel(row1[&format!("angle.{k}")], b), "angle.{k}");
     }
 
+    // The plot of the yellow ring along the curve: one dot per point.
+    let svg = parse_svg(&d.join("rw/curve_angle.svg"));
+    assert_eq!(
+        svg.circles.get("Δu′v′ max (curve)").map(Vec::len),
+        Some(curve.len())
+    );
+    assert!(d.join("rw/curve_angle.png").is_file());
+
     let direct = csv_file(&d.join("direct/color_over_angle.csv"));
     let dm = metrics(&d.join("direct"));
     let rw10 = at(0.1);

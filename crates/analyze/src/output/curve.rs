@@ -12,14 +12,16 @@ use crate::curve::{Curve, CURVE_COLUMNS};
 use crate::fit::Optimum;
 use crate::AnalyzeError;
 
-use super::plot::curve::{curve_plot, CurveFigure, OptimumMark, RgbdPoint};
+use super::plot::curve::{
+    curve_angle_plot, curve_plot, CurveAngleFigure, CurveFigure, OptimumMark, RgbdPoint,
+};
 use super::{csv_f, io_err};
 
 /// The files [`write_curve`] writes: the data, then the plot.
 pub const CURVE_FILES: [&str; 4] = ["curve.csv", "curve_optimum.json", "curve.svg", "curve.png"];
-/// The colour over angle per point, which [`write_curve`] also writes when
-/// the runs have a far-field.
-pub const CURVE_ANGLE_FILE: &str = "curve_angle.csv";
+/// The colour over angle per point and its plot, which [`write_curve`]
+/// also writes when the runs have a far-field.
+pub const CURVE_ANGLE_FILES: [&str; 3] = ["curve_angle.csv", "curve_angle.svg", "curve_angle.png"];
 
 /// The curve plot's PNG: device pixels per SVG pixel (as the report's plots).
 pub const CURVE_PNG_SCALE: f64 = 2.0;
@@ -116,6 +118,26 @@ pub fn curve_csv(c: &Curve) -> String {
         s += &(row.join(",") + "\n");
     }
     s
+}
+
+/// The colour-over-angle plot's data: `angle.delta_uv_max` and the first
+/// ring's intensity per point.
+pub fn curve_angle_figure(c: &Curve) -> CurveAngleFigure {
+    let names = c.extra_names();
+    let find = |n: &str| names.iter().position(|x| x == n);
+    let (Some(du), Some(cd)) = (find("angle.delta_uv_max"), find("ring0.intensity_cd")) else {
+        return CurveAngleFigure::default();
+    };
+    let of = |i: usize| {
+        c.points
+            .iter()
+            .map(|p| (p.volume_fraction, p.extra[i], p.extra_stderr[i]))
+            .collect()
+    };
+    CurveAngleFigure {
+        delta_uv_max: of(du),
+        on_axis_cd: of(cd),
+    }
 }
 
 /// `curve_angle.csv` (a curve of runs with a far-field): one row per point
@@ -233,7 +255,11 @@ pub fn write_curve(
     ];
     let mut files = files;
     if let Some(text) = curve_angle_csv(c) {
-        files.push((dir.join(CURVE_ANGLE_FILE), text.into_bytes()));
+        let svg = curve_angle_plot(&curve_angle_figure(c)).to_svg();
+        let png = super::plot::font::svg_to_png(&svg, CURVE_PNG_SCALE)?;
+        files.push((dir.join(CURVE_ANGLE_FILES[0]), text.into_bytes()));
+        files.push((dir.join(CURVE_ANGLE_FILES[1]), svg.into_bytes()));
+        files.push((dir.join(CURVE_ANGLE_FILES[2]), png));
     }
     tally::write_atomic_set(&files).map_err(|e| io_err(dir, format!("cannot write: {e}")))?;
     Ok(files.into_iter().map(|(p, _)| p).collect())

@@ -108,27 +108,40 @@ pub fn run(args: Args) -> Result<()> {
         crate::files::print(&format!(
             "{}{}wrote {}/{{metrics.json, spectra.csv, angular.csv, image.exr, image.png{}{}}}\n",
             summary_table(&analysis.metrics),
-            curve.as_deref().unwrap_or(""),
+            curve.as_ref().map_or("", |c| c.summary.as_str()),
             out.display(),
             if analysis.farfield.is_some() {
                 ", farfield.csv, color_over_angle.csv, farfield.ies, farfield.ldt"
             } else {
                 ""
             },
-            if curve.is_some() {
-                ", curve.csv, curve_optimum.json, curve.svg, curve.png"
-            } else {
-                ""
-            }
+            curve.as_ref().map_or("", |c| c.files)
         ))?;
     }
     Ok(())
 }
 
+/// What [`write_curve_of`] did: its summary line and the files it wrote
+/// (", curve.csv, …" for the analyze summary; empty when it wrote none).
+pub struct CurveWritten {
+    pub summary: String,
+    pub files: &'static str,
+}
+
+/// The files [`write_curve_into`] writes for `curve`, as ", a, b, …".
+pub fn curve_file_list(curve: &analyze::curve::Curve) -> &'static str {
+    if curve.ring_count().is_some() {
+        ", curve.csv, curve_optimum.json, curve.svg, curve.png, curve_angle.{csv, svg, png}"
+    } else {
+        ", curve.csv, curve_optimum.json, curve.svg, curve.png"
+    }
+}
+
 /// When the tally at `tally` is reweighted (`--reweight`), writes its
-/// curve.csv, curve_optimum.json and its plot curve.svg/png into `out`
-/// and returns a summary line.
-pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
+/// curve.csv, curve_optimum.json, its plot curve.svg/png and, with a
+/// far-field, curve_angle.csv into `out`, and says so; for one anchor of
+/// a mixture it writes nothing and says why.
+pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<CurveWritten>> {
     let t = tally::read_tally_file(tally)
         .with_context(|| format!("cannot analyze {}", tally.display()))?;
     let Some(r) = &t.sections.reweight else {
@@ -137,20 +150,27 @@ pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
     if let (Some(m), Some(c0)) = (&r.parts.mixture, t.header.volume_fraction) {
         // Its tallies are its part of each point, not a curve by themselves.
         let anchors: Vec<String> = m.anchors.iter().map(|a| format!("{}", a * c0)).collect();
-        return Ok(Some(format!(
-            "  curve     not written: this run is the anchor {} of {} (--reweight-anchors {}); \
-             its reweighted tallies are its part of each point: `stokes curve` of all {} runs \
-             gives the curve\n",
-            c0,
-            anchors.len(),
-            anchors.join(","),
-            anchors.len()
-        )));
+        return Ok(Some(CurveWritten {
+            summary: format!(
+                "  curve     not written: this run is the anchor {} of {} (--reweight-anchors {}); \
+                 its reweighted tallies are its part of each point: `stokes curve` of all {} runs \
+                 gives the curve\n",
+                c0,
+                anchors.len(),
+                anchors.join(","),
+                anchors.len()
+            ),
+            files: "",
+        }));
     }
     guard_curve_outputs(out, &[tally.to_path_buf()])?;
     let curve = analyze::curve::curve(&t)
         .with_context(|| format!("cannot analyze the curve of {}", tally.display()))?;
-    write_curve_into(&curve, out, &Default::default()).map(Some)
+    let summary = write_curve_into(&curve, out, &Default::default())?;
+    Ok(Some(CurveWritten {
+        summary,
+        files: curve_file_list(&curve),
+    }))
 }
 
 /// Refuses to write the curve's files (curve.csv, curve_optimum.json,
@@ -158,7 +178,7 @@ pub fn write_curve_of(tally: &Path, out: &Path) -> Result<Option<String>> {
 pub fn guard_curve_outputs(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     for name in analyze::output::curve::CURVE_FILES
         .into_iter()
-        .chain([analyze::output::curve::CURVE_ANGLE_FILE])
+        .chain(analyze::output::curve::CURVE_ANGLE_FILES)
     {
         let kind = match name.rsplit('.').next() {
             Some("csv") => crate::files::Kind::Csv("volume_fraction,"),
@@ -181,6 +201,15 @@ pub fn write_curve_into(
 ) -> Result<String> {
     analyze::output::curve::write_curve(curve, out, sweep)
         .with_context(|| format!("cannot write the curve into {}", out.display()))?;
+    // curve_angle.* of an earlier curve (checked ours by
+    // guard_curve_outputs) would not belong to a curve without a far-field.
+    for name in analyze::output::curve::CURVE_ANGLE_FILES {
+        let stale = out.join(name);
+        if curve.ring_count().is_none() && stale.is_file() {
+            std::fs::remove_file(&stale)
+                .with_context(|| format!("cannot remove the stale {}", stale.display()))?;
+        }
+    }
     let o = curve.optimum();
     let (first, last) = (&curve.points[0], &curve.points[curve.points.len() - 1]);
     Ok(format!(

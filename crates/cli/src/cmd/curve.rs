@@ -91,8 +91,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if !args.quiet {
         crate::files::print(&format!(
-            "{summary}wrote {}/{{curve.csv, curve_optimum.json, curve.svg, curve.png}} from {} runs{}\n",
+            "{summary}wrote {}/{{{}}} from {} runs{}\n",
             args.output.display(),
+            crate::cmd::analyze::curve_file_list(&curve).trim_start_matches(", "),
             curve.runs.len(),
             if sweep.points.is_empty() {
                 String::new()

@@ -234,9 +234,9 @@ pub fn run_pipeline(
     analyze::output::write_analysis(&analysis, dir)
         .with_context(|| format!("cannot write the analysis into {}", dir.display()))?;
     // A reweighted run (`--reweight`, `run.reweight`) also gets its curve.
-    if let Some(line) = crate::cmd::analyze::write_curve_of(&tally, dir)? {
+    if let Some(c) = crate::cmd::analyze::write_curve_of(&tally, dir)? {
         if !quiet {
-            eprint!("{line}");
+            eprint!("{}", c.summary);
         }
     }
     Ok(analysis)

@@ -187,3 +187,56 @@ pub fn curve_plot(f: &CurveFigure) -> Plot {
     }
     p
 }
+
+/// The colour over angle along a curve (`curve_angle.svg`): per point the
+/// largest Δu′v′ of a θ ring from the mean colour (the yellow ring), a line
+/// with its ±1 SE band, and the on-axis intensity (the first θ ring's, cd)
+/// on the right-hand axis.
+#[derive(Debug, Clone, Default)]
+pub struct CurveAngleFigure {
+    /// (volume fraction, Δu′v′ max, its standard error).
+    pub delta_uv_max: Vec<(f64, f64, f64)>,
+    /// (volume fraction, on-axis intensity in cd, its standard error).
+    pub on_axis_cd: Vec<(f64, f64, f64)>,
+}
+
+/// The plot of `f` (see [`CurveAngleFigure`]).
+pub fn curve_angle_plot(f: &CurveAngleFigure) -> Plot {
+    let pct = |v: &[(f64, f64, f64)], err: bool| -> Vec<(f64, f64, Option<f64>)> {
+        v.iter()
+            .filter(|q| q.1.is_finite())
+            .map(|&(c, y, e)| (100.0 * c, y, err.then_some(e)))
+            .collect()
+    };
+    let mut p = Plot::new(
+        "colour over angle along the curve: the largest Δu′v′ of a θ ring (±1 SE band)",
+        CURVE_X_LABEL,
+        "largest Δu′v′ of a ring from the mean colour",
+    );
+    let colour = [200, 140, 0];
+    p.series.push(Series::new(
+        "",
+        colour,
+        Style::Band,
+        pct(&f.delta_uv_max, true),
+    ));
+    p.series.push(Series::new(
+        "Δu′v′ max (curve)",
+        colour,
+        Style::LineDots,
+        pct(&f.delta_uv_max, false),
+    ));
+    let on_axis = pct(&f.on_axis_cd, false);
+    if !on_axis.is_empty() {
+        let mut s = Series::new(
+            "on-axis intensity (right axis)",
+            [90, 90, 90],
+            Style::Dashed,
+            on_axis,
+        );
+        s.right_axis = true;
+        p.series.push(s);
+        p.y2_label = Some("intensity of the first θ ring (cd)".into());
+    }
+    p
+}
