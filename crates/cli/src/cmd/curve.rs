@@ -1,7 +1,8 @@
 //! `stokes curve RUN.tally… -o DIR`: one concentration curve from several
 //! reweighted runs of one scene at different volume fractions
-//! (`analyze::curve::combined_curve`: each point mixes the runs that have
-//! it, weighted by their effective sample sizes) → `curve.csv`,
+//! (`analyze::curve::combined_curve`: the anchor runs of a per-photon
+//! mixture summed, or independent runs mixed per point by their effective
+//! sample sizes) → `curve.csv`,
 //! `curve_optimum.json` and the plot `curve.svg`/`curve.png`, with a direct
 //! sweep's runs beside the curve when `--sweep` names its report
 //! (docs/reference.md).
@@ -12,7 +13,21 @@ use anyhow::{Context, Result};
 
 const LONG_HELP: &str = "\
 Every RUN is a tally of one scene traced with --reweight A..B:N (mono) at
-its own --concentration c0; its points are the volume fractions s*c0. A
+its own --concentration c0; its points are the volume fractions s*c0.
+
+Runs traced with --reweight-anchors (one run per anchor, every run with the
+same anchors and the same points) are the parts of one estimate, combined
+per photon by the balance heuristic (docs/physics.md 2.7, \"Combining runs
+per photon\"): each point is their sum, exact with every anchor present.
+The whole 0-20 % in 0.5 % steps from four runs (`make curve-study`):
+  A=0.01,0.05,0.11,0.19
+  --concentration 0.01 --reweight 0..20:41 --reweight-anchors $A
+  --concentration 0.05 --reweight 0..4:41  --reweight-anchors $A
+  --concentration 0.11 --reweight 0..1.8181818181818183:41 --reweight-anchors $A
+  --concentration 0.19 --reweight 0..1.0526315789473684:41 --reweight-anchors $A
+A missing or doubled anchor, or runs of other anchors or points, are refused.
+
+Runs traced without --reweight-anchors are independent estimates. A
 volume fraction that several runs have (equal to 1e-9 relative) is one point
 of the curve, the runs' estimates mixed with weights proportional to their
 effective sample sizes there (docs/physics.md 2.7, \"Combining runs\"); the
@@ -31,14 +46,16 @@ the weights' spread exp(tau (s-1)^2) is about even):
 s*c0 meets the other runs' points within 1e-9).
 
 Outputs (all or nothing): curve.csv, curve_optimum.json, curve.svg and
-curve.png, as `stokes analyze` writes for one reweighted tally
+curve.png, and with a far-field curve_angle.csv, .svg and .png, as `stokes
+analyze` writes for one reweighted tally
 (curve_optimum.json also lists the runs). The plot: R, G, B (relative to the
 largest W) and d against the volume fraction in %, each a line with its
 +-1 SE band, the effective sample size on the right-hand axis and the
 curve's optimum of d with its error bars. --sweep DIR_OR_CSV adds a direct
 sweep's runs (sweep.csv of `stokes report` over the volume fraction, or the
 report directory holding it) as hollow circles with +-1 SE, and its optimum
-(optimum.json beside sweep.csv, when there is one), on the same axes.";
+(optimum.json beside sweep.csv, when there is one), on the same axes, and
+prints z = (curve - sweep) / combined SE of R, G, B and d at the sweep's runs.";
 
 /// One curve from several reweighted runs (see LONG_HELP).
 #[derive(Debug, clap::Args)]
