@@ -166,7 +166,7 @@ impl Mixture {
 /// Why anchor volume fractions (`--reweight-anchors`, `run.reweight_anchors`) are not usable.
 pub fn check_anchor_fractions(a: &[f64]) -> Result<(), String> {
     let fix = "give two or more volume fractions > 0 in increasing order, e.g. \
-               0.01,0.04,0.09,0.16";
+               0.01,0.05,0.11,0.19";
     if a.len() < 2 || a.len() > MAX_ANCHORS {
         return Err(format!("{} anchors (2 … {}): {fix}", a.len(), MAX_ANCHORS));
     }

@@ -70,7 +70,7 @@ pub struct TraceFlags {
     /// With --reweight: this run is one anchor of a curve combined per
     /// photon by the balance heuristic (multiple importance sampling) from
     /// one run at each of these volume fractions, its --concentration among
-    /// them, e.g. 0.01,0.04,0.09,0.16; `stokes curve` sums the anchors'
+    /// them, e.g. 0.01,0.05,0.11,0.19; `stokes curve` sums the anchors'
     /// runs [default: run.reweight_anchors of the scene, else none].
     #[arg(long, value_name = "C1,C2,…", value_delimiter = ',', num_args = 1)]
     pub reweight_anchors: Option<Vec<f64>>,
