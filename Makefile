@@ -151,49 +151,68 @@ warm-white: build
 	  --param concentration --range 0.02..0.30 --target-duv 0 \
 	  --photons $(WW_PHOTONS) --threads $(WW_THREADS) -o $(WW_OUT)/garnet-only
 
-# The README figure "the whole 0–20 % from four runs beside the direct sweep"
-# (README, "A whole curve from one run"): one reweighted trace of the
-# reference scene per anchor of CS_ANCHORS (volume fractions; mono, the
-# sweep's mesh and far-field, one seed each: runs must be independent to be
-# combined), each `--reweight-anchors` of all of them and reweighted to the
-# same CS_POINTS volume fractions 0 … CS_MAX, then `stokes curve` of them
-# (summed per photon, the balance heuristic) with the direct sweep of
-# CS_SWEEP (`make sweep`'s report: its sweep.csv and optimum.json) drawn
-# beside it → $(CS_SWEEP)/curve.csv, curve_optimum.json, curve.svg,
-# curve.png, and the table of the curve against the sweep's runs (z of R,
-# G, B, d). Prints the traces' wall time. CS_TIME_SWEEP=1 then also runs
-# `make sweep MODE=mono` into $(CS_OUT)/sweep (the same CS_PHOTONS per run)
-# and prints both wall times and their ratio (the sweep itself is not
-# redrawn: the figure uses CS_SWEEP). CS_SEED is the first run's seed.
+# The whole concentration curve of SCENE from one reweighted trace per
+# anchor (`make curve SCENE=… CURVE_DIR=…`; README, "One run, … four runs
+# for 0–20 %"): for each volume fraction of CURVE_ANCHORS one mono trace
+# (CURVE_PHOTONS photons, seeds CURVE_SEED, CURVE_SEED + 1, …: the runs
+# must be independent), `--reweight-anchors` of all of them and reweighted
+# to the same CURVE_POINTS volume fractions 0 … CURVE_MAX, with the sweep's
+# FARFIELD; then `stokes curve` of them (summed per photon, the balance
+# heuristic) into CURVE_DIR/curve: curve.csv, curve_optimum.json,
+# curve.svg/png and, with a far-field, curve_angle.csv/svg/png. With
+# CURVE_SWEEP (a `make sweep` report directory) its runs are drawn beside
+# the curve and a table of curve − sweep (z of R, G, B, d) is printed.
+# CURVE_INTO writes the curve files there instead of CURVE_DIR/curve.
+# Prints the traces' wall time.
+CURVE_ANCHORS ?= 0.01 0.05 0.11 0.19
+CURVE_MAX     ?= 0.2
+CURVE_POINTS  ?= 41
+CURVE_SEED    ?= 101
+CURVE_PHOTONS ?= 1000000
+CURVE_DIR     ?= out/curve
+CURVE_SWEEP   ?=
+CURVE_INTO    ?= $(CURVE_DIR)/curve
+.PHONY: curve
+curve: build
+	@rm -rf $(CURVE_DIR); mkdir -p $(CURVE_DIR); \
+	$(STOKES) spectra $(SCENE) -o $(CURVE_DIR)/scene.spectra > /dev/null || exit 1; \
+	$(STOKES) mesh $(SCENE) -o $(CURVE_DIR)/scene.ply > /dev/null || exit 1; \
+	anchors=$$(echo $(CURVE_ANCHORS) | tr ' ' ','); \
+	t0=$$(date +%s.%N); seed=$(CURVE_SEED); tallies=; \
+	for c in $(CURVE_ANCHORS); do \
+	  hi=$$(awk -v m=$(CURVE_MAX) -v c=$$c 'BEGIN { printf "%.17g", m / c }'); t=$(CURVE_DIR)/c$$c.tally; \
+	  $(STOKES) trace $(SCENE) --mode mono --spectra $(CURVE_DIR)/scene.spectra --mesh $(CURVE_DIR)/scene.ply \
+	    --concentration $$c --reweight 0..$$hi:$(CURVE_POINTS) --reweight-anchors $$anchors \
+	    --seed $$seed --photons $(CURVE_PHOTONS) $(FARFIELD) -q -o $$t || exit 1; \
+	  tallies="$$tallies $$t"; seed=$$((seed + 1)); \
+	done; \
+	t1=$$(date +%s.%N); \
+	$(STOKES) curve $$tallies $(if $(CURVE_SWEEP),--sweep $(CURVE_SWEEP)) -o $(CURVE_INTO) || exit 1; \
+	awk -v a=$$t0 -v b=$$t1 -v n="$(CURVE_ANCHORS)" 'BEGIN { printf "%d reweighted traces: %.1f s\n", split(n, x, " "), b - a }'
+
+# The README figure "the whole 0–20 % from four runs beside the direct
+# sweep": `make curve` of the reference scene with CS_PHOTONS per anchor
+# and the direct sweep of CS_SWEEP (`make sweep`'s report: its sweep.csv
+# and optimum.json) drawn beside it, the curve files written into
+# CS_SWEEP. CS_TIME_SWEEP=1 then also runs `make sweep MODE=mono` into
+# $(CS_OUT)/sweep (the same CS_PHOTONS per run) and prints both wall
+# times and their ratio (the sweep itself is not redrawn: the figure uses
+# CS_SWEEP). CS_SEED is the first run's seed.
 CS_PHOTONS    ?= 1000000
 CS_OUT        ?= out/curve-study
 CS_SWEEP      ?= docs/study
-CS_ANCHORS    ?= 0.01 0.05 0.11 0.19
-CS_MAX        ?= 0.2
-CS_POINTS     ?= 41
 CS_SEED       ?= 101
 CS_TIME_SWEEP ?=
 .PHONY: curve-study
 curve-study: build
-	@rm -rf $(CS_OUT); mkdir -p $(CS_OUT); \
-	$(STOKES) spectra $(SCENE) -o $(CS_OUT)/scene.spectra > /dev/null || exit 1; \
-	$(STOKES) mesh $(SCENE) -o $(CS_OUT)/scene.ply > /dev/null || exit 1; \
-	anchors=$$(echo $(CS_ANCHORS) | tr ' ' ','); \
-	t0=$$(date +%s.%N); seed=$(CS_SEED); tallies=; \
-	for c in $(CS_ANCHORS); do \
-	  hi=$$(awk -v m=$(CS_MAX) -v c=$$c 'BEGIN { printf "%.17g", m / c }'); t=$(CS_OUT)/c$$c.tally; \
-	  $(STOKES) trace $(SCENE) --mode mono --spectra $(CS_OUT)/scene.spectra --mesh $(CS_OUT)/scene.ply \
-	    --concentration $$c --reweight 0..$$hi:$(CS_POINTS) --reweight-anchors $$anchors \
-	    --seed $$seed --photons $(CS_PHOTONS) $(FARFIELD) -q -o $$t || exit 1; \
-	  tallies="$$tallies $$t"; seed=$$((seed + 1)); \
-	done; \
+	@t0=$$(date +%s.%N); \
+	$(MAKE) --no-print-directory curve CURVE_DIR=$(CS_OUT) CURVE_PHOTONS=$(CS_PHOTONS) \
+	  CURVE_SEED=$(CS_SEED) CURVE_SWEEP=$(CS_SWEEP) CURVE_INTO=$(CS_SWEEP) || exit 1; \
 	t1=$$(date +%s.%N); \
-	$(STOKES) curve $$tallies --sweep $(CS_SWEEP) -o $(CS_SWEEP) || exit 1; \
-	awk -v a=$$t0 -v b=$$t1 -v n="$(CS_ANCHORS)" 'BEGIN { printf "%d reweighted traces: %.1f s\n", split(n, x, " "), b - a }'; \
 	if [ -n "$(CS_TIME_SWEEP)" ]; then \
 	  t2=$$(date +%s.%N); \
 	  $(MAKE) --no-print-directory sweep OUT=$(CS_OUT)/sweep MODE=mono PHOTONS=$(CS_PHOTONS) > $(CS_OUT)/sweep.log || exit 1; \
 	  t3=$$(date +%s.%N); \
-	  awk -v a=$$t0 -v b=$$t1 -v c=$$t2 -v d=$$t3 'BEGIN { printf "make sweep (11 traces): %.1f s\nratio: %.3f\n", d - c, (b - a) / (d - c) }'; \
+	  awk -v a=$$t0 -v b=$$t1 -v c=$$t2 -v d=$$t3 'BEGIN { printf "make sweep (11 traces): %.1f s\nratio (curve, spectra and mesh included): %.3f\n", d - c, (b - a) / (d - c) }'; \
 	fi; \
 	uptime

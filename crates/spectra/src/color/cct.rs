@@ -60,6 +60,80 @@ fn ohno_table() -> &'static [(f64, f64, f64)] {
     })
 }
 
+/// The distance in (u, v) from table point `k`.
+#[inline]
+fn ohno_distance(table: &[(f64, f64, f64)], k: usize, u: f64, v: f64) -> f64 {
+    ((table[k].1 - u).powi(2) + (table[k].2 - v).powi(2)).sqrt()
+}
+
+/// The nearest point of the Ohno table to (u, v) (CIE 1960), the first of
+/// equals, and its distance. The block whose bounding box is nearest is
+/// scanned first; then every block whose box is not farther than the best
+/// so far. The distance to a box is a lower bound of every distance in it,
+/// in floating point too (subtraction, squares, sum and sqrt are
+/// monotone), and equal distances go to the lower index, so this finds
+/// exactly the point a full scan in table order finds.
+fn ohno_nearest(u: f64, v: f64) -> (usize, f64) {
+    let table = ohno_table();
+    let blocks = ohno_blocks();
+    let bound = |bx: &OhnoBlock| {
+        let du = (bx.u_min - u).max(u - bx.u_max).max(0.0);
+        let dv = (bx.v_min - v).max(v - bx.v_max).max(0.0);
+        (du.powi(2) + dv.powi(2)).sqrt()
+    };
+    let mut best = usize::MAX;
+    let mut best_d = f64::INFINITY;
+    let scan = |b: usize, best: &mut usize, best_d: &mut f64| {
+        for k in b * OHNO_BLOCK..((b + 1) * OHNO_BLOCK).min(table.len()) {
+            let d = ohno_distance(table, k, u, v);
+            if d < *best_d || (d == *best_d && k < *best) {
+                *best_d = d;
+                *best = k;
+            }
+        }
+    };
+    let first = (0..blocks.len())
+        .min_by(|&a, &b| bound(&blocks[a]).total_cmp(&bound(&blocks[b])))
+        .unwrap_or(0);
+    scan(first, &mut best, &mut best_d);
+    for (b, bx) in blocks.iter().enumerate() {
+        if b != first && !(bound(bx) > best_d) {
+            scan(b, &mut best, &mut best_d);
+        }
+    }
+    if best == usize::MAX {
+        best = 0; // no finite distance (not reached: inputs are finite)
+    }
+    (best, best_d)
+}
+
+/// Points of the Ohno table per block of [`ohno_blocks`].
+const OHNO_BLOCK: usize = 64;
+
+/// The bounding box in (u, v) of a block of the Ohno table.
+struct OhnoBlock {
+    u_min: f64,
+    u_max: f64,
+    v_min: f64,
+    v_max: f64,
+}
+
+/// The bounding boxes of the Ohno table's consecutive blocks of [`OHNO_BLOCK`] points.
+fn ohno_blocks() -> &'static [OhnoBlock] {
+    static B: OnceLock<Vec<OhnoBlock>> = OnceLock::new();
+    B.get_or_init(|| {
+        ohno_table()
+            .chunks(OHNO_BLOCK)
+            .map(|c| OhnoBlock {
+                u_min: c.iter().map(|p| p.1).fold(f64::INFINITY, f64::min),
+                u_max: c.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max),
+                v_min: c.iter().map(|p| p.2).fold(f64::INFINITY, f64::min),
+                v_max: c.iter().map(|p| p.2).fold(f64::NEG_INFINITY, f64::max),
+            })
+            .collect()
+    })
+}
+
 /// CCT (K) and Duv by Ohno (2013/2014) from CIE 1976 (u′, v′). Errors when the
 /// nearest locus point is at the end of the 1000–100 000 K table (CCT undefined,
 /// e.g. a saturated blue) or the input is not finite.
@@ -71,16 +145,8 @@ pub fn cct_duv_ohno(u_prime: f64, v_prime: f64) -> Result<(f64, f64), SpectraErr
     }
     let (u, v) = (u_prime, v_prime * 2.0 / 3.0);
     let table = ohno_table();
-    let dist = |k: usize| ((table[k].1 - u).powi(2) + (table[k].2 - v).powi(2)).sqrt();
-    let mut best = 0;
-    let mut best_d = f64::INFINITY;
-    for k in 0..table.len() {
-        let d = dist(k);
-        if d < best_d {
-            best_d = d;
-            best = k;
-        }
-    }
+    let dist = |k: usize| ohno_distance(table, k, u, v);
+    let (best, best_d) = ohno_nearest(u, v);
     if best == 0 || best == table.len() - 1 {
         return Err(SpectraError::Color(format!(
             "chromaticity u'={u_prime:.5}, v'={v_prime:.5} is nearest to the end of the Planckian locus \
@@ -226,6 +292,36 @@ mod tests {
     fn cct_out_of_range_is_an_error() {
         // a 450 nm-ish saturated blue
         assert!(cct_duv_ohno(0.2, 0.05).is_err());
+        // The block scan finds the point a full scan finds (index and
+        // distance, bit for bit) over the whole chromaticity diagram, near
+        // the locus and on it.
+        let table = ohno_table();
+        let full = |u: f64, v: f64| {
+            let (mut best, mut best_d) = (0, f64::INFINITY);
+            for k in 0..table.len() {
+                let d = ohno_distance(table, k, u, v);
+                if d < best_d {
+                    best_d = d;
+                    best = k;
+                }
+            }
+            (best, best_d)
+        };
+        let mut points: Vec<(f64, f64)> = (0..=150)
+            .flat_map(|i| (0..=150).map(move |j| (0.6 * i as f64 / 150.0, 0.45 * j as f64 / 150.0)))
+            .collect();
+        points.extend(table.iter().step_by(7).flat_map(|p| {
+            [
+                (p.1, p.2),
+                (p.1 + 1e-3, p.2 - 2e-3),
+                (p.1 - 3e-4, p.2 + 5e-3),
+            ]
+        }));
+        for (u, v) in points {
+            let (k, d) = ohno_nearest(u, v);
+            let (k0, d0) = full(u, v);
+            assert_eq!((k, d.to_bits()), (k0, d0.to_bits()), "({u}, {v})");
+        }
         assert!(cct_robertson(0.2, 0.05).is_err());
         assert!(cct_duv_ohno(f64::NAN, 0.4).is_err());
     }
