@@ -221,7 +221,9 @@ impl TraceFlags {
             };
             if reweight.is_none() {
                 bail!(
-                    "{from} makes this run one anchor of a reweighted curve, and it has no                      --reweight (or run.reweight): add --reweight A..B:N, the factors of                      every point of the curve"
+                    "{from} makes this run one anchor of a reweighted curve, and it has no \
+                     --reweight (or run.reweight): add --reweight A..B:N, the factors of \
+                     every point of the curve"
                 );
             }
             tally::reweight::check_anchor_fractions(a)
