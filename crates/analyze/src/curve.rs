@@ -49,6 +49,7 @@ use spectra::WavelengthGrid;
 use tally::reweight::{reweight_from_fixed, Reweight, ReweightParts};
 use tally::{Tally, N_BUCKETS};
 
+use crate::farfield::Q;
 use crate::fit::{fit_channels_minimum, ChannelSample, Optimum};
 use crate::metrics::{ColourScale, N_TOP};
 use crate::stats::{Groups, DEFAULT_GROUPS};
@@ -633,6 +634,12 @@ impl Curve {
         v
     }
 
+    /// Index in [`CurvePoint::extra`] of the first ring's first value
+    /// (after the reflector's bucket, when there is one).
+    pub fn ring_extra_offset(&self) -> usize {
+        usize::from(self.reflector)
+    }
+
     /// The far-field's θ bins of [`CurvePoint::extra`]'s rings, if any.
     pub fn ring_count(&self) -> Option<usize> {
         self.rings.as_ref().map(|r| r.0)
@@ -668,13 +675,13 @@ impl Curve {
     }
 
     /// The rings' projection sums in a mixed entry vector.
-    fn ring_sums(&self, v: &[f64], t: usize) -> Vec<[f64; 5]> {
-        let o = 2 * self.n_bins + N_BUCKETS + usize::from(self.reflector);
+    fn ring_sums(&self, v: &[f64], t: usize) -> Vec<[f64; Q]> {
+        let o = 2 * self.n_bins + N_BUCKETS + self.ring_extra_offset();
         (0..t)
             .map(|it| {
-                v[o + it * 5..o + (it + 1) * 5]
+                v[o + it * Q..o + (it + 1) * Q]
                     .try_into()
-                    .expect("five projections")
+                    .expect("the far-field's projections")
             })
             .collect()
     }

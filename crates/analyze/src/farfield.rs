@@ -35,7 +35,7 @@ use crate::AnalyzeError;
 
 /// The projections a stokes far-field keeps per batch, in order.
 pub const PROJECTIONS: [&str; 5] = ["photons", "radiant_w", "X", "Y", "Z"];
-const Q: usize = PROJECTIONS.len();
+pub(crate) const Q: usize = PROJECTIONS.len();
 
 /// ⟨E⟩ = Σ_k pdf_k · hc/λ_k, J: the source's mean photon energy.
 pub fn mean_source_photon_energy_j(h: &TallyHeader) -> Result<f64, AnalyzeError> {

@@ -147,11 +147,7 @@ pub fn curve_angle_figure(c: &Curve) -> CurveAngleFigure {
 /// fraction. None without a far-field.
 pub fn curve_angle_csv(c: &Curve) -> Option<String> {
     let t = c.ring_count()?;
-    let first = usize::from(
-        c.extra_names()
-            .first()
-            .is_some_and(|n| !n.starts_with("ring")),
-    );
+    let first = c.ring_extra_offset();
     let mut head = vec![
         "volume_fraction".to_string(),
         "theta_min_deg".into(),

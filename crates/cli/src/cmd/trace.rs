@@ -489,18 +489,18 @@ pub fn run(args: Args) -> Result<()> {
     };
     // What the reweighted tallies keep beyond buckets and spectra: the
     // mixture, the reflector's bucket, the far-field's θ rings (with the
-    // far-field section's own projections).
+    // far-field section's own projections; only computed when reweighting).
     let parts = tally::reweight::ReweightParts {
         mixture,
         reflector: spec.reflector.is_some(),
-        rings: match &spec.farfield {
-            Some(f) => Some(tally::reweight::RingProjections {
+        rings: match (&spec.farfield, &reweight) {
+            (Some(f), Some(_)) => Some(tally::reweight::RingProjections {
                 theta_bins: f
                     .theta_bins()
                     .ok_or_else(|| anyhow::anyhow!("farfield.theta_step_deg must divide 180°"))?,
                 weights: analyze::farfield::projection_weights(&header)?,
             }),
-            None => None,
+            _ => None,
         },
     };
     let resumed = existing.is_some();
